@@ -1,0 +1,179 @@
+//! # aomap-io — image formats for aomap
+//!
+//! Reads tangent-space normal maps (PNG 8/16-bit, JPEG, TGA, TIFF 8/16/32f, BMP, WebP, OpenEXR)
+//! into [`aomap::NormalMap`] and writes [`aomap::ScalarMap`]s (AO, height) as PNG 8/16-bit,
+//! TIFF 8/16, TGA 8 or single-channel OpenEXR. Writes are atomic (temporary file renamed into
+//! place) and never replace an existing file unless asked.
+//!
+//! API contract (used by the CLI and, later, the web server):
+//!
+//! * [`ReadOptions`], [`read_normal_map`], [`decode_normal_map`]
+//! * [`OutputFormat`], [`BitDepth`], [`Compression`], [`WriteOptions`]
+//! * [`encode_scalar_map`], [`write_scalar_map`], [`encode_normal_map`], [`write_normal_map`]
+//! * [`is_supported_input`], [`INPUT_EXTENSIONS`]
+//! * [`IoError`]: every failure names the file and the reason.
+
+use std::path::{Path, PathBuf};
+
+use aomap::{Convention, NormalMap, ScalarMap};
+
+/// Default pixel budget: inputs whose header claims more texels are refused before decoding.
+pub const DEFAULT_MAX_PIXELS: u64 = 1 << 30;
+
+/// File extensions (lowercase) recognised as normal-map inputs when scanning directories.
+pub const INPUT_EXTENSIONS: &[&str] = &[
+    "png", "jpg", "jpeg", "tga", "tif", "tiff", "bmp", "webp", "exr",
+];
+
+/// Every failure of this crate. `Display` gives one line naming the file and the reason.
+#[derive(Debug, thiserror::Error)]
+pub enum IoError {
+    #[error("{}: no such file", path.display())]
+    NotFound { path: PathBuf },
+    #[error("{}: cannot read: {source}", path.display())]
+    Unreadable {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not an image (unrecognised file contents)", path.display())]
+    NotAnImage { path: PathBuf },
+    #[error("{}: truncated or corrupt image: {detail}", path.display())]
+    Corrupt { path: PathBuf, detail: String },
+    #[error("{}: unsupported image format: {detail}", path.display())]
+    UnsupportedFormat { path: PathBuf, detail: String },
+    #[error("{}: single-channel image: this looks like a height or grey map, not a normal map", path.display())]
+    SingleChannel { path: PathBuf },
+    #[error("{}: too many pixels: {width}x{height} exceeds the limit of {max} (see --max-pixels)", path.display())]
+    TooManyPixels {
+        path: PathBuf,
+        width: u64,
+        height: u64,
+        max: u64,
+    },
+    #[error("{}: output exists (use --overwrite to replace it)", path.display())]
+    OutputExists { path: PathBuf },
+    #[error("{}: output directory does not exist", path.display())]
+    OutputDirMissing { path: PathBuf },
+    #[error("{}: cannot write: {source}", path.display())]
+    OutputNotWritable {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: unsupported output: {detail}", path.display())]
+    UnsupportedOutput { path: PathBuf, detail: String },
+    #[error("{}: {source}", path.display())]
+    Invalid {
+        path: PathBuf,
+        #[source]
+        source: aomap::Error,
+    },
+}
+
+/// How inputs are decoded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadOptions {
+    /// Green-channel convention of the input (DirectX maps have y negated on load).
+    pub convention: Convention,
+    /// Refuse inputs whose header claims more than this many texels, before allocating.
+    pub max_pixels: u64,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        Self {
+            convention: Convention::OpenGl,
+            max_pixels: DEFAULT_MAX_PIXELS,
+        }
+    }
+}
+
+/// Output container, chosen from the output path's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputFormat {
+    Png,
+    Tiff,
+    Tga,
+    Exr,
+}
+
+/// Bits per channel of integer outputs (EXR is always 32-bit float).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BitDepth {
+    #[default]
+    Eight,
+    Sixteen,
+}
+
+/// PNG (zlib) compression effort.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// Fastest zlib setting: 10–50× faster than the default for ~5% larger files.
+    #[default]
+    Fast,
+    Default,
+    Best,
+}
+
+/// How outputs are encoded and written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WriteOptions {
+    pub bits: BitDepth,
+    pub compression: Compression,
+    /// Replace an existing output file.
+    pub overwrite: bool,
+}
+
+impl OutputFormat {
+    /// The format for `path`'s extension (case-insensitive): png, tif/tiff, tga, exr.
+    pub fn from_path(path: &Path) -> Result<Self, IoError> {
+        let _ = path;
+        todo!()
+    }
+}
+
+/// True when `path` has one of [`INPUT_EXTENSIONS`] (case-insensitive).
+pub fn is_supported_input(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| INPUT_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+        .unwrap_or(false)
+}
+
+/// Reads and decodes the normal map at `path`.
+pub fn read_normal_map(path: &Path, opts: &ReadOptions) -> Result<NormalMap, IoError> {
+    let _ = (path, opts);
+    todo!()
+}
+
+/// Decodes a normal map from in-memory file contents (format detected from the bytes).
+/// `name` is used in error messages.
+pub fn decode_normal_map(bytes: &[u8], name: &Path, opts: &ReadOptions) -> Result<NormalMap, IoError> {
+    let _ = (bytes, name, opts);
+    todo!()
+}
+
+/// Encodes a scalar map (values in [0, 1] for integer formats; EXR keeps the raw floats).
+pub fn encode_scalar_map(map: &ScalarMap, format: OutputFormat, opts: &WriteOptions) -> Result<Vec<u8>, IoError> {
+    let _ = (map, format, opts);
+    todo!()
+}
+
+/// Writes a scalar map to `path` (format from the extension), atomically.
+pub fn write_scalar_map(map: &ScalarMap, path: &Path, opts: &WriteOptions) -> Result<(), IoError> {
+    let _ = (map, path, opts);
+    todo!()
+}
+
+/// Encodes a normal map as RGB in the given convention (PNG/TIFF/TGA 8/16-bit, EXR float).
+pub fn encode_normal_map(map: &NormalMap, convention: Convention, format: OutputFormat, opts: &WriteOptions) -> Result<Vec<u8>, IoError> {
+    let _ = (map, convention, format, opts);
+    todo!()
+}
+
+/// Writes a normal map to `path` (format from the extension), atomically.
+pub fn write_normal_map(map: &NormalMap, convention: Convention, path: &Path, opts: &WriteOptions) -> Result<(), IoError> {
+    let _ = (map, convention, path, opts);
+    todo!()
+}

@@ -1,0 +1,304 @@
+//! The differential AO method (Li, "The Algorithm for Generating Ambient Occlusion Maps Based on
+//! the Differential Algorithm", Table 1 `CalculateAO`), in the exact reading documented in
+//! `docs/differential.md`.
+//!
+//! For a step `s > 0` (texels) and a strength `k`, with `S` the bilinear sample of the normal map
+//! (not renormalised) at texel-centre coordinates `(column, row)`:
+//!
+//! ```text
+//! n1 = S(x − s, y)   n2 = S(x + s, y)   n3 = S(x, y − s)   n4 = S(x, y + s)
+//! du = (n2.x − n1.x) / 2
+//! dv = (n4.y − n3.y) / 2
+//! c  = normalize(cross((s, 0, k·du), (0, s, k·dv))) = normalize(−k·du·s, −k·dv·s, s²)
+//! AO = (sat(c·n1) + sat(c·n2) + sat(c·n3) + sat(c·n4)) / 4,   sat(t) = clamp(t, 0, 1)
+//! ```
+//!
+//! The implementation evaluates `c` as `normalize(−k·du, −k·dv, s)`, the same direction divided
+//! by `s > 0`, which cannot overflow for huge steps.
+//!
+//! ## How it is computed
+//! Row by row, in parallel. Each worker copies the current row of the three planes into a padded
+//! buffer whose margins hold the wrapped (or clamped) texels, so every one of the four samples is
+//! a contiguous slice: `S(x ± s, y)` reads the padded row shifted by `⌊s⌋` (and `⌊s⌋ + 1` for the
+//! bilinear blend of a fractional step), `S(x, y ± s)` reads whole rows above and below. The
+//! inner loop is then branch-free over equal-length slices and autovectorises; `multiversion`
+//! compiles it for AVX2+FMA and AVX-512 as well and picks the best at run time.
+
+use crate::error::{require_finite, require_positive, Result};
+use crate::normal_map::NormalMap;
+use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
+use multiversion::multiversion;
+use rayon::prelude::*;
+
+/// Parameters of the differential method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DifferentialParams {
+    /// Differential step `s` in texels (> 0, finite). Fractional steps interpolate bilinearly.
+    pub step: f32,
+    /// Strength `k`: the scale of the normal differences against the step (finite). `k = 1`
+    /// measures the tangents in texels; the paper's listing corresponds to `k = 1024` on a
+    /// 1024² map.
+    pub strength: f32,
+    /// Addressing of samples beyond the image border.
+    pub wrap: Wrap,
+}
+
+impl Default for DifferentialParams {
+    fn default() -> Self {
+        Self {
+            step: 1.0,
+            strength: 1.0,
+            wrap: Wrap::Repeat,
+        }
+    }
+}
+
+impl DifferentialParams {
+    /// Checks `step > 0` and finite, `strength` finite.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("step", self.step as f64)?;
+        require_finite("strength", self.strength as f64)
+    }
+}
+
+/// Computes the differential AO of `map`: one value in `[0, 1]` per texel, 1 = unoccluded.
+pub fn differential_ao(map: &NormalMap, params: &DifferentialParams) -> Result<ScalarMap> {
+    params.validate()?;
+    let (w, h) = (map.width(), map.height());
+    let geometry = Geometry::new(params, w, h);
+    let mut out = vec![0.0f32; w * h];
+    let rows_per_task = (16384 / w).clamp(1, 64);
+    out.par_chunks_mut(w * rows_per_task)
+        .enumerate()
+        .for_each_init(
+            || PaddedRows::new(w, geometry.pad),
+            |padded, (chunk, out_rows)| {
+                for (r, out_row) in out_rows.chunks_exact_mut(w).enumerate() {
+                    let y = chunk * rows_per_task + r;
+                    compute_row(map, &geometry, padded, y, out_row);
+                }
+            },
+        );
+    ScalarMap::from_vec(w, h, out)
+}
+
+/// Where the four samples fall, derived once per image.
+struct Geometry {
+    /// Whole part of the step along x, reduced to the smallest equivalent offset.
+    ix: usize,
+    /// Whole part of the step along y, reduced likewise.
+    iy: usize,
+    /// Fractional part of the step, in `[0, 1)`.
+    frac: f32,
+    /// Margin of the padded rows: `ix + 1`.
+    pad: usize,
+    step: f32,
+    strength: f32,
+    wrap: Wrap,
+}
+
+impl Geometry {
+    fn new(p: &DifferentialParams, w: usize, h: usize) -> Self {
+        let whole = (p.step as f64).floor();
+        let frac = (p.step as f64 - whole) as f32;
+        // Offsets beyond the image repeat (Repeat) or saturate at the edge (Clamp), so reduce
+        // them: the samples are identical and the padded rows stay small.
+        let reduce = |n: usize| -> usize {
+            match p.wrap {
+                Wrap::Repeat => (whole % n as f64) as usize,
+                Wrap::Clamp => whole.min(n as f64) as usize,
+            }
+        };
+        let ix = reduce(w);
+        Self {
+            ix,
+            iy: reduce(h),
+            frac,
+            pad: ix + 1,
+            step: p.step,
+            strength: p.strength,
+            wrap: p.wrap,
+        }
+    }
+}
+
+/// The current row of each plane with `pad` wrapped texels on both sides.
+struct PaddedRows {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+impl PaddedRows {
+    fn new(w: usize, pad: usize) -> Self {
+        let len = w + 2 * pad;
+        Self {
+            x: vec![0.0; len],
+            y: vec![0.0; len],
+            z: vec![0.0; len],
+        }
+    }
+}
+
+fn fill_padded(dst: &mut [f32], row: &[f32], pad: usize, wrap: Wrap) {
+    let w = row.len();
+    dst[pad..pad + w].copy_from_slice(row);
+    for j in 0..pad {
+        dst[j] = row[wrap.index(j as isize - pad as isize, w)];
+        dst[pad + w + j] = row[wrap.index((w + j) as isize, w)];
+    }
+}
+
+/// Three component slices of one sample position, each exactly `w` long.
+#[derive(Clone, Copy)]
+struct Taps<'a> {
+    x: &'a [f32],
+    y: &'a [f32],
+    z: &'a [f32],
+}
+
+impl<'a> Taps<'a> {
+    fn shifted(p: &'a PaddedRows, start: usize, w: usize) -> Self {
+        Self {
+            x: &p.x[start..start + w],
+            y: &p.y[start..start + w],
+            z: &p.z[start..start + w],
+        }
+    }
+
+    fn row(map: &'a NormalMap, y: usize) -> Self {
+        let w = map.width();
+        let r = y * w..(y + 1) * w;
+        Self {
+            x: &map.x()[r.clone()],
+            y: &map.y()[r.clone()],
+            z: &map.z()[r],
+        }
+    }
+}
+
+fn compute_row(map: &NormalMap, g: &Geometry, padded: &mut PaddedRows, y: usize, out: &mut [f32]) {
+    let (w, h) = (map.width(), map.height());
+    let row = Taps::row(map, y);
+    fill_padded(&mut padded.x, row.x, g.pad, g.wrap);
+    fill_padded(&mut padded.y, row.y, g.pad, g.wrap);
+    fill_padded(&mut padded.z, row.z, g.pad, g.wrap);
+    let padded = &*padded;
+    let row_at = |offset: isize| Taps::row(map, g.wrap.index(y as isize + offset, h));
+    let iy = g.iy as isize;
+    // S(x − s) blends T(x − ⌊s⌋) (weight 1 − f) and T(x − ⌊s⌋ − 1) (weight f); S(x + s) blends
+    // T(x + ⌊s⌋) and T(x + ⌊s⌋ + 1) likewise; rows in the same way.
+    let left0 = Taps::shifted(padded, g.pad - g.ix, w);
+    let right0 = Taps::shifted(padded, g.pad + g.ix, w);
+    let up0 = row_at(-iy);
+    let down0 = row_at(iy);
+    let consts = Consts {
+        k: g.strength,
+        s: g.step,
+        f: g.frac,
+    };
+    if g.frac == 0.0 {
+        integer_step_row(out, [left0, right0, up0, down0], consts);
+    } else {
+        let left1 = Taps::shifted(padded, g.pad - g.ix - 1, w);
+        let right1 = Taps::shifted(padded, g.pad + g.ix + 1, w);
+        let up1 = row_at(-iy - 1);
+        let down1 = row_at(iy + 1);
+        fractional_step_row(out, [left0, right0, up0, down0], [left1, right1, up1, down1], consts);
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Consts {
+    k: f32,
+    s: f32,
+    f: f32,
+}
+
+/// The AO of one texel from its four (already interpolated) samples.
+#[inline(always)]
+fn texel_ao(n1: [f32; 3], n2: [f32; 3], n3: [f32; 3], n4: [f32; 3], k: f32, s: f32) -> f32 {
+    let du = (n2[0] - n1[0]) * 0.5;
+    let dv = (n4[1] - n3[1]) * 0.5;
+    let (a, b) = (-k * du, -k * dv);
+    let inv = 1.0 / (a * a + b * b + s * s).sqrt();
+    let c = [a * inv, b * inv, s * inv];
+    let sat_dot = |n: [f32; 3]| (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]).clamp(0.0, 1.0);
+    (sat_dot(n1) + sat_dot(n2) + sat_dot(n3) + sat_dot(n4)) * 0.25
+}
+
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
+    let w = out.len();
+    let [l, r, u, d] = taps;
+    let (lx, ly, lz) = (&l.x[..w], &l.y[..w], &l.z[..w]);
+    let (rx, ry, rz) = (&r.x[..w], &r.y[..w], &r.z[..w]);
+    let (ux, uy, uz) = (&u.x[..w], &u.y[..w], &u.z[..w]);
+    let (dx, dy, dz) = (&d.x[..w], &d.y[..w], &d.z[..w]);
+    for i in 0..w {
+        out[i] = texel_ao(
+            [lx[i], ly[i], lz[i]],
+            [rx[i], ry[i], rz[i]],
+            [ux[i], uy[i], uz[i]],
+            [dx[i], dy[i], dz[i]],
+            c.k,
+            c.s,
+        );
+    }
+}
+
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn fractional_step_row<'a>(out: &mut [f32], near: [Taps<'a>; 4], far: [Taps<'a>; 4], c: Consts) {
+    let w = out.len();
+    let (f, g) = (c.f, 1.0 - c.f);
+    let lerp3 = |a: &Taps<'_>, b: &Taps<'_>, i: usize| {
+        [
+            g * a.x[i] + f * b.x[i],
+            g * a.y[i] + f * b.y[i],
+            g * a.z[i] + f * b.z[i],
+        ]
+    };
+    // Truncate every slice to `w` so the optimiser can drop the bounds checks.
+    let cut = |t: Taps<'a>| -> Taps<'a> { Taps {
+        x: &t.x[..w],
+        y: &t.y[..w],
+        z: &t.z[..w],
+    } };
+    let near = near.map(cut);
+    let far = far.map(cut);
+    for i in 0..w {
+        out[i] = texel_ao(
+            lerp3(&near[0], &far[0], i),
+            lerp3(&near[1], &far[1], i),
+            lerp3(&near[2], &far[2], i),
+            lerp3(&near[3], &far[3], i),
+            c.k,
+            c.s,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Error;
+
+    #[test]
+    fn flat_map_is_unoccluded() {
+        let m = NormalMap::flat(5, 3).unwrap();
+        let ao = differential_ao(&m, &DifferentialParams::default()).unwrap();
+        assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-6));
+    }
+
+    #[test]
+    fn invalid_parameters_are_errors() {
+        let m = NormalMap::flat(2, 2).unwrap();
+        for step in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            let p = DifferentialParams { step, ..Default::default() };
+            assert!(matches!(differential_ao(&m, &p), Err(Error::InvalidParameter { name: "step", .. })));
+        }
+        let p = DifferentialParams { strength: f32::NAN, ..Default::default() };
+        assert!(matches!(differential_ao(&m, &p), Err(Error::InvalidParameter { name: "strength", .. })));
+    }
+}

@@ -1,0 +1,35 @@
+//! # aomap — ambient occlusion maps from tangent-space normal maps
+//!
+//! The core library: plain buffer types and the functions that compute AO from them. It does no
+//! file I/O (see the `aomap-io` crate for image formats) so it can be embedded anywhere: a CLI, a
+//! web server, a game engine's asset pipeline.
+//!
+//! * [`NormalMap`] — decoded tangent-space normals, stored as three `f32` planes.
+//! * [`ScalarMap`] — a single-channel `f32` image: AO, height, masks.
+//! * [`Wrap`] — how samples outside the image are addressed (tiling or clamped).
+//! * [`sample`] — bilinear sampling at texel-centre coordinates.
+//! * [`differential`] — the differential AO method of Li (see `docs/differential.md`).
+//! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
+//!
+//! ```
+//! use aomap::{NormalMap, Convention, differential::{differential_ao, DifferentialParams}};
+//! let rgb = vec![128u8; 4 * 4 * 3];
+//! let map = NormalMap::from_interleaved_u8(4, 4, 3, &rgb, Convention::OpenGl).unwrap();
+//! let ao = differential_ao(&map, &DifferentialParams::default()).unwrap();
+//! assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-3));
+//! ```
+
+pub mod convention;
+pub mod differential;
+pub mod error;
+pub mod normal_map;
+pub mod post;
+pub mod sample;
+pub mod scalar_map;
+pub mod wrap;
+
+pub use convention::Convention;
+pub use error::{Error, Result};
+pub use normal_map::NormalMap;
+pub use scalar_map::ScalarMap;
+pub use wrap::Wrap;

@@ -1,0 +1,159 @@
+//! A single-channel `f32` image: AO, height, masks.
+
+use crate::error::{Error, Result};
+
+/// A row-major single-channel image of `f32` values.
+///
+/// AO maps hold values in `[0, 1]` with 1 = unoccluded; height maps hold heights in texel units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalarMap {
+    width: usize,
+    height: usize,
+    data: Vec<f32>,
+}
+
+impl ScalarMap {
+    /// A `width × height` map filled with `value`.
+    pub fn filled(width: usize, height: usize, value: f32) -> Result<Self> {
+        check_size(width, height)?;
+        Ok(Self {
+            width,
+            height,
+            data: vec![value; width * height],
+        })
+    }
+
+    /// Wraps row-major `data` (`width * height` values).
+    pub fn from_vec(width: usize, height: usize, data: Vec<f32>) -> Result<Self> {
+        check_size(width, height)?;
+        if data.len() != width * height {
+            return Err(Error::BufferSize {
+                expected: width * height,
+                actual: data.len(),
+            });
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Builds a map from `f(x, y)` for every texel.
+    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> f32) -> Result<Self> {
+        check_size(width, height)?;
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                data.push(f(x, y));
+            }
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Width in texels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in texels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The row-major values.
+    pub fn data(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// The row-major values, mutable.
+    pub fn data_mut(&mut self) -> &mut [f32] {
+        &mut self.data
+    }
+
+    /// Consumes the map, returning its row-major values.
+    pub fn into_vec(self) -> Vec<f32> {
+        self.data
+    }
+
+    /// The value at column `x`, row `y`. Panics when out of range (a programming error).
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+
+    /// Row `y` as a slice.
+    pub fn row(&self, y: usize) -> &[f32] {
+        &self.data[y * self.width..(y + 1) * self.width]
+    }
+
+    /// Smallest and largest value (NaNs ignored); `(0, 0)` if every value is NaN.
+    pub fn min_max(&self) -> (f32, f32) {
+        let (lo, hi) = self
+            .data
+            .iter()
+            .filter(|v| !v.is_nan())
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        if lo > hi {
+            (0.0, 0.0)
+        } else {
+            (lo, hi)
+        }
+    }
+
+    /// Mean value.
+    pub fn mean(&self) -> f64 {
+        self.data.iter().map(|&v| v as f64).sum::<f64>() / self.data.len() as f64
+    }
+
+    /// Quantises to 8 bits: `round(clamp(v, 0, 1) · 255)`.
+    pub fn to_u8(&self) -> Vec<u8> {
+        self.data.iter().map(|&v| quantize(v, 255.0) as u8).collect()
+    }
+
+    /// Quantises to 16 bits: `round(clamp(v, 0, 1) · 65535)`.
+    pub fn to_u16(&self) -> Vec<u16> {
+        self.data
+            .iter()
+            .map(|&v| quantize(v, 65535.0) as u16)
+            .collect()
+    }
+}
+
+#[inline]
+fn quantize(v: f32, max: f32) -> f32 {
+    // NaN maps to 0 through `clamp`'s NaN propagation followed by the `as` cast.
+    (v.clamp(0.0, 1.0) * max).round()
+}
+
+pub(crate) fn check_size(width: usize, height: usize) -> Result<()> {
+    if width == 0 || height == 0 {
+        Err(Error::EmptyImage { width, height })
+    } else {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantisation_rounds_and_clamps() {
+        let m = ScalarMap::from_vec(4, 1, vec![-0.5, 0.5, 1.5, f32::NAN]).unwrap();
+        assert_eq!(m.to_u8(), vec![0, 128, 255, 0]);
+        assert_eq!(m.to_u16(), vec![0, 32768, 65535, 0]);
+    }
+
+    #[test]
+    fn empty_and_mismatched_buffers_are_errors() {
+        assert!(matches!(ScalarMap::from_vec(0, 3, vec![]), Err(Error::EmptyImage { .. })));
+        assert!(matches!(ScalarMap::from_vec(2, 2, vec![0.0; 3]), Err(Error::BufferSize { .. })));
+    }
+}
