@@ -7,7 +7,8 @@
 //!
 //! API contract (used by the CLI and, later, the web server):
 //!
-//! * [`ReadOptions`], [`read_normal_map`], [`decode_normal_map`]
+//! * [`ReadOptions`], [`read_normal_map`], [`decode_normal_map`], [`read_packed_normals`],
+//!   [`decode_packed_normals`]
 //! * [`OutputFormat`], [`BitDepth`], [`Compression`], [`WriteOptions`]
 //! * [`encode_scalar_map`], [`write_scalar_map`], [`encode_normal_map`], [`write_normal_map`]
 //! * [`is_supported_input`], [`INPUT_EXTENSIONS`]
@@ -15,7 +16,7 @@
 
 use std::path::{Path, PathBuf};
 
-use aomap::{Convention, NormalMap, ScalarMap};
+use aomap::{Convention, NormalMap, PackedNormals, ScalarMap};
 
 /// Default pixel budget: inputs whose header claims more texels are refused before decoding.
 pub const DEFAULT_MAX_PIXELS: u64 = 1 << 30;
@@ -141,7 +142,24 @@ pub fn is_supported_input(path: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Reads and decodes the normal map at `path`.
+/// Reads the normal map at `path`, keeping the decoded image's compact interleaved buffer
+/// (the memory-lean form the differential method streams from).
+pub fn read_packed_normals(path: &Path, opts: &ReadOptions) -> Result<PackedNormals, IoError> {
+    let _ = (path, opts);
+    todo!()
+}
+
+/// Decodes in-memory file contents into [`PackedNormals`]; `name` is used in error messages.
+pub fn decode_packed_normals(
+    bytes: &[u8],
+    name: &Path,
+    opts: &ReadOptions,
+) -> Result<PackedNormals, IoError> {
+    let _ = (bytes, name, opts);
+    todo!()
+}
+
+/// Reads and decodes the normal map at `path` into `f32` planes.
 pub fn read_normal_map(path: &Path, opts: &ReadOptions) -> Result<NormalMap, IoError> {
     let _ = (path, opts);
     todo!()
@@ -149,13 +167,21 @@ pub fn read_normal_map(path: &Path, opts: &ReadOptions) -> Result<NormalMap, IoE
 
 /// Decodes a normal map from in-memory file contents (format detected from the bytes).
 /// `name` is used in error messages.
-pub fn decode_normal_map(bytes: &[u8], name: &Path, opts: &ReadOptions) -> Result<NormalMap, IoError> {
+pub fn decode_normal_map(
+    bytes: &[u8],
+    name: &Path,
+    opts: &ReadOptions,
+) -> Result<NormalMap, IoError> {
     let _ = (bytes, name, opts);
     todo!()
 }
 
 /// Encodes a scalar map (values in [0, 1] for integer formats; EXR keeps the raw floats).
-pub fn encode_scalar_map(map: &ScalarMap, format: OutputFormat, opts: &WriteOptions) -> Result<Vec<u8>, IoError> {
+pub fn encode_scalar_map(
+    map: &ScalarMap,
+    format: OutputFormat,
+    opts: &WriteOptions,
+) -> Result<Vec<u8>, IoError> {
     let _ = (map, format, opts);
     todo!()
 }
@@ -167,13 +193,23 @@ pub fn write_scalar_map(map: &ScalarMap, path: &Path, opts: &WriteOptions) -> Re
 }
 
 /// Encodes a normal map as RGB in the given convention (PNG/TIFF/TGA 8/16-bit, EXR float).
-pub fn encode_normal_map(map: &NormalMap, convention: Convention, format: OutputFormat, opts: &WriteOptions) -> Result<Vec<u8>, IoError> {
+pub fn encode_normal_map(
+    map: &NormalMap,
+    convention: Convention,
+    format: OutputFormat,
+    opts: &WriteOptions,
+) -> Result<Vec<u8>, IoError> {
     let _ = (map, convention, format, opts);
     todo!()
 }
 
 /// Writes a normal map to `path` (format from the extension), atomically.
-pub fn write_normal_map(map: &NormalMap, convention: Convention, path: &Path, opts: &WriteOptions) -> Result<(), IoError> {
+pub fn write_normal_map(
+    map: &NormalMap,
+    convention: Convention,
+    path: &Path,
+    opts: &WriteOptions,
+) -> Result<(), IoError> {
     let _ = (map, convention, path, opts);
     todo!()
 }

@@ -205,7 +205,12 @@ fn compute_row(map: &NormalMap, g: &Geometry, padded: &mut PaddedRows, y: usize,
         let right1 = Taps::shifted(padded, g.pad + g.ix + 1, w);
         let up1 = row_at(-iy - 1);
         let down1 = row_at(iy + 1);
-        fractional_step_row(out, [left0, right0, up0, down0], [left1, right1, up1, down1], consts);
+        fractional_step_row(
+            out,
+            [left0, right0, up0, down0],
+            [left1, right1, up1, down1],
+            consts,
+        );
     }
 }
 
@@ -260,11 +265,13 @@ fn fractional_step_row<'a>(out: &mut [f32], near: [Taps<'a>; 4], far: [Taps<'a>;
         ]
     };
     // Truncate every slice to `w` so the optimiser can drop the bounds checks.
-    let cut = |t: Taps<'a>| -> Taps<'a> { Taps {
-        x: &t.x[..w],
-        y: &t.y[..w],
-        z: &t.z[..w],
-    } };
+    let cut = |t: Taps<'a>| -> Taps<'a> {
+        Taps {
+            x: &t.x[..w],
+            y: &t.y[..w],
+            z: &t.z[..w],
+        }
+    };
     let near = near.map(cut);
     let far = far.map(cut);
     for i in 0..w {
@@ -295,10 +302,25 @@ mod tests {
     fn invalid_parameters_are_errors() {
         let m = NormalMap::flat(2, 2).unwrap();
         for step in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-            let p = DifferentialParams { step, ..Default::default() };
-            assert!(matches!(differential_ao(&m, &p), Err(Error::InvalidParameter { name: "step", .. })));
+            let p = DifferentialParams {
+                step,
+                ..Default::default()
+            };
+            assert!(matches!(
+                differential_ao(&m, &p),
+                Err(Error::InvalidParameter { name: "step", .. })
+            ));
         }
-        let p = DifferentialParams { strength: f32::NAN, ..Default::default() };
-        assert!(matches!(differential_ao(&m, &p), Err(Error::InvalidParameter { name: "strength", .. })));
+        let p = DifferentialParams {
+            strength: f32::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            differential_ao(&m, &p),
+            Err(Error::InvalidParameter {
+                name: "strength",
+                ..
+            })
+        ));
     }
 }

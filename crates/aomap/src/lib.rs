@@ -13,7 +13,8 @@
 //!
 //! ```
 //! use aomap::{NormalMap, Convention, differential::{differential_ao, DifferentialParams}};
-//! let rgb = vec![128u8; 4 * 4 * 3];
+//! // A flat map: every texel is (128, 128, 255), the normal (0, 0, 1) up to quantisation.
+//! let rgb: Vec<u8> = [128u8, 128, 255].repeat(4 * 4);
 //! let map = NormalMap::from_interleaved_u8(4, 4, 3, &rgb, Convention::OpenGl).unwrap();
 //! let ao = differential_ao(&map, &DifferentialParams::default()).unwrap();
 //! assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-3));
@@ -23,6 +24,7 @@ pub mod convention;
 pub mod differential;
 pub mod error;
 pub mod normal_map;
+pub mod packed;
 pub mod post;
 pub mod sample;
 pub mod scalar_map;
@@ -31,5 +33,6 @@ pub mod wrap;
 pub use convention::Convention;
 pub use error::{Error, Result};
 pub use normal_map::NormalMap;
+pub use packed::{PackedData, PackedNormals};
 pub use scalar_map::ScalarMap;
 pub use wrap::Wrap;

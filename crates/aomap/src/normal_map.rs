@@ -6,6 +6,7 @@
 
 use crate::convention::Convention;
 use crate::error::{Error, Result};
+use crate::packed::{PackedData, PackedNormals};
 use crate::scalar_map::check_size;
 
 /// A tangent-space normal map in the OpenGL frame (+x right, +y up the image, +z out).
@@ -25,7 +26,13 @@ pub struct NormalMap {
 impl NormalMap {
     /// Builds a map from three row-major planes of `width * height` values each, already in the
     /// OpenGL frame.
-    pub fn from_planes(width: usize, height: usize, x: Vec<f32>, y: Vec<f32>, z: Vec<f32>) -> Result<Self> {
+    pub fn from_planes(
+        width: usize,
+        height: usize,
+        x: Vec<f32>,
+        y: Vec<f32>,
+        z: Vec<f32>,
+    ) -> Result<Self> {
         check_size(width, height)?;
         let n = width * height;
         for plane in [&x, &y, &z] {
@@ -46,10 +53,18 @@ impl NormalMap {
     }
 
     /// Builds a map from `f(x, y) = [nx, ny, nz]` (OpenGL frame) for every texel.
-    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> [f32; 3]) -> Result<Self> {
+    pub fn from_fn(
+        width: usize,
+        height: usize,
+        mut f: impl FnMut(usize, usize) -> [f32; 3],
+    ) -> Result<Self> {
         check_size(width, height)?;
         let n = width * height;
-        let (mut xs, mut ys, mut zs) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut xs, mut ys, mut zs) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
         for row in 0..height {
             for col in 0..width {
                 let [a, b, c] = f(col, row);
@@ -84,33 +99,61 @@ impl NormalMap {
     ///
     /// `c = v / 255`, `n = 2c − 1`. Three or four channels: RGB(A), alpha ignored. Two channels:
     /// RG with `z = sqrt(max(0, 1 − x² − y²))`. One channel is refused ([`Error::SingleChannel`]).
-    pub fn from_interleaved_u8(width: usize, height: usize, channels: usize, data: &[u8], convention: Convention) -> Result<Self> {
-        let lut: Vec<f32> = (0..=255u32).map(|v| v as f32 / 255.0 * 2.0 - 1.0).collect();
-        decode_interleaved(width, height, channels, data, convention, |v| lut[*v as usize])
+    pub fn from_interleaved_u8(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[u8],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::U8(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
     }
 
     /// Decodes interleaved 16-bit data: `c = v / 65535`, `n = 2c − 1`; channels as for 8-bit.
-    pub fn from_interleaved_u16(width: usize, height: usize, channels: usize, data: &[u16], convention: Convention) -> Result<Self> {
-        decode_interleaved(width, height, channels, data, convention, |v| {
-            *v as f32 / 65535.0 * 2.0 - 1.0
-        })
+    pub fn from_interleaved_u16(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[u16],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::U16(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
     }
 
     /// Decodes interleaved float data; channels as for 8-bit.
     ///
     /// If any value (over the channels used) is below zero the data is taken as stored signed in
-    /// `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`).
-    pub fn from_interleaved_f32(width: usize, height: usize, channels: usize, data: &[f32], convention: Convention) -> Result<Self> {
-        let used = channels.min(3);
-        let signed = channels > 0
-            && data
-                .chunks_exact(channels)
-                .any(|px| px[..used].iter().any(|&v| v < 0.0));
-        if signed {
-            decode_interleaved(width, height, channels, data, convention, |v| *v)
-        } else {
-            decode_interleaved(width, height, channels, data, convention, |v| *v * 2.0 - 1.0)
-        }
+    /// `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`). Non-finite
+    /// values decode as 0.
+    pub fn from_interleaved_f32(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[f32],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::F32(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
     }
 
     /// Width in texels.
@@ -179,12 +222,16 @@ impl NormalMap {
 
     /// Encodes as interleaved 8-bit RGB in the given convention: `v = round((n + 1) / 2 · 255)`.
     pub fn to_rgb8(&self, convention: Convention) -> Vec<u8> {
-        self.encode_rgb(convention, 255.0).map(|v| v as u8).collect()
+        self.encode_rgb(convention, 255.0)
+            .map(|v| v as u8)
+            .collect()
     }
 
     /// Encodes as interleaved 16-bit RGB in the given convention.
     pub fn to_rgb16(&self, convention: Convention) -> Vec<u16> {
-        self.encode_rgb(convention, 65535.0).map(|v| v as u16).collect()
+        self.encode_rgb(convention, 65535.0)
+            .map(|v| v as u16)
+            .collect()
     }
 
     fn encode_rgb(&self, convention: Convention, max: f32) -> impl Iterator<Item = f32> + '_ {
@@ -196,61 +243,14 @@ impl NormalMap {
     }
 }
 
-fn decode_interleaved<T>(
-    width: usize,
-    height: usize,
-    channels: usize,
-    data: &[T],
-    convention: Convention,
-    decode: impl Fn(&T) -> f32,
-) -> Result<NormalMap> {
-    check_size(width, height)?;
-    match channels {
-        1 => return Err(Error::SingleChannel),
-        2..=4 => {}
-        other => return Err(Error::UnsupportedChannels(other)),
-    }
-    let n = width * height;
-    if data.len() != n * channels {
-        return Err(Error::BufferSize {
-            expected: n * channels,
-            actual: data.len(),
-        });
-    }
-    let ysign = convention.y_sign();
-    let (mut xs, mut ys, mut zs) = (vec![0.0f32; n], vec![0.0f32; n], vec![0.0f32; n]);
-    for (((px, x), y), z) in data
-        .chunks_exact(channels)
-        .zip(xs.iter_mut())
-        .zip(ys.iter_mut())
-        .zip(zs.iter_mut())
-    {
-        let nx = decode(&px[0]);
-        let ny = decode(&px[1]);
-        *x = nx;
-        *y = ny * ysign;
-        *z = if channels == 2 {
-            (1.0 - nx * nx - ny * ny).max(0.0).sqrt()
-        } else {
-            decode(&px[2])
-        };
-    }
-    Ok(NormalMap {
-        width,
-        height,
-        x: xs,
-        y: ys,
-        z: zs,
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn decodes_u8_without_renormalising() {
-        let m = NormalMap::from_interleaved_u8(1, 1, 3, &[255, 0, 128], Convention::OpenGl).unwrap();
+        let m =
+            NormalMap::from_interleaved_u8(1, 1, 3, &[255, 0, 128], Convention::OpenGl).unwrap();
         let [x, y, z] = m.get(0, 0);
         assert_eq!(x, 1.0);
         assert_eq!(y, -1.0);
@@ -259,15 +259,18 @@ mod tests {
 
     #[test]
     fn directx_negates_y() {
-        let gl = NormalMap::from_interleaved_u8(1, 1, 4, &[10, 200, 250, 7], Convention::OpenGl).unwrap();
-        let dx = NormalMap::from_interleaved_u8(1, 1, 4, &[10, 200, 250, 7], Convention::DirectX).unwrap();
+        let gl = NormalMap::from_interleaved_u8(1, 1, 4, &[10, 200, 250, 7], Convention::OpenGl)
+            .unwrap();
+        let dx = NormalMap::from_interleaved_u8(1, 1, 4, &[10, 200, 250, 7], Convention::DirectX)
+            .unwrap();
         assert_eq!(gl.get(0, 0)[1], -dx.get(0, 0)[1]);
         assert_eq!(gl.get(0, 0)[0], dx.get(0, 0)[0]);
     }
 
     #[test]
     fn two_channels_reconstruct_z() {
-        let m = NormalMap::from_interleaved_u16(1, 1, 2, &[32768, 32768], Convention::OpenGl).unwrap();
+        let m =
+            NormalMap::from_interleaved_u16(1, 1, 2, &[32768, 32768], Convention::OpenGl).unwrap();
         assert!((m.get(0, 0)[2] - 1.0).abs() < 1e-4);
         let m = NormalMap::from_interleaved_u8(1, 1, 2, &[255, 255], Convention::OpenGl).unwrap();
         assert_eq!(m.get(0, 0)[2], 0.0);
@@ -275,9 +278,17 @@ mod tests {
 
     #[test]
     fn float_sign_detection() {
-        let signed = NormalMap::from_interleaved_f32(2, 1, 3, &[-0.5, 0.0, 0.8, 0.1, 0.2, 0.9], Convention::OpenGl).unwrap();
+        let signed = NormalMap::from_interleaved_f32(
+            2,
+            1,
+            3,
+            &[-0.5, 0.0, 0.8, 0.1, 0.2, 0.9],
+            Convention::OpenGl,
+        )
+        .unwrap();
         assert_eq!(signed.get(0, 0), [-0.5, 0.0, 0.8]);
-        let unsigned = NormalMap::from_interleaved_f32(1, 1, 3, &[0.5, 0.5, 1.0], Convention::OpenGl).unwrap();
+        let unsigned =
+            NormalMap::from_interleaved_f32(1, 1, 3, &[0.5, 0.5, 1.0], Convention::OpenGl).unwrap();
         assert_eq!(unsigned.get(0, 0), [0.0, 0.0, 1.0]);
     }
 

@@ -67,7 +67,11 @@ impl PostProcess {
     #[inline]
     pub fn apply_value(&self, v: f32) -> f32 {
         let t = ((v - self.black) / (self.white - self.black)).clamp(0.0, 1.0);
-        let t = if self.gamma == 1.0 { t } else { t.powf(1.0 / self.gamma) };
+        let t = if self.gamma == 1.0 {
+            t
+        } else {
+            t.powf(1.0 / self.gamma)
+        };
         if self.invert {
             1.0 - t
         } else {
@@ -116,11 +120,20 @@ mod tests {
     #[test]
     fn invalid_settings_are_errors() {
         let mut m = ScalarMap::filled(2, 2, 0.5).unwrap();
-        let bad = PostProcess { white: 0.0, ..Default::default() };
+        let bad = PostProcess {
+            white: 0.0,
+            ..Default::default()
+        };
         assert!(bad.apply(&mut m).is_err());
-        let bad = PostProcess { gamma: 0.0, ..Default::default() };
+        let bad = PostProcess {
+            gamma: 0.0,
+            ..Default::default()
+        };
         assert!(bad.apply(&mut m).is_err());
-        let bad = PostProcess { black: f32::NAN, ..Default::default() };
+        let bad = PostProcess {
+            black: f32::NAN,
+            ..Default::default()
+        };
         assert!(bad.validate().is_err());
     }
 }

@@ -55,7 +55,11 @@ fn blend(plane: &[f32], width: usize, f: &Footprint) -> f32 {
 pub fn sample_normal(map: &NormalMap, u: f32, v: f32, wrap: Wrap) -> [f32; 3] {
     let f = footprint(u, v, map.width(), map.height(), wrap);
     let w = map.width();
-    [blend(map.x(), w, &f), blend(map.y(), w, &f), blend(map.z(), w, &f)]
+    [
+        blend(map.x(), w, &f),
+        blend(map.y(), w, &f),
+        blend(map.z(), w, &f),
+    ]
 }
 
 /// Bilinear sample of a scalar map at `(u, v)` (column, row).

@@ -40,7 +40,11 @@ impl ScalarMap {
     }
 
     /// Builds a map from `f(x, y)` for every texel.
-    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> f32) -> Result<Self> {
+    pub fn from_fn(
+        width: usize,
+        height: usize,
+        mut f: impl FnMut(usize, usize) -> f32,
+    ) -> Result<Self> {
         check_size(width, height)?;
         let mut data = Vec::with_capacity(width * height);
         for y in 0..height {
@@ -114,7 +118,10 @@ impl ScalarMap {
 
     /// Quantises to 8 bits: `round(clamp(v, 0, 1) · 255)`.
     pub fn to_u8(&self) -> Vec<u8> {
-        self.data.iter().map(|&v| quantize(v, 255.0) as u8).collect()
+        self.data
+            .iter()
+            .map(|&v| quantize(v, 255.0) as u8)
+            .collect()
     }
 
     /// Quantises to 16 bits: `round(clamp(v, 0, 1) · 65535)`.
@@ -153,7 +160,13 @@ mod tests {
 
     #[test]
     fn empty_and_mismatched_buffers_are_errors() {
-        assert!(matches!(ScalarMap::from_vec(0, 3, vec![]), Err(Error::EmptyImage { .. })));
-        assert!(matches!(ScalarMap::from_vec(2, 2, vec![0.0; 3]), Err(Error::BufferSize { .. })));
+        assert!(matches!(
+            ScalarMap::from_vec(0, 3, vec![]),
+            Err(Error::EmptyImage { .. })
+        ));
+        assert!(matches!(
+            ScalarMap::from_vec(2, 2, vec![0.0; 3]),
+            Err(Error::BufferSize { .. })
+        ));
     }
 }

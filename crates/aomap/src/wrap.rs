@@ -47,7 +47,9 @@ impl FromStr for Wrap {
         match s.to_ascii_lowercase().as_str() {
             "repeat" | "tile" => Ok(Wrap::Repeat),
             "clamp" => Ok(Wrap::Clamp),
-            other => Err(format!("unknown wrap mode '{other}' (expected repeat or clamp)")),
+            other => Err(format!(
+                "unknown wrap mode '{other}' (expected repeat or clamp)"
+            )),
         }
     }
 }
