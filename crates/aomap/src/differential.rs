@@ -25,7 +25,7 @@
 //! compiles it for AVX2+FMA and AVX-512 as well and picks the best at run time.
 
 use crate::error::{require_finite, require_positive, Result};
-use crate::normal_map::NormalMap;
+use crate::rows::{NormalRows, RowCache};
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 use multiversion::multiversion;
@@ -63,7 +63,13 @@ impl DifferentialParams {
 }
 
 /// Computes the differential AO of `map`: one value in `[0, 1]` per texel, 1 = unoccluded.
-pub fn differential_ao(map: &NormalMap, params: &DifferentialParams) -> Result<ScalarMap> {
+///
+/// `map` is a [`NormalMap`] (planes read in place) or a [`crate::PackedNormals`] image (rows
+/// unpacked on demand, so the `f32` planes never exist in full).
+pub fn differential_ao<S: NormalRows + ?Sized>(
+    map: &S,
+    params: &DifferentialParams,
+) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
     let geometry = Geometry::new(params, w, h);
@@ -72,15 +78,31 @@ pub fn differential_ao(map: &NormalMap, params: &DifferentialParams) -> Result<S
     out.par_chunks_mut(w * rows_per_task)
         .enumerate()
         .for_each_init(
-            || PaddedRows::new(w, geometry.pad),
-            |padded, (chunk, out_rows)| {
+            || Scratch::new(map, &geometry),
+            |scratch, (chunk, out_rows)| {
                 for (r, out_row) in out_rows.chunks_exact_mut(w).enumerate() {
                     let y = chunk * rows_per_task + r;
-                    compute_row(map, &geometry, padded, y, out_row);
+                    compute_row(map, &geometry, scratch, y, out_row);
                 }
             },
         );
     ScalarMap::from_vec(w, h, out)
+}
+
+/// Per-worker buffers: the padded current row and, for packed sources, unpacked rows.
+struct Scratch {
+    padded: PaddedRows,
+    cache: Option<RowCache>,
+}
+
+impl Scratch {
+    fn new<S: NormalRows + ?Sized>(map: &S, g: &Geometry) -> Self {
+        let w = map.width();
+        Self {
+            padded: PaddedRows::new(w, g.pad),
+            cache: map.borrowed_row(0).is_none().then(|| RowCache::new(w, 5)),
+        }
+    }
 }
 
 /// Where the four samples fall, derived once per image.
@@ -167,32 +189,56 @@ impl<'a> Taps<'a> {
         }
     }
 
-    fn row(map: &'a NormalMap, y: usize) -> Self {
-        let w = map.width();
-        let r = y * w..(y + 1) * w;
-        Self {
-            x: &map.x()[r.clone()],
-            y: &map.y()[r.clone()],
-            z: &map.z()[r],
-        }
+    fn of([x, y, z]: [&'a [f32]; 3]) -> Self {
+        Self { x, y, z }
     }
 }
 
-fn compute_row(map: &NormalMap, g: &Geometry, padded: &mut PaddedRows, y: usize, out: &mut [f32]) {
+fn compute_row<S: NormalRows + ?Sized>(
+    map: &S,
+    g: &Geometry,
+    scratch: &mut Scratch,
+    y: usize,
+    out: &mut [f32],
+) {
     let (w, h) = (map.width(), map.height());
-    let row = Taps::row(map, y);
+    let iy = g.iy as isize;
+    let wrap_row = |offset: isize| g.wrap.index(y as isize + offset, h);
+    // Rows read: the current one, and ⌊s⌋ (and ⌊s⌋ + 1 for a fractional step) above and below.
+    let needed = [
+        y,
+        wrap_row(-iy),
+        wrap_row(iy),
+        wrap_row(-iy - 1),
+        wrap_row(iy + 1),
+    ];
+    let needed = if g.frac == 0.0 {
+        &needed[..3]
+    } else {
+        &needed[..]
+    };
+    let Scratch { padded, cache } = scratch;
+    if let Some(cache) = cache.as_mut() {
+        cache.ensure(map, needed);
+    }
+    let cache = cache.as_ref();
+    let row_at = |r: usize| {
+        Taps::of(
+            map.borrowed_row(r)
+                .unwrap_or_else(|| cache.expect("packed sources have a cache").get(r)),
+        )
+    };
+    let row = row_at(y);
     fill_padded(&mut padded.x, row.x, g.pad, g.wrap);
     fill_padded(&mut padded.y, row.y, g.pad, g.wrap);
     fill_padded(&mut padded.z, row.z, g.pad, g.wrap);
     let padded = &*padded;
-    let row_at = |offset: isize| Taps::row(map, g.wrap.index(y as isize + offset, h));
-    let iy = g.iy as isize;
     // S(x − s) blends T(x − ⌊s⌋) (weight 1 − f) and T(x − ⌊s⌋ − 1) (weight f); S(x + s) blends
     // T(x + ⌊s⌋) and T(x + ⌊s⌋ + 1) likewise; rows in the same way.
     let left0 = Taps::shifted(padded, g.pad - g.ix, w);
     let right0 = Taps::shifted(padded, g.pad + g.ix, w);
-    let up0 = row_at(-iy);
-    let down0 = row_at(iy);
+    let up0 = row_at(needed[1]);
+    let down0 = row_at(needed[2]);
     let consts = Consts {
         k: g.strength,
         s: g.step,
@@ -203,8 +249,8 @@ fn compute_row(map: &NormalMap, g: &Geometry, padded: &mut PaddedRows, y: usize,
     } else {
         let left1 = Taps::shifted(padded, g.pad - g.ix - 1, w);
         let right1 = Taps::shifted(padded, g.pad + g.ix + 1, w);
-        let up1 = row_at(-iy - 1);
-        let down1 = row_at(iy + 1);
+        let up1 = row_at(needed[3]);
+        let down1 = row_at(needed[4]);
         fractional_step_row(
             out,
             [left0, right0, up0, down0],
@@ -289,7 +335,7 @@ fn fractional_step_row<'a>(out: &mut [f32], near: [Taps<'a>; 4], far: [Taps<'a>;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Error;
+    use crate::{Error, NormalMap};
 
     #[test]
     fn flat_map_is_unoccluded() {
