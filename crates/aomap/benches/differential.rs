@@ -7,7 +7,7 @@
 //! write (one `f32`, 4 bytes per texel), on the same threads.
 
 use aomap::differential::{differential_ao, DifferentialParams};
-use aomap::{Convention, NormalMap, PackedData, PackedNormals, Wrap};
+use aomap::{Convention, PackedData, PackedNormals, Wrap};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rayon::prelude::*;
 use std::hint::black_box;

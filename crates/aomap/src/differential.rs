@@ -279,6 +279,9 @@ fn texel_ao(n1: [f32; 3], n2: [f32; 3], n3: [f32; 3], n4: [f32; 3], k: f32, s: f
     (sat_dot(n1) + sat_dot(n2) + sat_dot(n3) + sat_dot(n4)) * 0.25
 }
 
+// Indexing a dozen equal-length slices by one counter is the clearest form of this loop, and
+// the slices are cut to `w` first so the bounds checks vanish.
+#[allow(clippy::needless_range_loop)]
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
 fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
     let w = out.len();
@@ -299,6 +302,9 @@ fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
     }
 }
 
+// Indexing a dozen equal-length slices by one counter is the clearest form of this loop, and
+// the slices are cut to `w` first so the bounds checks vanish.
+#[allow(clippy::needless_range_loop)]
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
 fn fractional_step_row<'a>(out: &mut [f32], near: [Taps<'a>; 4], far: [Taps<'a>; 4], c: Consts) {
     let w = out.len();
