@@ -89,10 +89,12 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
     ScalarMap::from_vec(w, h, out)
 }
 
-/// Per-worker buffers: the padded current row and, for packed sources, unpacked rows.
+/// Per-worker buffers: the padded current row, for packed sources unpacked rows, and for
+/// fractional steps the twelve blended sample components.
 struct Scratch {
     padded: PaddedRows,
     cache: Option<RowCache>,
+    blend: Vec<f32>,
 }
 
 impl Scratch {
@@ -101,6 +103,11 @@ impl Scratch {
         Self {
             padded: PaddedRows::new(w, g.pad),
             cache: map.borrowed_row(0).is_none().then(|| RowCache::new(w, 5)),
+            blend: if g.frac == 0.0 {
+                Vec::new()
+            } else {
+                vec![0.0; 12 * w]
+            },
         }
     }
 }
@@ -217,7 +224,11 @@ fn compute_row<S: NormalRows + ?Sized>(
     } else {
         &needed[..]
     };
-    let Scratch { padded, cache } = scratch;
+    let Scratch {
+        padded,
+        cache,
+        blend,
+    } = scratch;
     if let Some(cache) = cache.as_mut() {
         cache.ensure(map, needed);
     }
@@ -242,7 +253,6 @@ fn compute_row<S: NormalRows + ?Sized>(
     let consts = Consts {
         k: g.strength,
         s: g.step,
-        f: g.frac,
     };
     if g.frac == 0.0 {
         integer_step_row(out, [left0, right0, up0, down0], consts);
@@ -251,12 +261,28 @@ fn compute_row<S: NormalRows + ?Sized>(
         let right1 = Taps::shifted(padded, g.pad + g.ix + 1, w);
         let up1 = row_at(needed[3]);
         let down1 = row_at(needed[4]);
-        fractional_step_row(
-            out,
-            [left0, right0, up0, down0],
-            [left1, right1, up1, down1],
-            consts,
-        );
+        // Blend each sample's two texels (or rows) into contiguous buffers, then run the same
+        // kernel as for whole steps: simple loops that vectorise fully.
+        let mut parts = blend.chunks_exact_mut(w);
+        let mut blended = |near: Taps<'_>, far: Taps<'_>| {
+            let mut one = |a: &[f32], b: &[f32]| {
+                let dst = parts.next().expect("twelve blend buffers");
+                blend_into(dst, a, b, g.frac);
+                &*dst
+            };
+            Taps {
+                x: one(near.x, far.x),
+                y: one(near.y, far.y),
+                z: one(near.z, far.z),
+            }
+        };
+        let taps = [
+            blended(left0, left1),
+            blended(right0, right1),
+            blended(up0, up1),
+            blended(down0, down1),
+        ];
+        integer_step_row(out, taps, consts);
     }
 }
 
@@ -264,7 +290,6 @@ fn compute_row<S: NormalRows + ?Sized>(
 struct Consts {
     k: f32,
     s: f32,
-    f: f32,
 }
 
 /// The AO of one texel from its four (already interpolated) samples.
@@ -302,39 +327,12 @@ fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
     }
 }
 
-// Indexing a dozen equal-length slices by one counter is the clearest form of this loop, and
-// the slices are cut to `w` first so the bounds checks vanish.
-#[allow(clippy::needless_range_loop)]
+/// `dst = (1 − f)·near + f·far`, element-wise: one axis of the bilinear blend.
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
-fn fractional_step_row<'a>(out: &mut [f32], near: [Taps<'a>; 4], far: [Taps<'a>; 4], c: Consts) {
-    let w = out.len();
-    let (f, g) = (c.f, 1.0 - c.f);
-    let lerp3 = |a: &Taps<'_>, b: &Taps<'_>, i: usize| {
-        [
-            g * a.x[i] + f * b.x[i],
-            g * a.y[i] + f * b.y[i],
-            g * a.z[i] + f * b.z[i],
-        ]
-    };
-    // Truncate every slice to `w` so the optimiser can drop the bounds checks.
-    let cut = |t: Taps<'a>| -> Taps<'a> {
-        Taps {
-            x: &t.x[..w],
-            y: &t.y[..w],
-            z: &t.z[..w],
-        }
-    };
-    let near = near.map(cut);
-    let far = far.map(cut);
-    for i in 0..w {
-        out[i] = texel_ao(
-            lerp3(&near[0], &far[0], i),
-            lerp3(&near[1], &far[1], i),
-            lerp3(&near[2], &far[2], i),
-            lerp3(&near[3], &far[3], i),
-            c.k,
-            c.s,
-        );
+fn blend_into(dst: &mut [f32], near: &[f32], far: &[f32], f: f32) {
+    let g = 1.0 - f;
+    for ((d, &a), &b) in dst.iter_mut().zip(near).zip(far) {
+        *d = g * a + f * b;
     }
 }
 

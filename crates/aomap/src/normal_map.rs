@@ -252,7 +252,7 @@ mod tests {
         let m =
             NormalMap::from_interleaved_u8(1, 1, 3, &[255, 0, 128], Convention::OpenGl).unwrap();
         let [x, y, z] = m.get(0, 0);
-        assert_eq!(x, 1.0);
+        assert!((x - 1.0).abs() < 1e-6);
         assert_eq!(y, -1.0);
         assert!((z - (128.0 / 255.0 * 2.0 - 1.0)).abs() < 1e-7);
     }

@@ -115,27 +115,21 @@ impl PackedNormals {
     pub fn decode_row(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         let (w, c) = (self.width, self.channels);
         let range = y * w * c..(y + 1) * w * c;
-        let sign = self.convention.y_sign();
+        let out = Components {
+            xs,
+            ys,
+            zs,
+            y_sign: self.convention.y_sign(),
+        };
         match &self.data {
-            PackedData::U8(v) => {
-                let lut = u8_lut();
-                decode_span(&v[range], c, sign, |t| lut[*t as usize], xs, ys, zs)
-            }
-            PackedData::U16(v) => decode_span(
-                &v[range],
-                c,
-                sign,
-                |t| *t as f32 * (2.0 / 65535.0) - 1.0,
-                xs,
-                ys,
-                zs,
-            ),
+            PackedData::U8(v) => out.decode(&v[range], c, |t| t as f32 * (2.0 / 255.0) - 1.0),
+            PackedData::U16(v) => out.decode(&v[range], c, |t| t as f32 * (2.0 / 65535.0) - 1.0),
             PackedData::F32(v) => {
                 let clean = |t: f32| if t.is_finite() { t } else { 0.0 };
                 if self.signed {
-                    decode_span(&v[range], c, sign, |t| clean(*t), xs, ys, zs)
+                    out.decode(&v[range], c, clean)
                 } else {
-                    decode_span(&v[range], c, sign, |t| clean(*t * 2.0 - 1.0), xs, ys, zs)
+                    out.decode(&v[range], c, |t| clean(t * 2.0 - 1.0))
                 }
             }
         }
@@ -159,35 +153,42 @@ impl PackedNormals {
     }
 }
 
-/// `n = 2·v/255 − 1` for every 8-bit value.
-fn u8_lut() -> &'static [f32; 256] {
-    static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    LUT.get_or_init(|| std::array::from_fn(|v| v as f32 / 255.0 * 2.0 - 1.0))
+/// The destination of one decoded row.
+struct Components<'a> {
+    xs: &'a mut [f32],
+    ys: &'a mut [f32],
+    zs: &'a mut [f32],
+    y_sign: f32,
 }
 
-fn decode_span<T>(
-    src: &[T],
-    channels: usize,
-    y_sign: f32,
-    decode: impl Fn(&T) -> f32,
-    xs: &mut [f32],
-    ys: &mut [f32],
-    zs: &mut [f32],
-) {
-    for (((px, x), y), z) in src
-        .chunks_exact(channels)
-        .zip(xs.iter_mut())
-        .zip(ys.iter_mut())
-        .zip(zs.iter_mut())
-    {
-        let nx = decode(&px[0]);
-        let ny = decode(&px[1]);
-        *x = nx;
-        *y = ny * y_sign;
-        *z = if channels == 2 {
-            (1.0 - nx * nx - ny * ny).max(0.0).sqrt()
-        } else {
-            decode(&px[2])
-        };
+impl Components<'_> {
+    /// Decodes interleaved `src` with `channels` values per texel (dispatching to a loop with the
+    /// channel count known at compile time, which the optimiser unrolls and vectorises).
+    fn decode<T: Copy>(self, src: &[T], channels: usize, decode: impl Fn(T) -> f32) {
+        match channels {
+            2 => self.decode_n::<T, 2>(src, decode),
+            3 => self.decode_n::<T, 3>(src, decode),
+            _ => self.decode_n::<T, 4>(src, decode),
+        }
+    }
+
+    fn decode_n<T: Copy, const C: usize>(self, src: &[T], decode: impl Fn(T) -> f32) {
+        let y_sign = self.y_sign;
+        for (((px, x), y), z) in src
+            .chunks_exact(C)
+            .zip(self.xs.iter_mut())
+            .zip(self.ys.iter_mut())
+            .zip(self.zs.iter_mut())
+        {
+            let nx = decode(px[0]);
+            let ny = decode(px[1]);
+            *x = nx;
+            *y = ny * y_sign;
+            *z = if C == 2 {
+                (1.0 - nx * nx - ny * ny).max(0.0).sqrt()
+            } else {
+                decode(px[2])
+            };
+        }
     }
 }
