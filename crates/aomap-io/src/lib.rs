@@ -16,7 +16,15 @@
 
 use std::path::{Path, PathBuf};
 
-use aomap::{Convention, NormalMap, PackedNormals, ScalarMap};
+use aomap::Convention;
+
+mod detect;
+mod exr_read;
+mod read;
+mod write;
+
+pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
+pub use write::{encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map};
 
 /// Default pixel budget: inputs whose header claims more texels are refused before decoding.
 pub const DEFAULT_MAX_PIXELS: u64 = 1 << 30;
@@ -72,6 +80,45 @@ pub enum IoError {
     },
 }
 
+impl IoError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            IoError::NotFound { path }
+            | IoError::Unreadable { path, .. }
+            | IoError::NotAnImage { path }
+            | IoError::Corrupt { path, .. }
+            | IoError::UnsupportedFormat { path, .. }
+            | IoError::SingleChannel { path }
+            | IoError::TooManyPixels { path, .. }
+            | IoError::OutputExists { path }
+            | IoError::OutputDirMissing { path }
+            | IoError::OutputNotWritable { path, .. }
+            | IoError::UnsupportedOutput { path, .. }
+            | IoError::Invalid { path, .. } => path,
+        }
+    }
+
+    /// The same error about another file (encoders report errors before a path is known).
+    pub(crate) fn with_path(mut self, new: &Path) -> Self {
+        match &mut self {
+            IoError::NotFound { path }
+            | IoError::Unreadable { path, .. }
+            | IoError::NotAnImage { path }
+            | IoError::Corrupt { path, .. }
+            | IoError::UnsupportedFormat { path, .. }
+            | IoError::SingleChannel { path }
+            | IoError::TooManyPixels { path, .. }
+            | IoError::OutputExists { path }
+            | IoError::OutputDirMissing { path }
+            | IoError::OutputNotWritable { path, .. }
+            | IoError::UnsupportedOutput { path, .. }
+            | IoError::Invalid { path, .. } => *path = new.to_path_buf(),
+        }
+        self
+    }
+}
+
 /// How inputs are decoded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReadOptions {
@@ -107,13 +154,17 @@ pub enum BitDepth {
     Sixteen,
 }
 
-/// PNG (zlib) compression effort.
+/// PNG (deflate) compression effort. Only PNG outputs are affected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Compression {
-    /// Fastest zlib setting: 10–50× faster than the default for ~5% larger files.
+    /// The PNG encoder's fast mode (a deflate implementation tuned for PNG rows): 10–50× faster
+    /// than the default zlib level for files only ~5% larger. AO maps are written often and
+    /// read rarely, so this is the default.
     #[default]
     Fast,
+    /// A balanced zlib level.
     Default,
+    /// The highest zlib level: slowest, smallest files.
     Best,
 }
 
@@ -126,90 +177,10 @@ pub struct WriteOptions {
     pub overwrite: bool,
 }
 
-impl OutputFormat {
-    /// The format for `path`'s extension (case-insensitive): png, tif/tiff, tga, exr.
-    pub fn from_path(path: &Path) -> Result<Self, IoError> {
-        let _ = path;
-        todo!()
-    }
-}
-
 /// True when `path` has one of [`INPUT_EXTENSIONS`] (case-insensitive).
 pub fn is_supported_input(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .map(|e| INPUT_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
         .unwrap_or(false)
-}
-
-/// Reads the normal map at `path`, keeping the decoded image's compact interleaved buffer
-/// (the memory-lean form the differential method streams from).
-pub fn read_packed_normals(path: &Path, opts: &ReadOptions) -> Result<PackedNormals, IoError> {
-    let _ = (path, opts);
-    todo!()
-}
-
-/// Decodes in-memory file contents into [`PackedNormals`]; `name` is used in error messages.
-pub fn decode_packed_normals(
-    bytes: &[u8],
-    name: &Path,
-    opts: &ReadOptions,
-) -> Result<PackedNormals, IoError> {
-    let _ = (bytes, name, opts);
-    todo!()
-}
-
-/// Reads and decodes the normal map at `path` into `f32` planes.
-pub fn read_normal_map(path: &Path, opts: &ReadOptions) -> Result<NormalMap, IoError> {
-    let _ = (path, opts);
-    todo!()
-}
-
-/// Decodes a normal map from in-memory file contents (format detected from the bytes).
-/// `name` is used in error messages.
-pub fn decode_normal_map(
-    bytes: &[u8],
-    name: &Path,
-    opts: &ReadOptions,
-) -> Result<NormalMap, IoError> {
-    let _ = (bytes, name, opts);
-    todo!()
-}
-
-/// Encodes a scalar map (values in [0, 1] for integer formats; EXR keeps the raw floats).
-pub fn encode_scalar_map(
-    map: &ScalarMap,
-    format: OutputFormat,
-    opts: &WriteOptions,
-) -> Result<Vec<u8>, IoError> {
-    let _ = (map, format, opts);
-    todo!()
-}
-
-/// Writes a scalar map to `path` (format from the extension), atomically.
-pub fn write_scalar_map(map: &ScalarMap, path: &Path, opts: &WriteOptions) -> Result<(), IoError> {
-    let _ = (map, path, opts);
-    todo!()
-}
-
-/// Encodes a normal map as RGB in the given convention (PNG/TIFF/TGA 8/16-bit, EXR float).
-pub fn encode_normal_map(
-    map: &NormalMap,
-    convention: Convention,
-    format: OutputFormat,
-    opts: &WriteOptions,
-) -> Result<Vec<u8>, IoError> {
-    let _ = (map, convention, format, opts);
-    todo!()
-}
-
-/// Writes a normal map to `path` (format from the extension), atomically.
-pub fn write_normal_map(
-    map: &NormalMap,
-    convention: Convention,
-    path: &Path,
-    opts: &WriteOptions,
-) -> Result<(), IoError> {
-    let _ = (map, convention, path, opts);
-    todo!()
 }
