@@ -29,6 +29,7 @@ pub mod post;
 pub mod rows;
 pub mod sample;
 pub mod scalar_map;
+pub mod synth;
 pub mod wrap;
 
 pub use convention::Convention;
