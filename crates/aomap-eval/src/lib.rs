@@ -1,0 +1,4 @@
+//! Evaluation tooling for aomap: agreement metrics, synthetic ground truth and quality tables.
+//! The `aomap-eval` binary drives it; see `docs/QUALITY.md` for the tables it produces.
+
+pub mod metrics;
