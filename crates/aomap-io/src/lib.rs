@@ -24,7 +24,9 @@ mod read;
 mod write;
 
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
-pub use write::{encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map};
+pub use write::{
+    encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map, EXR_SCALAR_CHANNEL,
+};
 
 /// Default pixel budget: inputs whose header claims more texels are refused before decoding.
 pub const DEFAULT_MAX_PIXELS: u64 = 1 << 30;

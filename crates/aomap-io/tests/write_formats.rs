@@ -1,0 +1,244 @@
+//! Every output format reads back (with the `image` crate, or the `exr` crate for OpenEXR,
+//! whose single-channel files the `image` crate does not open) to exactly the quantised values.
+
+mod common;
+
+use aomap::{Convention, NormalMap, ScalarMap};
+use aomap_io::{
+    encode_normal_map, encode_scalar_map, read_normal_map, write_normal_map, write_scalar_map,
+    BitDepth, Compression, OutputFormat, ReadOptions, WriteOptions, EXR_SCALAR_CHANNEL,
+};
+use common::*;
+use image::DynamicImage;
+
+/// Values across [0, 1] plus the ends and a few outside (clamped by integer formats).
+fn ao_map() -> ScalarMap {
+    ScalarMap::from_fn(W as usize, H as usize, |x, y| match (x, y) {
+        (0, 0) => 0.0,
+        (1, 0) => 1.0,
+        (2, 0) => -0.25,
+        (3, 0) => 1.5,
+        _ => ((x * 31 + y * 7) % 101) as f32 / 100.0 + 0.000_123,
+    })
+    .unwrap()
+}
+
+fn opts(bits: BitDepth) -> WriteOptions {
+    WriteOptions {
+        bits,
+        ..WriteOptions::default()
+    }
+}
+
+fn read_back_image(path: &std::path::Path) -> DynamicImage {
+    image::ImageReader::open(path)
+        .unwrap()
+        .with_guessed_format()
+        .unwrap()
+        .decode()
+        .unwrap()
+}
+
+#[test]
+fn png_tiff_tga_8bit_quantise_exactly() {
+    let map = ao_map();
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["ao.png", "ao.tif", "ao.tiff", "ao.tga", "AO.PNG"] {
+        let path = dir.path().join(name);
+        write_scalar_map(&map, &path, &opts(BitDepth::Eight)).unwrap();
+        match read_back_image(&path) {
+            DynamicImage::ImageLuma8(img) => {
+                assert_eq!((img.width(), img.height()), (W, H), "{name}");
+                assert_eq!(img.into_raw(), map.to_u8(), "{name}");
+            }
+            other => panic!("{name}: expected 8-bit grey, got {:?}", other.color()),
+        }
+    }
+}
+
+#[test]
+fn png_tiff_16bit_quantise_exactly() {
+    let map = ao_map();
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["ao.png", "ao.tif"] {
+        let path = dir.path().join(name);
+        write_scalar_map(&map, &path, &opts(BitDepth::Sixteen)).unwrap();
+        match read_back_image(&path) {
+            DynamicImage::ImageLuma16(img) => assert_eq!(img.into_raw(), map.to_u16(), "{name}"),
+            other => panic!("{name}: expected 16-bit grey, got {:?}", other.color()),
+        }
+    }
+}
+
+#[test]
+fn png_compression_levels_all_decode_the_same() {
+    let map = ao_map();
+    for compression in [Compression::Fast, Compression::Default, Compression::Best] {
+        for bits in [BitDepth::Eight, BitDepth::Sixteen] {
+            let bytes = encode_scalar_map(
+                &map,
+                OutputFormat::Png,
+                &WriteOptions {
+                    bits,
+                    compression,
+                    overwrite: false,
+                },
+            )
+            .unwrap();
+            let img = image::load_from_memory(&bytes).unwrap();
+            match (bits, img) {
+                (BitDepth::Eight, DynamicImage::ImageLuma8(i)) => {
+                    assert_eq!(i.into_raw(), map.to_u8())
+                }
+                (BitDepth::Sixteen, DynamicImage::ImageLuma16(i)) => {
+                    assert_eq!(i.into_raw(), map.to_u16())
+                }
+                (_, other) => panic!("{compression:?} {bits:?}: got {:?}", other.color()),
+            }
+        }
+    }
+}
+
+/// Reads a single-channel EXR: (channel names, sample type is f32, values).
+fn read_exr_scalar(bytes: &[u8]) -> (Vec<String>, bool, Vec<f32>) {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .unwrap();
+    let layer = image.layer_data;
+    assert_eq!(
+        (layer.size.width(), layer.size.height()),
+        (W as usize, H as usize)
+    );
+    let names = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    let channel = &layer.channel_data.list[0];
+    let is_f32 = matches!(channel.sample_data, FlatSamples::F32(_));
+    let values = channel.sample_data.values_as_f32().collect();
+    (names, is_f32, values)
+}
+
+#[test]
+fn exr_keeps_raw_floats_in_one_channel() {
+    // Raw values, including ones no integer format could hold.
+    let mut map = ao_map();
+    map.data_mut()[5] = -3.5;
+    map.data_mut()[6] = 1234.5678;
+    map.data_mut()[7] = f32::MIN_POSITIVE;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("height.exr");
+    // The bit depth is irrelevant for EXR.
+    write_scalar_map(&map, &path, &opts(BitDepth::Sixteen)).unwrap();
+    let (names, is_f32, values) = read_exr_scalar(&std::fs::read(&path).unwrap());
+    assert_eq!(names, vec![EXR_SCALAR_CHANNEL.to_string()]);
+    assert!(is_f32, "samples are stored as 32-bit floats");
+    assert_eq!(values, map.data());
+}
+
+#[test]
+fn normal_maps_round_trip_in_both_conventions() {
+    let rgb = rgb8_data();
+    let dir = tempfile::tempdir().unwrap();
+    for convention in [Convention::OpenGl, Convention::DirectX] {
+        let map =
+            NormalMap::from_interleaved_u8(W as usize, H as usize, 3, &rgb, convention).unwrap();
+        let read_opts = ReadOptions {
+            convention,
+            ..ReadOptions::default()
+        };
+        for (name, bits) in [
+            ("n.png", BitDepth::Eight),
+            ("n16.png", BitDepth::Sixteen),
+            ("n.tif", BitDepth::Eight),
+            ("n16.tif", BitDepth::Sixteen),
+            ("n.tga", BitDepth::Eight),
+        ] {
+            let path = dir.path().join(format!("{convention}-{name}"));
+            write_normal_map(&map, convention, &path, &opts(bits)).unwrap();
+            let back = read_normal_map(&path, &read_opts).unwrap();
+            let expected = match bits {
+                BitDepth::Eight => NormalMap::from_interleaved_u8(
+                    W as usize,
+                    H as usize,
+                    3,
+                    &map.to_rgb8(convention),
+                    convention,
+                ),
+                BitDepth::Sixteen => NormalMap::from_interleaved_u16(
+                    W as usize,
+                    H as usize,
+                    3,
+                    &map.to_rgb16(convention),
+                    convention,
+                ),
+            }
+            .unwrap();
+            assert_eq!(back, expected, "{convention} {name}");
+            // 8-bit input written 8-bit is lossless.
+            if bits == BitDepth::Eight {
+                assert_eq!(back, map, "{convention} {name}");
+            }
+            // The stored samples follow the convention.
+            if bits == BitDepth::Eight {
+                let stored = read_back_image(&path).into_rgb8().into_raw();
+                assert_eq!(stored, rgb, "{convention} {name}");
+            }
+        }
+        let path = dir.path().join(format!("{convention}-n.exr"));
+        write_normal_map(&map, convention, &path, &opts(BitDepth::Eight)).unwrap();
+        let back = read_normal_map(&path, &read_opts).unwrap();
+        for (a, b) in [
+            (back.x(), map.x()),
+            (back.y(), map.y()),
+            (back.z(), map.z()),
+        ] {
+            for (va, vb) in a.iter().zip(b) {
+                assert!((va - vb).abs() < 1e-6, "{convention} exr: {va} vs {vb}");
+            }
+        }
+    }
+}
+
+#[test]
+fn flat_normal_map_exr_reads_back_flat() {
+    let map = NormalMap::flat(4, 4).unwrap();
+    let bytes = encode_normal_map(
+        &map,
+        Convention::OpenGl,
+        OutputFormat::Exr,
+        &WriteOptions::default(),
+    )
+    .unwrap();
+    let back = aomap_io::decode_normal_map(
+        &bytes,
+        std::path::Path::new("flat.exr"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(back, map);
+}
+
+#[test]
+fn written_files_have_ordinary_permissions() {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ao.png");
+        write_scalar_map(&ao_map(), &path, &WriteOptions::default()).unwrap();
+        let reference = dir.path().join("reference");
+        std::fs::write(&reference, b"x").unwrap();
+        let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&path), mode(&reference));
+        assert_eq!(entries(dir.path()), vec!["ao.png", "reference"]);
+    }
+}
