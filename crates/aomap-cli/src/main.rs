@@ -1,1 +1,50 @@
-fn main() {}
+//! `aomap`: bakes ambient-occlusion maps from tangent-space normal maps.
+//!
+//! A thin front end: [`aomap_job`] holds the settings and the pipeline (so the server produces
+//! the same bytes from the same preset), [`aomap_io`] the formats. This binary expands the
+//! inputs, names the outputs, runs the files in parallel and reports.
+
+mod batch;
+mod cli;
+mod inputs;
+mod naming;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use cli::{Cli, Command, PresetArgs};
+
+/// Exit status of a run in which some file failed.
+const EXIT_FAILED: u8 = 1;
+/// Exit status of a usage error (clap's own errors use it too).
+const EXIT_USAGE: u8 = 2;
+
+/// Prints a usage error and returns the usage exit status.
+fn usage_error(message: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(EXIT_USAGE)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Preset(args)) => print_preset(&args),
+        None => batch::run(&cli.run),
+    }
+}
+
+/// `aomap preset`: the resolved settings as TOML on stdout.
+fn print_preset(args: &PresetArgs) -> ExitCode {
+    match args.settings.resolve() {
+        Ok(settings) => {
+            print!(
+                "# aomap preset: use it with `aomap --preset FILE.toml ...`.\n\
+                 # Keys left out keep their defaults; flags on the command line win.\n\n{}",
+                settings.to_toml()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => usage_error(e),
+    }
+}

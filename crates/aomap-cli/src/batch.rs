@@ -1,0 +1,206 @@
+//! The AO run over a batch of inputs: planning the outputs, processing in parallel, reporting.
+
+use std::collections::{HashMap, HashSet};
+use std::io::IsTerminal;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use aomap_io::{IoError, OutputFormat};
+use aomap_job::{JobError, Settings};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::cli::RunArgs;
+use crate::inputs::Expand;
+use crate::naming::{default_output, identity};
+use crate::{usage_error, EXIT_FAILED};
+
+/// One input and where its AO goes, or why it cannot be processed.
+struct Task {
+    input: PathBuf,
+    output: PathBuf,
+    /// A reason, found while planning, that the file must fail without being read.
+    refused: Option<String>,
+}
+
+/// Runs the AO bake described by `args`.
+pub fn run(args: &RunArgs) -> ExitCode {
+    let settings = match args.settings.resolve() {
+        Ok(s) => s,
+        Err(e) => return usage_error(e),
+    };
+    if let Some(dir) = &args.out_dir {
+        if !dir.is_dir() {
+            return usage_error(format_args!(
+                "{}: output directory does not exist",
+                dir.display()
+            ));
+        }
+    }
+    let expand = Expand {
+        recursive: args.recursive,
+        output_suffix: &settings.output.suffix,
+    };
+    let inputs = match expand.expand(&args.inputs) {
+        Ok(v) => v,
+        Err(e) => return usage_error(e),
+    };
+    if let Some(output) = &args.output {
+        if inputs.len() != 1 {
+            return usage_error(format_args!(
+                "--output takes exactly one input, but {} were given (use --out-dir for several)",
+                inputs.len()
+            ));
+        }
+        if let Err(e) = OutputFormat::from_path(output) {
+            return usage_error(e);
+        }
+    }
+    let tasks = plan(&inputs, args, &settings);
+
+    let threads = args.jobs.map(|j| j as usize).unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot start worker threads: {e}");
+            return ExitCode::from(EXIT_FAILED);
+        }
+    };
+
+    let bar = if args.quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let bar = ProgressBar::new(tasks.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{bar:40.cyan/blue} {pos}/{len} [{elapsed}<{eta}] {wide_msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar
+    };
+
+    silence_panic_messages();
+    let start = Instant::now();
+    let failed: usize = pool.install(|| {
+        tasks
+            .par_iter()
+            .with_max_len(1)
+            .map(|task| {
+                if let Some(name) = task.input.file_name() {
+                    bar.set_message(name.to_string_lossy().into_owned());
+                }
+                let result = process(task, args.overwrite, &settings);
+                bar.inc(1);
+                match result {
+                    Ok(()) => 0,
+                    Err(line) => {
+                        bar.suspend(|| eprintln!("error: {line}"));
+                        1
+                    }
+                }
+            })
+            .sum()
+    });
+    bar.finish_and_clear();
+
+    if !args.quiet {
+        eprintln!(
+            "{} written, {} failed in {:.2} s",
+            tasks.len() - failed,
+            failed,
+            start.elapsed().as_secs_f64()
+        );
+    }
+    if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_FAILED)
+    }
+}
+
+/// Assigns each input its output, refusing outputs that would replace an input or that an
+/// earlier input already claimed.
+fn plan(inputs: &[PathBuf], args: &RunArgs, settings: &Settings) -> Vec<Task> {
+    let input_ids: HashSet<PathBuf> = inputs.iter().map(|p| identity(p)).collect();
+    let mut claimed: HashMap<PathBuf, &Path> = HashMap::new();
+    inputs
+        .iter()
+        .map(|input| {
+            let output = match &args.output {
+                Some(o) => o.clone(),
+                None => default_output(input, args.out_dir.as_deref(), &settings.output.suffix),
+            };
+            let id = identity(&output);
+            let refused = if input_ids.contains(&id) {
+                Some(format!(
+                    "{}: the output {} would replace an input",
+                    input.display(),
+                    output.display()
+                ))
+            } else if let Some(first) = claimed.get(&id) {
+                Some(format!(
+                    "{}: the output {} is already the output of {}",
+                    input.display(),
+                    output.display(),
+                    first.display()
+                ))
+            } else {
+                claimed.insert(id, input);
+                None
+            };
+            Task {
+                input: input.clone(),
+                output,
+                refused,
+            }
+        })
+        .collect()
+}
+
+/// Processes one task; the error is the one line to print (it names the file).
+fn process(task: &Task, overwrite: bool, settings: &Settings) -> Result<(), String> {
+    if let Some(reason) = &task.refused {
+        return Err(reason.clone());
+    }
+    // Fail before the work when the write would be refused anyway.
+    if !overwrite && task.output.exists() {
+        return Err(IoError::OutputExists {
+            path: task.output.clone(),
+        }
+        .to_string());
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        aomap_job::process_file(settings, &task.input, &task.output, overwrite)
+    }));
+    match result {
+        Ok(Ok(())) => Ok(()),
+        // I/O errors name their file already; the others get the input's name.
+        Ok(Err(JobError::Io(e))) => Err(e.to_string()),
+        Ok(Err(e)) => Err(format!("{}: {e}", task.input.display())),
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_owned());
+            let what = what.lines().next().unwrap_or_default().to_owned();
+            Err(format!("{}: internal error: {what}", task.input.display()))
+        }
+    }
+}
+
+/// Keeps a panic inside one file's processing to the one error line that reports it, unless
+/// `RUST_BACKTRACE` asks for the details.
+fn silence_panic_messages() {
+    if std::env::var_os("RUST_BACKTRACE").is_none() {
+        std::panic::set_hook(Box::new(|_| {}));
+    }
+}

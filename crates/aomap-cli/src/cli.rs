@@ -1,0 +1,299 @@
+//! The command line: arguments, and how they resolve into [`Settings`].
+
+use std::path::PathBuf;
+
+use aomap::{Convention, Wrap};
+use aomap_job::{Bits, Compression, JobError, Method, Settings};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
+
+const ABOUT: &str = "Bake ambient-occlusion (AO) maps from tangent-space normal maps.";
+
+const AFTER_HELP: &str = "\
+Examples:
+  aomap Bricks_normal.png                  writes Bricks_ao.png next to the input
+  aomap textures/ -r --out-dir ao/         every image under textures/, outputs in ao/
+  aomap 'maps/*_nrm.tga' --strength 4      a quoted glob pattern; stronger, darker AO
+  aomap rock_n.png -o rock_ao.exr          choose the output format by extension
+  aomap --convention directx --bits 16 Wall_NormalDX.png
+  aomap preset --strength 2 > studio.toml  save settings as a preset...
+  aomap --preset studio.toml textures/     ...and use them (flags still win over it)
+
+Outputs are named after the input, with a normal-map suffix (_normal, _nrm, _nor, _n,
+_NormalGL, _NormalDX, _nor_gl, _nor_dx, any case) replaced by --suffix, as PNG. Existing
+files are never replaced without --overwrite. Directory and pattern scans skip images whose
+name already ends with the suffix (outputs of an earlier run).
+
+Exit status: 0 when every file was written, 1 when any failed (the others are still
+written), 2 for usage errors.";
+
+/// The `aomap` command.
+#[derive(Debug, Parser)]
+#[command(
+    name = "aomap",
+    version,
+    about = ABOUT,
+    after_help = AFTER_HELP,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Subcommands. Without one, `aomap` bakes AO from its inputs.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the default settings as a TOML preset, or, with flags or --preset, the resolved
+    /// settings.
+    Preset(PresetArgs),
+}
+
+/// Arguments of the AO run.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Normal maps: files, directories (their image files) or quoted glob patterns.
+    #[arg(value_name = "INPUT", required = true)]
+    pub inputs: Vec<PathBuf>,
+
+    /// Output file (one input only); its extension picks the format: png, tif/tiff, tga, exr.
+    #[arg(short, long, value_name = "PATH", conflicts_with = "out_dir")]
+    pub output: Option<PathBuf>,
+
+    /// Write the outputs in DIR (which must exist) instead of next to each input.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+
+    /// Replace existing output files (otherwise they are left untouched and reported).
+    #[arg(long)]
+    pub overwrite: bool,
+
+    /// Descend into subdirectories of directory inputs.
+    #[arg(short, long)]
+    pub recursive: bool,
+
+    /// Files processed at once [default: number of cores].
+    #[arg(short, long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
+
+    /// No progress bar and no summary line; errors are still printed.
+    #[arg(short, long)]
+    pub quiet: bool,
+
+    #[command(flatten)]
+    pub settings: SettingsArgs,
+}
+
+/// Arguments of `aomap preset`.
+#[derive(Debug, Args)]
+pub struct PresetArgs {
+    #[command(flatten)]
+    pub settings: SettingsArgs,
+}
+
+fn method_parser() -> impl TypedValueParser<Value = Method> {
+    PossibleValuesParser::new(Method::ALL.iter().map(|m| m.name()))
+        .map(|s| s.parse::<Method>().expect("listed names parse"))
+}
+
+fn wrap_parser() -> impl TypedValueParser<Value = Wrap> {
+    PossibleValuesParser::new(["repeat", "clamp"]).map(|s| s.parse::<Wrap>().expect("listed"))
+}
+
+fn convention_parser() -> impl TypedValueParser<Value = Convention> {
+    PossibleValuesParser::new(["opengl", "directx"])
+        .map(|s| s.parse::<Convention>().expect("listed"))
+}
+
+fn bits_parser() -> impl TypedValueParser<Value = Bits> {
+    PossibleValuesParser::new(["8", "16"]).map(
+        |s| {
+            if s == "8" {
+                Bits::Eight
+            } else {
+                Bits::Sixteen
+            }
+        },
+    )
+}
+
+fn compression_parser() -> impl TypedValueParser<Value = Compression> {
+    PossibleValuesParser::new(Compression::ALL.iter().map(|c| c.name()))
+        .map(|s| s.parse::<Compression>().expect("listed"))
+}
+
+/// Every setting, each optional: given ones override the preset, which overrides the defaults.
+#[derive(Debug, Clone, Default, Args)]
+pub struct SettingsArgs {
+    /// Read settings from a TOML preset (see `aomap preset`); flags given here win over it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub preset: Option<PathBuf>,
+
+    /// AO method [default: differential].
+    #[arg(long, value_name = "M", value_parser = method_parser(), help_heading = "AO")]
+    pub method: Option<Method>,
+
+    /// Sampling distance in texels (> 0): larger steps catch broader shapes, smaller ones
+    /// fine detail [default: 1.0].
+    #[arg(long, value_name = "S", help_heading = "AO")]
+    pub step: Option<f64>,
+
+    /// Depth of the occlusion: higher gives darker, more contrasted AO [default: 1.0].
+    #[arg(
+        long,
+        value_name = "K",
+        allow_negative_numbers = true,
+        help_heading = "AO"
+    )]
+    pub strength: Option<f64>,
+
+    /// Samples beyond the borders: `repeat` for tiling textures (seamless AO), `clamp` for
+    /// the others [default: repeat].
+    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO")]
+    pub wrap: Option<Wrap>,
+
+    /// Green channel of the inputs: `opengl` (green up: Blender, Unity) or `directx` (green
+    /// down: Unreal, Substance DX); the wrong one turns bumps into dents [default: opengl].
+    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO")]
+    pub convention: Option<Convention>,
+
+    /// AO value mapped to black; raising it deepens the shadows [default: 0].
+    #[arg(
+        long,
+        value_name = "V",
+        allow_negative_numbers = true,
+        help_heading = "Levels"
+    )]
+    pub black: Option<f64>,
+
+    /// AO value mapped to white; lowering it opens up the light areas [default: 1].
+    #[arg(
+        long,
+        value_name = "V",
+        allow_negative_numbers = true,
+        help_heading = "Levels"
+    )]
+    pub white: Option<f64>,
+
+    /// Mid-tone gamma; above 1 brightens, below 1 darkens [default: 1].
+    #[arg(long, value_name = "G", help_heading = "Levels")]
+    pub gamma: Option<f64>,
+
+    /// Output 1 − AO: white where occluded (a cavity mask).
+    #[arg(long, help_heading = "Levels")]
+    pub invert: bool,
+
+    /// Bits per channel of PNG/TIFF/TGA outputs; 16 avoids banding under later editing
+    /// [default: 8].
+    #[arg(long, value_name = "8|16", value_parser = bits_parser(), help_heading = "Output")]
+    pub bits: Option<Bits>,
+
+    /// PNG compression effort: `fast` is far quicker for slightly larger files
+    /// [default: fast].
+    #[arg(long, value_name = "LEVEL", value_parser = compression_parser(), help_heading = "Output")]
+    pub compression: Option<Compression>,
+
+    /// Appended to the input's name (after removing _normal, _nrm...) to name the output
+    /// [default: _ao].
+    #[arg(
+        long,
+        value_name = "TEXT",
+        allow_hyphen_values = true,
+        help_heading = "Output"
+    )]
+    pub suffix: Option<String>,
+
+    /// Refuse inputs with more texels than N, before decoding them [default: 1073741824].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
+    pub max_pixels: Option<u64>,
+}
+
+impl SettingsArgs {
+    /// The settings: the defaults, overridden by the preset file, overridden by the flags
+    /// given on the command line. The result is validated.
+    pub fn resolve(&self) -> Result<Settings, JobError> {
+        let mut s = match &self.preset {
+            Some(path) => Settings::from_toml_file(path)?,
+            None => Settings::default(),
+        };
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        if let Some(m) = self.method {
+            s.method = m;
+        }
+        set(&mut s.step, self.step);
+        set(&mut s.strength, self.strength);
+        if let Some(w) = self.wrap {
+            s.wrap = w;
+        }
+        if let Some(c) = self.convention {
+            s.convention = c;
+        }
+        set(&mut s.post.black, self.black);
+        set(&mut s.post.white, self.white);
+        set(&mut s.post.gamma, self.gamma);
+        if self.invert {
+            s.post.invert = true;
+        }
+        if let Some(b) = self.bits {
+            s.output.bits = b;
+        }
+        if let Some(c) = self.compression {
+            s.output.compression = c;
+        }
+        if let Some(suffix) = &self.suffix {
+            s.output.suffix.clone_from(suffix);
+        }
+        if let Some(n) = self.max_pixels {
+            s.output.max_pixels = n;
+        }
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn flags_override_defaults() {
+        let cli = Cli::try_parse_from([
+            "aomap", "--step", "2", "--wrap", "clamp", "--bits", "16", "--invert", "--suffix",
+            "-occ", "x.png",
+        ])
+        .unwrap();
+        let s = cli.run.settings.resolve().unwrap();
+        assert_eq!(s.step, 2.0);
+        assert_eq!(s.wrap, Wrap::Clamp);
+        assert_eq!(s.output.bits, Bits::Sixteen);
+        assert!(s.post.invert);
+        assert_eq!(s.output.suffix, "-occ");
+        assert_eq!(s.strength, 1.0);
+    }
+
+    #[test]
+    fn a_file_input_is_not_a_subcommand_and_preset_is() {
+        let cli = Cli::try_parse_from(["aomap", "a.png", "b.png"]).unwrap();
+        assert!(cli.command.is_none());
+        assert_eq!(cli.run.inputs.len(), 2);
+        let cli = Cli::try_parse_from(["aomap", "preset", "--strength", "3"]).unwrap();
+        match cli.command {
+            Some(Command::Preset(p)) => assert_eq!(p.settings.strength, Some(3.0)),
+            other => panic!("{other:?}"),
+        }
+    }
+}

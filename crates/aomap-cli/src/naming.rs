@@ -1,0 +1,170 @@
+//! Output names: `Bricks_NormalGL.jpg` → `Bricks_ao.png`.
+
+use std::path::{Path, PathBuf};
+
+/// Name endings that mark a file as a normal map, longest first so `_nor_gl` wins over `_n`.
+/// Matched case-insensitively.
+pub const NORMAL_SUFFIXES: &[&str] = &[
+    "_normaldx",
+    "_normalgl",
+    "_normal",
+    "_nor_dx",
+    "_nor_gl",
+    "_nrm",
+    "_nor",
+    "_n",
+];
+
+/// `stem` without its normal-map suffix (see [`NORMAL_SUFFIXES`]); unchanged when it has none
+/// or when nothing would be left.
+pub fn strip_normal_suffix(stem: &str) -> &str {
+    for suffix in NORMAL_SUFFIXES {
+        if stem.len() > suffix.len() {
+            let cut = stem.len() - suffix.len();
+            if stem.is_char_boundary(cut) && stem[cut..].eq_ignore_ascii_case(suffix) {
+                return &stem[..cut];
+            }
+        }
+    }
+    stem
+}
+
+/// The default output file name for `input`: its stem without the normal-map suffix, then
+/// `suffix`, then `.png`.
+pub fn output_file_name(input: &Path, suffix: &str) -> String {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy())
+        .unwrap_or_default();
+    format!("{}{suffix}.png", strip_normal_suffix(&stem))
+}
+
+/// The default output path for `input`: next to it, or in `out_dir` when given.
+pub fn default_output(input: &Path, out_dir: Option<&Path>, suffix: &str) -> PathBuf {
+    let name = output_file_name(input, suffix);
+    match out_dir {
+        Some(dir) => dir.join(name),
+        None => input.with_file_name(name),
+    }
+}
+
+/// A key identifying the file `path` names, whether or not it exists yet: the canonical path
+/// when it exists, else the canonical parent joined with the file name, else the absolute path.
+/// Two paths with the same key are the same file (`./a.png` and `a.png`, symlinks...).
+pub fn identity(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if let (Ok(dir), Some(name)) = (parent.canonicalize(), path.file_name()) {
+        return dir.join(name);
+    }
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_each_normal_suffix_in_any_case() {
+        for (stem, expected) in [
+            ("Bricks_normal", "Bricks"),
+            ("Bricks_Normal", "Bricks"),
+            ("Bricks_NORMAL", "Bricks"),
+            ("Bricks_nrm", "Bricks"),
+            ("Bricks_nor", "Bricks"),
+            ("Bricks_n", "Bricks"),
+            ("Bricks_N", "Bricks"),
+            ("Bricks_NormalGL", "Bricks"),
+            ("Bricks_NormalDX", "Bricks"),
+            ("Bricks_nor_gl", "Bricks"),
+            ("Bricks_nor_dx", "Bricks"),
+            ("Bricks_NOR_GL", "Bricks"),
+        ] {
+            assert_eq!(strip_normal_suffix(stem), expected, "{stem}");
+        }
+    }
+
+    #[test]
+    fn longest_suffix_wins() {
+        // `_nor_gl` must not be read as `..._nor` + `_gl`, nor `_normalgl` as `_normal`.
+        assert_eq!(strip_normal_suffix("rock_nor_gl"), "rock");
+        assert_eq!(strip_normal_suffix("rock_normalgl"), "rock");
+        // Only one suffix is removed.
+        assert_eq!(strip_normal_suffix("rock_n_normal"), "rock_n");
+    }
+
+    #[test]
+    fn other_stems_are_kept() {
+        for stem in [
+            "Bricks",
+            "Bricks_albedo",
+            "normal",
+            "Bricks-normal",
+            "Bricks_normals",
+            "Bricks_gl",
+            "_normal",
+            "_n",
+            "brickn",
+            "",
+        ] {
+            assert_eq!(strip_normal_suffix(stem), stem, "{stem}");
+        }
+    }
+
+    #[test]
+    fn non_ascii_stems_are_safe() {
+        assert_eq!(strip_normal_suffix("mur_é"), "mur_é");
+        assert_eq!(strip_normal_suffix("é_n"), "é");
+        assert_eq!(strip_normal_suffix("ééé"), "ééé");
+    }
+
+    #[test]
+    fn output_names() {
+        assert_eq!(
+            output_file_name(Path::new("tex/Bricks_NormalGL.jpg"), "_ao"),
+            "Bricks_ao.png"
+        );
+        assert_eq!(
+            output_file_name(Path::new("Stone.tga"), "_occ"),
+            "Stone_occ.png"
+        );
+        assert_eq!(
+            output_file_name(Path::new("a.b_n.tif"), "_ao"),
+            "a.b_ao.png"
+        );
+        assert_eq!(
+            default_output(Path::new("tex/Bricks_nrm.png"), None, "_ao"),
+            Path::new("tex/Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(Path::new("Bricks_nrm.png"), None, "_ao"),
+            Path::new("Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(
+                Path::new("tex/Bricks_nrm.png"),
+                Some(Path::new("out")),
+                "_ao"
+            ),
+            Path::new("out/Bricks_ao.png")
+        );
+    }
+
+    #[test]
+    fn identity_resolves_relative_and_missing_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.png");
+        std::fs::write(&file, b"x").unwrap();
+        let via_dot = dir.path().join(".").join("a.png");
+        assert_eq!(identity(&file), identity(&via_dot));
+        let missing = dir.path().join("missing.png");
+        let missing_dot = dir.path().join(".").join("missing.png");
+        assert_eq!(identity(&missing), identity(&missing_dot));
+        assert_ne!(identity(&missing), identity(&file));
+    }
+}

@@ -1,0 +1,642 @@
+//! # aomap-job — settings and the AO pipeline
+//!
+//! One place that turns a [`Settings`] value (a preset) and a decoded normal map into the AO
+//! map, so every front end — the `aomap` command, the web server — produces byte-identical
+//! results from the same preset.
+//!
+//! * [`Settings`] — every knob of a run, with defaults; read and written as TOML presets.
+//! * [`compute_ao`] — runs the chosen [`Method`], then the post-processing.
+//! * [`encode_ao`], [`write_ao`] — the output encoding the settings ask for.
+//! * [`JobError`] — everything that can go wrong, one line each.
+//!
+//! A preset lists any subset of the settings; the rest keep their defaults:
+//!
+//! ```toml
+//! method = "differential"
+//! step = 1.0
+//! strength = 1.0
+//! wrap = "repeat"        # repeat | clamp
+//! convention = "opengl"  # opengl | directx
+//!
+//! [post]
+//! black = 0.0
+//! white = 1.0
+//! gamma = 1.0
+//! invert = false
+//!
+//! [output]
+//! bits = 8               # 8 | 16
+//! compression = "fast"   # fast | default | best
+//! suffix = "_ao"
+//! max_pixels = 1073741824
+//! ```
+//!
+//! ```
+//! use aomap_job::{Settings, Method};
+//! let s = Settings::from_toml("strength = 4.0\n[post]\ngamma = 2.2").unwrap();
+//! assert_eq!(s.method, Method::Differential);
+//! assert_eq!(s.strength, 4.0);
+//! assert_eq!(s.post.gamma, 2.2);
+//! assert_eq!(s.step, 1.0);
+//! assert_eq!(Settings::from_toml(&s.to_toml()).unwrap(), s);
+//! ```
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use aomap::differential::{differential_ao, DifferentialParams};
+use aomap::post::PostProcess;
+use aomap::{Convention, PackedNormals, ScalarMap, Wrap};
+use aomap_io::{OutputFormat, ReadOptions, WriteOptions};
+use serde::{Deserialize, Serialize};
+
+/// Everything that can go wrong while reading settings or computing an AO map.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The preset text is not valid TOML or does not describe [`Settings`] (unknown key, wrong
+    /// type, unknown method...). The message names the line.
+    #[error("invalid preset: {0}")]
+    Preset(String),
+    /// A setting is out of range (e.g. `step = 0`, `white <= black`).
+    #[error("{0}")]
+    InvalidSetting(String),
+    /// Reading, decoding, encoding or writing a file failed; the message names the file.
+    #[error(transparent)]
+    Io(#[from] aomap_io::IoError),
+    /// The AO method refused its input.
+    #[error("{0}")]
+    Compute(#[source] aomap::Error),
+}
+
+/// The AO method.
+///
+/// In presets and on the command line a method is its lowercase name. Methods other than
+/// `differential` will take parameters of their own in a preset table named after the method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Li's differential method: fast, local, driven by the normals' slope differences over
+    /// `step` texels, scaled by `strength`.
+    #[default]
+    Differential,
+}
+
+impl Method {
+    /// Every method, in the order they are listed to users.
+    pub const ALL: &'static [Method] = &[Method::Differential];
+
+    /// The lowercase name used on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Differential => "differential",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown method '{s}' (expected {})", names.join(", "))
+            })
+    }
+}
+
+/// Bits per channel of integer outputs (8 or 16; EXR outputs are always 32-bit float).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(try_from = "u8", into = "u8")]
+pub enum Bits {
+    /// 8 bits: what most engines import.
+    #[default]
+    Eight,
+    /// 16 bits: no banding under strong levels or gamma in later editing.
+    Sixteen,
+}
+
+impl Bits {
+    /// The number of bits, 8 or 16.
+    pub fn count(self) -> u8 {
+        match self {
+            Bits::Eight => 8,
+            Bits::Sixteen => 16,
+        }
+    }
+}
+
+impl TryFrom<u8> for Bits {
+    type Error = String;
+    fn try_from(v: u8) -> Result<Self, Self::Error> {
+        match v {
+            8 => Ok(Bits::Eight),
+            16 => Ok(Bits::Sixteen),
+            other => Err(format!("unsupported bit depth {other} (expected 8 or 16)")),
+        }
+    }
+}
+
+impl From<Bits> for u8 {
+    fn from(b: Bits) -> u8 {
+        b.count()
+    }
+}
+
+impl From<Bits> for aomap_io::BitDepth {
+    fn from(b: Bits) -> Self {
+        match b {
+            Bits::Eight => aomap_io::BitDepth::Eight,
+            Bits::Sixteen => aomap_io::BitDepth::Sixteen,
+        }
+    }
+}
+
+/// PNG compression effort: `fast` is many times quicker for slightly larger files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Compression {
+    #[default]
+    Fast,
+    Default,
+    Best,
+}
+
+impl Compression {
+    /// Every level, fastest first.
+    pub const ALL: &'static [Compression] =
+        &[Compression::Fast, Compression::Default, Compression::Best];
+
+    /// The lowercase name used on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            Compression::Fast => "fast",
+            Compression::Default => "default",
+            Compression::Best => "best",
+        }
+    }
+}
+
+impl fmt::Display for Compression {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Compression {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Compression::ALL
+            .iter()
+            .copied()
+            .find(|c| c.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown compression '{s}' (expected fast, default or best)"))
+    }
+}
+
+impl From<Compression> for aomap_io::Compression {
+    fn from(c: Compression) -> Self {
+        match c {
+            Compression::Fast => aomap_io::Compression::Fast,
+            Compression::Default => aomap_io::Compression::Default,
+            Compression::Best => aomap_io::Compression::Best,
+        }
+    }
+}
+
+/// Levels and invert applied to the AO after the method (see [`aomap::post`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PostSettings {
+    /// AO value mapped to black (0); raising it deepens the occlusion.
+    pub black: f64,
+    /// AO value mapped to white (1); lowering it brightens open areas to full white.
+    pub white: f64,
+    /// Mid-tone gamma: above 1 brightens, below 1 darkens.
+    pub gamma: f64,
+    /// Output `1 − AO` (a cavity mask, white where occluded).
+    pub invert: bool,
+}
+
+impl Default for PostSettings {
+    fn default() -> Self {
+        Self {
+            black: 0.0,
+            white: 1.0,
+            gamma: 1.0,
+            invert: false,
+        }
+    }
+}
+
+impl PostSettings {
+    /// The core library's post-processing with these settings.
+    pub fn post_process(&self) -> PostProcess {
+        PostProcess {
+            black: self.black as f32,
+            white: self.white as f32,
+            gamma: self.gamma as f32,
+            invert: self.invert,
+        }
+    }
+}
+
+/// How outputs are encoded and named.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSettings {
+    /// Bits per channel of PNG/TIFF/TGA outputs.
+    pub bits: Bits,
+    /// PNG compression effort.
+    pub compression: Compression,
+    /// Appended to the input's name (after removing a normal-map suffix such as `_normal`) to
+    /// name the output: `Bricks_normal.png` → `Bricks_ao.png`.
+    pub suffix: String,
+    /// Inputs with more texels than this are refused before they are decoded.
+    pub max_pixels: u64,
+}
+
+impl Default for OutputSettings {
+    fn default() -> Self {
+        Self {
+            bits: Bits::Eight,
+            compression: Compression::Fast,
+            suffix: "_ao".to_owned(),
+            max_pixels: aomap_io::DEFAULT_MAX_PIXELS,
+        }
+    }
+}
+
+/// Every setting of an AO run. The default is the recommended starting point.
+///
+/// Floats are kept as `f64` so presets print the values people typed (`0.1`, not
+/// `0.10000000149011612`); they are converted to the core's `f32` the same way everywhere.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Settings {
+    /// The AO method.
+    pub method: Method,
+    /// Sampling distance in texels (> 0): larger steps pick up broader shapes.
+    pub step: f64,
+    /// Scale of the slopes against the step: higher gives darker, more contrasted AO.
+    pub strength: f64,
+    /// Addressing beyond the borders: `repeat` for tiling textures, `clamp` for the others.
+    #[serde(with = "by_name")]
+    pub wrap: Wrap,
+    /// Green-channel convention of the inputs: `opengl` (green up) or `directx` (green down).
+    #[serde(with = "by_name")]
+    pub convention: Convention,
+    /// Levels and invert applied to the result.
+    pub post: PostSettings,
+    /// Encoding and naming of outputs.
+    pub output: OutputSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            method: Method::Differential,
+            step: 1.0,
+            strength: 1.0,
+            wrap: Wrap::Repeat,
+            convention: Convention::OpenGl,
+            post: PostSettings::default(),
+            output: OutputSettings::default(),
+        }
+    }
+}
+
+impl Settings {
+    /// Parses a TOML preset. Missing keys keep their defaults; unknown keys are errors (a typo
+    /// must not silently fall back to a default). The result is validated.
+    pub fn from_toml(text: &str) -> Result<Settings, JobError> {
+        let settings: Settings = toml::from_str(text).map_err(|e| {
+            let message = e.message().trim_end().to_owned();
+            match e.span() {
+                Some(span) => {
+                    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                    JobError::Preset(format!("line {line}: {message}"))
+                }
+                None => JobError::Preset(message),
+            }
+        })?;
+        settings.validate()?;
+        Ok(settings)
+    }
+
+    /// Reads and parses the TOML preset at `path`; errors name the file.
+    pub fn from_toml_file(path: &Path) -> Result<Settings, JobError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| JobError::Preset(format!("{}: cannot read: {e}", path.display())))?;
+        Settings::from_toml(&text).map_err(|e| match e {
+            JobError::Preset(m) => JobError::Preset(format!("{}: {m}", path.display())),
+            JobError::InvalidSetting(m) => {
+                JobError::InvalidSetting(format!("{}: {m}", path.display()))
+            }
+            other => other,
+        })
+    }
+
+    /// The settings as a complete TOML preset (every key, with its value).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("settings always serialise to TOML")
+    }
+
+    /// Checks every value: `step > 0`, finite `strength`, `white > black`, `gamma > 0`,
+    /// `max_pixels > 0`, and a suffix that is a plain file-name fragment.
+    pub fn validate(&self) -> Result<(), JobError> {
+        let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
+        match self.method {
+            Method::Differential => self.differential_params().validate().map_err(invalid)?,
+        }
+        self.post.post_process().validate().map_err(invalid)?;
+        if self.output.max_pixels == 0 {
+            return Err(JobError::InvalidSetting(
+                "invalid max_pixels = 0: must be greater than zero".to_owned(),
+            ));
+        }
+        let suffix = &self.output.suffix;
+        if suffix.contains(['/', '\\', '\0']) {
+            return Err(JobError::InvalidSetting(format!(
+                "invalid suffix '{suffix}': must not contain path separators"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Parameters of the differential method.
+    pub fn differential_params(&self) -> DifferentialParams {
+        DifferentialParams {
+            step: self.step as f32,
+            strength: self.strength as f32,
+            wrap: self.wrap,
+        }
+    }
+
+    /// How inputs are decoded.
+    pub fn read_options(&self) -> ReadOptions {
+        ReadOptions {
+            convention: self.convention,
+            max_pixels: self.output.max_pixels,
+        }
+    }
+
+    /// How outputs are encoded; `overwrite` allows replacing an existing file.
+    pub fn write_options(&self, overwrite: bool) -> WriteOptions {
+        WriteOptions {
+            bits: self.output.bits.into(),
+            compression: self.output.compression.into(),
+            overwrite,
+        }
+    }
+}
+
+/// Computes the AO map of `normals`: the chosen method, then the post-processing.
+/// The settings are validated first.
+pub fn compute_ao(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+    settings.validate()?;
+    let mut ao = match settings.method {
+        Method::Differential => {
+            differential_ao(normals, &settings.differential_params()).map_err(JobError::Compute)?
+        }
+    };
+    settings
+        .post
+        .post_process()
+        .apply(&mut ao)
+        .map_err(JobError::Compute)?;
+    Ok(ao)
+}
+
+/// Encodes an AO map in `format` with the settings' bit depth and compression.
+pub fn encode_ao(
+    settings: &Settings,
+    ao: &ScalarMap,
+    format: OutputFormat,
+) -> Result<Vec<u8>, JobError> {
+    Ok(aomap_io::encode_scalar_map(
+        ao,
+        format,
+        &settings.write_options(false),
+    )?)
+}
+
+/// Writes an AO map to `path` (format from the extension) atomically, with the settings' bit
+/// depth and compression. An existing file is replaced only when `overwrite` is set.
+pub fn write_ao(
+    settings: &Settings,
+    ao: &ScalarMap,
+    path: &Path,
+    overwrite: bool,
+) -> Result<(), JobError> {
+    Ok(aomap_io::write_scalar_map(
+        ao,
+        path,
+        &settings.write_options(overwrite),
+    )?)
+}
+
+/// Reads the normal map at `input`, computes its AO and writes it to `output`.
+pub fn process_file(
+    settings: &Settings,
+    input: &Path,
+    output: &Path,
+    overwrite: bool,
+) -> Result<(), JobError> {
+    settings.validate()?;
+    let normals = aomap_io::read_packed_normals(input, &settings.read_options())?;
+    let ao = compute_ao(settings, &normals)?;
+    drop(normals);
+    write_ao(settings, &ao, output, overwrite)
+}
+
+/// Serde through the types' `name()`/`FromStr`: `"repeat"`, `"opengl"`...
+mod by_name {
+    use serde::{de::Error, Deserialize, Deserializer, Serializer};
+    use std::fmt::Display;
+    use std::str::FromStr;
+
+    pub fn serialize<T: Display, S: Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(v)
+    }
+
+    pub fn deserialize<'de, T, D>(d: D) -> Result<T, D::Error>
+    where
+        T: FromStr<Err = String>,
+        D: Deserializer<'de>,
+    {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(D::Error::custom)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aomap::PackedData;
+
+    #[test]
+    fn defaults_match_the_documented_values() {
+        let s = Settings::default();
+        assert_eq!(s.method, Method::Differential);
+        assert_eq!((s.step, s.strength), (1.0, 1.0));
+        assert_eq!(s.wrap, Wrap::Repeat);
+        assert_eq!(s.convention, Convention::OpenGl);
+        assert_eq!(s.post, PostSettings::default());
+        assert_eq!(s.output.bits, Bits::Eight);
+        assert_eq!(s.output.compression, Compression::Fast);
+        assert_eq!(s.output.suffix, "_ao");
+        assert_eq!(s.output.max_pixels, 1 << 30);
+        s.validate().unwrap();
+    }
+
+    #[test]
+    fn empty_preset_is_the_default() {
+        assert_eq!(Settings::from_toml("").unwrap(), Settings::default());
+    }
+
+    #[test]
+    fn toml_round_trips() {
+        let s = Settings {
+            step: 2.5,
+            strength: 0.1,
+            wrap: Wrap::Clamp,
+            convention: Convention::DirectX,
+            post: PostSettings {
+                black: 0.1,
+                white: 0.9,
+                gamma: 2.2,
+                invert: true,
+            },
+            output: OutputSettings {
+                bits: Bits::Sixteen,
+                compression: Compression::Best,
+                suffix: "_occlusion".into(),
+                max_pixels: 12345,
+            },
+            ..Settings::default()
+        };
+        let text = s.to_toml();
+        assert!(text.contains("strength = 0.1\n"), "{text}");
+        assert!(text.contains("bits = 16\n"), "{text}");
+        assert!(text.contains("wrap = \"clamp\"\n"), "{text}");
+        assert_eq!(Settings::from_toml(&text).unwrap(), s);
+        assert_eq!(
+            Settings::from_toml(&Settings::default().to_toml()).unwrap(),
+            Settings::default()
+        );
+    }
+
+    #[test]
+    fn partial_tables_keep_defaults() {
+        let s = Settings::from_toml("[output]\nbits = 16\n").unwrap();
+        assert_eq!(s.output.bits, Bits::Sixteen);
+        assert_eq!(s.output.suffix, "_ao");
+        assert_eq!(s.step, 1.0);
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_with_the_line() {
+        let e = Settings::from_toml("step = 2.0\nstrenght = 3.0\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, JobError::Preset(_)));
+        assert!(msg.contains("line 2"), "{msg}");
+        assert!(msg.contains("strenght"), "{msg}");
+        assert!(!msg.contains('\n'), "{msg}");
+        let e = Settings::from_toml("[post]\nblack = 0.1\nshadows = 1\n").unwrap_err();
+        assert!(e.to_string().contains("shadows"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_are_rejected() {
+        for text in [
+            "method = \"horizonx\"",
+            "wrap = \"mirror\"",
+            "convention = \"up\"",
+            "[output]\nbits = 12",
+            "[output]\ncompression = \"max\"",
+            "step = \"one\"",
+        ] {
+            assert!(
+                matches!(Settings::from_toml(text), Err(JobError::Preset(_))),
+                "{text}"
+            );
+        }
+        for text in [
+            "step = 0.0",
+            "step = -1.0",
+            "[post]\nwhite = 0.0",
+            "[post]\ngamma = 0.0",
+            "[output]\nmax_pixels = 0",
+            "[output]\nsuffix = \"a/b\"",
+        ] {
+            assert!(
+                matches!(Settings::from_toml(text), Err(JobError::InvalidSetting(_))),
+                "{text}"
+            );
+        }
+    }
+
+    #[test]
+    fn names_parse_case_insensitively() {
+        assert_eq!("Differential".parse::<Method>(), Ok(Method::Differential));
+        assert_eq!("BEST".parse::<Compression>(), Ok(Compression::Best));
+        assert!("x".parse::<Method>().is_err());
+    }
+
+    fn bumpy(w: usize, h: usize) -> PackedNormals {
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                let nx = (x as f32 * 0.9).sin() * 0.5;
+                let ny = (y as f32 * 0.7).cos() * 0.4;
+                let nz = (1.0 - nx * nx - ny * ny).sqrt();
+                for c in [nx, ny, nz] {
+                    rgb.push(((c * 0.5 + 0.5) * 255.0).round() as u8);
+                }
+            }
+        }
+        PackedNormals::new(w, h, 3, PackedData::U8(rgb), Convention::OpenGl).unwrap()
+    }
+
+    #[test]
+    fn compute_ao_is_the_method_then_post() {
+        let normals = bumpy(9, 7);
+        let mut s = Settings {
+            strength: 3.0,
+            ..Settings::default()
+        };
+        let plain = compute_ao(&s, &normals).unwrap();
+        let direct = differential_ao(&normals.to_normal_map(), &s.differential_params()).unwrap();
+        assert_eq!(plain, direct);
+        assert!(plain.data().iter().any(|&v| v < 0.999));
+
+        s.post.invert = true;
+        s.post.gamma = 2.0;
+        let post = compute_ao(&s, &normals).unwrap();
+        let mut expected = direct.clone();
+        s.post.post_process().apply(&mut expected).unwrap();
+        assert_eq!(post, expected);
+    }
+
+    #[test]
+    fn compute_ao_validates() {
+        let s = Settings {
+            step: 0.0,
+            ..Settings::default()
+        };
+        assert!(matches!(
+            compute_ao(&s, &bumpy(2, 2)),
+            Err(JobError::InvalidSetting(_))
+        ));
+    }
+}
