@@ -13,6 +13,28 @@
 //! * [`encode_scalar_map`], [`write_scalar_map`], [`encode_normal_map`], [`write_normal_map`]
 //! * [`is_supported_input`], [`INPUT_EXTENSIONS`]
 //! * [`IoError`]: every failure names the file and the reason.
+//!
+//! ## Reading
+//!
+//! * The format comes from the file's contents, never its extension (TGA, which has no magic
+//!   number, is recognised by a plausible header).
+//! * Samples are kept as stored: 8-bit as `u8`, 16-bit as `u16`, float as `f32`, with no sRGB
+//!   decoding (normal maps are linear data). [`read_packed_normals`] keeps that compact buffer;
+//!   [`read_normal_map`] unpacks it into `f32` planes.
+//! * RGB and RGBA are normal maps (alpha ignored). Two channels (grey + alpha images, OpenEXR
+//!   files with only R and G) are RG normal maps with `z = sqrt(max(0, 1 − x² − y²))`.
+//!   Single-channel images, and RGB images whose channels are equal in every texel, are grey
+//!   maps and are refused with [`IoError::SingleChannel`].
+//! * Float data with any negative component is taken as signed `[−1, 1]`, otherwise as encoded
+//!   like integer data (`n = 2c − 1`).
+//! * The header's dimensions are checked against [`ReadOptions::max_pixels`] before the pixel
+//!   buffer is allocated, and decoder allocations are capped in proportion to that budget.
+//!
+//! ## Writing
+//!
+//! Encoding happens in memory; the bytes go to a temporary file in the destination directory
+//! that is then renamed over the destination, so readers never see a partial file and a failed
+//! write leaves nothing behind.
 
 use std::path::{Path, PathBuf};
 

@@ -64,7 +64,8 @@ impl OutputFormat {
 /// Encodes a scalar map (values in [0, 1] for integer formats; EXR keeps the raw floats).
 ///
 /// Integer formats are grey: 8-bit is `round(clamp(v, 0, 1) · 255)`, 16-bit the same with
-/// 65535 (PNG and TIFF; TGA has no 16-bit grey and is refused). OpenEXR stores the `f32`
+/// 65535 (PNG and TIFF; TGA has no 16-bit grey and is refused). TIFF is written uncompressed,
+/// the one layout every TIFF reader accepts; TGA is run-length encoded. OpenEXR stores the `f32`
 /// values unchanged in one channel named [`EXR_SCALAR_CHANNEL`], ZIP-compressed (lossless).
 pub fn encode_scalar_map(
     map: &ScalarMap,
