@@ -2,3 +2,4 @@
 //! The `aomap-eval` binary drives it; see `docs/QUALITY.md` for the tables it produces.
 
 pub mod metrics;
+pub mod real;

@@ -33,6 +33,12 @@ enum Command {
         #[arg(long)]
         height_out: Option<PathBuf>,
     },
+    /// Score every method against the baked AO of real materials (Pearson r per material).
+    Real {
+        /// Folder with index.tsv and one sub-folder per material.
+        #[arg(default_value = "../shared/testdata/materials")]
+        dir: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -44,6 +50,7 @@ fn main() -> ExitCode {
             seed,
             height_out,
         } => sample(&out, size, seed, height_out.as_deref()),
+        Command::Real { dir } => real(&dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -83,5 +90,25 @@ fn sample(
         aomap_io::write_scalar_map(&unit, path, &opts).map_err(|e| e.to_string())?;
     }
     eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn real(dir: &std::path::Path) -> Result<(), String> {
+    use aomap::differential::{differential_ao, DifferentialParams};
+    use aomap_eval::{metrics, real};
+    let materials = real::list_materials(dir)?;
+    println!("| material | differential |");
+    println!("| --- | ---: |");
+    let mut sums = vec![0.0; 1];
+    for m in &materials {
+        let (normals, baked) = real::load(m)?;
+        let ao =
+            differential_ao(&normals, &DifferentialParams::default()).map_err(|e| e.to_string())?;
+        let r = metrics::pearson(ao.data(), baked.data());
+        sums[0] += r;
+        println!("| {} | {r:.3} |", m.name);
+    }
+    let n = materials.len() as f64;
+    println!("| **mean** | **{:.3}** |", sums[0] / n);
     Ok(())
 }
