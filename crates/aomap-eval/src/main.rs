@@ -99,7 +99,7 @@ fn real(dir: &std::path::Path) -> Result<(), String> {
     let materials = real::list_materials(dir)?;
     println!("| material | differential |");
     println!("| --- | ---: |");
-    let mut sums = vec![0.0; 1];
+    let mut sums = [0.0; 1];
     for m in &materials {
         let (normals, baked) = real::load(m)?;
         let ao =
