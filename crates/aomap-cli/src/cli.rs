@@ -183,9 +183,17 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "G", help_heading = "Levels")]
     pub gamma: Option<f64>,
 
-    /// Output 1 − AO: white where occluded (a cavity mask).
-    #[arg(long, help_heading = "Levels")]
-    pub invert: bool,
+    /// Output 1 − AO: white where occluded (a cavity mask). `--invert=false` turns off a
+    /// preset's invert.
+    #[arg(
+        long,
+        value_name = "BOOL",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "true",
+        help_heading = "Levels"
+    )]
+    pub invert: Option<bool>,
 
     /// Bits per channel of PNG/TIFF/TGA outputs; 16 avoids banding under later editing
     /// [default: 8].
@@ -239,8 +247,8 @@ impl SettingsArgs {
         set(&mut s.post.black, self.black);
         set(&mut s.post.white, self.white);
         set(&mut s.post.gamma, self.gamma);
-        if self.invert {
-            s.post.invert = true;
+        if let Some(invert) = self.invert {
+            s.post.invert = invert;
         }
         if let Some(b) = self.bits {
             s.output.bits = b;
@@ -283,6 +291,19 @@ mod tests {
         assert!(s.post.invert);
         assert_eq!(s.output.suffix, "-occ");
         assert_eq!(s.strength, 1.0);
+    }
+
+    #[test]
+    fn invert_takes_an_optional_value() {
+        let parse = |args: &[&str]| {
+            let cli = Cli::try_parse_from(args).unwrap();
+            cli.run.settings.resolve().unwrap().post.invert
+        };
+        assert!(!parse(&["aomap", "x.png"]));
+        assert!(parse(&["aomap", "--invert", "x.png"]));
+        assert!(parse(&["aomap", "x.png", "--invert"]));
+        assert!(parse(&["aomap", "--invert=true", "x.png"]));
+        assert!(!parse(&["aomap", "--invert=false", "x.png"]));
     }
 
     #[test]

@@ -633,6 +633,29 @@ fn preset_values_are_used_and_flags_win() {
     let written = image::open(t.path().join("p_flag.png")).unwrap();
     assert_eq!(written.color(), image::ColorType::L8);
     assert_eq!(written.into_luma8().into_raw(), ao.to_u8());
+
+    // `--invert=false` turns off the preset's invert.
+    aomap()
+        .arg(&input)
+        .arg("--preset")
+        .arg(&preset)
+        .args(["--invert=false", "--suffix", "_plain"])
+        .assert()
+        .success();
+    let plain = Settings {
+        post: aomap_job::PostSettings {
+            invert: false,
+            ..from_preset.post.clone()
+        },
+        output: aomap_job::OutputSettings {
+            suffix: "_plain".into(),
+            ..from_preset.output.clone()
+        },
+        ..from_preset.clone()
+    };
+    let ao = compute_ao(&plain, &bumpy_packed(12, 10, Convention::OpenGl)).unwrap();
+    let written = image::open(t.path().join("p_plain.png")).unwrap();
+    assert_eq!(written.into_luma16().into_raw(), ao.to_u16());
 }
 
 #[test]
