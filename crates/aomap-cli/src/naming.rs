@@ -90,6 +90,14 @@ mod tests {
     }
 
     #[test]
+    fn suffixes_are_listed_longest_first() {
+        assert!(NORMAL_SUFFIXES
+            .windows(2)
+            .all(|pair| pair[0].len() >= pair[1].len()));
+        assert!(NORMAL_SUFFIXES.iter().all(|s| *s == s.to_ascii_lowercase()));
+    }
+
+    #[test]
     fn longest_suffix_wins() {
         // `_nor_gl` must not be read as `..._nor` + `_gl`, nor `_normalgl` as `_normal`.
         assert_eq!(strip_normal_suffix("rock_nor_gl"), "rock");
