@@ -1,0 +1,736 @@
+//! The routes: the embedded page and the JSON API under `/api/` (documented in
+//! `docs/serve.md`).
+
+use std::path::Path as FsPath;
+use std::sync::Arc;
+use std::time::Instant;
+
+use aomap::{Convention, ScalarMap};
+use aomap_io::{OutputFormat, ReadOptions};
+use aomap_job::{compute_ao, Method, Settings};
+use axum::body::{Body, Bytes};
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Path, Query, Request, State};
+use axum::http::{header, HeaderValue, Method as HttpMethod, StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use crate::error::{human_bytes, ApiError};
+use crate::methods::{lookup_mut, method_catalog, texel_keys};
+use crate::state::{AppState, ImageEntry, ImageInfo, Inner};
+
+/// Largest preset or settings body accepted (they are a few hundred bytes).
+const MAX_SETTINGS_BYTES: usize = 1 << 20;
+
+/// Longest lane name kept.
+const MAX_LANE: usize = 64;
+
+type ApiResult<T> = Result<T, ApiError>;
+
+pub(crate) fn router(state: AppState) -> Router {
+    // Multipart framing adds a little to the file itself; the file is checked on its own.
+    let body_limit = state.inner.max_upload.saturating_add(64 << 10);
+    Router::new()
+        .route("/", get(crate::assets::index))
+        .route("/index.html", get(crate::assets::index))
+        .route("/assets/{name}", get(crate::assets::asset))
+        .route("/api/info", get(info))
+        .route("/api/methods", get(methods))
+        .route("/api/images", post(upload).get(list_images))
+        .route("/api/images/{id}", get(image_info).delete(delete_image))
+        .route("/api/images/{id}/normal.png", get(normal_png))
+        .route("/api/images/{id}/ao", post(preview_ao))
+        .route("/api/images/{id}/download", post(download_ao))
+        .route("/api/presets/export", post(export_preset))
+        .route("/api/presets/import", post(import_preset))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(body_limit))
+        .with_state(state)
+}
+
+async fn not_found(method: HttpMethod, uri: Uri) -> ApiError {
+    let path: String = uri.path().chars().take(200).collect();
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        format!("no such endpoint: {method} {path} (see docs/serve.md for the API)"),
+    )
+}
+
+async fn method_not_allowed(method: HttpMethod, uri: Uri) -> ApiError {
+    let path: String = uri.path().chars().take(200).collect();
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        format!("{method} is not allowed on {path}"),
+    )
+}
+
+/// `GET /api/info`: version and limits.
+async fn info(State(state): State<AppState>) -> Json<Value> {
+    let s = &state.inner;
+    Json(json!({
+        "name": "aomap",
+        "version": env!("CARGO_PKG_VERSION"),
+        "limits": {
+            "max_upload_bytes": s.max_upload,
+            "max_pixels": s.max_pixels,
+            "max_concurrent": s.max_concurrent,
+            "queue_wait_seconds": s.queue_wait.as_secs_f64(),
+            "timeout_seconds": s.timeout.as_secs_f64(),
+            "cache_bytes": s.images().capacity(),
+        },
+        "input_extensions": aomap_io::INPUT_EXTENSIONS,
+        "output_formats": ["png", "exr", "tif", "tga"],
+    }))
+}
+
+/// `GET /api/methods`: every method with its parameters, the shared settings and the defaults.
+async fn methods() -> Json<Value> {
+    Json(method_catalog())
+}
+
+/// Runs `job` on a blocking thread while holding a computation slot. Waits at most
+/// `queue_wait` for the slot (then 503) and `timeout` for the result (then 503; the work
+/// finishes in the background and keeps its slot until then, so abandoned work is counted).
+async fn compute<T: Send + 'static>(
+    inner: &Inner,
+    job: impl FnOnce() -> ApiResult<T> + Send + 'static,
+) -> ApiResult<T> {
+    let permit = match inner.slots.clone().try_acquire_owned() {
+        Ok(p) => p,
+        Err(_) => {
+            match tokio::time::timeout(inner.queue_wait, inner.slots.clone().acquire_owned()).await
+            {
+                Ok(Ok(p)) => p,
+                _ => return Err(ApiError::busy()),
+            }
+        }
+    };
+    let handle = tokio::task::spawn_blocking(move || {
+        let _slot = permit;
+        job()
+    });
+    match tokio::time::timeout(inner.timeout, handle).await {
+        Ok(Ok(result)) => result,
+        Ok(Err(_)) => Err(ApiError::internal(
+            "the computation failed unexpectedly; please report this image and settings",
+        )),
+        Err(_) => Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
+                "the computation took longer than this server's limit of {} s",
+                inner.timeout.as_secs_f64()
+            ),
+        )),
+    }
+}
+
+fn find_image(state: &AppState, id: &str) -> ApiResult<Arc<ImageEntry>> {
+    state
+        .inner
+        .images()
+        .get(id)
+        .ok_or_else(|| ApiError::unknown_image(id))
+}
+
+#[derive(Debug, Deserialize)]
+struct UploadQuery {
+    name: Option<String>,
+}
+
+/// A display name from a client-supplied file name: its last component, printable, short.
+fn display_name(raw: Option<&str>) -> String {
+    let raw = raw.unwrap_or("");
+    let last = raw.rsplit(['/', '\\']).next().unwrap_or("");
+    let clean: String = last.chars().filter(|c| !c.is_control()).take(120).collect();
+    if clean.trim().is_empty() {
+        "upload".to_owned()
+    } else {
+        clean
+    }
+}
+
+fn format_name(bytes: &[u8]) -> String {
+    use image::ImageFormat as F;
+    match image::guess_format(bytes) {
+        Ok(F::Png) => "PNG",
+        Ok(F::Jpeg) => "JPEG",
+        Ok(F::Tiff) => "TIFF",
+        Ok(F::Bmp) => "BMP",
+        Ok(F::WebP) => "WebP",
+        Ok(F::OpenExr) => "OpenEXR",
+        Ok(F::Tga) | Err(_) => "TGA",
+        Ok(other) => return format!("{other:?}"),
+    }
+    .to_owned()
+}
+
+/// `POST /api/images`: the image file as the raw body (`?name=` for its name) or as a
+/// multipart form field; answers 201 with its id and what was detected.
+async fn upload(
+    State(state): State<AppState>,
+    query: Result<Query<UploadQuery>, QueryRejection>,
+    request: Request,
+) -> ApiResult<(StatusCode, Json<ImageInfo>)> {
+    let inner = &state.inner;
+    let max = inner.max_upload;
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > max as u64 + (64 << 10)) {
+        return Err(ApiError::upload_too_large(max));
+    }
+    let is_multipart = request
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.to_ascii_lowercase().starts_with("multipart/form-data"));
+    let query_name = query.ok().and_then(|q| q.0.name);
+    let (bytes, name) = if is_multipart {
+        read_multipart(request, &state).await?
+    } else {
+        let body = axum::body::to_bytes(request.into_body(), max)
+            .await
+            .map_err(|e| body_error(&e, max))?;
+        (body, query_name.clone())
+    };
+    if bytes.len() > max {
+        return Err(ApiError::upload_too_large(max));
+    }
+    if bytes.is_empty() {
+        return Err(ApiError::bad_request(
+            "the upload is empty: send the image file as the request body or as a multipart \
+             form field",
+        ));
+    }
+    let name = display_name(name.as_deref().or(query_name.as_deref()));
+    let id = inner.new_id();
+    let max_pixels = inner.max_pixels;
+    let capacity = inner.images().capacity();
+    let entry = compute(inner, move || {
+        let opts = ReadOptions {
+            convention: Convention::OpenGl,
+            max_pixels,
+        };
+        let normals = aomap_io::decode_packed_normals(&bytes, FsPath::new(&name), &opts)?;
+        let sample = match normals.data() {
+            aomap::PackedData::U8(_) => "8-bit",
+            aomap::PackedData::U16(_) => "16-bit",
+            aomap::PackedData::F32(_) => "32-bit float",
+        };
+        let info = ImageInfo {
+            id: id.clone(),
+            name,
+            width: normals.width(),
+            height: normals.height(),
+            channels: normals.channels(),
+            sample,
+            format: format_name(&bytes),
+            bytes: bytes.len(),
+        };
+        let entry = ImageEntry::new(info, normals);
+        if entry.budget_bytes() > capacity {
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                format!(
+                    "{}: the decoded image and its AO need {}, more than this server's image \
+                     memory of {}",
+                    entry.info.name,
+                    human_bytes(entry.budget_bytes()),
+                    human_bytes(capacity)
+                ),
+            ));
+        }
+        Ok(Arc::new(entry))
+    })
+    .await?;
+    let info = entry.info.clone();
+    inner.images().insert(info.id.clone(), entry);
+    Ok((StatusCode::CREATED, Json(info)))
+}
+
+fn body_error(e: &axum::Error, max: usize) -> ApiError {
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(e);
+    while let Some(s) = source {
+        if s.is::<http_body_util::LengthLimitError>() || s.to_string().contains("length limit") {
+            return ApiError::upload_too_large(max);
+        }
+        source = s.source();
+    }
+    ApiError::bad_request(format!("the request body could not be read: {e}"))
+}
+
+/// The first file field of a multipart form (or the first field, if none has a file name).
+async fn read_multipart(request: Request, state: &AppState) -> ApiResult<(Bytes, Option<String>)> {
+    let max = state.inner.max_upload;
+    let mut form = Multipart::from_request(request, state)
+        .await
+        .map_err(|e| ApiError::bad_request(format!("invalid multipart form: {}", e.body_text())))?;
+    loop {
+        let field = form.next_field().await.map_err(|e| {
+            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::upload_too_large(max)
+            } else {
+                ApiError::bad_request(format!("invalid multipart form: {}", e.body_text()))
+            }
+        })?;
+        let Some(field) = field else {
+            return Err(ApiError::bad_request(
+                "the multipart form has no file field: send the image as a field named 'file'",
+            ));
+        };
+        let file_name = field.file_name().map(str::to_owned);
+        if file_name.is_none() && field.name() != Some("file") {
+            continue;
+        }
+        let bytes = field.bytes().await.map_err(|e| {
+            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::upload_too_large(max)
+            } else {
+                ApiError::bad_request(format!("invalid multipart form: {}", e.body_text()))
+            }
+        })?;
+        return Ok((bytes, file_name));
+    }
+}
+
+/// `GET /api/images`: the images in memory, most recent last.
+async fn list_images(State(state): State<AppState>) -> Json<Value> {
+    let images = state.inner.images();
+    let mut entries: Vec<_> = images.entries.values().collect();
+    entries.sort_by_key(|(_, _, tick)| *tick);
+    let infos: Vec<&ImageInfo> = entries.iter().map(|(e, _, _)| &e.info).collect();
+    Json(json!({ "images": infos }))
+}
+
+/// `GET /api/images/{id}`.
+async fn image_info(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<ImageInfo>> {
+    Ok(Json(find_image(&state, &id)?.info.clone()))
+}
+
+/// `DELETE /api/images/{id}`: frees the image's memory.
+async fn delete_image(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<StatusCode> {
+    if state.inner.images().remove(&id) {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        Err(ApiError::unknown_image(&id))
+    }
+}
+
+fn png_response(bytes: Vec<u8>, extra: &[(&'static str, String)]) -> Response {
+    let mut response = (
+        [
+            (header::CONTENT_TYPE, "image/png"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        Body::from(bytes),
+    )
+        .into_response();
+    for (name, value) in extra {
+        if let Ok(v) = HeaderValue::from_str(value) {
+            response.headers_mut().insert(*name, v);
+        }
+    }
+    response
+}
+
+/// `GET /api/images/{id}/normal.png`: the normal map as 8-bit RGB PNG, for display.
+async fn normal_png(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
+    let entry = find_image(&state, &id)?;
+    let bytes = compute(&state.inner, move || {
+        let normals = entry.normals(Convention::OpenGl);
+        encode_normals_rgb8(&normals)
+    })
+    .await?;
+    Ok(png_response(bytes, &[]))
+}
+
+/// The normals as the RGB8 image they were stored as (OpenGL frame, as uploaded).
+fn encode_normals_rgb8(normals: &aomap::PackedNormals) -> ApiResult<Vec<u8>> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::{ExtendedColorType, ImageEncoder};
+    let (w, h) = (normals.width(), normals.height());
+    let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    let enc = |c: f32| (((c + 1.0) * 0.5).clamp(0.0, 1.0) * 255.0).round() as u8;
+    for y in 0..h {
+        normals.decode_row(y, &mut xs, &mut ys, &mut zs);
+        for ((&x, &y), &z) in xs.iter().zip(&ys).zip(&zs) {
+            rgb.extend([enc(x), enc(y), enc(z)]);
+        }
+    }
+    let mut out = Vec::new();
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+        .write_image(&rgb, w as u32, h as u32, ExtendedColorType::Rgb8)
+        .map_err(|e| ApiError::internal(format!("cannot encode the normal map: {e}")))?;
+    Ok(out)
+}
+
+/// Parses a settings JSON body: every field optional (defaults as in a preset), unknown fields
+/// refused, values validated. Returns the settings and their complete JSON.
+pub(crate) fn parse_settings(body: &[u8]) -> ApiResult<(Settings, Value)> {
+    if body.len() > MAX_SETTINGS_BYTES {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "the settings are larger than 1 MiB",
+        ));
+    }
+    let value: Value = if body.iter().all(u8::is_ascii_whitespace) {
+        json!({})
+    } else {
+        serde_json::from_slice(body)
+            .map_err(|e| ApiError::bad_request(format!("the settings are not valid JSON: {e}")))?
+    };
+    if !value.is_object() {
+        return Err(ApiError::bad_request(
+            "the settings must be a JSON object such as {\"method\": \"differential\"}",
+        ));
+    }
+    match value.get("method") {
+        None => {}
+        Some(Value::String(name)) => {
+            name.parse::<Method>().map_err(ApiError::unprocessable)?;
+        }
+        Some(_) => {
+            return Err(ApiError::unprocessable(
+                "the method must be a name such as \"differential\"",
+            ))
+        }
+    }
+    let settings: Settings = serde_json::from_value(value)
+        .map_err(|e| ApiError::unprocessable(format!("invalid settings: {e}")))?;
+    settings.validate()?;
+    let complete = serde_json::to_value(&settings)
+        .map_err(|e| ApiError::internal(format!("cannot serialise settings: {e}")))?;
+    Ok((settings, complete))
+}
+
+/// The settings for a proxy downscaled by `f`: texel distances divided by `f`.
+fn proxy_settings(settings: &Settings, complete: &Value, f: usize) -> ApiResult<Settings> {
+    let mut v = complete.clone();
+    for key in texel_keys(settings.method) {
+        if let Some(slot) = lookup_mut(&mut v, &key) {
+            if let Value::Number(n) = slot {
+                *slot = if n.is_f64() {
+                    json!(n.as_f64().unwrap_or(0.0) / f as f64)
+                } else {
+                    json!(((n.as_f64().unwrap_or(1.0) / f as f64).round() as i64).max(1))
+                };
+            }
+        }
+    }
+    serde_json::from_value(v)
+        .map_err(|e| ApiError::internal(format!("cannot scale settings for the preview: {e}")))
+}
+
+/// The key under which a full-resolution AO is cached: the settings without the output table.
+fn compute_key(complete: &Value) -> String {
+    let mut v = complete.clone();
+    if let Some(obj) = v.as_object_mut() {
+        obj.remove("output");
+    }
+    v.to_string()
+}
+
+/// The full-resolution AO for `settings`, exactly [`compute_ao`]'s, reusing the last one when
+/// the settings are the same.
+fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Arc<ScalarMap>> {
+    if let Some((k, ao)) = &*entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) {
+        if *k == key {
+            return Ok(ao.clone());
+        }
+    }
+    let (w, h) = (entry.info.width as u64, entry.info.height as u64);
+    if w * h > settings.output.max_pixels {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!(
+                "{}: {w}×{h} texels is more than the settings' max_pixels of {}",
+                entry.info.name, settings.output.max_pixels
+            ),
+        ));
+    }
+    let normals = entry.normals(settings.convention);
+    let ao = Arc::new(compute_ao(settings, &normals)?);
+    *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
+    Ok(ao)
+}
+
+#[derive(Debug, Deserialize)]
+struct PreviewQuery {
+    /// Longest side of the preview proxy; absent for full resolution.
+    proxy: Option<usize>,
+    /// Requests in the same lane supersede older ones still waiting.
+    lane: Option<String>,
+}
+
+fn superseded_error() -> ApiError {
+    ApiError::new(
+        StatusCode::CONFLICT,
+        "superseded by a newer request in the same lane",
+    )
+}
+
+/// `POST /api/images/{id}/ao?proxy=N&lane=L` with a settings JSON body: the AO as an 8-bit
+/// grey PNG for display, computed on a downscaled proxy when `proxy` is given.
+async fn preview_ao(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<PreviewQuery>, QueryRejection>,
+    body: Bytes,
+) -> ApiResult<Response> {
+    let Query(query) =
+        query.map_err(|e| ApiError::bad_request(format!("invalid query: {}", e.body_text())))?;
+    let entry = find_image(&state, &id)?;
+    let (settings, complete) = parse_settings(&body)?;
+    if query.proxy == Some(0) {
+        return Err(ApiError::bad_request("proxy must be at least 1 texel"));
+    }
+    let lane = query
+        .lane
+        .map(|l| l.chars().take(MAX_LANE).collect::<String>());
+    let ticket = lane.as_ref().map(|l| (l.clone(), entry.enter_lane(l)));
+    let is_stale = {
+        let entry = entry.clone();
+        move || {
+            ticket
+                .as_ref()
+                .is_some_and(|(lane, t)| entry.superseded(lane, *t))
+        }
+    };
+    let (png, w, h, f, millis) = compute(&state.inner, move || {
+        if is_stale() {
+            return Err(superseded_error());
+        }
+        let start = Instant::now();
+        let f = query
+            .proxy
+            .map(|p| crate::proxy::factor(entry.info.width, entry.info.height, p))
+            .unwrap_or(1);
+        let ao = if f > 1 {
+            let scaled = proxy_settings(&settings, &complete, f)?;
+            let normals = entry.proxy(settings.convention, f);
+            Arc::new(compute_ao(&scaled, &normals)?)
+        } else {
+            full_ao(&entry, &settings, compute_key(&complete))?
+        };
+        if is_stale() {
+            return Err(superseded_error());
+        }
+        let png = aomap_io::encode_scalar_map(
+            &ao,
+            OutputFormat::Png,
+            &aomap_io::WriteOptions::default(),
+        )?;
+        let millis = start.elapsed().as_secs_f64() * 1000.0;
+        Ok((png, ao.width(), ao.height(), f, millis))
+    })
+    .await?;
+    Ok(png_response(
+        png,
+        &[
+            ("x-aomap-width", w.to_string()),
+            ("x-aomap-height", h.to_string()),
+            ("x-aomap-scale", f.to_string()),
+            ("x-aomap-millis", format!("{millis:.1}")),
+        ],
+    ))
+}
+
+#[derive(Debug, Deserialize)]
+struct DownloadQuery {
+    format: Option<String>,
+}
+
+/// The output file name for an input name: a normal-map suffix replaced by `suffix`.
+fn output_name(input: &str, suffix: &str, ext: &str) -> String {
+    let stem = match input.rfind('.') {
+        Some(i) if i > 0 => &input[..i],
+        _ => input,
+    };
+    let lower = stem.to_ascii_lowercase();
+    let base = [
+        "_normalgl",
+        "_normaldx",
+        "_nor_gl",
+        "_nor_dx",
+        "_normal",
+        "_nrm",
+        "_nor",
+        "_n",
+    ]
+    .iter()
+    .find(|s| lower.ends_with(*s) && lower.len() > s.len())
+    .map(|s| &stem[..stem.len() - s.len()])
+    .unwrap_or(stem);
+    let name: String = format!("{base}{suffix}.{ext}")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-+".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    name
+}
+
+fn attachment(name: &str) -> String {
+    format!("attachment; filename=\"{name}\"")
+}
+
+/// `POST /api/images/{id}/download?format=png|exr|tif|tga` with a settings JSON body: the
+/// full-resolution AO file, the exact bytes `aomap --preset` writes with these settings.
+async fn download_ao(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<DownloadQuery>, QueryRejection>,
+    body: Bytes,
+) -> ApiResult<Response> {
+    let Query(query) =
+        query.map_err(|e| ApiError::bad_request(format!("invalid query: {}", e.body_text())))?;
+    let entry = find_image(&state, &id)?;
+    let (settings, complete) = parse_settings(&body)?;
+    let format = match query
+        .format
+        .as_deref()
+        .unwrap_or("png")
+        .to_ascii_lowercase()
+        .as_str()
+    {
+        "png" => OutputFormat::Png,
+        "exr" => OutputFormat::Exr,
+        "tif" | "tiff" => OutputFormat::Tiff,
+        "tga" => OutputFormat::Tga,
+        other => {
+            let shown: String = other.chars().take(20).collect();
+            return Err(ApiError::unprocessable(format!(
+                "unknown output format '{shown}' (expected png, exr, tif or tga)"
+            )));
+        }
+    };
+    let name = output_name(
+        &entry.info.name,
+        &settings.output.suffix,
+        format.extension(),
+    );
+    let bytes = compute(&state.inner, move || {
+        let ao = full_ao(&entry, &settings, compute_key(&complete))?;
+        Ok(aomap_job::encode_ao(&settings, &ao, format)?)
+    })
+    .await?;
+    let mime = match format {
+        OutputFormat::Png => "image/png",
+        OutputFormat::Exr => "image/x-exr",
+        OutputFormat::Tiff => "image/tiff",
+        OutputFormat::Tga => "image/x-tga",
+    };
+    Ok((
+        [
+            (header::CONTENT_TYPE, mime.to_owned()),
+            (header::CONTENT_DISPOSITION, attachment(&name)),
+            (header::CACHE_CONTROL, "no-store".to_owned()),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
+/// `POST /api/presets/export` with a settings JSON body: the TOML preset.
+async fn export_preset(body: Bytes) -> ApiResult<Response> {
+    let (settings, _) = parse_settings(&body)?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/toml; charset=utf-8"),
+            (
+                header::CONTENT_DISPOSITION,
+                "attachment; filename=\"aomap_preset.toml\"",
+            ),
+        ],
+        settings.to_toml(),
+    )
+        .into_response())
+}
+
+/// `POST /api/presets/import` with a TOML preset body: the complete settings JSON.
+async fn import_preset(body: Bytes) -> ApiResult<Json<Value>> {
+    if body.len() > MAX_SETTINGS_BYTES {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "the preset is larger than 1 MiB",
+        ));
+    }
+    let text = std::str::from_utf8(&body)
+        .map_err(|_| ApiError::unprocessable("invalid preset: the file is not UTF-8 text"))?;
+    let settings = Settings::from_toml(text)?;
+    let value = serde_json::to_value(&settings)
+        .map_err(|e| ApiError::internal(format!("cannot serialise settings: {e}")))?;
+    Ok(Json(value))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_names_follow_the_cli_convention() {
+        assert_eq!(
+            output_name("bricks_normal.png", "_ao", "png"),
+            "bricks_ao.png"
+        );
+        assert_eq!(output_name("Rock_NRM.tga", "_ao", "exr"), "Rock_ao.exr");
+        assert_eq!(output_name("n.png", "_ao", "png"), "n_ao.png");
+        assert_eq!(output_name("a b\"c.png", "_ao", "png"), "a_b_c_ao.png");
+    }
+
+    #[test]
+    fn display_names_drop_paths() {
+        assert_eq!(display_name(Some("../../etc/x.png")), "x.png");
+        assert_eq!(display_name(Some("C:\\maps\\y.tga")), "y.tga");
+        assert_eq!(display_name(None), "upload");
+    }
+
+    #[test]
+    fn settings_bodies_are_checked() {
+        let (s, v) = parse_settings(b"").unwrap();
+        assert_eq!(s, Settings::default());
+        assert_eq!(v["step"], json!(1.0));
+        assert_eq!(
+            parse_settings(b"{\"method\":\"nope\"}").unwrap_err().status,
+            StatusCode::UNPROCESSABLE_ENTITY
+        );
+        assert_eq!(
+            parse_settings(b"{\"step\":0}").unwrap_err().status,
+            StatusCode::UNPROCESSABLE_ENTITY
+        );
+        assert_eq!(
+            parse_settings(b"{\"strenght\":1}").unwrap_err().status,
+            StatusCode::UNPROCESSABLE_ENTITY
+        );
+        assert_eq!(
+            parse_settings(b"{").unwrap_err().status,
+            StatusCode::BAD_REQUEST
+        );
+    }
+
+    #[test]
+    fn proxies_scale_texel_distances() {
+        let (s, v) = parse_settings(b"{\"step\": 4.0, \"strength\": 2.0}").unwrap();
+        let p = proxy_settings(&s, &v, 2).unwrap();
+        assert_eq!(p.step, 2.0);
+        assert_eq!(p.strength, 1.0);
+        assert_eq!(p.post, s.post);
+    }
+}

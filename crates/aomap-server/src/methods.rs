@@ -1,0 +1,410 @@
+//! The description of every method's parameters that the page builds its controls from
+//! (`GET /api/methods`), so a method added to [`aomap_job::Method`] shows up without page
+//! changes.
+//!
+//! Parameters are addressed by their dotted path in the settings JSON (`step`,
+//! `post.gamma`, `horizon.radius`), the same keys a TOML preset uses. Defaults are always read
+//! from [`Settings::default`], so they cannot drift from the pipeline. Ranges, labels and help
+//! texts come from the table below; a method the table does not know yet gets its parameters
+//! from its settings table (a preset table named after the method) with generic ranges.
+
+use aomap_job::{Method, Settings};
+use serde::Serialize;
+use serde_json::{json, Value};
+
+/// What kind of control a parameter needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ParamKind {
+    /// A real number: a slider and a number field.
+    Float,
+    /// A whole number: a slider and a number field with integer steps.
+    Int,
+    /// A checkbox.
+    Bool,
+    /// One of `choices`: a drop-down.
+    Choice,
+}
+
+/// One adjustable setting.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParamSpec {
+    /// Dotted path in the settings JSON, e.g. `step` or `post.gamma`.
+    pub key: String,
+    /// Short label for the control.
+    pub label: String,
+    /// One sentence of help.
+    pub description: String,
+    pub kind: ParamKind,
+    /// Slider range (the number field accepts any value the settings accept).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
+    /// Slider increment.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub increment: Option<f64>,
+    /// The allowed values of a [`ParamKind::Choice`].
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub choices: Vec<String>,
+    /// The default value, from [`Settings::default`].
+    pub default: Value,
+    /// A distance in texels: on a downscaled preview proxy it is divided by the downscale
+    /// factor so the preview matches the full-resolution result.
+    pub texels: bool,
+}
+
+/// One AO method and the parameters it uses.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodSpec {
+    /// The name used in settings and presets (`differential`).
+    pub name: String,
+    pub label: String,
+    pub description: String,
+    pub params: Vec<ParamSpec>,
+}
+
+/// Known parameters: key, label, description, kind, slider min/max/increment, texel distance.
+struct Known {
+    key: &'static str,
+    label: &'static str,
+    description: &'static str,
+    kind: ParamKind,
+    range: (f64, f64, f64),
+    texels: bool,
+}
+
+const KNOWN: &[Known] = &[
+    Known {
+        key: "step",
+        label: "Step",
+        description: "Sampling distance in texels: larger steps pick up broader shapes.",
+        kind: ParamKind::Float,
+        range: (0.1, 16.0, 0.05),
+        texels: true,
+    },
+    Known {
+        // Strength scales the normals' slope differences against the step, itself measured in
+        // texels, so a proxy downscaled by f needs strength / f for the same shading.
+        key: "strength",
+        label: "Strength",
+        description: "Depth of the occlusion: higher gives darker, more contrasted AO.",
+        kind: ParamKind::Float,
+        range: (0.0, 16.0, 0.05),
+        texels: true,
+    },
+    Known {
+        key: "radius",
+        label: "Radius",
+        description: "How far occluders are searched, in texels.",
+        kind: ParamKind::Float,
+        range: (1.0, 128.0, 0.5),
+        texels: true,
+    },
+    Known {
+        key: "directions",
+        label: "Directions",
+        description: "Number of directions searched around each texel.",
+        kind: ParamKind::Int,
+        range: (1.0, 64.0, 1.0),
+        texels: false,
+    },
+    Known {
+        key: "height_scale",
+        label: "Height scale",
+        description: "Depth of the relief reconstructed from the normals.",
+        kind: ParamKind::Float,
+        range: (0.0, 8.0, 0.05),
+        texels: false,
+    },
+    Known {
+        key: "rays",
+        label: "Rays",
+        description: "Rays traced per texel: more is smoother and slower.",
+        kind: ParamKind::Int,
+        range: (1.0, 256.0, 1.0),
+        texels: false,
+    },
+];
+
+/// The settings' defaults as JSON.
+pub(crate) fn default_settings_json() -> Value {
+    serde_json::to_value(Settings::default()).expect("settings serialise to JSON")
+}
+
+/// The value at a dotted `key` of a settings JSON object.
+pub(crate) fn lookup<'a>(settings: &'a Value, key: &str) -> Option<&'a Value> {
+    key.split('.').try_fold(settings, |v, part| v.get(part))
+}
+
+/// A mutable reference to the value at a dotted `key`.
+pub(crate) fn lookup_mut<'a>(settings: &'a mut Value, key: &str) -> Option<&'a mut Value> {
+    key.split('.').try_fold(settings, |v, part| v.get_mut(part))
+}
+
+fn title_case(key: &str) -> String {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let mut s = last.replace('_', " ");
+    if let Some(first) = s.get(0..1) {
+        let upper = first.to_uppercase();
+        s.replace_range(0..1, &upper);
+    }
+    s
+}
+
+/// Describes the parameter at `key` whose default is `default`.
+fn describe(key: &str, default: &Value) -> Option<ParamSpec> {
+    let leaf = key.rsplit('.').next().unwrap_or(key);
+    if let Some(k) = KNOWN.iter().find(|k| k.key == leaf) {
+        let (min, max, inc) = k.range;
+        return Some(ParamSpec {
+            key: key.to_owned(),
+            label: k.label.to_owned(),
+            description: k.description.to_owned(),
+            kind: k.kind,
+            min: Some(min),
+            max: Some(max),
+            increment: Some(inc),
+            choices: Vec::new(),
+            default: default.clone(),
+            texels: k.texels,
+        });
+    }
+    let (kind, min, max, inc) = match default {
+        Value::Bool(_) => (ParamKind::Bool, None, None, None),
+        Value::Number(n) if n.is_f64() => {
+            let d = n.as_f64().unwrap_or(1.0).abs();
+            (
+                ParamKind::Float,
+                Some(0.0),
+                Some((d * 4.0).max(1.0)),
+                Some(0.01),
+            )
+        }
+        Value::Number(n) => {
+            let d = n.as_f64().unwrap_or(1.0).abs();
+            (
+                ParamKind::Int,
+                Some(0.0),
+                Some((d * 4.0).max(16.0)),
+                Some(1.0),
+            )
+        }
+        _ => return None,
+    };
+    Some(ParamSpec {
+        key: key.to_owned(),
+        label: title_case(key),
+        description: String::new(),
+        kind,
+        min,
+        max,
+        increment: inc,
+        choices: Vec::new(),
+        default: default.clone(),
+        texels: matches!(leaf, "distance" | "length" | "blur" | "spread"),
+    })
+}
+
+/// The parameters of `method`: the differential method's top-level `step` and `strength`;
+/// for other methods, the fields of the settings table named after the method.
+fn method_params(method: Method, defaults: &Value) -> Vec<ParamSpec> {
+    let name = method.name();
+    let mut params = Vec::new();
+    if method == Method::Differential {
+        for key in ["step", "strength"] {
+            if let Some(spec) = lookup(defaults, key).and_then(|d| describe(key, d)) {
+                params.push(spec);
+            }
+        }
+    }
+    if let Some(Value::Object(table)) = defaults.get(name) {
+        for (field, default) in table {
+            let key = format!("{name}.{field}");
+            if let Some(spec) = describe(&key, default) {
+                params.push(spec);
+            }
+        }
+    }
+    params
+}
+
+fn method_text(method: Method) -> (String, String) {
+    match method.name() {
+        "differential" => (
+            "Differential".into(),
+            "Fast and local: occlusion from the normals' slope differences over the step.".into(),
+        ),
+        "horizon" => (
+            "Horizon".into(),
+            "Searches the relief reconstructed from the normals for the horizon in several \
+             directions."
+                .into(),
+        ),
+        "raytrace" => (
+            "Ray traced".into(),
+            "Traces rays over the relief reconstructed from the normals.".into(),
+        ),
+        "combined" => (
+            "Combined".into(),
+            "Fine detail from the differential method with broad shapes from the horizon search."
+                .into(),
+        ),
+        other => (title_case(other), String::new()),
+    }
+}
+
+/// The settings every method shares: wrap, convention and the post-processing.
+fn common_params(defaults: &Value) -> Vec<ParamSpec> {
+    let choice = |key: &str, label: &str, description: &str, choices: &[&str]| ParamSpec {
+        key: key.into(),
+        label: label.into(),
+        description: description.into(),
+        kind: ParamKind::Choice,
+        min: None,
+        max: None,
+        increment: None,
+        choices: choices.iter().map(|c| c.to_string()).collect(),
+        default: lookup(defaults, key).cloned().unwrap_or(Value::Null),
+        texels: false,
+    };
+    let number = |key: &str, label: &str, description: &str, range: (f64, f64, f64)| ParamSpec {
+        key: key.into(),
+        label: label.into(),
+        description: description.into(),
+        kind: ParamKind::Float,
+        min: Some(range.0),
+        max: Some(range.1),
+        increment: Some(range.2),
+        choices: Vec::new(),
+        default: lookup(defaults, key).cloned().unwrap_or(Value::Null),
+        texels: false,
+    };
+    vec![
+        choice(
+            "wrap",
+            "Wrap",
+            "Repeat for tiling textures, clamp for the others.",
+            &["repeat", "clamp"],
+        ),
+        choice(
+            "convention",
+            "Convention",
+            "Green channel of the normal map: OpenGL (green up) or DirectX (green down).",
+            &["opengl", "directx"],
+        ),
+        number(
+            "post.black",
+            "Black point",
+            "AO value mapped to black: raising it deepens the occlusion.",
+            (0.0, 0.99, 0.01),
+        ),
+        number(
+            "post.white",
+            "White point",
+            "AO value mapped to white: lowering it brightens open areas.",
+            (0.01, 1.0, 0.01),
+        ),
+        number(
+            "post.gamma",
+            "Gamma",
+            "Mid-tone gamma: above 1 brightens, below 1 darkens.",
+            (0.1, 4.0, 0.01),
+        ),
+        ParamSpec {
+            key: "post.invert".into(),
+            label: "Invert".into(),
+            description: "Output 1 − AO: a cavity mask, white where occluded.".into(),
+            kind: ParamKind::Bool,
+            min: None,
+            max: None,
+            increment: None,
+            choices: Vec::new(),
+            default: lookup(defaults, "post.invert")
+                .cloned()
+                .unwrap_or(Value::Bool(false)),
+            texels: false,
+        },
+    ]
+}
+
+/// The method descriptions of `GET /api/methods`: every method of [`Method::ALL`] with its
+/// parameters, the shared settings, and the complete default settings.
+pub fn method_catalog() -> Value {
+    let defaults = default_settings_json();
+    let methods: Vec<MethodSpec> = Method::ALL
+        .iter()
+        .map(|&m| {
+            let (label, description) = method_text(m);
+            MethodSpec {
+                name: m.name().to_owned(),
+                label,
+                description,
+                params: method_params(m, &defaults),
+            }
+        })
+        .collect();
+    json!({
+        "methods": methods,
+        "common": common_params(&defaults),
+        "defaults": defaults,
+    })
+}
+
+/// The texel-distance parameters of the method named in `settings`, for proxy scaling.
+pub(crate) fn texel_keys(method: Method) -> Vec<String> {
+    let defaults = default_settings_json();
+    method_params(method, &defaults)
+        .into_iter()
+        .filter(|p| p.texels)
+        .map(|p| p.key)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_method_is_listed_with_defaults_from_the_settings() {
+        let catalog = method_catalog();
+        let methods = catalog["methods"].as_array().unwrap();
+        assert_eq!(methods.len(), Method::ALL.len());
+        let diff = methods
+            .iter()
+            .find(|m| m["name"] == "differential")
+            .unwrap();
+        let step = diff["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["key"] == "step")
+            .unwrap();
+        assert_eq!(step["default"], json!(Settings::default().step));
+        assert_eq!(step["kind"], "float");
+        assert_eq!(catalog["defaults"]["post"]["gamma"], json!(1.0));
+        let common = catalog["common"].as_array().unwrap();
+        assert!(common.iter().any(|p| p["key"] == "post.invert"));
+    }
+
+    #[test]
+    fn unknown_parameters_get_generic_controls() {
+        let spec = describe("horizon.samples", &json!(8)).unwrap();
+        assert_eq!(spec.kind, ParamKind::Int);
+        assert_eq!(spec.label, "Samples");
+        let spec = describe("horizon.falloff", &json!(0.5)).unwrap();
+        assert_eq!(spec.kind, ParamKind::Float);
+        assert!(describe("horizon.name", &json!("x")).is_none());
+        let spec = describe("horizon.radius", &json!(16.0)).unwrap();
+        assert!(spec.texels);
+    }
+
+    #[test]
+    fn dotted_keys_reach_nested_values() {
+        let mut v = json!({"post": {"gamma": 2.0}});
+        assert_eq!(lookup(&v, "post.gamma"), Some(&json!(2.0)));
+        *lookup_mut(&mut v, "post.gamma").unwrap() = json!(3.0);
+        assert_eq!(v["post"]["gamma"], json!(3.0));
+        assert!(lookup(&v, "post.nothing").is_none());
+    }
+}

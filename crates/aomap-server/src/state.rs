@@ -1,0 +1,318 @@
+//! Shared server state: the limits, the computation slots and the in-memory image cache.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasher, Hasher};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use aomap::{Convention, PackedData, PackedNormals, ScalarMap};
+use serde::Serialize;
+use tokio::sync::Semaphore;
+
+use crate::{ServeConfig, ServeError};
+
+/// The application state shared by every request: cheap to clone (an `Arc`).
+#[derive(Clone)]
+pub struct AppState {
+    pub(crate) inner: Arc<Inner>,
+}
+
+pub(crate) struct Inner {
+    pub max_upload: usize,
+    pub max_pixels: u64,
+    pub max_concurrent: usize,
+    pub queue_wait: Duration,
+    pub timeout: Duration,
+    pub slots: Arc<Semaphore>,
+    pub images: Mutex<ImageStore>,
+    /// Source of image ids: a per-process random key hashed with a counter.
+    ids: (std::collections::hash_map::RandomState, AtomicU64),
+}
+
+impl AppState {
+    /// State with `config`'s limits and an empty image cache.
+    pub fn new(config: &ServeConfig) -> Result<Self, ServeError> {
+        if config.max_concurrent == 0 {
+            return Err(ServeError::Config(
+                "max_concurrent must be at least 1".to_owned(),
+            ));
+        }
+        if config.max_upload == 0 || config.max_pixels == 0 || config.cache_bytes == 0 {
+            return Err(ServeError::Config(
+                "max_upload, max_pixels and cache_bytes must be greater than zero".to_owned(),
+            ));
+        }
+        Ok(Self {
+            inner: Arc::new(Inner {
+                max_upload: config.max_upload,
+                max_pixels: config.max_pixels,
+                max_concurrent: config.max_concurrent,
+                queue_wait: config.queue_wait,
+                timeout: config.timeout,
+                slots: Arc::new(Semaphore::new(config.max_concurrent)),
+                images: Mutex::new(ImageStore::new(config.cache_bytes)),
+                ids: (Default::default(), AtomicU64::new(1)),
+            }),
+        })
+    }
+
+    /// The computation slots (one permit per computation running). Exposed so embedders and
+    /// tests can watch or hold the server's capacity.
+    pub fn compute_slots(&self) -> Arc<Semaphore> {
+        self.inner.slots.clone()
+    }
+
+    /// Number of images currently held in memory.
+    pub fn cached_images(&self) -> usize {
+        self.inner.images().entries.len()
+    }
+}
+
+impl Inner {
+    pub fn images(&self) -> MutexGuard<'_, ImageStore> {
+        self.images.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    pub fn new_id(&self) -> String {
+        let n = self.ids.1.fetch_add(1, Ordering::Relaxed);
+        let mut h = self.ids.0.build_hasher();
+        h.write_u64(n);
+        format!("{:016x}", h.finish())
+    }
+}
+
+/// What the server tells about an uploaded image.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImageInfo {
+    pub id: String,
+    /// The file name given with the upload (display only; never used as a path).
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    /// Channels in the file: 2 (RG), 3 (RGB) or 4 (RGBA).
+    pub channels: usize,
+    /// Sample type: `8-bit`, `16-bit` or `32-bit float`.
+    pub sample: &'static str,
+    /// Container format recognised from the bytes (`PNG`, `OpenEXR`...).
+    pub format: String,
+    /// Size of the uploaded file.
+    pub bytes: usize,
+}
+
+/// An uploaded, decoded image and what is derived from it.
+pub(crate) struct ImageEntry {
+    pub info: ImageInfo,
+    /// The decoded normals, in the convention last asked for (rebuilt when it changes).
+    normals: Mutex<Arc<PackedNormals>>,
+    /// Preview proxies by (convention, downscale factor).
+    proxies: Mutex<Vec<(Convention, usize, Arc<PackedNormals>)>>,
+    /// The latest full-resolution AO and the settings (JSON, output table removed) it was
+    /// computed with, so a download right after the page's refresh is not computed twice.
+    pub last_full: Mutex<Option<(String, Arc<ScalarMap>)>>,
+    /// Per-lane request counters: a newer request in the same lane supersedes older ones.
+    lanes: Mutex<HashMap<String, u64>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl ImageEntry {
+    pub fn new(info: ImageInfo, normals: PackedNormals) -> Self {
+        Self {
+            info,
+            normals: Mutex::new(Arc::new(normals)),
+            proxies: Mutex::new(Vec::new()),
+            last_full: Mutex::new(None),
+            lanes: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// Bytes the entry may hold: the decoded pixels plus one full-resolution AO.
+    pub fn budget_bytes(&self) -> u64 {
+        let normals = lock(&self.normals).clone();
+        let pixels = match normals.data() {
+            PackedData::U8(v) => v.len() as u64,
+            PackedData::U16(v) => v.len() as u64 * 2,
+            PackedData::F32(v) => v.len() as u64 * 4,
+        };
+        pixels + (self.info.width * self.info.height * 4) as u64
+    }
+
+    /// The normals decoded with `convention` (the same as decoding the file with it).
+    pub fn normals(&self, convention: Convention) -> Arc<PackedNormals> {
+        let mut current = lock(&self.normals);
+        if current.convention() != convention {
+            let n = &**current;
+            let rebuilt = PackedNormals::new(
+                n.width(),
+                n.height(),
+                n.channels(),
+                n.data().clone(),
+                convention,
+            )
+            .expect("the same data in another convention is valid");
+            *current = Arc::new(rebuilt);
+            lock(&self.proxies).clear();
+        }
+        current.clone()
+    }
+
+    /// The preview proxy with downscale factor `f` for `convention`, built on first use.
+    pub fn proxy(&self, convention: Convention, f: usize) -> Arc<PackedNormals> {
+        if let Some((_, _, p)) = lock(&self.proxies)
+            .iter()
+            .find(|(c, k, _)| *c == convention && *k == f)
+        {
+            return p.clone();
+        }
+        let built = Arc::new(crate::proxy::downscale(&self.normals(convention), f));
+        let mut proxies = lock(&self.proxies);
+        if proxies.len() >= 4 {
+            proxies.remove(0);
+        }
+        proxies.push((convention, f, built.clone()));
+        built
+    }
+
+    /// Registers a request in `lane` and returns its ticket.
+    pub fn enter_lane(&self, lane: &str) -> u64 {
+        let mut lanes = lock(&self.lanes);
+        if lanes.len() > 64 && !lanes.contains_key(lane) {
+            lanes.clear();
+        }
+        let counter = lanes.entry(lane.to_owned()).or_insert(0);
+        *counter += 1;
+        *counter
+    }
+
+    /// True when a newer request than `ticket` has entered `lane`.
+    pub fn superseded(&self, lane: &str, ticket: u64) -> bool {
+        lock(&self.lanes)
+            .get(lane)
+            .is_some_and(|&latest| latest != ticket)
+    }
+}
+
+/// Uploaded images, least recently used dropped first, bounded in bytes.
+pub(crate) struct ImageStore {
+    capacity: u64,
+    used: u64,
+    tick: u64,
+    pub entries: HashMap<String, (Arc<ImageEntry>, u64, u64)>,
+}
+
+impl ImageStore {
+    fn new(capacity: u64) -> Self {
+        Self {
+            capacity,
+            used: 0,
+            tick: 0,
+            entries: HashMap::new(),
+        }
+    }
+
+    /// The cache's capacity in bytes.
+    pub fn capacity(&self) -> u64 {
+        self.capacity
+    }
+
+    /// Adds an entry, dropping the least recently used ones to make room. Entries larger than
+    /// the whole capacity are refused (the caller checks [`Self::capacity`] first).
+    pub fn insert(&mut self, id: String, entry: Arc<ImageEntry>) {
+        let size = entry.budget_bytes();
+        while self.used + size > self.capacity && !self.entries.is_empty() {
+            let oldest = self
+                .entries
+                .iter()
+                .min_by_key(|(_, (_, _, t))| *t)
+                .map(|(k, _)| k.clone())
+                .expect("not empty");
+            self.remove(&oldest);
+        }
+        self.tick += 1;
+        self.used += size;
+        self.entries.insert(id, (entry, size, self.tick));
+    }
+
+    /// The entry for `id`, marked as just used.
+    pub fn get(&mut self, id: &str) -> Option<Arc<ImageEntry>> {
+        self.tick += 1;
+        let tick = self.tick;
+        self.entries.get_mut(id).map(|(e, _, t)| {
+            *t = tick;
+            e.clone()
+        })
+    }
+
+    /// Drops `id`; true when it was there.
+    pub fn remove(&mut self, id: &str) -> bool {
+        match self.entries.remove(id) {
+            Some((_, size, _)) => {
+                self.used -= size;
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(w: usize, h: usize) -> Arc<ImageEntry> {
+        let data = PackedData::U8([128u8, 128, 255].repeat(w * h));
+        let normals = PackedNormals::new(w, h, 3, data, Convention::OpenGl).unwrap();
+        let info = ImageInfo {
+            id: String::new(),
+            name: "t.png".into(),
+            width: w,
+            height: h,
+            channels: 3,
+            sample: "8-bit",
+            format: "PNG".into(),
+            bytes: 0,
+        };
+        Arc::new(ImageEntry::new(info, normals))
+    }
+
+    #[test]
+    fn least_recently_used_images_go_first() {
+        // Each 10×10 entry budgets 300 + 400 bytes.
+        let mut store = ImageStore::new(1500);
+        store.insert("a".into(), entry(10, 10));
+        store.insert("b".into(), entry(10, 10));
+        assert!(store.get("a").is_some());
+        store.insert("c".into(), entry(10, 10));
+        assert!(store.get("b").is_none());
+        assert!(store.get("a").is_some());
+        assert!(store.get("c").is_some());
+        assert!(store.remove("a"));
+        assert!(!store.remove("a"));
+        assert_eq!(store.used, 700);
+    }
+
+    #[test]
+    fn lanes_supersede_older_tickets() {
+        let e = entry(2, 2);
+        let first = e.enter_lane("page");
+        assert!(!e.superseded("page", first));
+        let second = e.enter_lane("page");
+        assert!(e.superseded("page", first));
+        assert!(!e.superseded("page", second));
+        let other = e.enter_lane("script");
+        assert!(!e.superseded("script", other));
+        assert!(!e.superseded("page", second));
+    }
+
+    #[test]
+    fn conventions_rebuild_the_same_data() {
+        let e = entry(3, 2);
+        let gl = e.normals(Convention::OpenGl);
+        let dx = e.normals(Convention::DirectX);
+        assert_eq!(dx.convention(), Convention::DirectX);
+        assert_eq!(gl.data(), dx.data());
+    }
+}

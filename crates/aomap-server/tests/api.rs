@@ -1,0 +1,655 @@
+//! HTTP tests of the API, driven through the router without a socket (and once on a real
+//! ephemeral port).
+
+use std::io::{Cursor, Read, Write};
+use std::path::Path;
+use std::time::Duration;
+
+use aomap_io::OutputFormat;
+use aomap_job::{compute_ao, Method, Settings};
+use aomap_server::{router, AppState, ServeConfig};
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use axum::Router;
+use http_body_util::BodyExt;
+use serde_json::{json, Value};
+use tower::ServiceExt;
+
+/// A bumpy tangent-space normal map (RGB8 PNG) of `w × h` texels.
+fn normal_png(w: u32, h: u32) -> Vec<u8> {
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        let nx = (x as f32 * 0.31).sin() * 0.5;
+        let ny = (y as f32 * 0.23).cos() * 0.45;
+        let nz = (1.0 - nx * nx - ny * ny).sqrt();
+        image::Rgb([nx, ny, nz].map(|c| ((c + 1.0) * 127.5).round() as u8))
+    });
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+/// A flat normal map (every texel (128, 128, 255)): tiny once compressed.
+fn flat_png(w: u32, h: u32) -> Vec<u8> {
+    let img = image::RgbImage::from_pixel(w, h, image::Rgb([128, 128, 255]));
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+fn grey_png(w: u32, h: u32) -> Vec<u8> {
+    let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 7 + y * 3) as u8]));
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+fn app_with(config: ServeConfig) -> (Router, AppState) {
+    let state = AppState::new(&config).unwrap();
+    (router(state.clone()), state)
+}
+
+fn app() -> Router {
+    app_with(ServeConfig::default()).0
+}
+
+struct Reply {
+    status: StatusCode,
+    headers: axum::http::HeaderMap,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn json(&self) -> Value {
+        serde_json::from_slice(&self.body).unwrap_or_else(|e| {
+            panic!(
+                "not JSON ({e}): {}",
+                String::from_utf8_lossy(&self.body[..self.body.len().min(200)])
+            )
+        })
+    }
+
+    /// The error sentence of a JSON error reply.
+    fn error(&self) -> String {
+        let v = self.json();
+        let msg = v["error"].as_str().expect("an error field").to_owned();
+        assert!(!msg.is_empty() && !msg.contains('\n'), "{msg}");
+        msg
+    }
+}
+
+async fn send(app: &Router, request: Request<Body>) -> Reply {
+    let response = app.clone().oneshot(request).await.unwrap();
+    let status = response.status();
+    let headers = response.headers().clone();
+    let body = response.into_body().collect().await.unwrap().to_bytes();
+    Reply {
+        status,
+        headers,
+        body: body.to_vec(),
+    }
+}
+
+async fn get(app: &Router, uri: &str) -> Reply {
+    send(app, Request::get(uri).body(Body::empty()).unwrap()).await
+}
+
+async fn post(app: &Router, uri: &str, body: impl Into<Body>) -> Reply {
+    send(app, Request::post(uri).body(body.into()).unwrap()).await
+}
+
+async fn post_json(app: &Router, uri: &str, body: &Value) -> Reply {
+    let request = Request::post(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap();
+    send(app, request).await
+}
+
+async fn upload(app: &Router, bytes: Vec<u8>) -> Value {
+    let reply = post(app, "/api/images?name=wall_normal.png", bytes).await;
+    assert_eq!(reply.status, StatusCode::CREATED, "{:?}", reply.json());
+    reply.json()
+}
+
+/// What the CLI writes for these settings: `encode_scalar_map(compute_ao(...))`.
+fn expected_file(png: &[u8], settings: &Settings, format: OutputFormat) -> Vec<u8> {
+    let normals =
+        aomap_io::decode_packed_normals(png, Path::new("x.png"), &settings.read_options()).unwrap();
+    let ao = compute_ao(settings, &normals).unwrap();
+    aomap_io::encode_scalar_map(&ao, format, &settings.write_options(false)).unwrap()
+}
+
+#[tokio::test]
+async fn upload_reports_what_was_detected() {
+    let app = app();
+    let info = upload(&app, normal_png(40, 24)).await;
+    assert_eq!(info["width"], 40);
+    assert_eq!(info["height"], 24);
+    assert_eq!(info["channels"], 3);
+    assert_eq!(info["sample"], "8-bit");
+    assert_eq!(info["format"], "PNG");
+    assert_eq!(info["name"], "wall_normal.png");
+    let id = info["id"].as_str().unwrap();
+    let again = get(&app, &format!("/api/images/{id}")).await;
+    assert_eq!(again.status, StatusCode::OK);
+    assert_eq!(again.json(), info);
+    let list = get(&app, "/api/images").await.json();
+    assert_eq!(list["images"][0]["id"], info["id"]);
+}
+
+#[tokio::test]
+async fn multipart_uploads_work() {
+    let app = app();
+    let png = normal_png(16, 16);
+    let boundary = "XbOuNdArYx";
+    let mut body = Vec::new();
+    write!(
+        body,
+        "--{boundary}\r\nContent-Disposition: form-data; name=\"note\"\r\n\r\nhello\r\n\
+         --{boundary}\r\nContent-Disposition: form-data; name=\"file\"; \
+         filename=\"dir/rock_nrm.png\"\r\nContent-Type: image/png\r\n\r\n"
+    )
+    .unwrap();
+    body.extend_from_slice(&png);
+    write!(body, "\r\n--{boundary}--\r\n").unwrap();
+    let request = Request::post("/api/images")
+        .header(
+            "content-type",
+            format!("multipart/form-data; boundary={boundary}"),
+        )
+        .body(Body::from(body))
+        .unwrap();
+    let reply = send(&app, request).await;
+    assert_eq!(reply.status, StatusCode::CREATED, "{:?}", reply.json());
+    assert_eq!(reply.json()["name"], "rock_nrm.png");
+    assert_eq!(reply.json()["width"], 16);
+}
+
+#[tokio::test]
+async fn every_method_computes_and_downloads_match_the_cli_bytes() {
+    let app = app();
+    let png = normal_png(48, 32);
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    for &method in Method::ALL {
+        let settings = Settings {
+            method,
+            strength: 3.0,
+            ..Settings::default()
+        };
+        let body = serde_json::to_value(&settings).unwrap();
+        let preview = post_json(&app, &format!("/api/images/{id}/ao"), &body).await;
+        assert_eq!(
+            preview.status,
+            StatusCode::OK,
+            "{method}: {}",
+            preview.error()
+        );
+        assert_eq!(preview.headers["content-type"], "image/png");
+        assert_eq!(preview.headers["x-aomap-width"], "48");
+        let shown = image::load_from_memory(&preview.body).unwrap();
+        assert_eq!((shown.width(), shown.height()), (48, 32));
+
+        for (format, bits, query) in [
+            (OutputFormat::Png, 8, "png"),
+            (OutputFormat::Png, 16, "png"),
+            (OutputFormat::Exr, 8, "exr"),
+            (OutputFormat::Tiff, 16, "tif"),
+        ] {
+            let mut s = settings.clone();
+            s.output.bits = bits.try_into().unwrap();
+            let body = serde_json::to_value(&s).unwrap();
+            let reply = post_json(
+                &app,
+                &format!("/api/images/{id}/download?format={query}"),
+                &body,
+            )
+            .await;
+            assert_eq!(reply.status, StatusCode::OK, "{method} {query}");
+            assert_eq!(
+                reply.body,
+                expected_file(&png, &s, format),
+                "{method} {query} {bits}-bit"
+            );
+            let disposition = reply.headers["content-disposition"].to_str().unwrap();
+            assert!(
+                disposition.contains(&format!("wall_ao.{}", format.extension())),
+                "{disposition}"
+            );
+        }
+    }
+}
+
+#[tokio::test]
+async fn settings_are_applied_like_the_cli() {
+    let app = app();
+    let png = normal_png(30, 30);
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // A partial settings object: the rest keep their defaults, as in a preset.
+    let body = json!({
+        "step": 2.5,
+        "wrap": "clamp",
+        "convention": "directx",
+        "post": { "gamma": 2.2, "invert": true }
+    });
+    let settings: Settings = serde_json::from_value(body.clone()).unwrap();
+    let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+    assert_eq!(reply.status, StatusCode::OK);
+    assert_eq!(
+        reply.body,
+        expected_file(&png, &settings, OutputFormat::Png)
+    );
+    // Back to OpenGL: the normals are decoded again with that convention.
+    let gl = Settings {
+        convention: aomap::Convention::OpenGl,
+        ..settings
+    };
+    let reply = post_json(
+        &app,
+        &format!("/api/images/{id}/download"),
+        &serde_json::to_value(&gl).unwrap(),
+    )
+    .await;
+    assert_eq!(reply.body, expected_file(&png, &gl, OutputFormat::Png));
+}
+
+#[tokio::test]
+async fn proxies_are_downscaled_normals() {
+    let app = app();
+    let id = upload(&app, normal_png(200, 120)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let reply = post_json(
+        &app,
+        &format!("/api/images/{id}/ao?proxy=64&lane=page"),
+        &json!({"step": 3.0}),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::OK, "{}", reply.error());
+    assert_eq!(reply.headers["x-aomap-scale"], "4");
+    let shown = image::load_from_memory(&reply.body).unwrap();
+    assert_eq!((shown.width(), shown.height()), (50, 30));
+    // A proxy at least as large as the image is the image itself.
+    let reply = post_json(&app, &format!("/api/images/{id}/ao?proxy=4096"), &json!({})).await;
+    assert_eq!(reply.headers["x-aomap-scale"], "1");
+    assert_eq!(reply.headers["x-aomap-width"], "200");
+}
+
+#[tokio::test]
+async fn presets_round_trip() {
+    let app = app();
+    let settings = json!({
+        "method": "differential",
+        "step": 1.75,
+        "strength": 0.3,
+        "post": { "black": 0.05, "white": 0.95 },
+        "output": { "bits": 16 }
+    });
+    let reply = post_json(&app, "/api/presets/export", &settings).await;
+    assert_eq!(reply.status, StatusCode::OK);
+    let toml = String::from_utf8(reply.body).unwrap();
+    let parsed = Settings::from_toml(&toml).unwrap();
+    assert_eq!(parsed.step, 1.75);
+    assert_eq!(parsed.output.bits.count(), 16);
+    assert_eq!(toml, parsed.to_toml());
+
+    let reply = post(&app, "/api/presets/import", toml.clone()).await;
+    assert_eq!(reply.status, StatusCode::OK);
+    let back: Settings = serde_json::from_value(reply.json()).unwrap();
+    assert_eq!(back, parsed);
+
+    let reply = post(&app, "/api/presets/import", "step = 2.0\nstrenght = 1\n").await;
+    assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY);
+    let msg = reply.error();
+    assert!(msg.contains("line 2") && msg.contains("strenght"), "{msg}");
+    let reply = post(&app, "/api/presets/import", "step = 0.0\n").await;
+    assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY);
+    reply.error();
+}
+
+#[tokio::test]
+async fn methods_describe_every_method() {
+    let app = app();
+    let reply = get(&app, "/api/methods").await;
+    assert_eq!(reply.status, StatusCode::OK);
+    let v = reply.json();
+    let names: Vec<&str> = v["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    let expected: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+    assert_eq!(names, expected);
+    assert_eq!(
+        v["defaults"],
+        serde_json::to_value(Settings::default()).unwrap()
+    );
+    for m in v["methods"].as_array().unwrap() {
+        for p in m["params"].as_array().unwrap() {
+            assert!(p["key"].is_string() && p["label"].is_string());
+        }
+    }
+    assert_eq!(get(&app, "/api/info").await.json()["name"], "aomap");
+}
+
+#[tokio::test]
+async fn bad_uploads_are_refused_with_a_sentence() {
+    let app = app();
+    let reply = post(&app, "/api/images", b"this is not an image at all".to_vec()).await;
+    assert_eq!(reply.status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    assert!(reply.error().contains("not an image"));
+
+    let reply = post(&app, "/api/images", grey_png(8, 8)).await;
+    assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(reply.error().contains("single-channel"));
+
+    let reply = post(&app, "/api/images", Vec::<u8>::new()).await;
+    assert_eq!(reply.status, StatusCode::BAD_REQUEST);
+    reply.error();
+
+    let mut truncated = normal_png(64, 64);
+    truncated.truncate(truncated.len() / 2);
+    let reply = post(&app, "/api/images", truncated).await;
+    assert!(reply.status.is_client_error(), "{}", reply.status);
+    reply.error();
+}
+
+#[tokio::test]
+async fn limits_are_enforced() {
+    let (app, _) = app_with(ServeConfig {
+        max_upload: 2000,
+        max_pixels: 50 * 50,
+        ..ServeConfig::default()
+    });
+    let big = normal_png(200, 200);
+    assert!(big.len() > 2000);
+    let reply = post(&app, "/api/images", big.clone()).await;
+    assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
+    assert!(reply.error().contains("limit"));
+
+    // A declared Content-Length over the limit is refused before the body is read.
+    let request = Request::post("/api/images")
+        .header("content-length", big.len().to_string())
+        .body(Body::from(big))
+        .unwrap();
+    let reply = send(&app, request).await;
+    assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
+    reply.error();
+
+    // Small in bytes, too many texels.
+    let wide = flat_png(60, 60);
+    assert!(wide.len() <= 2000, "{}", wide.len());
+    let reply = post(&app, "/api/images", wide).await;
+    assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
+    assert!(reply.error().contains("texels"));
+}
+
+#[tokio::test]
+async fn bad_settings_and_ids_are_refused_with_a_sentence() {
+    let app = app();
+    let id = upload(&app, normal_png(16, 16)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let ao = format!("/api/images/{id}/ao");
+
+    let reply = post_json(&app, &ao, &json!({"method": "voodoo"})).await;
+    assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(reply.error().contains("unknown method 'voodoo'"));
+
+    for bad in [
+        json!({"step": 0.0}),
+        json!({"step": -2.0}),
+        json!({"post": {"gamma": 0.0}}),
+        json!({"post": {"black": 0.8, "white": 0.2}}),
+        json!({"output": {"bits": 12}}),
+        json!({"strenght": 2.0}),
+        json!({"step": "far"}),
+    ] {
+        let reply = post_json(&app, &ao, &bad).await;
+        assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY, "{bad}");
+        reply.error();
+    }
+
+    let reply = post(&app, &ao, "{not json").await;
+    assert_eq!(reply.status, StatusCode::BAD_REQUEST);
+    reply.error();
+
+    let reply = post_json(
+        &app,
+        &format!("/api/images/{id}/download?format=jpeg"),
+        &json!({}),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(reply.error().contains("jpeg"));
+
+    for uri in [
+        "/api/images/0123456789abcdef/ao",
+        "/api/images/..%2F..%2Fetc%2Fpasswd/download",
+    ] {
+        let reply = post_json(&app, uri, &json!({})).await;
+        assert_eq!(reply.status, StatusCode::NOT_FOUND, "{uri}");
+        assert!(reply.error().contains("no image"));
+    }
+    let reply = get(&app, "/api/images/nope/normal.png").await;
+    assert_eq!(reply.status, StatusCode::NOT_FOUND);
+    reply.error();
+
+    let reply = get(&app, "/api/nothing").await;
+    assert_eq!(reply.status, StatusCode::NOT_FOUND);
+    reply.error();
+    let reply = send(
+        &app,
+        Request::delete("/api/methods").body(Body::empty()).unwrap(),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::METHOD_NOT_ALLOWED);
+    reply.error();
+
+    let reply = send(
+        &app,
+        Request::delete(format!("/api/images/{id}"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::NO_CONTENT);
+    let reply = post_json(&app, &ao, &json!({})).await;
+    assert_eq!(reply.status, StatusCode::NOT_FOUND);
+}
+
+#[tokio::test]
+async fn a_full_server_answers_busy() {
+    let (app, state) = app_with(ServeConfig {
+        max_concurrent: 1,
+        queue_wait: Duration::from_millis(50),
+        ..ServeConfig::default()
+    });
+    let id = upload(&app, normal_png(16, 16)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let slots = state.compute_slots();
+    let held = slots.clone().acquire_owned().await.unwrap();
+    let reply = post_json(&app, &format!("/api/images/{id}/ao"), &json!({})).await;
+    assert_eq!(reply.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(reply.error().contains("busy"));
+    drop(held);
+    let reply = post_json(&app, &format!("/api/images/{id}/ao"), &json!({})).await;
+    assert_eq!(reply.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn newer_requests_in_a_lane_supersede_waiting_ones() {
+    let (app, state) = app_with(ServeConfig {
+        max_concurrent: 1,
+        ..ServeConfig::default()
+    });
+    let id = upload(&app, normal_png(16, 16)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let held = state.compute_slots().acquire_owned().await.unwrap();
+    let uri = format!("/api/images/{id}/ao?lane=drag&proxy=8");
+    let older = {
+        let (app, uri) = (app.clone(), uri.clone());
+        tokio::spawn(async move { post_json(&app, &uri, &json!({"step": 1.0})).await })
+    };
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    let newer = {
+        let (app, uri) = (app.clone(), uri.clone());
+        tokio::spawn(async move { post_json(&app, &uri, &json!({"step": 2.0})).await })
+    };
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    drop(held);
+    let older = older.await.unwrap();
+    let newer = newer.await.unwrap();
+    assert_eq!(older.status, StatusCode::CONFLICT);
+    assert!(older.error().contains("superseded"));
+    assert_eq!(newer.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn twenty_concurrent_requests_are_all_answered() {
+    let (app, _) = app_with(ServeConfig {
+        max_concurrent: 2,
+        ..ServeConfig::default()
+    });
+    let png = normal_png(64, 64);
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let mut tasks = Vec::new();
+    for i in 0..20 {
+        let (app, id) = (app.clone(), id.clone());
+        tasks.push(tokio::spawn(async move {
+            let settings = Settings {
+                step: 0.5 + i as f64 * 0.25,
+                strength: 1.0 + (i % 3) as f64,
+                ..Settings::default()
+            };
+            let body = serde_json::to_value(&settings).unwrap();
+            let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+            (settings, reply)
+        }));
+    }
+    for task in tasks {
+        let (settings, reply) = task.await.unwrap();
+        assert_eq!(reply.status, StatusCode::OK);
+        assert_eq!(
+            reply.body,
+            expected_file(&png, &settings, OutputFormat::Png)
+        );
+    }
+}
+
+#[tokio::test]
+async fn the_page_is_served_without_outside_requests() {
+    let app = app();
+    let page = get(&app, "/").await;
+    assert_eq!(page.status, StatusCode::OK);
+    let html = String::from_utf8(page.body.clone()).unwrap();
+    assert!(html.contains("<title>"));
+    let csp = page.headers["content-security-policy"].to_str().unwrap();
+    assert!(csp.contains("connect-src 'self'"));
+    for asset in ["app.js", "viewer3d.js", "style.css"] {
+        let reply = get(&app, &format!("/assets/{asset}")).await;
+        assert_eq!(reply.status, StatusCode::OK, "{asset}");
+        let text = String::from_utf8(reply.body).unwrap();
+        assert!(
+            !text.contains("http://") && !text.contains("https://"),
+            "{asset}"
+        );
+    }
+    assert!(!html.contains("https://"));
+    assert_eq!(
+        get(&app, "/assets/nope.js").await.status,
+        StatusCode::NOT_FOUND
+    );
+}
+
+#[tokio::test]
+async fn normal_map_is_served_for_display() {
+    let app = app();
+    let png = normal_png(20, 10);
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let reply = get(&app, &format!("/api/images/{id}/normal.png")).await;
+    assert_eq!(reply.status, StatusCode::OK);
+    let shown = image::load_from_memory(&reply.body).unwrap().to_rgb8();
+    let original = image::load_from_memory(&png).unwrap().to_rgb8();
+    assert_eq!(shown, original);
+}
+
+#[test]
+fn a_real_socket_serves_and_shuts_down() {
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    runtime.block_on(async {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let state = AppState::new(&ServeConfig::default()).unwrap();
+        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let server = tokio::spawn(aomap_server::serve_on(listener, state, async {
+            let _ = stopped.await;
+        }));
+        let reply = tokio::task::spawn_blocking(move || {
+            let mut s = std::net::TcpStream::connect(addr).unwrap();
+            s.write_all(b"GET /api/info HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+                .unwrap();
+            let mut text = String::new();
+            s.read_to_string(&mut text).unwrap();
+            text
+        })
+        .await
+        .unwrap();
+        assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
+        assert!(reply.contains("\"max_pixels\""), "{reply}");
+        stop.send(()).unwrap();
+        tokio::time::timeout(Duration::from_secs(5), server)
+            .await
+            .expect("graceful shutdown")
+            .unwrap()
+            .unwrap();
+    });
+}
+
+#[tokio::test]
+async fn image_memory_is_bounded() {
+    // Each 32×32 RGB8 image budgets 3 KiB of pixels and 4 KiB of AO.
+    let (app, state) = app_with(ServeConfig {
+        cache_bytes: 16 << 10,
+        ..ServeConfig::default()
+    });
+    let mut ids = Vec::new();
+    for _ in 0..4 {
+        ids.push(upload(&app, normal_png(32, 32)).await["id"].clone());
+    }
+    assert_eq!(state.cached_images(), 2);
+    let first = ids[0].as_str().unwrap();
+    assert_eq!(
+        get(&app, &format!("/api/images/{first}")).await.status,
+        StatusCode::NOT_FOUND
+    );
+    let last = ids[3].as_str().unwrap();
+    assert_eq!(
+        get(&app, &format!("/api/images/{last}")).await.status,
+        StatusCode::OK
+    );
+    let reply = post(&app, "/api/images", normal_png(64, 64)).await;
+    assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
+    reply.error();
+}
