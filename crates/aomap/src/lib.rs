@@ -28,6 +28,7 @@ pub mod packed;
 pub mod post;
 pub mod sample;
 pub mod scalar_map;
+pub mod synth;
 pub mod wrap;
 
 pub use convention::Convention;
