@@ -23,6 +23,7 @@
 pub mod convention;
 pub mod differential;
 pub mod error;
+pub mod height;
 pub mod normal_map;
 pub mod packed;
 pub mod post;

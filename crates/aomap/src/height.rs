@@ -1,0 +1,888 @@
+//! Height from normals by least-squares (Poisson) integration.
+//!
+//! A normal `n = (nx, ny, nz)` (OpenGL frame, `y` up the image) of the surface `z = h(x, row)` gives
+//! its gradient, in texel units:
+//!
+//! ```text
+//! p = ∂h/∂x   = −nx / nz
+//! q = ∂h/∂row = +ny / nz        (row grows down the image, y up: ∂h/∂row = −∂h/∂y)
+//! ```
+//!
+//! Measured gradients are never exactly integrable, so the height is the least-squares fit
+//! `min Σ (Dx h − p)² + (Dy h − q)²`, solved exactly with fast transforms:
+//!
+//! * [`Wrap::Repeat`] (tiling textures): a Fourier solution of the Frankot–Chellappa family
+//!   (Frankot & Chellappa, "A method for enforcing integrability in shape from shading
+//!   algorithms", IEEE PAMI 10(4), 1988). `D` is the **same** central difference that
+//!   [`normals_from_height`](crate::synth::normals_from_height) uses,
+//!   `(Dh)(x) = (h(x + 1) − h(x − 1)) / 2`, whose DFT eigenvalue is `i·sin(2πk/N)`:
+//!
+//!   ```text
+//!   Dx = i·sin(2π kx / W),  Dy = i·sin(2π ky / H)
+//!   Ĥ = (conj(Dx)·P̂ + conj(Dy)·Q̂) / (|Dx|² + |Dy|²)
+//!   ```
+//!
+//!   with `Ĥ = 0` where the denominator vanishes: the mean (`k = 0`) and, on even sizes, the
+//!   Nyquist frequencies `k = N/2` of *both* axes, which a central difference cannot see. The 2π
+//!   matters: the widespread listing that divides by `kx² + ky²` with `k` in cycles per image
+//!   returns heights too small by a factor of 2π·(size); here heights come out in texels. The
+//!   normals of any periodic field made with that central difference integrate back to the field
+//!   exactly, up to its mean and those Nyquist modes.
+//!
+//! * [`Wrap::Clamp`] (non-tiling images): the Neumann-boundary least squares of Simchony,
+//!   Chellappa & Shao ("Direct analytical methods for solving Poisson equations in computer
+//!   vision problems", IEEE PAMI 12(5), 1990). The gradients are placed on the staggered grid
+//!   between texel centres, `gx(x + ½) = (p(x) + p(x + 1)) / 2`, fitted by forward differences
+//!   `h(x + 1) − h(x)` over the pairs inside the image only (no wrap-around, no ghost texels).
+//!   The normal equations are the discrete Poisson equation `Δh = div g` with
+//!
+//!   ```text
+//!   div g (x, row) = gx(x + ½) − gx(x − ½) + gy(row + ½) − gy(row − ½),   g = 0 outside the image
+//!   ```
+//!
+//!   and the 5-point Laplacian with reflecting (Neumann) borders, which the DCT-II diagonalises
+//!   with eigenvalues `2cos(πkx/W) − 2 + 2cos(πky/H) − 2`. Forward DCT-II, divide, inverse.
+//!
+//! Steep or broken texels (real maps contain `nz ≤ 0`, zero vectors, NaNs) are tamed before any of
+//! this: the normal is normalised (a zero or non-finite one counts as flat), `nz` is clamped from
+//! below to `min_nz`, and `|p|`, `|q|` are capped at `sqrt(1 − min_nz²) / min_nz`, the slope of a
+//! unit normal whose `nz = min_nz` (≈ 20, i.e. 87°, for the default 0.05).
+//!
+//! The output has mean zero and is multiplied by `height_scale`.
+//!
+//! ## How it is computed
+//! Each 2-D transform is 1-D transforms over rows (in parallel with rayon, one plan per size from
+//! a shared `rustfft` planner, scratch per task), a cache-blocked parallel transpose (32 × 32
+//! tiles), rows again, and a transpose back. Real-input tricks halve the work: `p + i·q` is packed
+//! into one complex image (its two real spectra are separated in the frequency domain, where the
+//! filter needs both anyway), and each DCT-II of a real row is one complex FFT of the same length
+//! after Makhoul's even/odd reordering (Makhoul, "A fast cosine transform in one and two
+//! dimensions", IEEE ASSP 28(1), 1980), with two rows packed into the real and imaginary parts.
+//! That DCT is about twice as fast as `rustdct`'s `Dct2` planner output on 4096-long rows (which
+//! runs one complex FFT per real row) — see `docs/height.md` for the measurement.
+
+use crate::error::{require_finite, Error, Result};
+use crate::normal_map::NormalMap;
+use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
+use rayon::prelude::*;
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, OnceLock};
+
+type C32 = Complex<f32>;
+
+/// Parameters of [`integrate_normals`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeightParams {
+    /// Lower bound on the normalised `nz` (in `(0, 1]`); also sets the slope cap
+    /// `sqrt(1 − min_nz²) / min_nz`.
+    pub min_nz: f32,
+    /// Multiplier of the result (finite; 1 = consistent with the normals, in texels).
+    pub height_scale: f32,
+    /// Boundary handling: `Repeat` = periodic (FFT), `Clamp` = Neumann (DCT).
+    pub wrap: Wrap,
+}
+
+impl Default for HeightParams {
+    fn default() -> Self {
+        Self {
+            min_nz: 0.05,
+            height_scale: 1.0,
+            wrap: Wrap::Repeat,
+        }
+    }
+}
+
+impl HeightParams {
+    /// Checks `0 < min_nz ≤ 1` and `height_scale` finite.
+    pub fn validate(&self) -> Result<()> {
+        let m = self.min_nz as f64;
+        if !m.is_finite() || m <= 0.0 || m > 1.0 {
+            return Err(Error::InvalidParameter {
+                name: "min_nz",
+                value: m,
+                reason: "must be in (0, 1]",
+            });
+        }
+        require_finite("height_scale", self.height_scale as f64)
+    }
+
+    /// The cap on `|p|` and `|q|`: `sqrt(1 − min_nz²) / min_nz`.
+    pub fn slope_cap(&self) -> f32 {
+        slope_cap(self.min_nz)
+    }
+}
+
+fn slope_cap(min_nz: f32) -> f32 {
+    (1.0 - min_nz * min_nz).max(0.0).sqrt() / min_nz
+}
+
+/// The gradient `(p, q) = (−nx/nz, +ny/nz)` of one texel after normalising, clamping `nz` to at
+/// least `min_nz` and capping both slopes at `cap`. Zero or non-finite normals are flat.
+#[inline]
+fn texel_gradient(nx: f32, ny: f32, nz: f32, min_nz: f32, cap: f32) -> (f32, f32) {
+    let len2 = nx * nx + ny * ny + nz * nz;
+    if !(len2 > 1e-24 && len2.is_finite()) {
+        return (0.0, 0.0);
+    }
+    let inv = 1.0 / len2.sqrt();
+    let nz = (nz * inv).max(min_nz);
+    let p = (-nx * inv / nz).clamp(-cap, cap);
+    let q = (ny * inv / nz).clamp(-cap, cap);
+    (p, q)
+}
+
+/// The gradient maps `(p, q)` of a normal map, with the normalisation, `nz` clamp and slope cap
+/// described in the module documentation.
+pub fn gradients_from_normals(map: &NormalMap, min_nz: f32) -> Result<(ScalarMap, ScalarMap)> {
+    HeightParams {
+        min_nz,
+        ..HeightParams::default()
+    }
+    .validate()?;
+    let cap = slope_cap(min_nz);
+    let (w, h) = (map.width(), map.height());
+    let mut p = vec![0.0f32; w * h];
+    let mut q = vec![0.0f32; w * h];
+    p.par_chunks_mut(w)
+        .zip(q.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(row, (pr, qr))| {
+            let s = row * w..(row + 1) * w;
+            let (xs, ys, zs) = (&map.x()[s.clone()], &map.y()[s.clone()], &map.z()[s]);
+            for i in 0..w {
+                (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+            }
+        });
+    Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
+}
+
+/// Integrates a normal map into a height map (texel units × `height_scale`, mean zero).
+pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<ScalarMap> {
+    params.validate()?;
+    let (w, h) = (map.width(), map.height());
+    let mut out = match params.wrap {
+        Wrap::Repeat => {
+            let cap = params.slope_cap();
+            let min_nz = params.min_nz;
+            solve_periodic(w, h, |row, dst| {
+                let s = row * w..(row + 1) * w;
+                let (xs, ys, zs) = (&map.x()[s.clone()], &map.y()[s.clone()], &map.z()[s]);
+                for (i, d) in dst.iter_mut().enumerate() {
+                    let (p, q) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+                    *d = C32::new(p, q);
+                }
+            })
+        }
+        Wrap::Clamp => {
+            let (p, q) = gradients_from_normals(map, params.min_nz)?;
+            solve_neumann(&p, &q)
+        }
+    };
+    finish(&mut out, params.height_scale);
+    ScalarMap::from_vec(w, h, out)
+}
+
+/// Integrates gradient maps `p = ∂h/∂x`, `q = ∂h/∂row` (texel units, given at texel centres) into
+/// a mean-zero height map, with the boundary handling of `wrap` (see the module documentation).
+///
+/// `p` and `q` must have the same size ([`Error::BufferSize`] otherwise). Non-finite gradients
+/// count as 0.
+pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<ScalarMap> {
+    let (w, h) = (p.width(), p.height());
+    if (q.width(), q.height()) != (w, h) {
+        return Err(Error::BufferSize {
+            expected: w * h,
+            actual: q.width() * q.height(),
+        });
+    }
+    let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+    let mut out = match wrap {
+        Wrap::Repeat => solve_periodic(w, h, |row, dst| {
+            for ((d, &a), &b) in dst.iter_mut().zip(p.row(row)).zip(q.row(row)) {
+                *d = C32::new(finite(a), finite(b));
+            }
+        }),
+        Wrap::Clamp => {
+            let clean = |m: &ScalarMap| {
+                ScalarMap::from_vec(w, h, m.data().iter().map(|&v| finite(v)).collect())
+            };
+            solve_neumann(&clean(p)?, &clean(q)?)
+        }
+    };
+    finish(&mut out, 1.0);
+    ScalarMap::from_vec(w, h, out)
+}
+
+/// Removes the (round-off) mean and applies the scale.
+fn finish(h: &mut [f32], scale: f32) {
+    let mean = (h.par_iter().map(|&v| v as f64).sum::<f64>() / h.len() as f64) as f32;
+    h.par_iter_mut().for_each(|v| *v = (*v - mean) * scale);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared machinery: FFT plans, row passes, transposes.
+
+fn plans(len: usize) -> (Arc<dyn Fft<f32>>, Arc<dyn Fft<f32>>) {
+    static PLANNER: OnceLock<Mutex<FftPlanner<f32>>> = OnceLock::new();
+    let mut planner = PLANNER
+        .get_or_init(|| Mutex::new(FftPlanner::new()))
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    (planner.plan_fft_forward(len), planner.plan_fft_inverse(len))
+}
+
+/// Rows per rayon task: enough tasks to balance, few enough to amortise the scratch.
+fn rows_per_task(rows: usize) -> usize {
+    (rows / (rayon::current_num_threads() * 8)).clamp(1, 64)
+}
+
+const TILE: usize = 32;
+
+/// `dst[c][r] = src[r][c]` for a `rows × cols` row-major `src`, in 32 × 32 tiles, parallel over
+/// bands of destination rows.
+fn transpose<T: Copy + Send + Sync>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
+    debug_assert_eq!(src.len(), rows * cols);
+    debug_assert_eq!(dst.len(), rows * cols);
+    dst.par_chunks_mut(TILE * rows)
+        .enumerate()
+        .for_each(|(band, out)| {
+            let c0 = band * TILE;
+            let nc = out.len() / rows;
+            for r0 in (0..rows).step_by(TILE) {
+                let r1 = (r0 + TILE).min(rows);
+                for c in 0..nc {
+                    let o = &mut out[c * rows + r0..c * rows + r1];
+                    for (k, v) in o.iter_mut().enumerate() {
+                        *v = src[(r0 + k) * cols + c0 + c];
+                    }
+                }
+            }
+        });
+}
+
+/// Runs `fft` in place on every `len`-long row of `data`, in parallel.
+fn fft_rows(data: &mut [C32], len: usize, fft: &Arc<dyn Fft<f32>>) {
+    let rows = data.len() / len;
+    data.par_chunks_mut(len * rows_per_task(rows))
+        .for_each(|chunk| {
+            let mut scratch = vec![C32::default(); fft.get_inplace_scratch_len()];
+            fft.process_with_scratch(chunk, &mut scratch);
+        });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Periodic solver (FFT).
+
+/// `sin(2πk/n)` for `k` in `0..n`, exactly 0 at `k = 0` and `k = n/2`.
+fn central_eigen(n: usize) -> Vec<f32> {
+    (0..n)
+        .map(|k| {
+            if k == 0 || 2 * k == n {
+                0.0
+            } else {
+                (2.0 * PI * k as f64 / n as f64).sin() as f32
+            }
+        })
+        .collect()
+}
+
+/// The periodic least-squares height for gradients delivered row by row as `p + i·q` by `fill`.
+fn solve_periodic(w: usize, h: usize, fill: impl Fn(usize, &mut [C32]) + Sync) -> Vec<f32> {
+    let (fwd_w, inv_w) = plans(w);
+    let (fwd_h, inv_h) = plans(h);
+    let n = w * h;
+    // a: h rows × w columns, z = p + i q, then its FFT along rows.
+    let mut a = vec![C32::default(); n];
+    let rpt = rows_per_task(h);
+    a.par_chunks_mut(w * rpt)
+        .enumerate()
+        .for_each(|(t, chunk)| {
+            for (k, row) in chunk.chunks_mut(w).enumerate() {
+                fill(t * rpt + k, row);
+            }
+            let mut scratch = vec![C32::default(); fwd_w.get_inplace_scratch_len()];
+            fwd_w.process_with_scratch(chunk, &mut scratch);
+        });
+    // b: w rows (kx) × h columns (ky) after the transpose and the FFT along the new rows.
+    let mut b = vec![C32::default(); n];
+    transpose(&a, h, w, &mut b);
+    fft_rows(&mut b, h, &fwd_h);
+    // Filter into a (same kx × ky layout). With Z = P + iQ and Z̄m = conj(Z(−k)):
+    //   P = (Z + Z̄m)/2,  Q = (Z − Z̄m)/2i,  conj(D)·X = −i·s·X, so
+    //   Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (sx² + sy²)).
+    let (sx, sy) = (central_eigen(w), central_eigen(h));
+    let norm = 1.0 / n as f32; // the unnormalised inverse FFTs multiply by w·h
+    a.par_chunks_mut(h).enumerate().for_each(|(kx, out)| {
+        let mirror = (w - kx) % w;
+        let zr = &b[kx * h..(kx + 1) * h];
+        let zm = &b[mirror * h..(mirror + 1) * h];
+        let sxk = sx[kx];
+        for (ky, o) in out.iter_mut().enumerate() {
+            let syk = sy[ky];
+            let den = sxk * sxk + syk * syk;
+            if den <= 0.0 {
+                *o = C32::default();
+                continue;
+            }
+            let z = zr[ky];
+            let zbar = zm[(h - ky) % h].conj();
+            let sum = C32::new(sxk, -syk) * z + C32::new(sxk, syk) * zbar;
+            // −i·sum = (sum.im, −sum.re)
+            let f = 0.5 * norm / den;
+            *o = C32::new(sum.im * f, -sum.re * f);
+        }
+    });
+    fft_rows(&mut a, h, &inv_h);
+    transpose(&a, w, h, &mut b);
+    let mut out = vec![0.0f32; n];
+    out.par_chunks_mut(w * rpt)
+        .zip(b.par_chunks_mut(w * rpt))
+        .for_each(|(o, chunk)| {
+            let mut scratch = vec![C32::default(); inv_w.get_inplace_scratch_len()];
+            inv_w.process_with_scratch(chunk, &mut scratch);
+            for (d, s) in o.iter_mut().zip(chunk.iter()) {
+                *d = s.re;
+            }
+        });
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Neumann solver (DCT).
+
+/// Twiddles `e^{−iπk/(2n)}` of Makhoul's DCT-II.
+fn dct_twiddles(n: usize) -> Vec<C32> {
+    (0..n)
+        .map(|k| {
+            let a = -PI * k as f64 / (2.0 * n as f64);
+            C32::new(a.cos() as f32, a.sin() as f32)
+        })
+        .collect()
+}
+
+/// In-place DCT-II / its exact inverse along `n`-long rows, two real rows per complex FFT.
+struct RowDct {
+    n: usize,
+    fwd: Arc<dyn Fft<f32>>,
+    inv: Arc<dyn Fft<f32>>,
+    tw: Vec<C32>,
+}
+
+impl RowDct {
+    fn new(n: usize) -> Self {
+        let (fwd, inv) = plans(n);
+        Self {
+            n,
+            fwd,
+            inv,
+            tw: dct_twiddles(n),
+        }
+    }
+
+    /// Makhoul's reordering: `u(j) = v(2j)` for the first `⌈n/2⌉`, `u(n − 1 − j) = v(2j + 1)`.
+    #[inline]
+    fn reorder_index(&self, i: usize) -> usize {
+        if i & 1 == 0 {
+            i / 2
+        } else {
+            self.n - 1 - i / 2
+        }
+    }
+
+    /// `V(k) = Σ v(i) cos(πk(i + ½)/n)` of `a` and (if given) `b`, in place.
+    fn forward_pair(
+        &self,
+        a: &mut [f32],
+        b: Option<&mut [f32]>,
+        buf: &mut [C32],
+        scratch: &mut [C32],
+    ) {
+        let n = self.n;
+        match &b {
+            Some(b) => {
+                for i in 0..n {
+                    buf[self.reorder_index(i)] = C32::new(a[i], b[i]);
+                }
+            }
+            None => {
+                for i in 0..n {
+                    buf[self.reorder_index(i)] = C32::new(a[i], 0.0);
+                }
+            }
+        }
+        self.fwd.process_with_scratch(buf, scratch);
+        // Separate the spectra of the two real inputs: Ya = (Z(k) + conj Z(n−k))/2,
+        // Yb = (Z(k) − conj Z(n−k))/2i; then V(k) = Re(tw(k)·Y(k)).
+        let mut b = b;
+        for k in 0..n {
+            let z = buf[k];
+            let zc = buf[(n - k) % n].conj();
+            let ya = (z + zc) * 0.5;
+            a[k] = (self.tw[k] * ya).re;
+            if let Some(b) = b.as_deref_mut() {
+                let d = (z - zc) * 0.5; // = i·Yb
+                let yb = C32::new(d.im, -d.re);
+                b[k] = (self.tw[k] * yb).re;
+            }
+        }
+    }
+
+    /// The exact inverse of [`forward_pair`]: `Y(k) = conj(tw(k))·(V(k) − i·V(n − k))`,
+    /// `V(n) = 0`; `u = IFFT(Y)/n`, undo the reordering.
+    fn inverse_pair(
+        &self,
+        a: &mut [f32],
+        b: Option<&mut [f32]>,
+        buf: &mut [C32],
+        scratch: &mut [C32],
+    ) {
+        let n = self.n;
+        let spectrum = |v: &[f32], k: usize| {
+            let vm = if k == 0 { 0.0 } else { v[n - k] };
+            self.tw[k].conj() * C32::new(v[k], -vm)
+        };
+        for (k, slot) in buf.iter_mut().enumerate().take(n) {
+            let ya = spectrum(a, k);
+            *slot = match &b {
+                Some(b) => {
+                    let yb = spectrum(b, k);
+                    ya + C32::new(-yb.im, yb.re) // ya + i·yb
+                }
+                None => ya,
+            };
+        }
+        self.inv.process_with_scratch(buf, scratch);
+        let inv_n = 1.0 / n as f32;
+        for i in 0..n {
+            a[i] = buf[self.reorder_index(i)].re * inv_n;
+        }
+        if let Some(b) = b {
+            for i in 0..n {
+                b[i] = buf[self.reorder_index(i)].im * inv_n;
+            }
+        }
+    }
+
+    /// Applies the forward or inverse transform to every row of `data`, in parallel.
+    fn rows(&self, data: &mut [f32], inverse: bool) {
+        let n = self.n;
+        let rows = data.len() / n;
+        let pairs_per_task = rows_per_task(rows.div_ceil(2));
+        data.par_chunks_mut(2 * n * pairs_per_task)
+            .for_each(|chunk| {
+                let mut buf = vec![C32::default(); n];
+                let scratch_len = self
+                    .fwd
+                    .get_inplace_scratch_len()
+                    .max(self.inv.get_inplace_scratch_len());
+                let mut scratch = vec![C32::default(); scratch_len];
+                for pair in chunk.chunks_mut(2 * n) {
+                    let (a, b) = pair.split_at_mut(n);
+                    let b = if b.is_empty() { None } else { Some(b) };
+                    if inverse {
+                        self.inverse_pair(a, b, &mut buf, &mut scratch);
+                    } else {
+                        self.forward_pair(a, b, &mut buf, &mut scratch);
+                    }
+                }
+            });
+    }
+}
+
+/// `2cos(πk/n) − 2` for `k` in `0..n`: the eigenvalues of the Neumann second difference.
+fn neumann_eigen(n: usize) -> Vec<f32> {
+    (0..n)
+        .map(|k| (2.0 * (PI * k as f64 / n as f64).cos() - 2.0) as f32)
+        .collect()
+}
+
+/// The Neumann least-squares height for gradients `p`, `q` at texel centres (see the module
+/// documentation): staggered gradients by averaging, then [`solve_staggered`].
+fn solve_neumann(p: &ScalarMap, q: &ScalarMap) -> Vec<f32> {
+    let (w, h) = (p.width(), p.height());
+    // gx(x + ½) for x in 0..w−1 stored at x (the last column is 0, outside the image).
+    let mut gx = vec![0.0f32; w * h];
+    gx.par_chunks_mut(w).enumerate().for_each(|(row, g)| {
+        let pr = p.row(row);
+        for x in 0..w - 1 {
+            g[x] = 0.5 * (pr[x] + pr[x + 1]);
+        }
+    });
+    let mut gy = vec![0.0f32; w * h];
+    gy.par_chunks_mut(w).enumerate().for_each(|(row, g)| {
+        if row + 1 < h {
+            for ((o, &a), &b) in g.iter_mut().zip(q.row(row)).zip(q.row(row + 1)) {
+                *o = 0.5 * (a + b);
+            }
+        }
+    });
+    solve_staggered(w, h, &gx, &gy)
+}
+
+/// The least-squares height whose forward differences best match `gx(x, row) ≈ h(x + 1, row) −
+/// h(x, row)` (last column ignored) and `gy(x, row) ≈ h(x, row + 1) − h(x, row)` (last row
+/// ignored): DCT-II, divide by the Neumann Laplacian's eigenvalues, inverse DCT.
+fn solve_staggered(w: usize, h: usize, gx: &[f32], gy: &[f32]) -> Vec<f32> {
+    // div g = gx(x) − gx(x − 1) + gy(row) − gy(row − 1), with g = 0 outside.
+    let mut div = vec![0.0f32; w * h];
+    div.par_chunks_mut(w).enumerate().for_each(|(row, d)| {
+        let gxr = &gx[row * w..(row + 1) * w];
+        let gyr = &gy[row * w..(row + 1) * w];
+        for x in 0..w {
+            let left = if x > 0 { gxr[x - 1] } else { 0.0 };
+            let right = if x + 1 < w { gxr[x] } else { 0.0 };
+            d[x] = right - left;
+        }
+        if row + 1 < h {
+            for (o, &g) in d.iter_mut().zip(gyr) {
+                *o += g;
+            }
+        }
+        if row > 0 {
+            for (o, &g) in d.iter_mut().zip(&gy[(row - 1) * w..row * w]) {
+                *o -= g;
+            }
+        }
+    });
+    let (dct_w, dct_h) = (RowDct::new(w), RowDct::new(h));
+    dct_w.rows(&mut div, false);
+    let mut t = vec![0.0f32; w * h];
+    transpose(&div, h, w, &mut t); // t: w rows (kx) × h columns (ky)
+    dct_h.rows(&mut t, false);
+    let (lx, ly) = (neumann_eigen(w), neumann_eigen(h));
+    t.par_chunks_mut(h).enumerate().for_each(|(kx, r)| {
+        for (ky, v) in r.iter_mut().enumerate() {
+            let lam = lx[kx] + ly[ky];
+            *v = if kx == 0 && ky == 0 { 0.0 } else { *v / lam };
+        }
+    });
+    dct_h.rows(&mut t, true);
+    transpose(&t, w, h, &mut div);
+    dct_w.rows(&mut div, true);
+    div
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{self, normals_from_height};
+
+    /// RMS of the difference after removing both means, and the range of `truth`.
+    fn rms_error(got: &ScalarMap, truth: &ScalarMap) -> (f64, f64) {
+        let (mg, mt) = (got.mean(), truth.mean());
+        let se: f64 = got
+            .data()
+            .iter()
+            .zip(truth.data())
+            .map(|(&a, &b)| ((a as f64 - mg) - (b as f64 - mt)).powi(2))
+            .sum();
+        let (lo, hi) = truth.min_max();
+        ((se / got.data().len() as f64).sqrt(), (hi - lo) as f64)
+    }
+
+    fn sines(w: usize, h: usize) -> impl Fn(f64, f64) -> f64 {
+        let (wf, hf) = (w as f64, h as f64);
+        move |x, y| {
+            let t = 2.0 * PI;
+            6.0 * (t * x / wf).sin()
+                + 4.0 * (t * (2.0 * x / wf + 3.0 * y / hf) + 0.4).cos()
+                + 2.5 * (t * 5.0 * y / hf).sin()
+                + 1.0 * (t * (7.0 * x / wf - 4.0 * y / hf)).sin()
+        }
+    }
+
+    fn sample(w: usize, h: usize, f: impl Fn(f64, f64) -> f64) -> ScalarMap {
+        ScalarMap::from_fn(w, h, |x, y| f(x as f64, y as f64) as f32).unwrap()
+    }
+
+    #[test]
+    fn periodic_field_from_its_central_difference_normals() {
+        for (w, h) in [(256, 256), (200, 120), (97, 64)] {
+            let truth = sample(w, h, sines(w, h));
+            let normals = normals_from_height(&truth, Wrap::Repeat);
+            let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
+            let (rms, range) = rms_error(&got, &truth);
+            assert!(rms <= 1e-4 * range, "{w}x{h}: rms {rms} of range {range}");
+            assert!(got.mean().abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn periodic_field_from_analytic_normals() {
+        // Low frequencies: the central difference's sin(ω) is within 0.1% of ω.
+        let (w, h) = (512, 384);
+        let (wf, hf, t) = (w as f64, h as f64, 2.0 * PI);
+        let f = |x: f64, y: f64| 20.0 * (t * x / wf).sin() + 12.0 * (t * (x / wf + y / hf)).cos();
+        let truth = sample(w, h, f);
+        let normals = NormalMap::from_fn(w, h, |x, y| {
+            let (x, y) = (x as f64, y as f64);
+            let p =
+                20.0 * t / wf * (t * x / wf).cos() - 12.0 * t / wf * (t * (x / wf + y / hf)).sin();
+            let q = -12.0 * t / hf * (t * (x / wf + y / hf)).sin();
+            let l = (p * p + q * q + 1.0).sqrt();
+            [(-p / l) as f32, (q / l) as f32, (1.0 / l) as f32]
+        })
+        .unwrap();
+        let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
+        let (rms, range) = rms_error(&got, &truth);
+        assert!(rms <= 1e-3 * range, "rms {rms} of range {range}");
+    }
+
+    /// A non-periodic field: a Gaussian bump plus a tilted plane, and its exact gradient.
+    type Field = Box<dyn Fn(f64, f64) -> f64>;
+    type Gradient = Box<dyn Fn(f64, f64) -> (f64, f64)>;
+
+    fn bump(w: usize, h: usize) -> (Field, Gradient) {
+        let (cx, cy, s, a) = (0.4 * w as f64, 0.6 * h as f64, 0.15 * w.min(h) as f64, 25.0);
+        let (tx, ty) = (0.08, -0.05);
+        let f = move |x: f64, y: f64| {
+            a * (-((x - cx).powi(2) + (y - cy).powi(2)) / (2.0 * s * s)).exp() + tx * x + ty * y
+        };
+        let g = move |x: f64, y: f64| {
+            let e = a * (-((x - cx).powi(2) + (y - cy).powi(2)) / (2.0 * s * s)).exp();
+            (-e * (x - cx) / (s * s) + tx, -e * (y - cy) / (s * s) + ty)
+        };
+        (Box::new(f), Box::new(g))
+    }
+
+    #[test]
+    fn clamp_is_exact_for_staggered_differences() {
+        for (w, h) in [(128, 96), (65, 33), (2, 3)] {
+            let (f, _) = bump(w, h);
+            let truth = sample(w, h, &f);
+            let mut gx = vec![0.0f32; w * h];
+            let mut gy = vec![0.0f32; w * h];
+            for y in 0..h {
+                for x in 0..w {
+                    let c = f(x as f64, y as f64);
+                    if x + 1 < w {
+                        gx[y * w + x] = (f(x as f64 + 1.0, y as f64) - c) as f32;
+                    }
+                    if y + 1 < h {
+                        gy[y * w + x] = (f(x as f64, y as f64 + 1.0) - c) as f32;
+                    }
+                }
+            }
+            let got = ScalarMap::from_vec(w, h, solve_staggered(w, h, &gx, &gy)).unwrap();
+            let (rms, range) = rms_error(&got, &truth);
+            assert!(
+                rms <= 1e-5 * range.max(1.0),
+                "{w}x{h}: rms {rms} of range {range}"
+            );
+        }
+    }
+
+    #[test]
+    fn clamp_recovers_non_periodic_field_from_analytic_normals() {
+        for (w, h) in [(256, 256), (300, 180)] {
+            let (f, g) = bump(w, h);
+            let truth = sample(w, h, &f);
+            let normals = NormalMap::from_fn(w, h, |x, y| {
+                // ∂h/∂row is the gradient's second component; n = normalize(−p, +q, 1).
+                let (p, q) = g(x as f64, y as f64);
+                let l = (p * p + q * q + 1.0).sqrt();
+                [(-p / l) as f32, (q / l) as f32, (1.0 / l) as f32]
+            })
+            .unwrap();
+            let params = HeightParams {
+                wrap: Wrap::Clamp,
+                ..HeightParams::default()
+            };
+            let got = integrate_normals(&normals, &params).unwrap();
+            let (rms, range) = rms_error(&got, &truth);
+            assert!(rms <= 1e-3 * range, "{w}x{h}: rms {rms} of range {range}");
+        }
+    }
+
+    #[test]
+    fn every_synthetic_kind_round_trips() {
+        for kind in synth::Kind::ALL {
+            let truth = synth::generate(kind, 256, 192, 11);
+            let normals = normals_from_height(&truth, Wrap::Repeat);
+            let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
+            let (rms, range) = rms_error(&got, &truth);
+            assert!(rms <= 2e-3 * range, "{kind}: rms {rms} of range {range}");
+        }
+    }
+
+    #[test]
+    fn flat_map_gives_zero_height() {
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let flat = NormalMap::flat(33, 20).unwrap();
+            let params = HeightParams {
+                wrap,
+                ..HeightParams::default()
+            };
+            let got = integrate_normals(&flat, &params).unwrap();
+            assert!(got.data().iter().all(|v| v.abs() < 1e-6), "{wrap}");
+        }
+    }
+
+    #[test]
+    fn odd_and_tiny_sizes_do_not_panic() {
+        for (w, h) in [
+            (1, 1),
+            (2, 3),
+            (3, 2),
+            (1, 7),
+            (7, 1),
+            (5, 5),
+            (17, 9),
+            (64, 3),
+        ] {
+            let normals =
+                normals_from_height(&synth::generate(synth::Kind::Rock, w, h, 2), Wrap::Repeat);
+            for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                let params = HeightParams {
+                    wrap,
+                    ..HeightParams::default()
+                };
+                let got = integrate_normals(&normals, &params).unwrap();
+                assert_eq!((got.width(), got.height()), (w, h));
+                assert!(got.data().iter().all(|v| v.is_finite()), "{w}x{h} {wrap}");
+                assert!(got.mean().abs() < 1e-4, "{w}x{h} {wrap}");
+            }
+        }
+    }
+
+    #[test]
+    fn broken_texels_stay_finite_and_bounded() {
+        let vals = [
+            [0.0, 0.0, 0.0],
+            [f32::NAN, 0.0, 1.0],
+            [1.0, 0.0, -0.5],
+            [0.0, -1.0, 0.0],
+            [0.3, 0.2, 0.9],
+            [f32::INFINITY, 1.0, 1.0],
+        ];
+        let map = NormalMap::from_fn(24, 16, |x, y| vals[(x + 3 * y) % vals.len()]).unwrap();
+        let (p, q) = gradients_from_normals(&map, 0.05).unwrap();
+        let cap = slope_cap(0.05);
+        assert!(p
+            .data()
+            .iter()
+            .chain(q.data())
+            .all(|v| v.is_finite() && v.abs() <= cap));
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let params = HeightParams {
+                wrap,
+                ..HeightParams::default()
+            };
+            let got = integrate_normals(&map, &params).unwrap();
+            assert!(got.data().iter().all(|v| v.is_finite()));
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_are_typed_errors() {
+        let map = NormalMap::flat(4, 4).unwrap();
+        for min_nz in [0.0, -0.1, 1.5, f32::NAN] {
+            let params = HeightParams {
+                min_nz,
+                ..HeightParams::default()
+            };
+            assert!(matches!(
+                integrate_normals(&map, &params),
+                Err(Error::InvalidParameter { name: "min_nz", .. })
+            ));
+        }
+        let params = HeightParams {
+            height_scale: f32::INFINITY,
+            ..HeightParams::default()
+        };
+        assert!(matches!(
+            integrate_normals(&map, &params),
+            Err(Error::InvalidParameter {
+                name: "height_scale",
+                ..
+            })
+        ));
+        let p = ScalarMap::filled(4, 4, 0.0).unwrap();
+        let q = ScalarMap::filled(4, 3, 0.0).unwrap();
+        assert!(matches!(
+            integrate_gradients(&p, &q, Wrap::Repeat),
+            Err(Error::BufferSize { .. })
+        ));
+    }
+
+    #[test]
+    fn height_scale_is_linear() {
+        let normals = normals_from_height(
+            &synth::generate(synth::Kind::Bricks, 64, 64, 5),
+            Wrap::Repeat,
+        );
+        let one = integrate_normals(&normals, &HeightParams::default()).unwrap();
+        let params = HeightParams {
+            height_scale: -2.5,
+            ..HeightParams::default()
+        };
+        let scaled = integrate_normals(&normals, &params).unwrap();
+        for (a, b) in one.data().iter().zip(scaled.data()) {
+            assert!((a * -2.5 - b).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn integrate_gradients_matches_integrate_normals() {
+        let truth = synth::generate(synth::Kind::Cobbles, 48, 40, 9);
+        let normals = normals_from_height(&truth, Wrap::Repeat);
+        let (p, q) = gradients_from_normals(&normals, 0.05).unwrap();
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let a = integrate_gradients(&p, &q, wrap).unwrap();
+            let params = HeightParams {
+                wrap,
+                ..HeightParams::default()
+            };
+            let b = integrate_normals(&normals, &params).unwrap();
+            for (x, y) in a.data().iter().zip(b.data()) {
+                assert!((x - y).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn dct_matches_the_definition_and_inverts() {
+        for n in 1..=12 {
+            let dct = RowDct::new(n);
+            let rows: Vec<f32> = (0..3 * n)
+                .map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.3)
+                .collect();
+            let mut data = rows.clone();
+            dct.rows(&mut data, false);
+            for r in 0..3 {
+                for k in 0..n {
+                    let want: f64 = (0..n)
+                        .map(|i| {
+                            rows[r * n + i] as f64
+                                * (PI * k as f64 * (i as f64 + 0.5) / n as f64).cos()
+                        })
+                        .sum();
+                    assert!(
+                        (data[r * n + k] as f64 - want).abs() < 1e-4,
+                        "n={n} r={r} k={k}"
+                    );
+                }
+            }
+            dct.rows(&mut data, true);
+            for (a, b) in data.iter().zip(&rows) {
+                assert!((a - b).abs() < 1e-5, "n={n}");
+            }
+        }
+    }
+
+    #[test]
+    fn transpose_non_square() {
+        let (r, c) = (37, 70);
+        let src: Vec<u32> = (0..(r * c) as u32).collect();
+        let mut dst = vec![0u32; r * c];
+        transpose(&src, r, c, &mut dst);
+        for i in 0..r {
+            for j in 0..c {
+                assert_eq!(dst[j * r + i], src[i * c + j]);
+            }
+        }
+    }
+}
