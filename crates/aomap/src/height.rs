@@ -58,8 +58,9 @@
 //! filter needs both anyway), and each DCT-II of a real row is one complex FFT of the same length
 //! after Makhoul's even/odd reordering (Makhoul, "A fast cosine transform in one and two
 //! dimensions", IEEE ASSP 28(1), 1980), with two rows packed into the real and imaginary parts.
-//! That DCT is about twice as fast as `rustdct`'s `Dct2` planner output on 4096-long rows (which
-//! runs one complex FFT per real row) — see `docs/height.md` for the measurement.
+//! That DCT was measured against `rustdct` 0.7's `plan_dct2` (one complex FFT per real row) on
+//! 4096 rows of 4096, one thread, release build: 0.04–0.08 s of CPU time against 0.07–0.15 s
+//! over three runs on a shared machine, so the DCT is built on `rustfft` directly.
 
 use crate::error::{require_finite, Error, Result};
 use crate::normal_map::NormalMap;
@@ -121,17 +122,15 @@ fn slope_cap(min_nz: f32) -> f32 {
 
 /// The gradient `(p, q) = (−nx/nz, +ny/nz)` of one texel after normalising, clamping `nz` to at
 /// least `min_nz` and capping both slopes at `cap`. Zero or non-finite normals are flat.
-#[inline]
+#[inline(always)]
 fn texel_gradient(nx: f32, ny: f32, nz: f32, min_nz: f32, cap: f32) -> (f32, f32) {
+    // Branch-free (selects, not jumps) so the row loops vectorise.
     let len2 = nx * nx + ny * ny + nz * nz;
-    if !(len2 > 1e-24 && len2.is_finite()) {
-        return (0.0, 0.0);
-    }
-    let inv = 1.0 / len2.sqrt();
-    let nz = (nz * inv).max(min_nz);
-    let p = (-nx * inv / nz).clamp(-cap, cap);
-    let q = (ny * inv / nz).clamp(-cap, cap);
-    (p, q)
+    let ok = len2 > 1e-24 && len2 < f32::INFINITY;
+    let inv = if ok { 1.0 / len2.sqrt() } else { 0.0 };
+    let (x, y) = if ok { (nx * inv, ny * inv) } else { (0.0, 0.0) };
+    let rz = 1.0 / if ok { (nz * inv).max(min_nz) } else { 1.0 };
+    ((-x * rz).clamp(-cap, cap), (y * rz).clamp(-cap, cap))
 }
 
 /// The gradient maps `(p, q)` of a normal map, with the normalisation, `nz` clamp and slope cap
@@ -163,11 +162,11 @@ pub fn gradients_from_normals(map: &NormalMap, min_nz: f32) -> Result<(ScalarMap
 pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
-    let mut out = match params.wrap {
+    let out = match params.wrap {
         Wrap::Repeat => {
             let cap = params.slope_cap();
             let min_nz = params.min_nz;
-            solve_periodic(w, h, |row, dst| {
+            solve_periodic(w, h, params.height_scale, |row, dst| {
                 let s = row * w..(row + 1) * w;
                 let (xs, ys, zs) = (&map.x()[s.clone()], &map.y()[s.clone()], &map.z()[s]);
                 for (i, d) in dst.iter_mut().enumerate() {
@@ -178,10 +177,9 @@ pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<Scala
         }
         Wrap::Clamp => {
             let (p, q) = gradients_from_normals(map, params.min_nz)?;
-            solve_neumann(&p, &q)
+            solve_poisson_neumann(w, h, neumann_divergence(&p, &q), params.height_scale)
         }
     };
-    finish(&mut out, params.height_scale);
     ScalarMap::from_vec(w, h, out)
 }
 
@@ -199,8 +197,8 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
         });
     }
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
-    let mut out = match wrap {
-        Wrap::Repeat => solve_periodic(w, h, |row, dst| {
+    let out = match wrap {
+        Wrap::Repeat => solve_periodic(w, h, 1.0, |row, dst| {
             for ((d, &a), &b) in dst.iter_mut().zip(p.row(row)).zip(q.row(row)) {
                 *d = C32::new(finite(a), finite(b));
             }
@@ -209,17 +207,11 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
             let clean = |m: &ScalarMap| {
                 ScalarMap::from_vec(w, h, m.data().iter().map(|&v| finite(v)).collect())
             };
-            solve_neumann(&clean(p)?, &clean(q)?)
+            let (p, q) = (clean(p)?, clean(q)?);
+            solve_poisson_neumann(w, h, neumann_divergence(&p, &q), 1.0)
         }
     };
-    finish(&mut out, 1.0);
     ScalarMap::from_vec(w, h, out)
-}
-
-/// Removes the (round-off) mean and applies the scale.
-fn finish(h: &mut [f32], scale: f32) {
-    let mean = (h.par_iter().map(|&v| v as f64).sum::<f64>() / h.len() as f64) as f32;
-    h.par_iter_mut().for_each(|v| *v = (*v - mean) * scale);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -263,16 +255,6 @@ fn transpose<T: Copy + Send + Sync>(src: &[T], rows: usize, cols: usize, dst: &m
         });
 }
 
-/// Runs `fft` in place on every `len`-long row of `data`, in parallel.
-fn fft_rows(data: &mut [C32], len: usize, fft: &Arc<dyn Fft<f32>>) {
-    let rows = data.len() / len;
-    data.par_chunks_mut(len * rows_per_task(rows))
-        .for_each(|chunk| {
-            let mut scratch = vec![C32::default(); fft.get_inplace_scratch_len()];
-            fft.process_with_scratch(chunk, &mut scratch);
-        });
-}
-
 // ---------------------------------------------------------------------------------------------
 // Periodic solver (FFT).
 
@@ -289,13 +271,42 @@ fn central_eigen(n: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The periodic least-squares height for gradients delivered row by row as `p + i·q` by `fill`.
-fn solve_periodic(w: usize, h: usize, fill: impl Fn(usize, &mut [C32]) + Sync) -> Vec<f32> {
+/// A zeroed buffer, written in parallel so its pages are first touched by several threads.
+fn zeroed<T: Default + Send>(n: usize) -> Vec<T> {
+    (0..n).into_par_iter().map(|_| T::default()).collect()
+}
+
+/// Splits the `n` rows (length `len`) of `data` into the pairs `(k, n − k)`, with rows `0` and
+/// `n/2` (even `n`) alone: the rows a Hermitian-symmetric filter needs together.
+fn mirror_pairs<T>(data: &mut [T], len: usize) -> Vec<(&mut [T], Option<&mut [T]>)> {
+    let mut rows: Vec<Option<&mut [T]>> = data.chunks_mut(len).map(Some).collect();
+    let n = rows.len();
+    let mut pairs = Vec::with_capacity(n / 2 + 1);
+    for k in 0..=n / 2 {
+        let m = (n - k) % n;
+        let a = rows[k].take().expect("each row is taken once");
+        let b = if m != k { rows[m].take() } else { None };
+        pairs.push((a, b));
+    }
+    pairs
+}
+
+/// The periodic least-squares height, times `scale`, for gradients delivered row by row as
+/// `p + i·q` by `fill`.
+///
+/// Passes: fill and FFT the rows of `a` (`h × w`); transpose into `b` (`w × h`, one row per
+/// `kx`); for each pair of rows `kx`, `−kx`, FFT them, apply the filter, inverse FFT them, while
+/// they are in cache; transpose back into `a`; inverse FFT its rows and keep the real part.
+fn solve_periodic(
+    w: usize,
+    h: usize,
+    scale: f32,
+    fill: impl Fn(usize, &mut [C32]) + Sync,
+) -> Vec<f32> {
     let (fwd_w, inv_w) = plans(w);
     let (fwd_h, inv_h) = plans(h);
     let n = w * h;
-    // a: h rows × w columns, z = p + i q, then its FFT along rows.
-    let mut a = vec![C32::default(); n];
+    let mut a: Vec<C32> = zeroed(n);
     let rpt = rows_per_task(h);
     a.par_chunks_mut(w * rpt)
         .enumerate()
@@ -306,20 +317,13 @@ fn solve_periodic(w: usize, h: usize, fill: impl Fn(usize, &mut [C32]) + Sync) -
             let mut scratch = vec![C32::default(); fwd_w.get_inplace_scratch_len()];
             fwd_w.process_with_scratch(chunk, &mut scratch);
         });
-    // b: w rows (kx) × h columns (ky) after the transpose and the FFT along the new rows.
-    let mut b = vec![C32::default(); n];
+    let mut b: Vec<C32> = zeroed(n);
     transpose(&a, h, w, &mut b);
-    fft_rows(&mut b, h, &fwd_h);
-    // Filter into a (same kx × ky layout). With Z = P + iQ and Z̄m = conj(Z(−k)):
-    //   P = (Z + Z̄m)/2,  Q = (Z − Z̄m)/2i,  conj(D)·X = −i·s·X, so
-    //   Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (sx² + sy²)).
+    // With Z = P + iQ and Z̄m = conj(Z(−k)): P = (Z + Z̄m)/2, Q = (Z − Z̄m)/2i and
+    // conj(D)·X = −i·s·X, so Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (sx² + sy²)).
     let (sx, sy) = (central_eigen(w), central_eigen(h));
-    let norm = 1.0 / n as f32; // the unnormalised inverse FFTs multiply by w·h
-    a.par_chunks_mut(h).enumerate().for_each(|(kx, out)| {
-        let mirror = (w - kx) % w;
-        let zr = &b[kx * h..(kx + 1) * h];
-        let zm = &b[mirror * h..(mirror + 1) * h];
-        let sxk = sx[kx];
+    let gain = 0.5 * scale / n as f32; // the unnormalised inverse FFTs multiply by w·h
+    let filter = |sxk: f32, z: &[C32], zm: &[C32], out: &mut [C32]| {
         for (ky, o) in out.iter_mut().enumerate() {
             let syk = sy[ky];
             let den = sxk * sxk + syk * syk;
@@ -327,19 +331,51 @@ fn solve_periodic(w: usize, h: usize, fill: impl Fn(usize, &mut [C32]) + Sync) -
                 *o = C32::default();
                 continue;
             }
-            let z = zr[ky];
             let zbar = zm[(h - ky) % h].conj();
-            let sum = C32::new(sxk, -syk) * z + C32::new(sxk, syk) * zbar;
-            // −i·sum = (sum.im, −sum.re)
-            let f = 0.5 * norm / den;
-            *o = C32::new(sum.im * f, -sum.re * f);
+            let sum = C32::new(sxk, -syk) * z[ky] + C32::new(sxk, syk) * zbar;
+            let f = gain / den;
+            *o = C32::new(sum.im * f, -sum.re * f); // −i·sum·f
         }
-    });
-    fft_rows(&mut a, h, &inv_h);
-    transpose(&a, w, h, &mut b);
+    };
+    let scratch_len = fwd_h
+        .get_inplace_scratch_len()
+        .max(inv_h.get_inplace_scratch_len());
+    mirror_pairs(&mut b, h)
+        .into_par_iter()
+        .enumerate()
+        .for_each_init(
+            || {
+                (
+                    vec![C32::default(); scratch_len],
+                    vec![C32::default(); 2 * h],
+                )
+            },
+            |(scratch, tmp), (kx, (row, mirror))| {
+                let (ta, tb) = tmp.split_at_mut(h);
+                fwd_h.process_with_scratch(row, scratch);
+                match mirror {
+                    Some(m) => {
+                        fwd_h.process_with_scratch(m, scratch);
+                        filter(sx[kx], row, m, ta);
+                        filter(sx[(w - kx) % w], m, row, tb);
+                        inv_h.process_with_scratch(ta, scratch);
+                        inv_h.process_with_scratch(tb, scratch);
+                        row.copy_from_slice(ta);
+                        m.copy_from_slice(tb);
+                    }
+                    None => {
+                        filter(sx[kx], row, row, ta);
+                        inv_h.process_with_scratch(ta, scratch);
+                        row.copy_from_slice(ta);
+                    }
+                }
+            },
+        );
+    transpose(&b, w, h, &mut a);
+    drop(b);
     let mut out = vec![0.0f32; n];
     out.par_chunks_mut(w * rpt)
-        .zip(b.par_chunks_mut(w * rpt))
+        .zip(a.par_chunks_mut(w * rpt))
         .for_each(|(o, chunk)| {
             let mut scratch = vec![C32::default(); inv_w.get_inplace_scratch_len()];
             inv_w.process_with_scratch(chunk, &mut scratch);
@@ -466,6 +502,33 @@ impl RowDct {
         }
     }
 
+    /// For every row `k` of `data` (in pairs, in parallel): forward DCT, multiply coefficient `j`
+    /// by `gain(k, j)`, inverse DCT — one pass while the rows are in cache.
+    fn filter_rows(&self, data: &mut [f32], gain: impl Fn(usize, usize) -> f32 + Sync) {
+        let n = self.n;
+        let scratch_len = self
+            .fwd
+            .get_inplace_scratch_len()
+            .max(self.inv.get_inplace_scratch_len());
+        data.par_chunks_mut(2 * n).enumerate().for_each_init(
+            || (vec![C32::default(); n], vec![C32::default(); scratch_len]),
+            |(buf, scratch), (pair, chunk)| {
+                let (a, b) = chunk.split_at_mut(n);
+                let mut b = if b.is_empty() { None } else { Some(b) };
+                self.forward_pair(a, b.as_deref_mut(), buf, scratch);
+                for (j, v) in a.iter_mut().enumerate() {
+                    *v *= gain(2 * pair, j);
+                }
+                if let Some(b) = b.as_deref_mut() {
+                    for (j, v) in b.iter_mut().enumerate() {
+                        *v *= gain(2 * pair + 1, j);
+                    }
+                }
+                self.inverse_pair(a, b, buf, scratch);
+            },
+        );
+    }
+
     /// Applies the forward or inverse transform to every row of `data`, in parallel.
     fn rows(&self, data: &mut [f32], inverse: bool) {
         let n = self.n;
@@ -499,68 +562,58 @@ fn neumann_eigen(n: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The Neumann least-squares height for gradients `p`, `q` at texel centres (see the module
-/// documentation): staggered gradients by averaging, then [`solve_staggered`].
-fn solve_neumann(p: &ScalarMap, q: &ScalarMap) -> Vec<f32> {
+/// `div g` of the staggered gradients `gx(x + ½) = (p(x) + p(x + 1)) / 2` (and likewise `gy`
+/// from `q`), zero outside the image. Inside it reduces to a central difference,
+/// `gx(x + ½) − gx(x − ½) = (p(x + 1) − p(x − 1)) / 2`; on the first and last texel only the
+/// inner half-step remains: `+(p(0) + p(1)) / 2` and `−(p(W − 2) + p(W − 1)) / 2`.
+fn neumann_divergence(p: &ScalarMap, q: &ScalarMap) -> Vec<f32> {
     let (w, h) = (p.width(), p.height());
-    // gx(x + ½) for x in 0..w−1 stored at x (the last column is 0, outside the image).
-    let mut gx = vec![0.0f32; w * h];
-    gx.par_chunks_mut(w).enumerate().for_each(|(row, g)| {
-        let pr = p.row(row);
-        for x in 0..w - 1 {
-            g[x] = 0.5 * (pr[x] + pr[x + 1]);
-        }
-    });
-    let mut gy = vec![0.0f32; w * h];
-    gy.par_chunks_mut(w).enumerate().for_each(|(row, g)| {
-        if row + 1 < h {
-            for ((o, &a), &b) in g.iter_mut().zip(q.row(row)).zip(q.row(row + 1)) {
-                *o = 0.5 * (a + b);
-            }
-        }
-    });
-    solve_staggered(w, h, &gx, &gy)
-}
-
-/// The least-squares height whose forward differences best match `gx(x, row) ≈ h(x + 1, row) −
-/// h(x, row)` (last column ignored) and `gy(x, row) ≈ h(x, row + 1) − h(x, row)` (last row
-/// ignored): DCT-II, divide by the Neumann Laplacian's eigenvalues, inverse DCT.
-fn solve_staggered(w: usize, h: usize, gx: &[f32], gy: &[f32]) -> Vec<f32> {
-    // div g = gx(x) − gx(x − 1) + gy(row) − gy(row − 1), with g = 0 outside.
+    let diff = |prev: Option<f32>, cur: f32, next: Option<f32>| match (prev, next) {
+        (Some(a), Some(b)) => 0.5 * (b - a),
+        (None, Some(b)) => 0.5 * (cur + b),
+        (Some(a), None) => -0.5 * (a + cur),
+        (None, None) => 0.0,
+    };
     let mut div = vec![0.0f32; w * h];
     div.par_chunks_mut(w).enumerate().for_each(|(row, d)| {
-        let gxr = &gx[row * w..(row + 1) * w];
-        let gyr = &gy[row * w..(row + 1) * w];
+        let pr = p.row(row);
+        if w >= 3 {
+            for x in 1..w - 1 {
+                d[x] = 0.5 * (pr[x + 1] - pr[x - 1]);
+            }
+        }
+        d[0] = diff(None, pr[0], pr.get(1).copied());
+        if w > 1 {
+            d[w - 1] = diff(pr.get(w.wrapping_sub(2)).copied(), pr[w - 1], None);
+        }
+        let up = (row > 0).then(|| q.row(row - 1));
+        let down = (row + 1 < h).then(|| q.row(row + 1));
+        let cur = q.row(row);
         for x in 0..w {
-            let left = if x > 0 { gxr[x - 1] } else { 0.0 };
-            let right = if x + 1 < w { gxr[x] } else { 0.0 };
-            d[x] = right - left;
-        }
-        if row + 1 < h {
-            for (o, &g) in d.iter_mut().zip(gyr) {
-                *o += g;
-            }
-        }
-        if row > 0 {
-            for (o, &g) in d.iter_mut().zip(&gy[(row - 1) * w..row * w]) {
-                *o -= g;
-            }
+            d[x] += diff(up.map(|r| r[x]), cur[x], down.map(|r| r[x]));
         }
     });
+    div
+}
+
+/// Solves `Δh = div` (5-point Laplacian, Neumann borders) for the mean-zero `h`, times `scale`:
+/// DCT-II along rows, transpose, one fused pass per pair of rows (DCT-II along columns, divide
+/// by `λx + λy`, inverse), transpose back, inverse DCT along rows.
+fn solve_poisson_neumann(w: usize, h: usize, mut div: Vec<f32>, scale: f32) -> Vec<f32> {
     let (dct_w, dct_h) = (RowDct::new(w), RowDct::new(h));
     dct_w.rows(&mut div, false);
-    let mut t = vec![0.0f32; w * h];
+    let mut t: Vec<f32> = zeroed(w * h);
     transpose(&div, h, w, &mut t); // t: w rows (kx) × h columns (ky)
-    dct_h.rows(&mut t, false);
     let (lx, ly) = (neumann_eigen(w), neumann_eigen(h));
-    t.par_chunks_mut(h).enumerate().for_each(|(kx, r)| {
-        for (ky, v) in r.iter_mut().enumerate() {
-            let lam = lx[kx] + ly[ky];
-            *v = if kx == 0 && ky == 0 { 0.0 } else { *v / lam };
+    dct_h.filter_rows(&mut t, |kx, ky| {
+        if kx == 0 && ky == 0 {
+            0.0
+        } else {
+            scale / (lx[kx] + ly[ky])
         }
     });
-    dct_h.rows(&mut t, true);
     transpose(&t, w, h, &mut div);
+    drop(t);
     dct_w.rows(&mut div, true);
     div
 }
@@ -569,6 +622,33 @@ fn solve_staggered(w: usize, h: usize, gx: &[f32], gy: &[f32]) -> Vec<f32> {
 mod tests {
     use super::*;
     use crate::synth::{self, normals_from_height};
+
+    /// The least-squares height whose forward differences best match `gx(x, row) ≈ h(x + 1, row)
+    /// − h(x, row)` (last column ignored) and `gy(x, row) ≈ h(x, row + 1) − h(x, row)` (last row
+    /// ignored).
+    fn solve_staggered(w: usize, h: usize, gx: &[f32], gy: &[f32]) -> Vec<f32> {
+        let mut div = vec![0.0f32; w * h];
+        for row in 0..h {
+            for x in 0..w {
+                let i = row * w + x;
+                let mut d = 0.0;
+                if x + 1 < w {
+                    d += gx[i];
+                }
+                if x > 0 {
+                    d -= gx[i - 1];
+                }
+                if row + 1 < h {
+                    d += gy[i];
+                }
+                if row > 0 {
+                    d -= gy[i - w];
+                }
+                div[i] = d;
+            }
+        }
+        solve_poisson_neumann(w, h, div, 1.0)
+    }
 
     /// RMS of the difference after removing both means, and the range of `truth`.
     fn rms_error(got: &ScalarMap, truth: &ScalarMap) -> (f64, f64) {
