@@ -23,9 +23,11 @@
 pub mod convention;
 pub mod differential;
 pub mod error;
+pub mod horizon;
 pub mod normal_map;
 pub mod packed;
 pub mod post;
+pub mod raytrace;
 pub mod sample;
 pub mod scalar_map;
 pub mod wrap;

@@ -1,0 +1,702 @@
+//! Exact-horizon, cosine-weighted ambient occlusion from a height field (see `docs/horizon.md`).
+//!
+//! For `D` slice directions `φ_k = k·π/D` the horizon of every texel is found exactly, on both
+//! sides of the slice, by the convex-hull sweep of Timonen & Westerholm ("Scalable Height Field
+//! Self-Shadowing", Eurographics 2010) along sheared lines of texels ([`sweep`]). The visibility
+//! of each slice is the cosine-weighted integral of GTAO (Jimenez et al., "Practical Realtime
+//! Strategies for Accurate Indirect Occlusion", 2016) around the normal map's own normal, and
+//! the AO is its mean over the slices.
+//!
+//! ## Lines
+//! A direction with image step `(Δcol, Δrow)` is *shallow* when `|Δcol| ≥ |Δrow|`: its major
+//! axis is the column, and line `c` samples, at every column `m`, the height at minor (row)
+//! coordinate `c + s·m` (`s = Δrow/Δcol`, `|s| ≤ 1`), linearly interpolated between rows
+//! `⌊c + s·m⌋` and `⌊c + s·m⌋ + 1`. Steep directions swap rows and columns. The sample stands
+//! for the texel `(m, c + round(s·m))`; for a fixed `m` that is a bijection between lines and
+//! minor indices, so the lines of a direction cover the image exactly once. Consecutive samples
+//! are `step = √(1 + s²)` texels apart.
+//!
+//! * [`Wrap::Repeat`]: the minor index wraps, and every line starts one full period (`M`
+//!   samples, the major size) before the image, so the first texels see the far side.
+//! * [`Wrap::Clamp`]: a line holds only the samples whose texel is inside the image; nothing
+//!   outside occludes (interpolation at the very edge reads the edge texel twice).
+//!
+//! The sweep forwards along the line gives the horizon behind (side `−d`), the sweep backwards
+//! (over the reversed samples) the side `+d`, `d` being the forward direction of the line.
+//!
+//! ## Radius
+//! Only samples within the horizontal distance `R` of a texel occlude it: the horizon of sample
+//! `i` is the exact maximum slope over the samples `j` with `(i − j)·step ≤ R`. The hull sweep
+//! stays as it is (linear, over the whole line behind) and gives the unlimited horizon; when
+//! that one lies within `R` it is also the answer within `R`. Only where it lies farther are
+//! the `⌊R/step⌋` samples of the window scanned, eight lines at a time. So the cost is the
+//! linear sweep plus `O(R)` per texel whose unlimited horizon is beyond `R`; `R = ∞` (the
+//! default) is the pure sweep.
+//!
+//! ## Visibility of a slice (GTAO)
+//! With `n` the unit normal, `n_d = n·d`, `n_z = max(n.z, 0)`, the normal projected on the slice
+//! plane has length `|n_p| = √(n_d² + n_z²)` and signed angle `γ = atan2(n_d, n_z)` from the
+//! zenith, positive towards `+d`. A horizon of elevation slope `t` lies at zenith angle
+//! `h = π/2 − atan t`. On the side `+d` the visible directions run from the zenith to
+//! `h₊ = min(h₊, γ + π/2)` (the hemisphere of `n_p`); on the side `−d`, mirrored, the same holds
+//! with `γ → −γ`. With
+//!
+//! ```text
+//! â(h, γ) = ¼·(−cos(2h − γ) + cos γ + 2h·sin γ)  =  ∫₀ʰ cos(θ − γ)·sin θ dθ
+//! V_slice = |n_p|·(â(h₊, γ) + â(h₋, −γ))
+//! AO      = clamp(mean over slices of V_slice, 0, 1)
+//! ```
+//!
+//! (GTAO's `â(h₁) + â(h₂)` with `h₁ = −h₋` signed: `â(−h, γ) = â(h, −γ)`). A flat field with
+//! normals `(0, 0, 1)` has `h = π/2`, `γ = 0` and `V = ½ + ½ = 1` in every slice.
+//!
+//! The bent normal is the cosine-weighted mean visible direction,
+//! `Σ |n_p| ∫ ω(θ)·cos(θ − γ)·|sin θ| dθ` normalised, with per side (`c = cos γ_s`,
+//! `s = sin γ_s`):
+//!
+//! ```text
+//! X_s = c·sin³h/3 + s·(2/3 − cos h + cos³h/3)      (along ±d)
+//! Z_s = c·(1 − cos³h)/3 + s·sin³h/3                 (along z)
+//! ```
+
+mod sweep;
+
+use crate::error::{Error, Result};
+use crate::normal_map::NormalMap;
+use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
+use multiversion::multiversion;
+use rayon::prelude::*;
+use std::f32::consts::FRAC_PI_2;
+use sweep::{SweepSpec, LANES, SENTINEL};
+
+/// Parameters of [`horizon_ao`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HorizonParams {
+    /// Number of slice directions over `[0, π)`; each slice covers both of its sides
+    /// (1 ..= 4096).
+    pub directions: u32,
+    /// Maximum horizontal distance of an occluder, texels (> 0; `f32::INFINITY` = unlimited).
+    pub radius: f32,
+    /// Addressing beyond the border: tiling or nothing beyond the border.
+    pub wrap: Wrap,
+}
+
+impl Default for HorizonParams {
+    fn default() -> Self {
+        Self {
+            directions: 16,
+            radius: f32::INFINITY,
+            wrap: Wrap::Repeat,
+        }
+    }
+}
+
+impl HorizonParams {
+    /// Checks `1 ≤ directions ≤ 4096` and `radius > 0` (not NaN; `+∞` allowed).
+    pub fn validate(&self) -> Result<()> {
+        if self.directions == 0 || self.directions > 4096 {
+            return Err(Error::InvalidParameter {
+                name: "directions",
+                value: self.directions as f64,
+                reason: "must be between 1 and 4096",
+            });
+        }
+        if self.radius.is_nan() || self.radius <= 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "radius",
+                value: self.radius as f64,
+                reason: "must be greater than zero",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Checks that the normal map matches the height field and every height is finite.
+pub(crate) fn check_inputs(height: &ScalarMap, normals: &NormalMap) -> Result<()> {
+    if normals.width() != height.width() {
+        return Err(Error::InvalidParameter {
+            name: "normals.width",
+            value: normals.width() as f64,
+            reason: "the normal map must have the size of the height field",
+        });
+    }
+    if normals.height() != height.height() {
+        return Err(Error::InvalidParameter {
+            name: "normals.height",
+            value: normals.height() as f64,
+            reason: "the normal map must have the size of the height field",
+        });
+    }
+    if let Some(&v) = height
+        .data()
+        .iter()
+        .find(|v| !v.is_finite() || v.abs() > 1e20)
+    {
+        return Err(Error::InvalidParameter {
+            name: "height",
+            value: v as f64,
+            reason: "heights must be finite (and below 1e20 in magnitude)",
+        });
+    }
+    Ok(())
+}
+
+/// Exact-horizon AO of `height` (texel units, +height out of the surface), with the cosine term
+/// taken around the (renormalised) normals of `normals`: one value in `[0, 1]` per texel,
+/// 1 = unoccluded.
+pub fn horizon_ao(
+    height: &ScalarMap,
+    normals: &NormalMap,
+    params: &HorizonParams,
+) -> Result<ScalarMap> {
+    let (ao, _) = compute(height, normals, params, false)?;
+    Ok(ao)
+}
+
+/// [`horizon_ao`] and, from the same pass, the bent normals: the cosine-weighted mean visible
+/// direction of every texel (unit length, OpenGL frame).
+pub fn horizon_ao_with_bent_normals(
+    height: &ScalarMap,
+    normals: &NormalMap,
+    params: &HorizonParams,
+) -> Result<(ScalarMap, NormalMap)> {
+    let (ao, bent) = compute(height, normals, params, true)?;
+    Ok((ao, bent.expect("bent normals were requested")))
+}
+
+/// The lines of one direction.
+#[derive(Debug, Clone)]
+pub(crate) struct Direction {
+    /// Rows are the major axis (one sample per row).
+    pub steep: bool,
+    /// Horizontal distance between consecutive samples.
+    pub step: f32,
+    /// Unit horizontal direction of the forward sweep, OpenGL frame (x right, y up the image).
+    pub d: [f32; 2],
+    /// Major size `M` and minor size `N`.
+    pub major: usize,
+    pub minor: usize,
+    /// First major coordinate of the sample table (`−M` for Repeat, 0 for Clamp).
+    pub m_lo: isize,
+    /// Per sample `m − m_lo`: `⌊s·m⌋` (reduced mod `N` for Repeat), the interpolation weight
+    /// `s·m − ⌊s·m⌋`, and `round(s·m)` (reduced likewise).
+    pub floor: Vec<isize>,
+    pub frac: Vec<f32>,
+    pub round: Vec<isize>,
+    /// Lines: minor offsets `c_lo .. c_lo + count`.
+    pub c_lo: isize,
+    pub count: usize,
+    pub wrap: Wrap,
+}
+
+impl Direction {
+    pub(crate) fn new(k: u32, directions: u32, width: usize, height: usize, wrap: Wrap) -> Self {
+        let phi = std::f64::consts::PI * k as f64 / directions as f64;
+        // Image step: +col = +x, +row = −y.
+        let (mut dc, mut dr) = (phi.cos(), -phi.sin());
+        for v in [&mut dc, &mut dr] {
+            if v.abs() < 1e-12 {
+                *v = 0.0;
+            }
+        }
+        let steep = dr.abs() > dc.abs();
+        let (maj, min) = if steep { (dr, dc) } else { (dc, dr) };
+        let sign = if maj < 0.0 { -1.0 } else { 1.0 };
+        let (dc, dr) = (dc * sign, dr * sign);
+        let s = min / maj;
+        let (major, minor) = if steep {
+            (height, width)
+        } else {
+            (width, height)
+        };
+        let m_lo = match wrap {
+            Wrap::Repeat => -(major as isize),
+            Wrap::Clamp => 0,
+        };
+        let m_hi = match wrap {
+            Wrap::Repeat => 2 * major as isize,
+            Wrap::Clamp => major as isize,
+        };
+        let n = minor as isize;
+        let reduce = |v: isize| match wrap {
+            Wrap::Repeat => v.rem_euclid(n),
+            Wrap::Clamp => v,
+        };
+        let len = (m_hi - m_lo) as usize;
+        let (mut floor, mut frac, mut round) = (
+            Vec::with_capacity(len),
+            Vec::with_capacity(len),
+            Vec::with_capacity(len),
+        );
+        let (mut rmin, mut rmax) = (isize::MAX, isize::MIN);
+        for m in m_lo..m_hi {
+            let p = s * m as f64;
+            let f = p.floor();
+            let r = (p + 0.5).floor() as isize;
+            if (0..major as isize).contains(&m) {
+                rmin = rmin.min(r);
+                rmax = rmax.max(r);
+            }
+            floor.push(reduce(f as isize));
+            frac.push((p - f) as f32);
+            round.push(reduce(r));
+        }
+        let (c_lo, count) = match wrap {
+            Wrap::Repeat => (0, minor),
+            Wrap::Clamp => (-rmax, (n - 1 - rmin + rmax + 1) as usize),
+        };
+        let norm = (dc * dc + dr * dr).sqrt();
+        Self {
+            steep,
+            step: (1.0 + s * s).sqrt() as f32,
+            d: [(dc / norm) as f32, (-dr / norm) as f32],
+            major,
+            minor,
+            m_lo,
+            floor,
+            frac,
+            round,
+            c_lo,
+            count,
+            wrap,
+        }
+    }
+
+    /// Strides of the major and minor axes in the row-major image.
+    fn strides(&self, width: usize) -> (usize, usize) {
+        if self.steep {
+            (width, 1)
+        } else {
+            (1, width)
+        }
+    }
+
+    /// Number of samples in the table.
+    fn samples(&self) -> usize {
+        self.floor.len()
+    }
+
+    /// Fills `z` (`LANES` per sample, sample-major, no sentinel) with the samples of the lines
+    /// `c0 .. c0 + LANES`, and `texel` with the texel each output sample (`m ∈ 0..M`) stands
+    /// for (`usize::MAX`: none).
+    fn fill(&self, heights: &[f32], width: usize, c0: isize, z: &mut [f32], texel: &mut [usize]) {
+        let (smaj, smin) = self.strides(width);
+        let n = self.minor as isize;
+        let lanes: [isize; LANES] = std::array::from_fn(|l| c0 + l as isize);
+        let out_from = (-self.m_lo) as usize;
+        for t in 0..self.samples() {
+            let m = self.m_lo + t as isize;
+            let mm = m.rem_euclid(self.major as isize) as usize;
+            let base = mm * smaj;
+            let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
+            let zs = &mut z[t * LANES..(t + 1) * LANES];
+            let out = (t >= out_from && t < out_from + self.major)
+                .then(|| &mut texel[(t - out_from) * LANES..(t - out_from + 1) * LANES]);
+            match self.wrap {
+                Wrap::Repeat => {
+                    for (l, zl) in zs.iter_mut().enumerate() {
+                        // Lanes past the last line repeat it; their output is dropped.
+                        let c = lanes[l].min(n - 1);
+                        let mut i0 = c + fl;
+                        if i0 >= n {
+                            i0 -= n;
+                        }
+                        let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
+                        let h0 = heights[base + i0 as usize * smin];
+                        let h1 = heights[base + i1 as usize * smin];
+                        *zl = h0 + (h1 - h0) * fr;
+                    }
+                    if let Some(out) = out {
+                        for (l, o) in out.iter_mut().enumerate() {
+                            let c = lanes[l];
+                            *o = if c < n {
+                                let mut r = c + rd;
+                                if r >= n {
+                                    r -= n;
+                                }
+                                base + r as usize * smin
+                            } else {
+                                usize::MAX
+                            };
+                        }
+                    }
+                }
+                Wrap::Clamp => {
+                    for (l, zl) in zs.iter_mut().enumerate() {
+                        let c = lanes[l];
+                        let r = c + rd;
+                        *zl = if (0..n).contains(&r) {
+                            let i0 = (c + fl).clamp(0, n - 1) as usize;
+                            let i1 = (c + fl + 1).clamp(0, n - 1) as usize;
+                            let h0 = heights[base + i0 * smin];
+                            let h1 = heights[base + i1 * smin];
+                            h0 + (h1 - h0) * fr
+                        } else {
+                            SENTINEL
+                        };
+                    }
+                    if let Some(out) = out {
+                        for (l, o) in out.iter_mut().enumerate() {
+                            let r = lanes[l] + rd;
+                            *o = if (0..n).contains(&r) {
+                                base + r as usize * smin
+                            } else {
+                                usize::MAX
+                            };
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Per-worker buffers of one line group.
+struct Scratch {
+    samples: Vec<f32>,
+    swept: Vec<f32>,
+    hor: Vec<i32>,
+    hz: Vec<f32>,
+    out: Vec<f32>,
+    texel: Vec<usize>,
+}
+
+impl Scratch {
+    fn new(dir: &Direction) -> Self {
+        let s = dir.samples();
+        Self {
+            samples: vec![0.0; s * LANES],
+            swept: vec![0.0; (s + 1) * LANES],
+            hor: vec![0; (s + 1) * LANES],
+            hz: vec![0.0; (s + 1) * LANES],
+            out: vec![0.0; dir.major * LANES],
+            texel: vec![0; dir.major * LANES],
+        }
+    }
+}
+
+/// A slice shared by workers that write disjoint indices.
+#[derive(Clone, Copy)]
+struct Shared {
+    ptr: *mut f32,
+    len: usize,
+}
+
+// SAFETY: `Shared` is only used to write indices that no other worker writes (each texel belongs
+// to exactly one line of a direction) while the owning buffer outlives the parallel loop.
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+impl Shared {
+    fn new(v: &mut [f32]) -> Self {
+        Self {
+            ptr: v.as_mut_ptr(),
+            len: v.len(),
+        }
+    }
+
+    /// # Safety
+    /// No other thread may access index `i` during the parallel loop.
+    #[inline]
+    unsafe fn write(self, i: usize, v: f32) {
+        assert!(i < self.len);
+        *self.ptr.add(i) = v;
+    }
+}
+
+/// The horizon slopes of every texel for one direction: `minus` (side `−d`, from the forward
+/// sweep) and `plus` (side `+d`).
+pub(crate) fn direction_horizons(
+    heights: &ScalarMap,
+    dir: &Direction,
+    radius: f32,
+    minus: &mut [f32],
+    plus: &mut [f32],
+) {
+    let width = heights.width();
+    let data = heights.data();
+    let (sm, sp) = (Shared::new(minus), Shared::new(plus));
+    let groups = dir.count.div_ceil(LANES);
+    let window = if radius.is_finite() {
+        (radius / dir.step).floor() as usize
+    } else {
+        usize::MAX
+    };
+    let total = dir.samples();
+    let before = (-dir.m_lo) as usize;
+    let major = dir.major;
+    (0..groups).into_par_iter().for_each_init(
+        || Scratch::new(dir),
+        |s, g| {
+            let c0 = dir.c_lo + (g * LANES) as isize;
+            dir.fill(data, width, c0, &mut s.samples, &mut s.texel);
+            // Forward: sentinel, then the samples up to the end of the image.
+            let fwd = before + major;
+            s.swept[..LANES].fill(SENTINEL);
+            s.swept[LANES..(fwd + 1) * LANES].copy_from_slice(&s.samples[..fwd * LANES]);
+            let spec = SweepSpec {
+                step: dir.step,
+                window,
+                skip: before,
+            };
+            sweep::sweep(
+                &s.swept[..(fwd + 1) * LANES],
+                spec,
+                &mut s.hor,
+                &mut s.hz,
+                &mut s.out,
+            );
+            for (o, &t) in s.out.iter().zip(&s.texel) {
+                if t != usize::MAX {
+                    // SAFETY: texel `t` belongs to this group's lines only.
+                    unsafe { sm.write(t, *o) };
+                }
+            }
+            // Backward: sentinel, then the samples from the far end down to m = 0.
+            let bwd = total - before;
+            for (dst, src) in s.swept[LANES..(bwd + 1) * LANES]
+                .chunks_exact_mut(LANES)
+                .zip(s.samples[before * LANES..].chunks_exact(LANES).rev())
+            {
+                dst.copy_from_slice(src);
+            }
+            let spec = SweepSpec {
+                skip: bwd - major,
+                ..spec
+            };
+            sweep::sweep(
+                &s.swept[..(bwd + 1) * LANES],
+                spec,
+                &mut s.hor,
+                &mut s.hz,
+                &mut s.out,
+            );
+            // Output row r is m = M − 1 − r.
+            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
+                let m = major - 1 - r;
+                for (l, &v) in o.iter().enumerate() {
+                    let t = s.texel[m * LANES + l];
+                    if t != usize::MAX {
+                        // SAFETY: as above.
+                        unsafe { sp.write(t, v) };
+                    }
+                }
+            }
+        },
+    );
+}
+
+fn compute(
+    height: &ScalarMap,
+    normals: &NormalMap,
+    params: &HorizonParams,
+    bent: bool,
+) -> Result<(ScalarMap, Option<NormalMap>)> {
+    params.validate()?;
+    check_inputs(height, normals)?;
+    let (w, h) = (height.width(), height.height());
+    let n = w * h;
+    let unit = normals.normalized();
+    let mut acc = vec![0.0f32; n];
+    let mut bent_acc = bent.then(|| [vec![0.0f32; n], vec![0.0f32; n], vec![0.0f32; n]]);
+    let mut minus = vec![0.0f32; n];
+    let mut plus = vec![0.0f32; n];
+    let chunk = w * (16384 / w).clamp(1, 64);
+    for k in 0..params.directions {
+        let dir = Direction::new(k, params.directions, w, h, params.wrap);
+        direction_horizons(height, &dir, params.radius, &mut minus, &mut plus);
+        let d = dir.d;
+        match bent_acc.as_mut() {
+            None => {
+                acc.par_chunks_mut(chunk)
+                    .zip(minus.par_chunks(chunk))
+                    .zip(plus.par_chunks(chunk))
+                    .zip(unit.x().par_chunks(chunk))
+                    .zip(unit.y().par_chunks(chunk))
+                    .zip(unit.z().par_chunks(chunk))
+                    .for_each(|(((((a, tm), tp), nx), ny), nz)| {
+                        accumulate_ao(a, tm, tp, nx, ny, nz, d)
+                    });
+            }
+            Some([bx, by, bz]) => {
+                acc.par_chunks_mut(chunk)
+                    .zip(bx.par_chunks_mut(chunk))
+                    .zip(by.par_chunks_mut(chunk))
+                    .zip(bz.par_chunks_mut(chunk))
+                    .enumerate()
+                    .for_each(|(c, (((a, bx), by), bz))| {
+                        let r = c * chunk..(c * chunk + a.len());
+                        accumulate_bent(
+                            a,
+                            [bx, by, bz],
+                            &minus[r.clone()],
+                            &plus[r.clone()],
+                            [&unit.x()[r.clone()], &unit.y()[r.clone()], &unit.z()[r]],
+                            d,
+                        )
+                    });
+            }
+        }
+    }
+    let inv = 1.0 / params.directions as f32;
+    for a in &mut acc {
+        *a = (*a * inv).clamp(0.0, 1.0);
+    }
+    let ao = ScalarMap::from_vec(w, h, acc)?;
+    let bent = match bent_acc {
+        None => None,
+        Some([mut bx, mut by, mut bz]) => {
+            for i in 0..n {
+                let len = (bx[i] * bx[i] + by[i] * by[i] + bz[i] * bz[i]).sqrt();
+                if len > 1e-12 && len.is_finite() {
+                    bx[i] /= len;
+                    by[i] /= len;
+                    bz[i] /= len;
+                } else {
+                    let [x, y, z] = unit.get(i % w, i / w);
+                    (bx[i], by[i], bz[i]) = (x, y, z);
+                }
+            }
+            Some(NormalMap::from_planes(w, h, bx, by, bz)?)
+        }
+    };
+    Ok((ao, bent))
+}
+
+/// `atan x` for `|x| ≤ 1`: Abramowitz & Stegun 4.4.49, `|error| ≤ 2·10⁻⁸` (plus f32 rounding).
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // the coefficients as published
+fn atan_unit(x: f32) -> f32 {
+    let x2 = x * x;
+    let p = -0.0161657367 + x2 * 0.0028662257;
+    let p = 0.0429096138 + x2 * p;
+    let p = -0.0752896400 + x2 * p;
+    let p = 0.1065626393 + x2 * p;
+    let p = -0.1420889944 + x2 * p;
+    let p = 0.1999355085 + x2 * p;
+    let p = -0.3333314528 + x2 * p;
+    let p = 1.0 + x2 * p;
+    x * p
+}
+
+/// `atan x` for any `x` (branch-free, so loops over it vectorise): `atan x = π/2 − atan(1/x)`
+/// for `|x| > 1`.
+#[inline(always)]
+pub(crate) fn fast_atan(x: f32) -> f32 {
+    let a = x.abs();
+    let big = a > 1.0;
+    let r = if big { 1.0 / a } else { a };
+    let p = atan_unit(r);
+    let p = if big { FRAC_PI_2 - p } else { p };
+    p.copysign(x)
+}
+
+/// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`, `γ`.
+#[inline(always)]
+fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32, f32) {
+    let nd = nx * d[0] + ny * d[1];
+    let nzc = nz.max(0.0);
+    let np2 = nd * nd + nzc * nzc;
+    let ok = np2 > 1e-24;
+    let np = np2.sqrt();
+    let inv = if ok { 1.0 / np } else { 0.0 };
+    let cg = if ok { nzc * inv } else { 1.0 };
+    let sg = nd * inv;
+    let gamma = if ok {
+        let q = if nzc > 0.0 { nd / nzc } else { 0.0 };
+        let g = fast_atan(q);
+        if nzc > 0.0 {
+            g
+        } else {
+            FRAC_PI_2.copysign(nd)
+        }
+    } else {
+        0.0
+    };
+    (np, cg, sg, gamma)
+}
+
+/// One side of a slice: the horizon slope `t`, and `γ_s` with its cosine and sine. Returns
+/// `(â, sin h, cos h)` for the clamped horizon angle `h`.
+#[inline(always)]
+fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
+    let hmax = g + FRAC_PI_2;
+    let h_free = FRAC_PI_2 - fast_atan(t);
+    let clamped = h_free > hmax;
+    let h = if clamped { hmax } else { h_free };
+    let t2 = t * t;
+    let q = 1.0 / (1.0 + t2);
+    // Zenith angle h: sin h = 1/√(1+t²), cos h = t/√(1+t²).
+    let cos_2h_g = (t2 - 1.0) * q * cg + 2.0 * t * q * sg;
+    let cos_2h_g = if clamped { -cg } else { cos_2h_g };
+    let a = 0.25 * (-cos_2h_g + cg + 2.0 * h * sg);
+    let sh_free = q.sqrt();
+    let sh = if clamped { cg } else { sh_free };
+    let ch = if clamped { -sg } else { t * sh_free };
+    (a, sh, ch)
+}
+
+/// Adds one direction's visibility `|n_p|·(â₊ + â₋)` to `acc`.
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn accumulate_ao(
+    acc: &mut [f32],
+    minus: &[f32],
+    plus: &[f32],
+    nx: &[f32],
+    ny: &[f32],
+    nz: &[f32],
+    d: [f32; 2],
+) {
+    let len = acc.len();
+    let (minus, plus) = (&minus[..len], &plus[..len]);
+    let (nx, ny, nz) = (&nx[..len], &ny[..len], &nz[..len]);
+    for i in 0..len {
+        let (np, cg, sg, g) = project(nx[i], ny[i], nz[i], d);
+        let (ap, _, _) = side(plus[i], cg, sg, g);
+        let (am, _, _) = side(minus[i], cg, -sg, -g);
+        acc[i] += np * (ap + am);
+    }
+}
+
+/// [`accumulate_ao`] plus the bent-normal integral.
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn accumulate_bent(
+    acc: &mut [f32],
+    bent: [&mut [f32]; 3],
+    minus: &[f32],
+    plus: &[f32],
+    n: [&[f32]; 3],
+    d: [f32; 2],
+) {
+    let len = acc.len();
+    let [bx, by, bz] = bent;
+    let (bx, by, bz) = (&mut bx[..len], &mut by[..len], &mut bz[..len]);
+    let (minus, plus) = (&minus[..len], &plus[..len]);
+    let (nx, ny, nz) = (&n[0][..len], &n[1][..len], &n[2][..len]);
+    const THIRD: f32 = 1.0 / 3.0;
+    let xz = |sh: f32, ch: f32, c: f32, s: f32| {
+        let sh3 = sh * sh * sh;
+        let ch3 = ch * ch * ch;
+        (
+            (c * sh3 + s * (2.0 - 3.0 * ch + ch3)) * THIRD,
+            (c * (1.0 - ch3) + s * sh3) * THIRD,
+        )
+    };
+    for i in 0..len {
+        let (np, cg, sg, g) = project(nx[i], ny[i], nz[i], d);
+        let (ap, shp, chp) = side(plus[i], cg, sg, g);
+        let (am, shm, chm) = side(minus[i], cg, -sg, -g);
+        acc[i] += np * (ap + am);
+        let (xp, zp) = xz(shp, chp, cg, sg);
+        let (xm, zm) = xz(shm, chm, cg, -sg);
+        let x = np * (xp - xm);
+        bx[i] += x * d[0];
+        by[i] += x * d[1];
+        bz[i] += np * (zp + zm);
+    }
+}
+
+#[cfg(test)]
+mod tests;

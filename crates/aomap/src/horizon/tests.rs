@@ -1,0 +1,159 @@
+use super::sweep::NO_HORIZON;
+use super::*;
+
+fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
+    let mut s = seed;
+    ScalarMap::from_fn(w, h, |_, _| {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 40) as f32 / (1u64 << 24) as f32) * amp
+    })
+    .unwrap()
+}
+
+/// Brute force along the same sampled lines: for every texel, the largest slope over all
+/// samples behind (forward side) and ahead (backward side), then the radius test.
+fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, Vec<f32>) {
+    let (w, h) = (height.width(), height.height());
+    let mut minus = vec![f32::NAN; w * h];
+    let mut plus = vec![f32::NAN; w * h];
+    let total = dir.samples();
+    let before = (-dir.m_lo) as usize;
+    let mut z = vec![0.0; total * LANES];
+    let mut texel = vec![0; dir.major * LANES];
+    let mut c0 = dir.c_lo;
+    while c0 < dir.c_lo + dir.count as isize {
+        dir.fill(height.data(), w, c0, &mut z, &mut texel);
+        for l in 0..LANES {
+            let zl: Vec<f32> = (0..total).map(|t| z[t * LANES + l]).collect();
+            for m in 0..dir.major {
+                let p = texel[m * LANES + l];
+                if p == usize::MAX {
+                    continue;
+                }
+                let t = before + m;
+                let best = |range: &mut dyn Iterator<Item = usize>| {
+                    let mut best = (f32::NEG_INFINITY, 0.0f32);
+                    for u in range {
+                        if zl[u] == SENTINEL {
+                            continue;
+                        }
+                        let d = (t as f32 - u as f32).abs() * dir.step;
+                        if d > radius * (1.0 + 1e-6) {
+                            continue;
+                        }
+                        let dz = zl[u] - zl[t];
+                        if dz / d > best.0 {
+                            best = (dz / d, d);
+                        }
+                    }
+                    if best.0 == f32::NEG_INFINITY {
+                        NO_HORIZON
+                    } else {
+                        best.0.clamp(NO_HORIZON, -NO_HORIZON)
+                    }
+                };
+                // Forward sweep: from the first sample (Repeat: one period before) to t.
+                minus[p] = best(&mut (0..t));
+                // Backward: everything after t up to the end of the table.
+                plus[p] = best(&mut (t + 1..total));
+            }
+        }
+        c0 += LANES as isize;
+    }
+    (minus, plus)
+}
+
+#[test]
+fn hull_sweep_matches_brute_force() {
+    for (w, h) in [(37usize, 29usize), (16, 40)] {
+        let field = random_field(w, h, (w * h) as u64, 12.0);
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            for (k, dirs) in [
+                (0, 8),
+                (1, 8),
+                (2, 8),
+                (3, 8),
+                (5, 8),
+                (7, 12),
+                (4, 8),
+                (1, 7),
+            ] {
+                let dir = Direction::new(k, dirs, w, h, wrap);
+                for radius in [f32::INFINITY, 6.0] {
+                    let mut minus = vec![f32::NAN; w * h];
+                    let mut plus = vec![f32::NAN; w * h];
+                    direction_horizons(&field, &dir, radius, &mut minus, &mut plus);
+                    let (bm, bp) = brute_force(&field, &dir, radius);
+                    for (a, b) in minus.iter().zip(&bm).chain(plus.iter().zip(&bp)) {
+                        assert!(
+                            (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                            "{wrap} k={k}/{dirs} r={radius}: sweep {a}, brute force {b}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn every_texel_is_covered_once_per_direction() {
+    for wrap in [Wrap::Repeat, Wrap::Clamp] {
+        for (w, h) in [(1usize, 1usize), (2, 3), (13, 5), (5, 13)] {
+            for k in 0..10 {
+                let dir = Direction::new(k, 10, w, h, wrap);
+                let mut seen = vec![0u32; w * h];
+                let mut z = vec![0.0; dir.samples() * LANES];
+                let mut texel = vec![0; dir.major * LANES];
+                let heights = vec![0.0; w * h];
+                let mut c0 = dir.c_lo;
+                while c0 < dir.c_lo + dir.count as isize {
+                    dir.fill(&heights, w, c0, &mut z, &mut texel);
+                    for &t in &texel {
+                        if t != usize::MAX {
+                            seen[t] += 1;
+                        }
+                    }
+                    c0 += LANES as isize;
+                }
+                assert!(
+                    seen.iter().all(|&s| s == 1),
+                    "{wrap} {w}x{h} k={k}: {seen:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fast_atan_is_accurate() {
+    let mut worst = 0.0f64;
+    for i in -20000..=20000 {
+        let x = i as f32 * 0.001;
+        for v in [x, x * x * x, 1.0 / (x + 1e-3)] {
+            worst = worst.max((fast_atan(v) as f64 - (v as f64).atan()).abs());
+        }
+    }
+    assert!(worst < 3e-7, "max error {worst}");
+}
+
+#[test]
+fn slice_integral_matches_quadrature() {
+    // â(h, γ) = ∫₀ʰ cos(θ − γ) sin θ dθ, including the clamp at γ + π/2.
+    for &g in &[-1.2f32, -0.4, 0.0, 0.3, 1.1] {
+        for &t in &[-5.0f32, -0.7, 0.0, 0.4, 2.5] {
+            let (a, sh, ch) = side(t, g.cos(), g.sin(), g);
+            let h = (FRAC_PI_2 - t.atan()).min(g + FRAC_PI_2) as f64;
+            let n = 20000;
+            let mut q = 0.0f64;
+            for i in 0..n {
+                let th = (i as f64 + 0.5) / n as f64 * h;
+                q += (th - g as f64).cos() * th.sin() * h / n as f64;
+            }
+            assert!((a as f64 - q).abs() < 1e-5, "γ={g} t={t}: {a} vs {q}");
+            assert!((sh as f64 - h.sin()).abs() < 1e-5 && (ch as f64 - h.cos()).abs() < 1e-5);
+        }
+    }
+}

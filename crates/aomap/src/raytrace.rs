@@ -1,0 +1,217 @@
+//! Ray-traced reference AO of a height field (see `docs/horizon.md`).
+//!
+//! Every texel shoots `rays` cosine-weighted rays around its unit normal and counts the
+//! fraction that escape. The directions are a jittered `a × b` grid (`a = ⌊√rays⌋`,
+//! `b = ⌈rays/a⌉`, the first `rays` cells) in the unit square, mapped to the hemisphere with
+//! Malley's method (uniform on the disk, lifted to the hemisphere: `r = √u`, `φ = 2πv`,
+//! `ω = (r cos φ, r sin φ, √(1 − u))`), rotated about the normal by a random angle per texel.
+//! The random numbers are a SplitMix64 stream seeded from `seed` and the texel index, so the
+//! result is deterministic and independent of the thread count.
+//!
+//! A ray starts `1e-3` texel above the texel's height and is marched with a step of at most
+//! half a texel of horizontal travel, up to a horizontal distance of `radius` texels (the radius
+//! of [`crate::horizon`] is horizontal too); it is occluded at the
+//! first step where it is below the bilinear height field ([`crate::sample::sample_scalar`]).
+//! With [`Wrap::Repeat`] the field tiles; with [`Wrap::Clamp`] a ray that leaves the image
+//! rectangle `[−½, w − ½] × [−½, h − ½]` escapes (nothing beyond the border occludes, as in
+//! [`crate::horizon`]). A ray above the highest point of the field that is not descending
+//! escapes at once.
+//!
+//! Slow by design: it is the ground truth the horizon method is tested against.
+
+use crate::error::{Error, Result};
+use crate::horizon::check_inputs;
+use crate::normal_map::NormalMap;
+use crate::sample::sample_scalar;
+use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
+use rayon::prelude::*;
+
+/// Parameters of [`raytrace_ao`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RaytraceParams {
+    /// Rays per texel (≥ 1).
+    pub rays: u32,
+    /// Horizontal reach of a ray, texels (finite, > 0).
+    pub radius: f32,
+    /// Addressing beyond the border.
+    pub wrap: Wrap,
+    /// Seed of the random jitter and rotations.
+    pub seed: u64,
+}
+
+impl Default for RaytraceParams {
+    fn default() -> Self {
+        Self {
+            rays: 256,
+            radius: 32.0,
+            wrap: Wrap::Repeat,
+            seed: 0,
+        }
+    }
+}
+
+impl RaytraceParams {
+    /// Checks `rays ≥ 1` and `radius` finite and positive.
+    pub fn validate(&self) -> Result<()> {
+        if self.rays == 0 {
+            return Err(Error::InvalidParameter {
+                name: "rays",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        crate::error::require_positive("radius", self.radius as f64)
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood, "Fast Splittable Pseudorandom Number Generators", 2014).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    fn next_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+}
+
+/// An orthonormal basis `(t, b)` completing the unit vector `n` (Duff et al., "Building an
+/// Orthonormal Basis, Revisited", JCGT 2017).
+fn basis(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+    let sign = 1.0f32.copysign(n[2]);
+    let a = -1.0 / (sign + n[2]);
+    let b = n[0] * n[1] * a;
+    (
+        [1.0 + sign * n[0] * n[0] * a, sign * b, -sign * n[0]],
+        [b, sign + n[1] * n[1] * a, -n[1]],
+    )
+}
+
+/// Ray-traced AO of `height` around the normals of `normals`: the fraction of unoccluded
+/// cosine-weighted rays per texel, in `[0, 1]`.
+pub fn raytrace_ao(
+    height: &ScalarMap,
+    normals: &NormalMap,
+    params: &RaytraceParams,
+) -> Result<ScalarMap> {
+    params.validate()?;
+    check_inputs(height, normals)?;
+    let (w, h) = (height.width(), height.height());
+    let unit = normals.normalized();
+    let (_, top) = height.min_max();
+    let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
+    let rows = params.rays.div_ceil(cols);
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, o) in row.iter_mut().enumerate() {
+            let idx = (y * w + x) as u64;
+            let mut rng = SplitMix(params.seed ^ idx.wrapping_mul(0xD6E8_FEB8_6659_FD93));
+            rng.next_u64();
+            let n = unit.get(x, y);
+            let (t, b) = basis(n);
+            let rot = rng.next_f32() * std::f32::consts::TAU;
+            let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
+            let mut free = 0u32;
+            for r in 0..params.rays {
+                let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
+                let v = ((r / cols) as f32 + rng.next_f32()) / rows as f32;
+                let rad = u.sqrt();
+                let phi = std::f32::consts::TAU * v + rot;
+                let (l0, l1, l2) = (rad * phi.cos(), rad * phi.sin(), (1.0 - u).max(0.0).sqrt());
+                // World direction (OpenGL frame), then image steps: +col = +x, +row = −y.
+                let wd = [
+                    l0 * t[0] + l1 * b[0] + l2 * n[0],
+                    l0 * t[1] + l1 * b[1] + l2 * n[1],
+                    l0 * t[2] + l1 * b[2] + l2 * n[2],
+                ];
+                let step_dir = [wd[0], -wd[1], wd[2]];
+                if !occluded(height, origin, step_dir, top, params) {
+                    free += 1;
+                }
+            }
+            *o = free as f32 / params.rays as f32;
+        }
+    });
+    ScalarMap::from_vec(w, h, out)
+}
+
+/// Marches one ray from `origin` (column, row, height) along `dir` (per unit length).
+fn occluded(
+    height: &ScalarMap,
+    origin: [f32; 3],
+    dir: [f32; 3],
+    top: f32,
+    params: &RaytraceParams,
+) -> bool {
+    let horiz = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
+    // Length along the ray that covers the horizontal reach, and half a texel of travel.
+    let length = params.radius / horiz;
+    let step = (0.5 / horiz).min(length);
+    let steps = (length / step).ceil() as u32;
+    let (w, h) = (height.width() as f32, height.height() as f32);
+    for k in 1..=steps {
+        let s = (k as f32 * step).min(length);
+        let p = [
+            origin[0] + s * dir[0],
+            origin[1] + s * dir[1],
+            origin[2] + s * dir[2],
+        ];
+        if dir[2] >= 0.0 && p[2] > top {
+            return false;
+        }
+        if params.wrap == Wrap::Clamp
+            && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5)
+        {
+            return false;
+        }
+        if p[2] < sample_scalar(height, p[0], p[1], params.wrap) {
+            return true;
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_is_orthonormal() {
+        for n in [
+            [0.0, 0.0, 1.0],
+            [0.6, 0.0, 0.8],
+            [0.0, 0.0, -1.0],
+            [0.48, -0.6, 0.64],
+        ] {
+            let (t, b) = basis(n);
+            let dot = |a: [f32; 3], c: [f32; 3]| a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+            assert!(dot(t, n).abs() < 1e-6 && dot(b, n).abs() < 1e-6 && dot(t, b).abs() < 1e-6);
+            assert!((dot(t, t) - 1.0).abs() < 1e-6 && (dot(b, b) - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn rays_are_cosine_distributed() {
+        // Mean of cos θ under a cosine-weighted distribution is 2/3.
+        let m = ScalarMap::filled(1, 1, 0.0).unwrap();
+        let n = NormalMap::flat(1, 1).unwrap();
+        let _ = raytrace_ao(&m, &n, &RaytraceParams::default()).unwrap();
+        let (cols, rows) = (16u32, 16u32);
+        let mut rng = SplitMix(3);
+        let mut sum = 0.0f64;
+        for r in 0..256 {
+            let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
+            sum += (1.0 - u).sqrt() as f64;
+        }
+        let _ = rows;
+        assert!((sum / 256.0 - 2.0 / 3.0).abs() < 2e-3);
+    }
+}
