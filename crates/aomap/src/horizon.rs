@@ -264,15 +264,6 @@ impl Direction {
         }
     }
 
-    /// Strides of the major and minor axes in the row-major image.
-    fn strides(&self, width: usize) -> (usize, usize) {
-        if self.steep {
-            (width, 1)
-        } else {
-            (1, width)
-        }
-    }
-
     /// Number of samples in the table.
     fn samples(&self) -> usize {
         self.floor.len()
@@ -281,73 +272,75 @@ impl Direction {
     /// Fills `z` (`LANES` per sample, sample-major, no sentinel) with the samples of the lines
     /// `c0 .. c0 + LANES`, and `texel` with the texel each output sample (`m ∈ 0..M`) stands
     /// for (`usize::MAX`: none).
-    fn fill(&self, heights: &[f32], width: usize, c0: isize, z: &mut [f32], texel: &mut [usize]) {
-        let (smaj, smin) = self.strides(width);
+    ///
+    /// `heights` is in the direction's layout, `heights[major·N + minor]`: the image itself for
+    /// steep directions and its transpose for shallow ones, so that the lanes of one sample are
+    /// neighbours in memory (rows of a 2ⁿ-wide image are otherwise 4 KiB apart, and the lanes
+    /// of a group would all fall into the same L1 cache set).
+    fn fill(&self, heights: &[f32], c0: isize, z: &mut [f32], texel: &mut [usize]) {
         let n = self.minor as isize;
-        let lanes: [isize; LANES] = std::array::from_fn(|l| c0 + l as isize);
+        let lanes = LANES as isize;
         let out_from = (-self.m_lo) as usize;
         for t in 0..self.samples() {
             let m = self.m_lo + t as isize;
             let mm = m.rem_euclid(self.major as isize) as usize;
-            let base = mm * smaj;
+            let base = mm * self.minor;
+            let row = &heights[base..base + self.minor];
             let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
             let zs = &mut z[t * LANES..(t + 1) * LANES];
-            let out = (t >= out_from && t < out_from + self.major)
-                .then(|| &mut texel[(t - out_from) * LANES..(t - out_from + 1) * LANES]);
-            match self.wrap {
-                Wrap::Repeat => {
-                    for (l, zl) in zs.iter_mut().enumerate() {
-                        // Lanes past the last line repeat it; their output is dropped.
-                        let c = lanes[l].min(n - 1);
-                        let mut i0 = c + fl;
-                        if i0 >= n {
-                            i0 -= n;
-                        }
-                        let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
-                        let h0 = heights[base + i0 as usize * smin];
-                        let h1 = heights[base + i1 as usize * smin];
-                        *zl = h0 + (h1 - h0) * fr;
-                    }
-                    if let Some(out) = out {
-                        for (l, o) in out.iter_mut().enumerate() {
-                            let c = lanes[l];
-                            *o = if c < n {
-                                let mut r = c + rd;
-                                if r >= n {
-                                    r -= n;
-                                }
-                                base + r as usize * smin
-                            } else {
-                                usize::MAX
-                            };
-                        }
-                    }
+            let i0 = c0 + fl;
+            let fast = match self.wrap {
+                Wrap::Repeat => i0 + lanes < n,
+                Wrap::Clamp => i0 >= 0 && i0 + lanes < n && c0 + rd >= 0 && c0 + rd + lanes - 1 < n,
+            };
+            if fast {
+                let a = &row[i0 as usize..i0 as usize + LANES + 1];
+                for l in 0..LANES {
+                    zs[l] = a[l] + (a[l + 1] - a[l]) * fr;
                 }
-                Wrap::Clamp => {
-                    for (l, zl) in zs.iter_mut().enumerate() {
-                        let c = lanes[l];
-                        let r = c + rd;
-                        *zl = if (0..n).contains(&r) {
-                            let i0 = (c + fl).clamp(0, n - 1) as usize;
-                            let i1 = (c + fl + 1).clamp(0, n - 1) as usize;
-                            let h0 = heights[base + i0 * smin];
-                            let h1 = heights[base + i1 * smin];
+            } else {
+                for (l, zl) in zs.iter_mut().enumerate() {
+                    let c = c0 + l as isize;
+                    *zl = match self.wrap {
+                        Wrap::Repeat => {
+                            // Lanes past the last line repeat it; their output is dropped.
+                            let mut i0 = c.min(n - 1) + fl;
+                            if i0 >= n {
+                                i0 -= n;
+                            }
+                            let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
+                            let (h0, h1) = (row[i0 as usize], row[i1 as usize]);
                             h0 + (h1 - h0) * fr
-                        } else {
-                            SENTINEL
-                        };
-                    }
-                    if let Some(out) = out {
-                        for (l, o) in out.iter_mut().enumerate() {
-                            let r = lanes[l] + rd;
-                            *o = if (0..n).contains(&r) {
-                                base + r as usize * smin
-                            } else {
-                                usize::MAX
-                            };
                         }
-                    }
+                        Wrap::Clamp => {
+                            if (0..n).contains(&(c + rd)) {
+                                let h0 = row[(c + fl).clamp(0, n - 1) as usize];
+                                let h1 = row[(c + fl + 1).clamp(0, n - 1) as usize];
+                                h0 + (h1 - h0) * fr
+                            } else {
+                                SENTINEL
+                            }
+                        }
+                    };
                 }
+            }
+            if t < out_from || t >= out_from + self.major {
+                continue;
+            }
+            let out = &mut texel[(t - out_from) * LANES..(t - out_from + 1) * LANES];
+            for (l, o) in out.iter_mut().enumerate() {
+                let c = c0 + l as isize;
+                *o = match self.wrap {
+                    Wrap::Repeat if c < n => {
+                        let mut r = c + rd;
+                        if r >= n {
+                            r -= n;
+                        }
+                        base + r as usize
+                    }
+                    Wrap::Clamp if (0..n).contains(&(c + rd)) => base + (c + rd) as usize,
+                    _ => usize::MAX,
+                };
             }
         }
     }
@@ -404,19 +397,43 @@ impl Shared {
         assert!(i < self.len);
         *self.ptr.add(i) = v;
     }
+
+    /// # Safety
+    /// No other thread may access `start .. start + v.len()` during the parallel loop.
+    #[inline]
+    unsafe fn write_slice(self, start: usize, v: &[f32]) {
+        assert!(start + v.len() <= self.len);
+        std::ptr::copy_nonoverlapping(v.as_ptr(), self.ptr.add(start), v.len());
+    }
+}
+
+/// Writes the eight outputs of one sample to the texels in `texel` (`usize::MAX`: none).
+#[inline]
+fn scatter(dst: Shared, texel: &[usize], out: &[f32]) {
+    let first = texel[0];
+    if first != usize::MAX && texel[LANES - 1] == first + LANES - 1 {
+        // SAFETY: the texels `first .. first + LANES` are this group's (one line per texel).
+        unsafe { dst.write_slice(first, &out[..LANES]) };
+    } else {
+        for (&t, &v) in texel.iter().zip(out) {
+            if t != usize::MAX {
+                // SAFETY: as above.
+                unsafe { dst.write(t, v) };
+            }
+        }
+    }
 }
 
 /// The horizon slopes of every texel for one direction: `minus` (side `−d`, from the forward
-/// sweep) and `plus` (side `+d`).
+/// sweep) and `plus` (side `+d`), all three in the direction's layout (see
+/// [`Direction::fill`]).
 pub(crate) fn direction_horizons(
-    heights: &ScalarMap,
+    heights: &[f32],
     dir: &Direction,
     radius: f32,
     minus: &mut [f32],
     plus: &mut [f32],
 ) {
-    let width = heights.width();
-    let data = heights.data();
     let (sm, sp) = (Shared::new(minus), Shared::new(plus));
     let groups = dir.count.div_ceil(LANES);
     let window = if radius.is_finite() {
@@ -431,7 +448,7 @@ pub(crate) fn direction_horizons(
         || Scratch::new(dir),
         |s, g| {
             let c0 = dir.c_lo + (g * LANES) as isize;
-            dir.fill(data, width, c0, &mut s.samples, &mut s.texel);
+            dir.fill(heights, c0, &mut s.samples, &mut s.texel);
             // Forward: sentinel, then the samples up to the end of the image.
             let fwd = before + major;
             s.swept[..LANES].fill(SENTINEL);
@@ -448,11 +465,8 @@ pub(crate) fn direction_horizons(
                 &mut s.hz,
                 &mut s.out,
             );
-            for (o, &t) in s.out.iter().zip(&s.texel) {
-                if t != usize::MAX {
-                    // SAFETY: texel `t` belongs to this group's lines only.
-                    unsafe { sm.write(t, *o) };
-                }
+            for (o, t) in s.out.chunks_exact(LANES).zip(s.texel.chunks_exact(LANES)) {
+                scatter(sm, t, o);
             }
             // Backward: sentinel, then the samples from the far end down to m = 0.
             let bwd = total - before;
@@ -474,18 +488,90 @@ pub(crate) fn direction_horizons(
                 &mut s.out,
             );
             // Output row r is m = M − 1 − r.
-            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
-                let m = major - 1 - r;
-                for (l, &v) in o.iter().enumerate() {
-                    let t = s.texel[m * LANES + l];
-                    if t != usize::MAX {
-                        // SAFETY: as above.
-                        unsafe { sp.write(t, v) };
-                    }
-                }
+            for (o, t) in s
+                .out
+                .chunks_exact(LANES)
+                .zip(s.texel.chunks_exact(LANES).rev())
+            {
+                scatter(sp, t, o);
             }
         },
     );
+}
+
+/// The row-major transpose of a `w × h` plane.
+fn transpose(src: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let mut dst = vec![0.0; w * h];
+    const B: usize = 32;
+    for y0 in (0..h).step_by(B) {
+        for x0 in (0..w).step_by(B) {
+            for y in y0..(y0 + B).min(h) {
+                for x in x0..(x0 + B).min(w) {
+                    dst[x * h + y] = src[y * w + x];
+                }
+            }
+        }
+    }
+    dst
+}
+
+/// The accumulators and inputs of one layout (the image, or its transpose).
+struct Layout {
+    heights: Vec<f32>,
+    normals: [Vec<f32>; 3],
+    acc: Vec<f32>,
+    bent: Option<[Vec<f32>; 3]>,
+}
+
+impl Layout {
+    fn new(heights: Vec<f32>, normals: [Vec<f32>; 3], bent: bool) -> Self {
+        let n = heights.len();
+        Self {
+            heights,
+            normals,
+            acc: vec![0.0; n],
+            bent: bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]),
+        }
+    }
+
+    /// Adds one direction's visibility (and bent-normal integral) from the horizon slopes.
+    fn accumulate(&mut self, minus: &[f32], plus: &[f32], d: [f32; 2], row: usize) {
+        let chunk = row * (16384 / row).clamp(1, 64);
+        let [nx, ny, nz] = &self.normals;
+        match self.bent.as_mut() {
+            None => {
+                self.acc
+                    .par_chunks_mut(chunk)
+                    .zip(minus.par_chunks(chunk))
+                    .zip(plus.par_chunks(chunk))
+                    .zip(nx.par_chunks(chunk))
+                    .zip(ny.par_chunks(chunk))
+                    .zip(nz.par_chunks(chunk))
+                    .for_each(|(((((a, tm), tp), nx), ny), nz)| {
+                        accumulate_ao(a, tm, tp, nx, ny, nz, d)
+                    });
+            }
+            Some([bx, by, bz]) => {
+                self.acc
+                    .par_chunks_mut(chunk)
+                    .zip(bx.par_chunks_mut(chunk))
+                    .zip(by.par_chunks_mut(chunk))
+                    .zip(bz.par_chunks_mut(chunk))
+                    .enumerate()
+                    .for_each(|(c, (((a, bx), by), bz))| {
+                        let r = c * chunk..(c * chunk + a.len());
+                        accumulate_bent(
+                            a,
+                            [bx, by, bz],
+                            &minus[r.clone()],
+                            &plus[r.clone()],
+                            [&nx[r.clone()], &ny[r.clone()], &nz[r]],
+                            d,
+                        )
+                    });
+            }
+        }
+    }
 }
 
 fn compute(
@@ -499,44 +585,52 @@ fn compute(
     let (w, h) = (height.width(), height.height());
     let n = w * h;
     let unit = normals.normalized();
-    let mut acc = vec![0.0f32; n];
-    let mut bent_acc = bent.then(|| [vec![0.0f32; n], vec![0.0f32; n], vec![0.0f32; n]]);
+    let dirs: Vec<Direction> = (0..params.directions)
+        .map(|k| Direction::new(k, params.directions, w, h, params.wrap))
+        .collect();
+    // Steep directions run in the image's layout, shallow ones in the transpose.
+    let planes = |p: &[f32], t: bool| if t { transpose(p, w, h) } else { p.to_vec() };
+    let layout = |t: bool| {
+        Layout::new(
+            planes(height.data(), t),
+            [
+                planes(unit.x(), t),
+                planes(unit.y(), t),
+                planes(unit.z(), t),
+            ],
+            bent,
+        )
+    };
+    let mut image = dirs.iter().any(|d| d.steep).then(|| layout(false));
+    let mut transposed = dirs.iter().any(|d| !d.steep).then(|| layout(true));
     let mut minus = vec![0.0f32; n];
     let mut plus = vec![0.0f32; n];
-    let chunk = w * (16384 / w).clamp(1, 64);
-    for k in 0..params.directions {
-        let dir = Direction::new(k, params.directions, w, h, params.wrap);
-        direction_horizons(height, &dir, params.radius, &mut minus, &mut plus);
-        let d = dir.d;
-        match bent_acc.as_mut() {
-            None => {
-                acc.par_chunks_mut(chunk)
-                    .zip(minus.par_chunks(chunk))
-                    .zip(plus.par_chunks(chunk))
-                    .zip(unit.x().par_chunks(chunk))
-                    .zip(unit.y().par_chunks(chunk))
-                    .zip(unit.z().par_chunks(chunk))
-                    .for_each(|(((((a, tm), tp), nx), ny), nz)| {
-                        accumulate_ao(a, tm, tp, nx, ny, nz, d)
-                    });
+    for dir in &dirs {
+        let (l, row) = if dir.steep {
+            (image.as_mut().expect("steep layout"), w)
+        } else {
+            (transposed.as_mut().expect("shallow layout"), h)
+        };
+        direction_horizons(&l.heights, dir, params.radius, &mut minus, &mut plus);
+        l.accumulate(&minus, &plus, dir.d, row);
+    }
+    let (mut acc, mut b) = match image {
+        Some(l) => (l.acc, l.bent),
+        None => (
+            vec![0.0; n],
+            bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]),
+        ),
+    };
+    if let Some(t) = transposed {
+        let add = |dst: &mut [f32], src: &[f32]| {
+            for (d, s) in dst.iter_mut().zip(transpose(src, h, w)) {
+                *d += s;
             }
-            Some([bx, by, bz]) => {
-                acc.par_chunks_mut(chunk)
-                    .zip(bx.par_chunks_mut(chunk))
-                    .zip(by.par_chunks_mut(chunk))
-                    .zip(bz.par_chunks_mut(chunk))
-                    .enumerate()
-                    .for_each(|(c, (((a, bx), by), bz))| {
-                        let r = c * chunk..(c * chunk + a.len());
-                        accumulate_bent(
-                            a,
-                            [bx, by, bz],
-                            &minus[r.clone()],
-                            &plus[r.clone()],
-                            [&unit.x()[r.clone()], &unit.y()[r.clone()], &unit.z()[r]],
-                            d,
-                        )
-                    });
+        };
+        add(&mut acc, &t.acc);
+        if let (Some(b), Some(tb)) = (b.as_mut(), t.bent.as_ref()) {
+            for (d, s) in b.iter_mut().zip(tb) {
+                add(d, s);
             }
         }
     }
@@ -545,7 +639,7 @@ fn compute(
         *a = (*a * inv).clamp(0.0, 1.0);
     }
     let ao = ScalarMap::from_vec(w, h, acc)?;
-    let bent = match bent_acc {
+    let bent = match b {
         None => None,
         Some([mut bx, mut by, mut bz]) => {
             for i in 0..n {

@@ -12,6 +12,15 @@ fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
     .unwrap()
 }
 
+/// The height field in the direction's layout.
+fn layout_of(height: &ScalarMap, dir: &Direction) -> Vec<f32> {
+    if dir.steep {
+        height.data().to_vec()
+    } else {
+        transpose(height.data(), height.width(), height.height())
+    }
+}
+
 /// Brute force along the same sampled lines: for every texel, the largest slope over all
 /// samples behind (forward side) and ahead (backward side), then the radius test.
 fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, Vec<f32>) {
@@ -22,9 +31,10 @@ fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, V
     let before = (-dir.m_lo) as usize;
     let mut z = vec![0.0; total * LANES];
     let mut texel = vec![0; dir.major * LANES];
+    let layout = layout_of(height, dir);
     let mut c0 = dir.c_lo;
     while c0 < dir.c_lo + dir.count as isize {
-        dir.fill(height.data(), w, c0, &mut z, &mut texel);
+        dir.fill(&layout, c0, &mut z, &mut texel);
         for l in 0..LANES {
             let zl: Vec<f32> = (0..total).map(|t| z[t * LANES + l]).collect();
             for m in 0..dir.major {
@@ -84,7 +94,13 @@ fn hull_sweep_matches_brute_force() {
                 for radius in [f32::INFINITY, 6.0] {
                     let mut minus = vec![f32::NAN; w * h];
                     let mut plus = vec![f32::NAN; w * h];
-                    direction_horizons(&field, &dir, radius, &mut minus, &mut plus);
+                    direction_horizons(
+                        &layout_of(&field, &dir),
+                        &dir,
+                        radius,
+                        &mut minus,
+                        &mut plus,
+                    );
                     let (bm, bp) = brute_force(&field, &dir, radius);
                     for (a, b) in minus.iter().zip(&bm).chain(plus.iter().zip(&bp)) {
                         assert!(
@@ -110,7 +126,7 @@ fn every_texel_is_covered_once_per_direction() {
                 let heights = vec![0.0; w * h];
                 let mut c0 = dir.c_lo;
                 while c0 < dir.c_lo + dir.count as isize {
-                    dir.fill(&heights, w, c0, &mut z, &mut texel);
+                    dir.fill(&heights, c0, &mut z, &mut texel);
                     for &t in &texel {
                         if t != usize::MAX {
                             seen[t] += 1;
