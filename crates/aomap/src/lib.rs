@@ -9,6 +9,10 @@
 //! * [`Wrap`] — how samples outside the image are addressed (tiling or clamped).
 //! * [`sample`] — bilinear sampling at texel-centre coordinates.
 //! * [`differential`] — the differential AO method of Li (see `docs/differential.md`).
+//! * [`height`] — height reconstructed from the normals by least-squares integration.
+//! * [`horizon`] — exact-horizon, cosine-weighted AO of a height field (see `docs/horizon.md`).
+//! * [`raytrace`] — the ray-traced reference AO of a height field.
+//! * [`synth`] — synthetic, tileable height fields with exact ground truth.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
 //!
 //! ```
@@ -24,9 +28,11 @@ pub mod convention;
 pub mod differential;
 pub mod error;
 pub mod height;
+pub mod horizon;
 pub mod normal_map;
 pub mod packed;
 pub mod post;
+pub mod raytrace;
 pub mod rows;
 pub mod sample;
 pub mod scalar_map;
