@@ -84,4 +84,8 @@ echo "e2e: server at $URL"
 AOMAP_URL="$URL" AOMAP_BIN="$AOMAP" CHROMIUM="$CHROMIUM" SAMPLE="$ROOT/examples/bricks_normal.png" \
   ARTEFACTS="$ART" DOCS_SCREENSHOT="$DOCS" \
   timeout 240 node tests/e2e/e2e.mjs
+if [ -n "$DOCS" ] && python3 -c 'import PIL' 2>/dev/null; then
+  # A 256-colour palette keeps the documentation screenshot small.
+  python3 -c 'import sys; from PIL import Image; Image.open(sys.argv[1]).convert("RGB").quantize(256, dither=Image.Dither.NONE).save(sys.argv[1], optimize=True)' "$DOCS"
+fi
 echo "e2e: screenshots in $ART"
