@@ -49,7 +49,48 @@ pub(crate) fn router(state: AppState) -> Router {
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            check_host,
+        ))
         .with_state(state)
+}
+
+/// True for `Host` values that name this machine: `localhost`, `127.x.x.x`, `[::1]`, with or
+/// without a port.
+fn is_loopback_host(host: &str) -> bool {
+    let name = if let Some(rest) = host.strip_prefix('[') {
+        rest.split(']').next().unwrap_or("")
+    } else {
+        host.rsplit_once(':').map_or(host, |(h, _)| h)
+    };
+    name.eq_ignore_ascii_case("localhost")
+        || name
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// On a loopback-only server, refuses requests addressed to another host name: a web page
+/// elsewhere cannot reach the server through a name that resolves to 127.0.0.1 (DNS
+/// rebinding).
+async fn check_host(
+    State(state): State<AppState>,
+    request: Request,
+    next: axum::middleware::Next,
+) -> Response {
+    if state.inner.loopback_only {
+        if let Some(host) = request.headers().get(header::HOST) {
+            let ok = host.to_str().is_ok_and(is_loopback_host);
+            if !ok {
+                return ApiError::new(
+                    StatusCode::FORBIDDEN,
+                    "this server only answers requests addressed to localhost or 127.0.0.1",
+                )
+                .into_response();
+            }
+        }
+    }
+    next.run(request).await
 }
 
 async fn not_found(method: HttpMethod, uri: Uri) -> ApiError {
@@ -693,6 +734,28 @@ mod tests {
         assert_eq!(output_name("Rock_NRM.tga", "_ao", "exr"), "Rock_ao.exr");
         assert_eq!(output_name("n.png", "_ao", "png"), "n_ao.png");
         assert_eq!(output_name("a b\"c.png", "_ao", "png"), "a_b_c_ao.png");
+    }
+
+    #[test]
+    fn loopback_hosts_are_recognised() {
+        for host in [
+            "localhost",
+            "localhost:8080",
+            "127.0.0.1:9",
+            "[::1]:80",
+            "[::1]",
+            "LOCALHOST",
+        ] {
+            assert!(is_loopback_host(host), "{host}");
+        }
+        for host in [
+            "evil.example",
+            "evil.example:8080",
+            "10.0.0.1:8080",
+            "localhost.evil",
+        ] {
+            assert!(!is_loopback_host(host), "{host}");
+        }
     }
 
     #[test]

@@ -125,6 +125,14 @@ const KNOWN: &[Known] = &[
         range: (1.0, 256.0, 1.0),
         texels: false,
     },
+    Known {
+        key: "seed",
+        label: "Seed",
+        description: "Random seed of the ray directions: the same seed gives the same map.",
+        kind: ParamKind::Int,
+        range: (0.0, 1000.0, 1.0),
+        texels: false,
+    },
 ];
 
 /// The settings' defaults as JSON.

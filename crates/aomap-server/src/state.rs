@@ -24,6 +24,8 @@ pub(crate) struct Inner {
     pub max_concurrent: usize,
     pub queue_wait: Duration,
     pub timeout: Duration,
+    /// Refuse requests whose `Host` is not a loopback name (set when listening on loopback).
+    pub loopback_only: bool,
     pub slots: Arc<Semaphore>,
     pub images: Mutex<ImageStore>,
     /// Source of image ids: a per-process random key hashed with a counter.
@@ -50,6 +52,7 @@ impl AppState {
                 max_concurrent: config.max_concurrent,
                 queue_wait: config.queue_wait,
                 timeout: config.timeout,
+                loopback_only: config.bind.is_loopback(),
                 slots: Arc::new(Semaphore::new(config.max_concurrent)),
                 images: Mutex::new(ImageStore::new(config.cache_bytes)),
                 ids: (Default::default(), AtomicU64::new(1)),

@@ -581,6 +581,26 @@ async fn the_page_is_served_without_outside_requests() {
 }
 
 #[tokio::test]
+async fn other_host_names_are_refused_on_loopback() {
+    let app = app();
+    for (host, status) in [
+        ("127.0.0.1:8080", StatusCode::OK),
+        ("localhost:8080", StatusCode::OK),
+        ("rebound.example:8080", StatusCode::FORBIDDEN),
+    ] {
+        let request = Request::get("/api/info")
+            .header("host", host)
+            .body(Body::empty())
+            .unwrap();
+        let reply = send(&app, request).await;
+        assert_eq!(reply.status, status, "{host}");
+        if status != StatusCode::OK {
+            reply.error();
+        }
+    }
+}
+
+#[tokio::test]
 async fn normal_map_is_served_for_display() {
     let app = app();
     let png = normal_png(20, 10);
@@ -608,7 +628,7 @@ fn a_real_socket_serves_and_shuts_down() {
         }));
         let reply = tokio::task::spawn_blocking(move || {
             let mut s = std::net::TcpStream::connect(addr).unwrap();
-            s.write_all(b"GET /api/info HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+            s.write_all(b"GET /api/info HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
                 .unwrap();
             let mut text = String::new();
             s.read_to_string(&mut text).unwrap();
