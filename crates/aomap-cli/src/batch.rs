@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use aomap_io::{IoError, OutputFormat};
-use aomap_job::{JobError, Settings};
+use aomap_job::{JobError, Method, OutputPaths, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -47,6 +47,30 @@ pub fn run(args: &RunArgs) -> ExitCode {
         Ok(v) => v,
         Err(e) => return usage_error(e),
     };
+    for (flag, given) in [
+        ("--height-out", args.height_out.is_some()),
+        ("--bent-normals-out", args.bent_normals_out.is_some()),
+    ] {
+        if given && inputs.len() != 1 {
+            return usage_error(format_args!(
+                "{flag} takes exactly one input, but {} were given",
+                inputs.len()
+            ));
+        }
+    }
+    if args.bent_normals_out.is_some()
+        && !matches!(settings.method, Method::Horizon | Method::Combined)
+    {
+        return usage_error("--bent-normals-out needs --method horizon or combined");
+    }
+    for path in [&args.height_out, &args.bent_normals_out]
+        .into_iter()
+        .flatten()
+    {
+        if let Err(e) = OutputFormat::from_path(path) {
+            return usage_error(e);
+        }
+    }
     if let Some(output) = &args.output {
         if inputs.len() != 1 {
             return usage_error(format_args!(
@@ -97,7 +121,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
                 if let Some(name) = task.input.file_name() {
                     bar.set_message(name.to_string_lossy().into_owned());
                 }
-                let result = process(task, args.overwrite, &settings);
+                let result = process(task, args, &settings);
                 bar.inc(1);
                 match result {
                     Ok(()) => 0,
@@ -166,7 +190,8 @@ fn plan(inputs: &[PathBuf], args: &RunArgs, settings: &Settings) -> Vec<Task> {
 }
 
 /// Processes one task; the error is the one line to print (it names the file).
-fn process(task: &Task, overwrite: bool, settings: &Settings) -> Result<(), String> {
+fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), String> {
+    let overwrite = args.overwrite;
     if let Some(reason) = &task.refused {
         return Err(reason.clone());
     }
@@ -178,7 +203,12 @@ fn process(task: &Task, overwrite: bool, settings: &Settings) -> Result<(), Stri
         .to_string());
     }
     let result = catch_unwind(AssertUnwindSafe(|| {
-        aomap_job::process_file(settings, &task.input, &task.output, overwrite)
+        let paths = OutputPaths {
+            ao: task.output.clone(),
+            height: args.height_out.clone(),
+            bent_normals: args.bent_normals_out.clone(),
+        };
+        aomap_job::process_file_with_extras(settings, &task.input, &paths, overwrite)
     }));
     match result {
         Ok(Ok(())) => Ok(()),

@@ -15,6 +15,9 @@ Examples:
   aomap textures/ -r --out-dir ao/         every image under textures/, outputs in ao/
   aomap 'maps/*_nrm.tga' --strength 4      a quoted glob pattern; stronger, darker AO
   aomap rock_n.png -o rock_ao.exr          choose the output format by extension
+  aomap --method horizon --radius 64 rock_n.png   physically based AO from the integrated height
+  aomap --method combined Planks_nrm.jpg   local detail and large-scale occlusion together
+  aomap height rock_n.png -o rock_h.exr    the height field reconstructed from the normals
   aomap --convention directx --bits 16 Wall_NormalDX.png
   aomap preset --strength 2 > studio.toml  save settings as a preset...
   aomap --preset studio.toml textures/     ...and use them (flags still win over it)
@@ -51,6 +54,29 @@ pub enum Command {
     /// Print the default settings as a TOML preset, or, with flags or --preset, the resolved
     /// settings.
     Preset(PresetArgs),
+    /// Reconstruct the height field from a normal map (least-squares integration): EXR keeps
+    /// heights in texels, PNG/TIFF store them normalised to [0, 1] at 16 bits (white = high).
+    Height(HeightArgs),
+}
+
+/// Arguments of `aomap height`.
+#[derive(Debug, Args)]
+pub struct HeightArgs {
+    /// The normal map.
+    #[arg(value_name = "INPUT")]
+    pub input: PathBuf,
+
+    /// Output file; its extension picks the format: exr, png, tif/tiff, tga
+    /// [default: <stem>_height.png next to the input].
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+
+    /// Replace an existing output file.
+    #[arg(long)]
+    pub overwrite: bool,
+
+    #[command(flatten)]
+    pub settings: SettingsArgs,
 }
 
 /// Arguments of the AO run.
@@ -83,6 +109,16 @@ pub struct RunArgs {
     /// No progress bar and no summary line; errors are still printed.
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Also write the height field integrated from the normals (one input only; EXR in texels,
+    /// PNG/TIFF normalised at 16 bits).
+    #[arg(long, value_name = "PATH", help_heading = "Extra outputs")]
+    pub height_out: Option<PathBuf>,
+
+    /// Also write the bent normals (the mean unoccluded direction) from the horizon sweep, in
+    /// the input's convention (one input only; --method horizon or combined).
+    #[arg(long, value_name = "PATH", help_heading = "Extra outputs")]
+    pub bent_normals_out: Option<PathBuf>,
 
     #[command(flatten)]
     pub settings: SettingsArgs,
@@ -160,6 +196,39 @@ pub struct SettingsArgs {
     /// down: Unreal, Substance DX); the wrong one turns bumps into dents [default: opengl].
     #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO")]
     pub convention: Option<Convention>,
+
+    /// Largest distance in texels at which an occluder counts (horizon, raytrace, combined);
+    /// `inf` for no limit [default: 32].
+    #[arg(long, value_name = "TEXELS", help_heading = "Height-based methods")]
+    pub radius: Option<f64>,
+
+    /// Slice directions over a half turn (horizon, combined): more is smoother and slower
+    /// [default: 16].
+    #[arg(long, value_name = "N", help_heading = "Height-based methods")]
+    pub directions: Option<u32>,
+
+    /// Rays per texel (raytrace) [default: 256].
+    #[arg(long, value_name = "N", help_heading = "Height-based methods")]
+    pub rays: Option<u32>,
+
+    /// Multiplier of the heights integrated from the normals: above 1 deepens the relief
+    /// [default: 1].
+    #[arg(
+        long,
+        value_name = "F",
+        allow_negative_numbers = true,
+        help_heading = "Height-based methods"
+    )]
+    pub height_scale: Option<f64>,
+
+    /// Lower bound of the normals' z when integrating heights; caps the slope of steep or
+    /// broken texels [default: 0.05].
+    #[arg(long, value_name = "Z", help_heading = "Height-based methods")]
+    pub min_nz: Option<f64>,
+
+    /// Weight of the differential term in the combined method, 0 to 1 [default: 0.5].
+    #[arg(long, value_name = "W", help_heading = "Height-based methods")]
+    pub mix: Option<f64>,
 
     /// AO value mapped to black; raising it deepens the shadows [default: 0].
     #[arg(
@@ -244,6 +313,16 @@ impl SettingsArgs {
         if let Some(c) = self.convention {
             s.convention = c;
         }
+        set(&mut s.radius, self.radius);
+        if let Some(n) = self.directions {
+            s.directions = n;
+        }
+        if let Some(n) = self.rays {
+            s.rays = n;
+        }
+        set(&mut s.height_scale, self.height_scale);
+        set(&mut s.min_nz, self.min_nz);
+        set(&mut s.mix, self.mix);
         set(&mut s.post.black, self.black);
         set(&mut s.post.white, self.white);
         set(&mut s.post.gamma, self.gamma);

@@ -38,6 +38,9 @@ enum Command {
         /// Folder with index.tsv and one sub-folder per material.
         #[arg(default_value = "../shared/testdata/materials")]
         dir: PathBuf,
+        /// Score a grid of parameter variants instead of the defaults.
+        #[arg(long)]
+        explore: bool,
     },
 }
 
@@ -50,7 +53,7 @@ fn main() -> ExitCode {
             seed,
             height_out,
         } => sample(&out, size, seed, height_out.as_deref()),
-        Command::Real { dir } => real(&dir),
+        Command::Real { dir, explore } => real(&dir, explore),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -93,22 +96,77 @@ fn sample(
     Ok(())
 }
 
-fn real(dir: &std::path::Path) -> Result<(), String> {
+fn real(dir: &std::path::Path, explore: bool) -> Result<(), String> {
+    use aomap::combined::fuse;
     use aomap::differential::{differential_ao, DifferentialParams};
+    use aomap::height::{integrate_normals, HeightParams};
+    use aomap::horizon::{horizon_ao, HorizonParams};
     use aomap_eval::{metrics, real};
     let materials = real::list_materials(dir)?;
-    println!("| material | differential |");
-    println!("| --- | ---: |");
-    let mut sums = [0.0; 1];
+    let mut labels: Vec<String> = Vec::new();
+    let mut table: Vec<(String, Vec<f64>)> = Vec::new();
     for m in &materials {
         let (normals, baked) = real::load(m)?;
-        let ao =
-            differential_ao(&normals, &DifferentialParams::default()).map_err(|e| e.to_string())?;
-        let r = metrics::pearson(ao.data(), baked.data());
-        sums[0] += r;
-        println!("| {} | {r:.3} |", m.name);
+        let e = |e: aomap::Error| e.to_string();
+        let mut row: Vec<(String, f64)> = Vec::new();
+        let mut push = |label: String, ao: &aomap::ScalarMap| {
+            row.push((label, metrics::pearson(ao.data(), baked.data())))
+        };
+        let diff = differential_ao(&normals, &DifferentialParams::default()).map_err(e)?;
+        push("differential".into(), &diff);
+        let radii: &[f32] = if explore {
+            &[16.0, 32.0, 64.0, 128.0, f32::INFINITY]
+        } else {
+            &[32.0]
+        };
+        let scales: &[f32] = if explore { &[1.0, 2.0] } else { &[1.0] };
+        for &scale in scales {
+            let hp = HeightParams {
+                height_scale: scale,
+                ..Default::default()
+            };
+            let height = integrate_normals(&normals, &hp).map_err(e)?;
+            for &radius in radii {
+                let p = HorizonParams {
+                    radius,
+                    ..Default::default()
+                };
+                let hor = horizon_ao(&height, &normals, &p).map_err(e)?;
+                push(format!("horizon r{radius} s{scale}"), &hor);
+                let mixes: &[f32] = if explore { &[0.3, 0.5, 0.7] } else { &[0.5] };
+                for &mix in mixes {
+                    push(
+                        format!("combined r{radius} s{scale} w{mix}"),
+                        &fuse(&diff, &hor, mix),
+                    );
+                }
+            }
+        }
+        if labels.is_empty() {
+            labels = row.iter().map(|(l, _)| l.clone()).collect();
+        }
+        eprintln!("{}: done", m.name);
+        table.push((m.name.clone(), row.into_iter().map(|(_, r)| r).collect()));
     }
-    let n = materials.len() as f64;
-    println!("| **mean** | **{:.3}** |", sums[0] / n);
+    println!(
+        "| method | {} | mean |",
+        table
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    println!("| --- |{} ---: |", " ---: |".repeat(table.len()));
+    for (i, label) in labels.iter().enumerate() {
+        let rs: Vec<f64> = table.iter().map(|(_, r)| r[i]).collect();
+        let mean = rs.iter().sum::<f64>() / rs.len() as f64;
+        println!(
+            "| {label} | {} | {mean:.3} |",
+            rs.iter()
+                .map(|r| format!("{r:.3}"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
     Ok(())
 }

@@ -17,6 +17,12 @@
 //! strength = 1.0
 //! wrap = "repeat"        # repeat | clamp
 //! convention = "opengl"  # opengl | directx
+//! radius = 32.0          # horizon, raytrace, combined: occluder distance in texels
+//! directions = 16        # horizon, combined
+//! rays = 256             # raytrace
+//! height_scale = 1.0     # horizon, raytrace, combined: multiplies the integrated heights
+//! min_nz = 0.05          # height integration: lower bound of the normals' z
+//! mix = 0.5              # combined: weight of the differential term
 //!
 //! [post]
 //! black = 0.0
@@ -45,9 +51,13 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
+use aomap::combined::{fuse, CombinedParams};
 use aomap::differential::{differential_ao, DifferentialParams};
+use aomap::height::{integrate_normals, HeightParams};
+use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
 use aomap::post::PostProcess;
-use aomap::{Convention, PackedNormals, ScalarMap, Wrap};
+use aomap::raytrace::{raytrace_ao, RaytraceParams};
+use aomap::{Convention, NormalMap, PackedNormals, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, ReadOptions, WriteOptions};
 use serde::{Deserialize, Serialize};
 
@@ -80,16 +90,32 @@ pub enum Method {
     /// `step` texels, scaled by `strength`.
     #[default]
     Differential,
+    /// Height integrated from the normals, then exact-horizon, cosine-weighted AO over
+    /// `directions` slices within `radius` texels: physically based.
+    Horizon,
+    /// Height integrated from the normals, then `rays` cosine-weighted rays per texel marched
+    /// against it within `radius`: the slow, bake-grade reference.
+    Raytrace,
+    /// The differential and horizon terms fused (weight `mix` on the differential term).
+    Combined,
 }
 
 impl Method {
     /// Every method, in the order they are listed to users.
-    pub const ALL: &'static [Method] = &[Method::Differential];
+    pub const ALL: &'static [Method] = &[
+        Method::Differential,
+        Method::Horizon,
+        Method::Raytrace,
+        Method::Combined,
+    ];
 
     /// The lowercase name used on the command line and in presets.
     pub fn name(self) -> &'static str {
         match self {
             Method::Differential => "differential",
+            Method::Horizon => "horizon",
+            Method::Raytrace => "raytrace",
+            Method::Combined => "combined",
         }
     }
 }
@@ -295,6 +321,18 @@ pub struct Settings {
     /// Green-channel convention of the inputs: `opengl` (green up) or `directx` (green down).
     #[serde(with = "by_name")]
     pub convention: Convention,
+    /// Largest distance, in texels, at which an occluder counts (horizon, raytrace, combined).
+    pub radius: f64,
+    /// Number of slice directions over a half turn (horizon, combined).
+    pub directions: u32,
+    /// Rays per texel (raytrace).
+    pub rays: u32,
+    /// Multiplier of the heights integrated from the normals (1 = consistent with the normals).
+    pub height_scale: f64,
+    /// Lower bound of the normals' z when integrating heights (caps the slope of broken texels).
+    pub min_nz: f64,
+    /// Weight of the differential term in the combined method, 0..=1.
+    pub mix: f64,
     /// Levels and invert applied to the result.
     pub post: PostSettings,
     /// Encoding and naming of outputs.
@@ -309,6 +347,12 @@ impl Default for Settings {
             strength: 1.0,
             wrap: Wrap::Repeat,
             convention: Convention::OpenGl,
+            radius: 32.0,
+            directions: 16,
+            rays: 256,
+            height_scale: 1.0,
+            min_nz: 0.05,
+            mix: 0.5,
             post: PostSettings::default(),
             output: OutputSettings::default(),
         }
@@ -357,6 +401,15 @@ impl Settings {
         let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
         match self.method {
             Method::Differential => self.differential_params().validate().map_err(invalid)?,
+            Method::Horizon => {
+                self.height_params().validate().map_err(invalid)?;
+                self.horizon_params().validate().map_err(invalid)?;
+            }
+            Method::Raytrace => {
+                self.height_params().validate().map_err(invalid)?;
+                self.raytrace_params().validate().map_err(invalid)?;
+            }
+            Method::Combined => self.combined_params().validate().map_err(invalid)?,
         }
         self.post.post_process().validate().map_err(invalid)?;
         if self.output.max_pixels == 0 {
@@ -382,6 +435,49 @@ impl Settings {
         }
     }
 
+    /// Parameters of the height integration (horizon, raytrace, combined, `aomap height`).
+    pub fn height_params(&self) -> HeightParams {
+        HeightParams {
+            min_nz: self.min_nz as f32,
+            height_scale: self.height_scale as f32,
+            wrap: self.wrap,
+        }
+    }
+
+    /// Parameters of the horizon method.
+    pub fn horizon_params(&self) -> HorizonParams {
+        HorizonParams {
+            directions: self.directions,
+            radius: self.radius as f32,
+            wrap: self.wrap,
+        }
+    }
+
+    /// Parameters of the ray-traced reference.
+    pub fn raytrace_params(&self) -> RaytraceParams {
+        RaytraceParams {
+            rays: self.rays,
+            radius: self.radius as f32,
+            wrap: self.wrap,
+            ..RaytraceParams::default()
+        }
+    }
+
+    /// Parameters of the combined method.
+    pub fn combined_params(&self) -> CombinedParams {
+        CombinedParams {
+            differential: self.differential_params(),
+            height: self.height_params(),
+            horizon: self.horizon_params(),
+            mix: self.mix as f32,
+        }
+    }
+
+    /// True when the method works from a height field integrated from the normals.
+    pub fn uses_height(&self) -> bool {
+        self.method != Method::Differential
+    }
+
     /// How inputs are decoded.
     pub fn read_options(&self) -> ReadOptions {
         ReadOptions {
@@ -400,21 +496,118 @@ impl Settings {
     }
 }
 
+/// Extra maps a run can produce from the same pass as the AO.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Extras {
+    /// Keep the height field integrated from the normals (in texels).
+    pub height: bool,
+    /// Compute the bent normals (horizon and combined methods only).
+    pub bent_normals: bool,
+}
+
+/// The results of one run.
+#[derive(Debug, Clone)]
+pub struct Outputs {
+    /// The post-processed AO map.
+    pub ao: ScalarMap,
+    /// The integrated height field, when asked for.
+    pub height: Option<ScalarMap>,
+    /// The bent normals (OpenGL frame), when asked for.
+    pub bent_normals: Option<NormalMap>,
+}
+
 /// Computes the AO map of `normals`: the chosen method, then the post-processing.
 /// The settings are validated first.
 pub fn compute_ao(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+    Ok(compute(settings, normals, Extras::default())?.ao)
+}
+
+/// Computes the AO map and the requested extra maps.
+pub fn compute(
+    settings: &Settings,
+    normals: &PackedNormals,
+    extras: Extras,
+) -> Result<Outputs, JobError> {
     settings.validate()?;
-    let mut ao = match settings.method {
-        Method::Differential => {
-            differential_ao(normals, &settings.differential_params()).map_err(JobError::Compute)?
+    let err = JobError::Compute;
+    if extras.bent_normals && !matches!(settings.method, Method::Horizon | Method::Combined) {
+        return Err(JobError::InvalidSetting(format!(
+            "bent normals come from the horizon sweep: use --method horizon or combined, not {}",
+            settings.method
+        )));
+    }
+    let mut height_out = None;
+    let mut bent_out = None;
+    let mut ao = if settings.method == Method::Differential && !extras.height {
+        differential_ao(normals, &settings.differential_params()).map_err(err)?
+    } else {
+        let planes = normals.to_normal_map();
+        let height = integrate_normals(&planes, &settings.height_params()).map_err(err)?;
+        let horizon = |want_bent: bool| -> Result<(ScalarMap, Option<NormalMap>), JobError> {
+            if want_bent {
+                let (ao, bent) =
+                    horizon_ao_with_bent_normals(&height, &planes, &settings.horizon_params())
+                        .map_err(err)?;
+                Ok((ao, Some(bent)))
+            } else {
+                Ok((
+                    horizon_ao(&height, &planes, &settings.horizon_params()).map_err(err)?,
+                    None,
+                ))
+            }
+        };
+        let ao = match settings.method {
+            Method::Differential => {
+                differential_ao(&planes, &settings.differential_params()).map_err(err)?
+            }
+            Method::Horizon => {
+                let (ao, bent) = horizon(extras.bent_normals)?;
+                bent_out = bent;
+                ao
+            }
+            Method::Raytrace => {
+                raytrace_ao(&height, &planes, &settings.raytrace_params()).map_err(err)?
+            }
+            Method::Combined => {
+                let (hor, bent) = horizon(extras.bent_normals)?;
+                bent_out = bent;
+                let diff =
+                    differential_ao(&planes, &settings.differential_params()).map_err(err)?;
+                fuse(&diff, &hor, settings.mix as f32)
+            }
+        };
+        if extras.height {
+            height_out = Some(height);
         }
+        ao
     };
-    settings
-        .post
-        .post_process()
-        .apply(&mut ao)
-        .map_err(JobError::Compute)?;
-    Ok(ao)
+    settings.post.post_process().apply(&mut ao).map_err(err)?;
+    Ok(Outputs {
+        ao,
+        height: height_out,
+        bent_normals: bent_out,
+    })
+}
+
+/// Integrates the height field of `normals` with the settings' wrap, `min_nz` and
+/// `height_scale` (texel units, mean zero).
+pub fn compute_height(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+    let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
+    settings.height_params().validate().map_err(invalid)?;
+    integrate_normals(&normals.to_normal_map(), &settings.height_params())
+        .map_err(JobError::Compute)
+}
+
+/// A height field as a displayable image: `(h − min) / (max − min)`, so white = high
+/// (what 16-bit PNG height outputs hold; EXR outputs keep texels).
+pub fn normalized_height(height: &ScalarMap) -> ScalarMap {
+    let (lo, hi) = height.min_max();
+    let span = hi - lo;
+    let mut out = height.clone();
+    out.data_mut()
+        .iter_mut()
+        .for_each(|v| *v = if span > 0.0 { (*v - lo) / span } else { 0.5 });
+    out
 }
 
 /// Encodes an AO map in `format` with the settings' bit depth and compression.
@@ -445,6 +638,17 @@ pub fn write_ao(
     )?)
 }
 
+/// Where a run writes its results.
+#[derive(Debug, Clone, Default)]
+pub struct OutputPaths {
+    /// The AO map (format from the extension).
+    pub ao: std::path::PathBuf,
+    /// The integrated height field: EXR in texels, other formats normalised to [0, 1] at 16 bits.
+    pub height: Option<std::path::PathBuf>,
+    /// The bent normals, encoded in the settings' convention.
+    pub bent_normals: Option<std::path::PathBuf>,
+}
+
 /// Reads the normal map at `input`, computes its AO and writes it to `output`.
 pub fn process_file(
     settings: &Settings,
@@ -452,11 +656,67 @@ pub fn process_file(
     output: &Path,
     overwrite: bool,
 ) -> Result<(), JobError> {
+    let paths = OutputPaths {
+        ao: output.to_path_buf(),
+        ..Default::default()
+    };
+    process_file_with_extras(settings, input, &paths, overwrite)
+}
+
+/// Reads the normal map at `input`, computes its AO (and the extra maps `paths` asks for) and
+/// writes them.
+pub fn process_file_with_extras(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+) -> Result<(), JobError> {
     settings.validate()?;
     let normals = aomap_io::read_packed_normals(input, &settings.read_options())?;
-    let ao = compute_ao(settings, &normals)?;
+    let extras = Extras {
+        height: paths.height.is_some(),
+        bent_normals: paths.bent_normals.is_some(),
+    };
+    let out = compute(settings, &normals, extras)?;
     drop(normals);
-    write_ao(settings, &ao, output, overwrite)
+    write_ao(settings, &out.ao, &paths.ao, overwrite)?;
+    if let (Some(path), Some(height)) = (&paths.height, &out.height) {
+        write_height(settings, height, path, overwrite)?;
+    }
+    if let (Some(path), Some(bent)) = (&paths.bent_normals, &out.bent_normals) {
+        aomap_io::write_normal_map(
+            bent,
+            settings.convention,
+            path,
+            &settings.write_options(overwrite),
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes a height field: raw texels to EXR, `(h − min)/(max − min)` at 16 bits to the
+/// integer formats (8 bits for TGA, which has no 16-bit grey).
+pub fn write_height(
+    settings: &Settings,
+    height: &ScalarMap,
+    path: &Path,
+    overwrite: bool,
+) -> Result<(), JobError> {
+    let format = OutputFormat::from_path(path)?;
+    let mut opts = settings.write_options(overwrite);
+    if format == OutputFormat::Exr {
+        return Ok(aomap_io::write_scalar_map(height, path, &opts)?);
+    }
+    opts.bits = if format == OutputFormat::Tga {
+        aomap_io::BitDepth::Eight
+    } else {
+        aomap_io::BitDepth::Sixteen
+    };
+    Ok(aomap_io::write_scalar_map(
+        &normalized_height(height),
+        path,
+        &opts,
+    )?)
 }
 
 /// Serde through the types' `name()`/`FromStr`: `"repeat"`, `"opengl"`...

@@ -13,6 +13,7 @@
 //! * [`horizon`] — exact-horizon, cosine-weighted AO of a height field (see `docs/horizon.md`).
 //! * [`raytrace`] — the ray-traced reference AO of a height field.
 //! * [`synth`] — synthetic, tileable height fields with exact ground truth.
+//! * [`combined`] — the differential and horizon terms fused.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
 //!
 //! ```
@@ -24,6 +25,7 @@
 //! assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-3));
 //! ```
 
+pub mod combined;
 pub mod convention;
 pub mod differential;
 pub mod error;
