@@ -4,9 +4,10 @@
 //!
 //! Parameters are addressed by their dotted path in the settings JSON (`step`,
 //! `post.gamma`, `horizon.radius`), the same keys a TOML preset uses. Defaults are always read
-//! from [`Settings::default`], so they cannot drift from the pipeline. Ranges, labels and help
-//! texts come from the table below; a method the table does not know yet gets its parameters
-//! from its settings table (a preset table named after the method) with generic ranges.
+//! from [`Settings::default`], so they cannot drift from the pipeline. Ranges, labels, help
+//! texts and which method reads which setting come from the tables below; a method they do not
+//! know yet is shown with every numeric setting (and a preset table named after it, if any),
+//! with generic ranges for unknown ones.
 
 use aomap_job::{Method, Settings};
 use serde::Serialize;
@@ -96,15 +97,15 @@ const KNOWN: &[Known] = &[
     Known {
         key: "radius",
         label: "Radius",
-        description: "How far occluders are searched, in texels.",
+        description: "Largest distance, in texels, at which an occluder counts.",
         kind: ParamKind::Float,
-        range: (1.0, 128.0, 0.5),
+        range: (1.0, 256.0, 0.5),
         texels: true,
     },
     Known {
         key: "directions",
         label: "Directions",
-        description: "Number of directions searched around each texel.",
+        description: "Slice directions over a half turn: more is smoother and slower.",
         kind: ParamKind::Int,
         range: (1.0, 64.0, 1.0),
         texels: false,
@@ -112,7 +113,7 @@ const KNOWN: &[Known] = &[
     Known {
         key: "height_scale",
         label: "Height scale",
-        description: "Depth of the relief reconstructed from the normals.",
+        description: "Multiplier of the heights integrated from the normals (1 matches them).",
         kind: ParamKind::Float,
         range: (0.0, 8.0, 0.05),
         texels: false,
@@ -122,7 +123,24 @@ const KNOWN: &[Known] = &[
         label: "Rays",
         description: "Rays traced per texel: more is smoother and slower.",
         kind: ParamKind::Int,
-        range: (1.0, 256.0, 1.0),
+        range: (1.0, 1024.0, 1.0),
+        texels: false,
+    },
+    Known {
+        key: "min_nz",
+        label: "Min normal z",
+        description:
+            "Caps the slope of broken, near-horizontal normals when heights are integrated.",
+        kind: ParamKind::Float,
+        range: (0.01, 0.5, 0.01),
+        texels: false,
+    },
+    Known {
+        key: "mix",
+        label: "Mix",
+        description: "Weight of the differential term against the horizon term.",
+        kind: ParamKind::Float,
+        range: (0.0, 1.0, 0.01),
         texels: false,
     },
     Known {
@@ -214,27 +232,57 @@ fn describe(key: &str, default: &Value) -> Option<ParamSpec> {
     })
 }
 
-/// The parameters of `method`: the differential method's top-level `step` and `strength`;
-/// for other methods, the fields of the settings table named after the method.
+/// Which settings each known method reads (the fields its `aomap_job::Settings::*_params`
+/// take), in the order they are shown.
+const USES: &[(&str, &[&str])] = &[
+    ("differential", &["step", "strength"]),
+    (
+        "horizon",
+        &["radius", "directions", "height_scale", "min_nz"],
+    ),
+    ("raytrace", &["radius", "rays", "height_scale", "min_nz"]),
+    (
+        "combined",
+        &[
+            "step",
+            "strength",
+            "radius",
+            "directions",
+            "height_scale",
+            "min_nz",
+            "mix",
+        ],
+    ),
+];
+
+/// Top-level settings that are not a method's parameters.
+const SHARED_KEYS: &[&str] = &["method", "wrap", "convention", "post", "output"];
+
+/// The parameters of `method`: those [`USES`] lists; for a method it does not know yet, every
+/// top-level numeric setting, plus the fields of a settings table named after the method.
 fn method_params(method: Method, defaults: &Value) -> Vec<ParamSpec> {
     let name = method.name();
-    let mut params = Vec::new();
-    if method == Method::Differential {
-        for key in ["step", "strength"] {
-            if let Some(spec) = lookup(defaults, key).and_then(|d| describe(key, d)) {
-                params.push(spec);
+    let keys: Vec<String> = match USES.iter().find(|(m, _)| *m == name) {
+        Some((_, keys)) => keys.iter().map(|k| k.to_string()).collect(),
+        None => {
+            let mut keys: Vec<String> = defaults
+                .as_object()
+                .map(|o| {
+                    o.iter()
+                        .filter(|(k, v)| !SHARED_KEYS.contains(&k.as_str()) && !v.is_object())
+                        .map(|(k, _)| k.clone())
+                        .collect()
+                })
+                .unwrap_or_default();
+            if let Some(Value::Object(table)) = defaults.get(name) {
+                keys.extend(table.keys().map(|field| format!("{name}.{field}")));
             }
+            keys
         }
-    }
-    if let Some(Value::Object(table)) = defaults.get(name) {
-        for (field, default) in table {
-            let key = format!("{name}.{field}");
-            if let Some(spec) = describe(&key, default) {
-                params.push(spec);
-            }
-        }
-    }
-    params
+    };
+    keys.iter()
+        .filter_map(|key| lookup(defaults, key).and_then(|d| describe(key, d)))
+        .collect()
 }
 
 fn method_text(method: Method) -> (String, String) {
@@ -245,18 +293,19 @@ fn method_text(method: Method) -> (String, String) {
         ),
         "horizon" => (
             "Horizon".into(),
-            "Searches the relief reconstructed from the normals for the horizon in several \
-             directions."
+            "Physically based: exact horizons over slice directions within the radius, on heights \
+             integrated from the normals."
                 .into(),
         ),
         "raytrace" => (
             "Ray traced".into(),
-            "Traces rays over the relief reconstructed from the normals.".into(),
+            "The bake-grade reference: rays marched against heights integrated from the normals \
+             (slow)."
+                .into(),
         ),
         "combined" => (
             "Combined".into(),
-            "Fine detail from the differential method with broad shapes from the horizon search."
-                .into(),
+            "The differential and horizon terms fused; mix weighs the differential term.".into(),
         ),
         other => (title_case(other), String::new()),
     }
@@ -393,6 +442,19 @@ mod tests {
         assert_eq!(catalog["defaults"]["post"]["gamma"], json!(1.0));
         let common = catalog["common"].as_array().unwrap();
         assert!(common.iter().any(|p| p["key"] == "post.invert"));
+    }
+
+    #[test]
+    fn every_method_has_parameters_that_exist_in_the_settings() {
+        let defaults = default_settings_json();
+        for &m in Method::ALL {
+            let params = method_params(m, &defaults);
+            assert!(!params.is_empty(), "{m}");
+            for p in &params {
+                assert!(lookup(&defaults, &p.key).is_some(), "{m}: {}", p.key);
+                assert!(!p.description.is_empty(), "{m}: {}", p.key);
+            }
+        }
     }
 
     #[test]

@@ -194,6 +194,9 @@ async fn every_method_computes_and_downloads_match_the_cli_bytes() {
         assert_eq!(preview.headers["x-aomap-width"], "48");
         let shown = image::load_from_memory(&preview.body).unwrap();
         assert_eq!((shown.width(), shown.height()), (48, 32));
+        let proxy = post_json(&app, &format!("/api/images/{id}/ao?proxy=24"), &body).await;
+        assert_eq!(proxy.status, StatusCode::OK, "{method}: {}", proxy.error());
+        assert_eq!(proxy.headers["x-aomap-scale"], "2");
 
         for (format, bits, query) in [
             (OutputFormat::Png, 8, "png"),
