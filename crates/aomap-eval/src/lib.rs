@@ -3,3 +3,4 @@
 
 pub mod metrics;
 pub mod real;
+pub mod synthetic;

@@ -33,6 +33,19 @@ enum Command {
         #[arg(long)]
         height_out: Option<PathBuf>,
     },
+    /// Score every method against ray-traced ground truth on synthetic fields (their 8-bit
+    /// normal maps alone as input).
+    Synth {
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        #[arg(long, default_value_t = 32.0)]
+        radius: f32,
+        /// Rays per texel of the ground truth.
+        #[arg(long, default_value_t = 512)]
+        rays: u32,
+        #[arg(long, default_value_t = 16)]
+        directions: u32,
+    },
     /// Score every method against the baked AO of real materials (Pearson r per material).
     Real {
         /// Folder with index.tsv and one sub-folder per material.
@@ -54,6 +67,12 @@ fn main() -> ExitCode {
             height_out,
         } => sample(&out, size, seed, height_out.as_deref()),
         Command::Real { dir, explore } => real(&dir, explore),
+        Command::Synth {
+            size,
+            radius,
+            rays,
+            directions,
+        } => synth_table(size, radius, rays, directions),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -166,6 +185,51 @@ fn real(dir: &std::path::Path, explore: bool) -> Result<(), String> {
                 .map(|r| format!("{r:.3}"))
                 .collect::<Vec<_>>()
                 .join(" | ")
+        );
+    }
+    Ok(())
+}
+
+fn synth_table(size: usize, radius: f32, rays: u32, directions: u32) -> Result<(), String> {
+    use aomap_eval::synthetic::{run_case, Case};
+    println!("| field | method | Pearson r | MAE | SSIM | bias |");
+    println!("| --- | --- | ---: | ---: | ---: | ---: |");
+    let mut sums: Vec<(&str, [f64; 4], usize)> = Vec::new();
+    for kind in Kind::ALL {
+        let case = Case {
+            kind,
+            size,
+            seed: 1,
+            radius,
+            truth_rays: rays,
+            directions,
+        };
+        let scores = run_case(&case).map_err(|e| e.to_string())?;
+        for (method, s) in &scores.methods {
+            println!(
+                "| {kind} | {method} | {:.4} | {:.4} | {:.4} | {:+.4} |",
+                s.pearson, s.mae, s.ssim, s.bias
+            );
+            match sums.iter_mut().find(|(m, _, _)| m == method) {
+                Some((_, acc, n)) => {
+                    for (a, v) in acc.iter_mut().zip([s.pearson, s.mae, s.ssim, s.bias]) {
+                        *a += v;
+                    }
+                    *n += 1;
+                }
+                None => sums.push((method, [s.pearson, s.mae, s.ssim, s.bias], 1)),
+            }
+        }
+        eprintln!("{kind}: done");
+    }
+    for (method, acc, n) in sums {
+        let m = |i: usize| acc[i] / n as f64;
+        println!(
+            "| **mean** | **{method}** | **{:.4}** | **{:.4}** | **{:.4}** | **{:+.4}** |",
+            m(0),
+            m(1),
+            m(2),
+            m(3)
         );
     }
     Ok(())
