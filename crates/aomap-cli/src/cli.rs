@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use aomap::{Convention, Wrap};
-use aomap_job::{Bits, Compression, JobError, Method, Settings};
+use aomap_job::{Bits, Compression, DdsFormatSetting, JobError, Method, Settings};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 
@@ -86,7 +86,8 @@ pub struct RunArgs {
     #[arg(value_name = "INPUT", required = true)]
     pub inputs: Vec<PathBuf>,
 
-    /// Output file (one input only); its extension picks the format: png, tif/tiff, tga, exr.
+    /// Output file (one input only); its extension picks the format: png, tif/tiff, tga, exr,
+    /// dds.
     #[arg(short, long, value_name = "PATH", conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
 
@@ -155,6 +156,11 @@ fn bits_parser() -> impl TypedValueParser<Value = Bits> {
             }
         },
     )
+}
+
+fn dds_format_parser() -> impl TypedValueParser<Value = DdsFormatSetting> {
+    PossibleValuesParser::new(DdsFormatSetting::ALL.iter().map(|c| c.name()))
+        .map(|s| s.parse::<DdsFormatSetting>().expect("listed"))
 }
 
 fn compression_parser() -> impl TypedValueParser<Value = Compression> {
@@ -274,6 +280,11 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "LEVEL", value_parser = compression_parser(), help_heading = "Output")]
     pub compression: Option<Compression>,
 
+    /// Encoding of .dds outputs (all with a full mip chain): `bc4` (block-compressed), `r8` or
+    /// `r16` (uncompressed); `auto` is bc4 at 8 bits and r16 with --bits 16 [default: auto].
+    #[arg(long, value_name = "F", value_parser = dds_format_parser(), help_heading = "Output")]
+    pub dds_format: Option<DdsFormatSetting>,
+
     /// Appended to the input's name (after removing _normal, _nrm...) to name the output
     /// [default: _ao].
     #[arg(
@@ -334,6 +345,9 @@ impl SettingsArgs {
         }
         if let Some(c) = self.compression {
             s.output.compression = c;
+        }
+        if let Some(f) = self.dds_format {
+            s.output.dds_format = f;
         }
         if let Some(suffix) = &self.suffix {
             s.output.suffix.clone_from(suffix);

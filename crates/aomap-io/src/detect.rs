@@ -21,7 +21,8 @@ pub(crate) enum Detected {
     Unknown,
 }
 
-/// Formats read as normal maps. OpenEXR is decoded by [`crate::exr_read`], the rest by `image`.
+/// Formats read as normal maps. OpenEXR is decoded by [`crate::exr_read`], DDS (recognised by its
+/// `DDS ` magic) by [`crate::dds`], the rest by `image`.
 const SUPPORTED: &[ImageFormat] = &[
     ImageFormat::Png,
     ImageFormat::Jpeg,
@@ -30,6 +31,7 @@ const SUPPORTED: &[ImageFormat] = &[
     ImageFormat::Bmp,
     ImageFormat::WebP,
     ImageFormat::OpenExr,
+    ImageFormat::Dds,
 ];
 
 /// A short upper-case name for messages ("GIF", "ICO").
@@ -133,6 +135,10 @@ mod tests {
         assert_eq!(
             detect(b"GIF89a\x01\0\x01\0"),
             Detected::Unsupported(ImageFormat::Gif)
+        );
+        assert_eq!(
+            detect(b"DDS |\0\0\0\x07\x10\0\0"),
+            Detected::Supported(ImageFormat::Dds)
         );
         assert_eq!(detect(b"hello, world"), Detected::Unknown);
         assert_eq!(detect(b""), Detected::Unknown);

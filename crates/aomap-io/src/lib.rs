@@ -1,8 +1,9 @@
 //! # aomap-io — image formats for aomap
 //!
-//! Reads tangent-space normal maps (PNG 8/16-bit, JPEG, TGA, TIFF 8/16/32f, BMP, WebP, OpenEXR)
-//! into [`aomap::NormalMap`] and writes [`aomap::ScalarMap`]s (AO, height) as PNG 8/16-bit,
-//! TIFF 8/16, TGA 8 or single-channel OpenEXR. Writes are atomic (temporary file renamed into
+//! Reads tangent-space normal maps (PNG 8/16-bit, JPEG, TGA, TIFF 8/16/32f, BMP, WebP, OpenEXR,
+//! DDS uncompressed/BC1/BC2/BC3/DXT5nm/BC5/BC7) into [`aomap::NormalMap`] and writes
+//! [`aomap::ScalarMap`]s (AO, height) as PNG 8/16-bit, TIFF 8/16, TGA 8, single-channel OpenEXR
+//! or DDS (BC4, R8, R16 with mips); see [`dds`] for the DDS rules. Writes are atomic (temporary file renamed into
 //! place) and never replace an existing file unless asked.
 //!
 //! API contract (used by the CLI and, later, the web server):
@@ -40,11 +41,13 @@ use std::path::{Path, PathBuf};
 
 use aomap::Convention;
 
+pub mod dds;
 mod detect;
 mod exr_read;
 mod read;
 mod write;
 
+pub use dds::{encode_bc4_block, DdsFormat};
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
 pub use write::{
     encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map, EXR_SCALAR_CHANNEL,
@@ -55,7 +58,7 @@ pub const DEFAULT_MAX_PIXELS: u64 = 1 << 30;
 
 /// File extensions (lowercase) recognised as normal-map inputs when scanning directories.
 pub const INPUT_EXTENSIONS: &[&str] = &[
-    "png", "jpg", "jpeg", "tga", "tif", "tiff", "bmp", "webp", "exr",
+    "png", "jpg", "jpeg", "tga", "tif", "tiff", "bmp", "webp", "exr", "dds",
 ];
 
 /// Every failure of this crate. `Display` gives one line naming the file and the reason.
@@ -168,6 +171,8 @@ pub enum OutputFormat {
     Tiff,
     Tga,
     Exr,
+    /// DirectDraw Surface with a full mip chain, BC4 or uncompressed R8/R16 ([`DdsFormat`]).
+    Dds,
 }
 
 /// Bits per channel of integer outputs (EXR is always 32-bit float).
@@ -199,6 +204,18 @@ pub struct WriteOptions {
     pub compression: Compression,
     /// Replace an existing output file.
     pub overwrite: bool,
+    /// Encoding of DDS outputs; `None` picks BC4 for 8-bit and R16 for 16-bit output.
+    pub dds: Option<DdsFormat>,
+}
+
+impl WriteOptions {
+    /// The DDS encoding these options ask for.
+    pub fn dds_format(&self) -> DdsFormat {
+        self.dds.unwrap_or(match self.bits {
+            BitDepth::Eight => DdsFormat::Bc4,
+            BitDepth::Sixteen => DdsFormat::R16,
+        })
+    }
 }
 
 /// True when `path` has one of [`INPUT_EXTENSIONS`] (case-insensitive).

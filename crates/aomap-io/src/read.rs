@@ -109,9 +109,9 @@ fn decode_from<R: BufRead + Seek>(
             return Err(IoError::UnsupportedFormat {
                 path: path.to_path_buf(),
                 detail: format!(
-                    "{} files are not read (supported: PNG, JPEG, TGA, TIFF, BMP, WebP, OpenEXR)",
-                    format_name(format)
-                ),
+                "{} files are not read (supported: PNG, JPEG, TGA, TIFF, BMP, WebP, OpenEXR, DDS)",
+                format_name(format)
+            ),
             })
         }
         Detected::Unknown => {
@@ -123,6 +123,8 @@ fn decode_from<R: BufRead + Seek>(
     let decoded = catch_unwind(AssertUnwindSafe(|| {
         if format == ImageFormat::OpenExr {
             crate::exr_read::decode_exr(reader, path, opts.max_pixels)
+        } else if format == ImageFormat::Dds {
+            crate::dds::decode_dds(reader, path, opts.max_pixels)
         } else {
             decode_with_image(reader, format, path, opts.max_pixels)
         }

@@ -22,7 +22,7 @@ use crate::{BitDepth, Compression, IoError, OutputFormat, WriteOptions};
 pub const EXR_SCALAR_CHANNEL: &str = "Y";
 
 /// Extensions accepted for outputs, as listed in messages.
-const OUTPUT_EXTENSIONS: &str = ".png, .tif, .tiff, .tga or .exr";
+const OUTPUT_EXTENSIONS: &str = ".png, .tif, .tiff, .tga, .exr or .dds";
 
 /// Stand-in file name for errors of the `encode_*` functions, which have no file.
 const IN_MEMORY: &str = "(in memory)";
@@ -39,6 +39,7 @@ impl OutputFormat {
             Some("tif") | Some("tiff") => Ok(OutputFormat::Tiff),
             Some("tga") => Ok(OutputFormat::Tga),
             Some("exr") => Ok(OutputFormat::Exr),
+            Some("dds") => Ok(OutputFormat::Dds),
             Some(other) => Err(IoError::UnsupportedOutput {
                 path: path.to_path_buf(),
                 detail: format!("'.{other}' is not an output format (use {OUTPUT_EXTENSIONS})"),
@@ -57,6 +58,7 @@ impl OutputFormat {
             OutputFormat::Tiff => "tif",
             OutputFormat::Tga => "tga",
             OutputFormat::Exr => "exr",
+            OutputFormat::Dds => "dds",
         }
     }
 }
@@ -76,6 +78,7 @@ pub fn encode_scalar_map(
     let mut out = Vec::new();
     let result = match (format, opts.bits) {
         (OutputFormat::Exr, _) => return encode_exr_scalar(map),
+        (OutputFormat::Dds, _) => return crate::dds::encode_dds_scalar(map, opts.dds_format()),
         (OutputFormat::Tga, BitDepth::Sixteen) => {
             return Err(IoError::UnsupportedOutput {
                 path: PathBuf::from(IN_MEMORY),
@@ -129,6 +132,12 @@ pub fn encode_normal_map(
     let mut out = Vec::new();
     let result = match (format, opts.bits) {
         (OutputFormat::Exr, _) => return encode_exr_normals(map, convention),
+        (OutputFormat::Dds, _) => {
+            return Err(IoError::UnsupportedOutput {
+                path: PathBuf::from(IN_MEMORY),
+                detail: "normal maps are not written as DDS; use PNG, TIFF, TGA or EXR".to_string(),
+            })
+        }
         (OutputFormat::Tga, BitDepth::Sixteen) => {
             return Err(IoError::UnsupportedOutput {
                 path: PathBuf::from(IN_MEMORY),
@@ -175,6 +184,7 @@ fn dimensions(width: usize, height: usize, format: OutputFormat) -> Result<(u32,
         OutputFormat::Png => (1 << 31) - 1,
         OutputFormat::Tiff => u32::MAX.into(),
         OutputFormat::Exr => i32::MAX as u64,
+        OutputFormat::Dds => u32::MAX.into(),
     };
     let fits = |v: usize| (v as u64) <= max;
     if fits(width) && fits(height) {
@@ -215,7 +225,7 @@ fn encode_integer(
         OutputFormat::Png => png_encoder(out, compression).write_image(data, w, h, colour),
         OutputFormat::Tiff => TiffEncoder::new(Cursor::new(out)).write_image(data, w, h, colour),
         OutputFormat::Tga => TgaEncoder::new(out).write_image(data, w, h, colour),
-        OutputFormat::Exr => unreachable!("OpenEXR is encoded separately"),
+        OutputFormat::Exr | OutputFormat::Dds => unreachable!("encoded separately"),
     }
 }
 
@@ -232,7 +242,7 @@ where
     match format {
         OutputFormat::Png => buf.write_with_encoder(png_encoder(out, compression)),
         OutputFormat::Tiff => buf.write_with_encoder(TiffEncoder::new(Cursor::new(out))),
-        OutputFormat::Tga | OutputFormat::Exr => {
+        OutputFormat::Tga | OutputFormat::Exr | OutputFormat::Dds => {
             unreachable!("16-bit TGA is refused and OpenEXR is encoded separately")
         }
     }
@@ -381,6 +391,7 @@ mod tests {
         assert_eq!(f("a.tiff").unwrap(), OutputFormat::Tiff);
         assert_eq!(f("a.TGA").unwrap(), OutputFormat::Tga);
         assert_eq!(f("a.exr").unwrap(), OutputFormat::Exr);
+        assert_eq!(f("a.DDS").unwrap(), OutputFormat::Dds);
         for bad in ["a.jpg", "a", "a.png.bak", ".png"] {
             assert!(
                 matches!(f(bad), Err(IoError::UnsupportedOutput { .. })),

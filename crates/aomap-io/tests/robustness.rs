@@ -62,6 +62,13 @@ fn sample(format: &str) -> Vec<u8> {
         "tif" => encode(&img, ImageFormat::Tiff),
         "exr" => exr_bytes(&["B", "G", "R"], &unit_f32_data()),
         "exr-rg" => exr_bytes(&["G", "R"], &signed_f32_data()[..(W * H * 2) as usize]),
+        "dds-bc1" => dds_legacy(W, H, 0x4, b"DXT1", 0, [0; 4], &noise_bytes(5 * 4 * 8, 1)),
+        "dds-bc5" => dds_legacy(W, H, 0x4, b"ATI2", 0, [0; 4], &noise_bytes(5 * 4 * 16, 2)),
+        "dds-bc7" => dds_dx10(W, H, 98, &noise_bytes(5 * 4 * 16, 3)),
+        "dds-rgb" => {
+            let masks = [0xFF, 0xFF00, 0xFF_0000, 0];
+            dds_legacy(W, H, 0x40, &[0; 4], 24, masks, &rgb8_data())
+        }
         other => unreachable!("{other}"),
     }
 }
@@ -96,6 +103,10 @@ robust!(damaged_tga, "tga");
 robust!(damaged_tiff, "tif");
 robust!(damaged_exr, "exr");
 robust!(damaged_exr_rg, "exr-rg");
+robust!(damaged_dds_bc1, "dds-bc1");
+robust!(damaged_dds_bc5, "dds-bc5");
+robust!(damaged_dds_bc7, "dds-bc7");
+robust!(damaged_dds_rgb, "dds-rgb");
 
 proptest! {
     #![proptest_config(ProptestConfig {
@@ -106,10 +117,11 @@ proptest! {
     /// Arbitrary bytes behind each signature.
     #[test]
     fn garbage_behind_a_signature(
-        which in 0usize..7,
+        which in 0usize..8,
         tail in proptest::collection::vec(any::<u8>(), 0..256),
     ) {
-        let signatures: [&[u8]; 7] = [
+        let signatures: [&[u8]; 8] = [
+            b"DDS |\0\0\0",
             b"\x89PNG\r\n\x1a\n",
             b"\xff\xd8\xff",
             b"II*\0",

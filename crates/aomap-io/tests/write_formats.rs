@@ -82,6 +82,7 @@ fn png_compression_levels_all_decode_the_same() {
                     bits,
                     compression,
                     overwrite: false,
+                    dds: None,
                 },
             )
             .unwrap();

@@ -35,6 +35,7 @@
 //! compression = "fast"   # fast | default | best
 //! suffix = "_ao"
 //! max_pixels = 1073741824
+//! dds_format = "auto"    # auto (BC4 at 8 bits, R16 at 16) | bc4 | r8 | r16
 //! ```
 //!
 //! ```
@@ -276,6 +277,68 @@ impl PostSettings {
     }
 }
 
+/// Encoding of DDS outputs: `auto` is BC4 for 8-bit output and R16 for `bits = 16`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DdsFormatSetting {
+    /// BC4 at 8 bits, R16 at 16 bits.
+    #[default]
+    Auto,
+    /// Block-compressed one channel (BC4_UNORM), with mips.
+    Bc4,
+    /// Uncompressed 8-bit (R8_UNORM), with mips.
+    R8,
+    /// Uncompressed 16-bit (R16_UNORM), with mips.
+    R16,
+}
+
+impl DdsFormatSetting {
+    /// Every value, as listed to users.
+    pub const ALL: &'static [DdsFormatSetting] = &[
+        DdsFormatSetting::Auto,
+        DdsFormatSetting::Bc4,
+        DdsFormatSetting::R8,
+        DdsFormatSetting::R16,
+    ];
+
+    /// The lowercase name used on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            DdsFormatSetting::Auto => "auto",
+            DdsFormatSetting::Bc4 => "bc4",
+            DdsFormatSetting::R8 => "r8",
+            DdsFormatSetting::R16 => "r16",
+        }
+    }
+
+    /// The explicit format, `None` for `auto`.
+    pub fn format(self) -> Option<aomap_io::DdsFormat> {
+        match self {
+            DdsFormatSetting::Auto => None,
+            DdsFormatSetting::Bc4 => Some(aomap_io::DdsFormat::Bc4),
+            DdsFormatSetting::R8 => Some(aomap_io::DdsFormat::R8),
+            DdsFormatSetting::R16 => Some(aomap_io::DdsFormat::R16),
+        }
+    }
+}
+
+impl fmt::Display for DdsFormatSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for DdsFormatSetting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        DdsFormatSetting::ALL
+            .iter()
+            .copied()
+            .find(|c| c.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown DDS format '{s}' (expected auto, bc4, r8 or r16)"))
+    }
+}
+
 /// How outputs are encoded and named.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -289,6 +352,8 @@ pub struct OutputSettings {
     pub suffix: String,
     /// Inputs with more texels than this are refused before they are decoded.
     pub max_pixels: u64,
+    /// Encoding of `.dds` outputs.
+    pub dds_format: DdsFormatSetting,
 }
 
 impl Default for OutputSettings {
@@ -298,6 +363,7 @@ impl Default for OutputSettings {
             compression: Compression::Fast,
             suffix: "_ao".to_owned(),
             max_pixels: aomap_io::DEFAULT_MAX_PIXELS,
+            dds_format: DdsFormatSetting::Auto,
         }
     }
 }
@@ -492,6 +558,7 @@ impl Settings {
             bits: self.output.bits.into(),
             compression: self.output.compression.into(),
             overwrite,
+            dds: self.output.dds_format.format(),
         }
     }
 }
@@ -782,6 +849,7 @@ mod tests {
                 compression: Compression::Best,
                 suffix: "_occlusion".into(),
                 max_pixels: 12345,
+                dds_format: DdsFormatSetting::R8,
             },
             ..Settings::default()
         };

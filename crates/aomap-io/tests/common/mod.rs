@@ -216,3 +216,55 @@ pub fn png_header_only(width: u32, height: u32) -> Vec<u8> {
     chunk(&mut out, b"IEND", &[]);
     out
 }
+
+/// A DDS file with a legacy header: `fourcc` (or zero), pixel-format flags, bit count, channel
+/// masks and the surface bytes that follow.
+pub fn dds_legacy(
+    w: u32,
+    h: u32,
+    pf_flags: u32,
+    fourcc: &[u8; 4],
+    bit_count: u32,
+    masks: [u32; 4],
+    data: &[u8],
+) -> Vec<u8> {
+    let mut hd = [0u32; 31];
+    hd[0] = 124;
+    hd[1] = 0x1 | 0x2 | 0x4 | 0x1000;
+    hd[2] = h;
+    hd[3] = w;
+    hd[6] = 1;
+    hd[18] = 32;
+    hd[19] = pf_flags;
+    hd[20] = u32::from_le_bytes(*fourcc);
+    hd[21] = bit_count;
+    hd[22..26].copy_from_slice(&masks);
+    hd[26] = 0x1000;
+    let mut out = b"DDS ".to_vec();
+    out.extend(hd.iter().flat_map(|v| v.to_le_bytes()));
+    out.extend_from_slice(data);
+    out
+}
+
+/// A DDS file with a DX10 header of DXGI format `dxgi`, then `data`.
+pub fn dds_dx10(w: u32, h: u32, dxgi: u32, data: &[u8]) -> Vec<u8> {
+    let mut out = dds_legacy(w, h, 0x4, b"DX10", 0, [0; 4], &[]);
+    for v in [dxgi, 3, 0, 1, 0] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(data);
+    out
+}
+
+/// Deterministic pseudo-random bytes (xorshift), for block data.
+pub fn noise_bytes(n: usize, seed: u64) -> Vec<u8> {
+    let mut s = seed | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 24) as u8
+        })
+        .collect()
+}
