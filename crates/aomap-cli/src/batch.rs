@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use aomap_io::{IoError, OutputFormat};
-use aomap_job::{JobError, Method, OutputPaths, Settings};
+use aomap_job::{JobError, Method, OutputPaths, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -189,8 +189,51 @@ fn plan(inputs: &[PathBuf], args: &RunArgs, settings: &Settings) -> Vec<Task> {
         .collect()
 }
 
-/// Processes one task; the error is the one line to print (it names the file).
+/// Processes one task and reports it: `--json` object on stdout, decisions on stderr with
+/// `--verbose`, a warning when an automatic decision fell back for lack of evidence.
 fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), String> {
+    let mut report = RunReport::default();
+    let result = process_task(task, args, settings, &mut report);
+    if let Some(d) = &report.convention {
+        let line = format!(
+            "{}: convention {} (detected {}, score {:+.3}, confidence {:.3})",
+            task.input.display(),
+            d.convention,
+            d.detected,
+            d.score,
+            d.confidence
+        );
+        if d.fallback {
+            eprintln!("warning: {line}: weak evidence, using opengl");
+        } else if args.verbose {
+            eprintln!("{line}");
+        }
+    }
+    if args.json {
+        let object = serde_json::json!({
+            "input": task.input.display().to_string(),
+            "output": task.output.display().to_string(),
+            "ok": result.is_ok(),
+            "error": result.as_ref().err(),
+            "method": settings.method.name(),
+            "settings": settings,
+            "decisions": { "convention": report.convention },
+            "width": report.width,
+            "height": report.height,
+            "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },
+        });
+        println!("{object}");
+    }
+    result
+}
+
+/// Runs one task; the error is the one line to print (it names the file).
+fn process_task(
+    task: &Task,
+    args: &RunArgs,
+    settings: &Settings,
+    report: &mut RunReport,
+) -> Result<(), String> {
     let overwrite = args.overwrite;
     if let Some(reason) = &task.refused {
         return Err(reason.clone());
@@ -208,7 +251,7 @@ fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), Strin
             height: args.height_out.clone(),
             bent_normals: args.bent_normals_out.clone(),
         };
-        aomap_job::process_file_with_extras(settings, &task.input, &paths, overwrite)
+        aomap_job::process_file_report(settings, &task.input, &paths, overwrite, report)
     }));
     match result {
         Ok(Ok(())) => Ok(()),

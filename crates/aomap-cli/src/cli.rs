@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-use aomap::{Convention, Wrap};
-use aomap_job::{Bits, Compression, DdsFormatSetting, JobError, Method, Settings};
+use aomap::Wrap;
+use aomap_job::{
+    Bits, Compression, ConventionSetting, DdsFormatSetting, JobError, Method, Settings,
+};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 
@@ -111,6 +113,15 @@ pub struct RunArgs {
     #[arg(short, long)]
     pub quiet: bool,
 
+    /// Print the decisions made automatically (convention) for each file on stderr.
+    #[arg(short, long)]
+    pub verbose: bool,
+
+    /// Print one JSON object per file on stdout (input, output, settings, decisions, size,
+    /// milliseconds per stage, error); see docs/pipeline.md.
+    #[arg(long)]
+    pub json: bool,
+
     /// Also write the height field integrated from the normals (one input only; EXR in texels,
     /// PNG/TIFF normalised at 16 bits).
     #[arg(long, value_name = "PATH", help_heading = "Extra outputs")]
@@ -141,9 +152,9 @@ fn wrap_parser() -> impl TypedValueParser<Value = Wrap> {
     PossibleValuesParser::new(["repeat", "clamp"]).map(|s| s.parse::<Wrap>().expect("listed"))
 }
 
-fn convention_parser() -> impl TypedValueParser<Value = Convention> {
-    PossibleValuesParser::new(["opengl", "directx"])
-        .map(|s| s.parse::<Convention>().expect("listed"))
+fn convention_parser() -> impl TypedValueParser<Value = ConventionSetting> {
+    PossibleValuesParser::new(["auto", "opengl", "directx"])
+        .map(|s| s.parse::<ConventionSetting>().expect("listed"))
 }
 
 fn bits_parser() -> impl TypedValueParser<Value = Bits> {
@@ -198,10 +209,12 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO")]
     pub wrap: Option<Wrap>,
 
-    /// Green channel of the inputs: `opengl` (green up: Blender, Unity) or `directx` (green
-    /// down: Unreal, Substance DX); the wrong one turns bumps into dents [default: opengl].
+    /// Green channel of the inputs: `auto` (detected per map from the normals' integrability;
+    /// OpenGL with a warning when unclear), `opengl` (green up: Blender, Unity) or `directx`
+    /// (green down: Unreal, Substance DX); the wrong one turns bumps into dents
+    /// [default: auto].
     #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO")]
-    pub convention: Option<Convention>,
+    pub convention: Option<ConventionSetting>,
 
     /// Largest distance in texels at which an occluder counts (horizon, raytrace, combined);
     /// `inf` for no limit [default: 32].

@@ -116,7 +116,7 @@ fn directx_convention_changes_the_result_as_compute_ao_does() {
         .assert()
         .success();
     let settings = Settings {
-        convention: Convention::DirectX,
+        convention: Convention::DirectX.into(),
         strength: 4.0,
         ..Settings::default()
     };
@@ -715,7 +715,7 @@ fn preset_subcommand_prints_resolved_settings() {
     assert_eq!(s.step, 3.0);
     assert_eq!(s.strength, 0.1);
     assert_eq!(s.wrap, Wrap::Clamp);
-    assert_eq!(s.convention, Convention::DirectX);
+    assert_eq!(s.convention, Convention::DirectX.into());
     assert_eq!(s.post.gamma, 2.2);
     assert!(s.post.invert);
     assert_eq!(s.output.compression, aomap_job::Compression::Best);

@@ -16,7 +16,7 @@
 //! step = 1.0
 //! strength = 1.0
 //! wrap = "repeat"        # repeat | clamp
-//! convention = "opengl"  # opengl | directx
+//! convention = "auto"    # auto | opengl | directx
 //! radius = 32.0          # horizon, raytrace, combined: occluder distance in texels
 //! directions = 16        # horizon, combined
 //! rays = 256             # raytrace
@@ -277,6 +277,110 @@ impl PostSettings {
     }
 }
 
+/// The green-channel convention setting: a fixed [`Convention`] or `auto`, decided per map by
+/// [`aomap::detect::detect_convention`] (falling back to OpenGL when the evidence is weak).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum ConventionSetting {
+    /// Detected from each map's normals.
+    #[default]
+    #[serde(rename = "auto")]
+    Auto,
+    /// Green up (OpenGL, Blender, Unity).
+    #[serde(rename = "opengl", alias = "gl")]
+    OpenGl,
+    /// Green down (DirectX, Unreal).
+    #[serde(rename = "directx", alias = "dx")]
+    DirectX,
+}
+
+impl ConventionSetting {
+    /// The fixed convention, `None` for `auto`.
+    pub fn fixed(self) -> Option<Convention> {
+        match self {
+            ConventionSetting::Auto => None,
+            ConventionSetting::OpenGl => Some(Convention::OpenGl),
+            ConventionSetting::DirectX => Some(Convention::DirectX),
+        }
+    }
+
+    /// The lowercase name used on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            ConventionSetting::Auto => "auto",
+            ConventionSetting::OpenGl => "opengl",
+            ConventionSetting::DirectX => "directx",
+        }
+    }
+}
+
+impl From<Convention> for ConventionSetting {
+    fn from(c: Convention) -> Self {
+        match c {
+            Convention::OpenGl => ConventionSetting::OpenGl,
+            Convention::DirectX => ConventionSetting::DirectX,
+        }
+    }
+}
+
+impl fmt::Display for ConventionSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ConventionSetting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(ConventionSetting::Auto);
+        }
+        s.parse::<Convention>()
+            .map(ConventionSetting::from)
+            .map_err(|_| format!("unknown convention '{s}' (expected auto, opengl or directx)"))
+    }
+}
+
+/// A convention decided from a map's normals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ConventionDecision {
+    /// The convention used.
+    pub convention: &'static str,
+    /// The detector's answer before any fallback.
+    pub detected: &'static str,
+    /// Signed integrability score in [−1, 1] (positive = OpenGL).
+    pub score: f32,
+    /// `|score|`.
+    pub confidence: f32,
+    /// True when the evidence was weak and OpenGL was used as the fallback.
+    pub fallback: bool,
+}
+
+/// Resolves the settings' convention for `normals` (decoded with any convention): a fixed one
+/// is applied as is; `auto` runs the detector and falls back to OpenGL on weak evidence.
+pub fn resolve_convention(
+    setting: ConventionSetting,
+    normals: PackedNormals,
+) -> (PackedNormals, Option<ConventionDecision>) {
+    if let Some(c) = setting.fixed() {
+        return (normals.with_convention(c), None);
+    }
+    let e = aomap::detect::detect_convention(&normals, normals.convention());
+    let fallback = e.is_weak();
+    let used = if fallback {
+        Convention::OpenGl
+    } else {
+        e.convention
+    };
+    let decision = ConventionDecision {
+        convention: used.name(),
+        detected: e.convention.name(),
+        score: e.score,
+        confidence: e.confidence,
+        fallback,
+    };
+    (normals.with_convention(used), Some(decision))
+}
+
 /// Encoding of DDS outputs: `auto` is BC4 for 8-bit output and R16 for `bits = 16`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -384,9 +488,9 @@ pub struct Settings {
     /// Addressing beyond the borders: `repeat` for tiling textures, `clamp` for the others.
     #[serde(with = "by_name")]
     pub wrap: Wrap,
-    /// Green-channel convention of the inputs: `opengl` (green up) or `directx` (green down).
-    #[serde(with = "by_name")]
-    pub convention: Convention,
+    /// Green-channel convention of the inputs: `auto` (detected per map), `opengl` (green up)
+    /// or `directx` (green down).
+    pub convention: ConventionSetting,
     /// Largest distance, in texels, at which an occluder counts (horizon, raytrace, combined).
     pub radius: f64,
     /// Number of slice directions over a half turn (horizon, combined).
@@ -412,7 +516,7 @@ impl Default for Settings {
             step: 1.0,
             strength: 1.0,
             wrap: Wrap::Repeat,
-            convention: Convention::OpenGl,
+            convention: ConventionSetting::Auto,
             radius: 32.0,
             directions: 16,
             rays: 256,
@@ -539,15 +643,22 @@ impl Settings {
         }
     }
 
+    /// True when the results depend on the green-channel convention: the height-based methods
+    /// and the height and bent-normal outputs do; the differential AO alone does not (flipping
+    /// y flips both slope differences it squares).
+    pub fn convention_matters(&self, extras: Extras) -> bool {
+        self.uses_height() || extras.height || extras.bent_normals
+    }
+
     /// True when the method works from a height field integrated from the normals.
     pub fn uses_height(&self) -> bool {
         self.method != Method::Differential
     }
 
-    /// How inputs are decoded.
+    /// How inputs are decoded (`auto` reads as OpenGL; [`resolve_convention`] then decides).
     pub fn read_options(&self) -> ReadOptions {
         ReadOptions {
-            convention: self.convention,
+            convention: self.convention.fixed().unwrap_or_default(),
             max_pixels: self.output.max_pixels,
         }
     }
@@ -730,6 +841,23 @@ pub fn process_file(
     process_file_with_extras(settings, input, &paths, overwrite)
 }
 
+/// What one file's run did: the decisions made automatically, the size and the time spent.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RunReport {
+    /// Width of the input in texels (0 when it could not be read).
+    pub width: usize,
+    /// Height of the input in texels.
+    pub height: usize,
+    /// The convention decision, when `convention = "auto"`.
+    pub convention: Option<ConventionDecision>,
+    /// Milliseconds spent reading and decoding the input.
+    pub read_ms: f64,
+    /// Milliseconds spent computing (detection, method, post-processing).
+    pub compute_ms: f64,
+    /// Milliseconds spent encoding and writing the outputs.
+    pub write_ms: f64,
+}
+
 /// Reads the normal map at `input`, computes its AO (and the extra maps `paths` asks for) and
 /// writes them.
 pub fn process_file_with_extras(
@@ -738,26 +866,52 @@ pub fn process_file_with_extras(
     paths: &OutputPaths,
     overwrite: bool,
 ) -> Result<(), JobError> {
+    let mut report = RunReport::default();
+    process_file_report(settings, input, paths, overwrite, &mut report)
+}
+
+/// [`process_file_with_extras`], filling `report` as it goes (so a failure still reports the
+/// stages that ran).
+pub fn process_file_report(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+    report: &mut RunReport,
+) -> Result<(), JobError> {
+    let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
     settings.validate()?;
+    let t = std::time::Instant::now();
     let normals = aomap_io::read_packed_normals(input, &settings.read_options())?;
+    report.read_ms = ms(t);
+    report.width = normals.width();
+    report.height = normals.height();
+    let t = std::time::Instant::now();
     let extras = Extras {
         height: paths.height.is_some(),
         bent_normals: paths.bent_normals.is_some(),
     };
+    // The differential AO is the same in either convention: detect only when it matters.
+    let normals = if settings.convention_matters(extras) {
+        let (normals, decision) = resolve_convention(settings.convention, normals);
+        report.convention = decision;
+        normals
+    } else {
+        normals
+    };
+    let convention = normals.convention();
     let out = compute(settings, &normals, extras)?;
     drop(normals);
+    report.compute_ms = ms(t);
+    let t = std::time::Instant::now();
     write_ao(settings, &out.ao, &paths.ao, overwrite)?;
     if let (Some(path), Some(height)) = (&paths.height, &out.height) {
         write_height(settings, height, path, overwrite)?;
     }
     if let (Some(path), Some(bent)) = (&paths.bent_normals, &out.bent_normals) {
-        aomap_io::write_normal_map(
-            bent,
-            settings.convention,
-            path,
-            &settings.write_options(overwrite),
-        )?;
+        aomap_io::write_normal_map(bent, convention, path, &settings.write_options(overwrite))?;
     }
+    report.write_ms = ms(t);
     Ok(())
 }
 
@@ -817,7 +971,7 @@ mod tests {
         assert_eq!(s.method, Method::Differential);
         assert_eq!((s.step, s.strength), (1.0, 1.0));
         assert_eq!(s.wrap, Wrap::Repeat);
-        assert_eq!(s.convention, Convention::OpenGl);
+        assert_eq!(s.convention, ConventionSetting::Auto);
         assert_eq!(s.post, PostSettings::default());
         assert_eq!(s.output.bits, Bits::Eight);
         assert_eq!(s.output.compression, Compression::Fast);
@@ -837,7 +991,7 @@ mod tests {
             step: 2.5,
             strength: 0.1,
             wrap: Wrap::Clamp,
-            convention: Convention::DirectX,
+            convention: ConventionSetting::DirectX,
             post: PostSettings {
                 black: 0.1,
                 white: 0.9,
@@ -862,6 +1016,55 @@ mod tests {
             Settings::from_toml(&Settings::default().to_toml()).unwrap(),
             Settings::default()
         );
+    }
+
+    #[test]
+    fn every_convention_round_trips() {
+        for c in [
+            ConventionSetting::Auto,
+            ConventionSetting::OpenGl,
+            ConventionSetting::DirectX,
+        ] {
+            let s = Settings {
+                convention: c,
+                ..Settings::default()
+            };
+            let text = s.to_toml();
+            assert!(text.contains(&format!("convention = \"{c}\"\n")), "{text}");
+            assert_eq!(Settings::from_toml(&text).unwrap(), s);
+        }
+        assert_eq!(
+            Settings::from_toml("convention = \"gl\"")
+                .unwrap()
+                .convention,
+            ConventionSetting::OpenGl
+        );
+    }
+
+    #[test]
+    fn auto_convention_detects_a_directx_map() {
+        use aomap::synth::{generate, normals_from_height, Kind};
+        let map = normals_from_height(&generate(Kind::Cobbles, 64, 48, 1), Wrap::Repeat);
+        let packed = |c: Convention| {
+            PackedNormals::new(
+                64,
+                48,
+                3,
+                PackedData::U8(map.to_rgb8(c)),
+                Convention::OpenGl,
+            )
+            .unwrap()
+        };
+        let (normals, dx) = (packed(Convention::OpenGl), packed(Convention::DirectX));
+        let (_, d) = resolve_convention(ConventionSetting::Auto, normals);
+        assert_eq!(d.unwrap().convention, "opengl");
+        let (resolved, d) = resolve_convention(ConventionSetting::Auto, dx);
+        let d = d.unwrap();
+        assert_eq!((d.convention, d.fallback), ("directx", false), "{d:?}");
+        assert_eq!(resolved.convention(), Convention::DirectX);
+        let (fixed, d) = resolve_convention(ConventionSetting::OpenGl, resolved);
+        assert!(d.is_none());
+        assert_eq!(fixed.convention(), Convention::OpenGl);
     }
 
     #[test]

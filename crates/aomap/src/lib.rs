@@ -14,6 +14,7 @@
 //! * [`raytrace`] — the ray-traced reference AO of a height field.
 //! * [`synth`] — synthetic, tileable height fields with exact ground truth.
 //! * [`combined`] — the differential and horizon terms fused.
+//! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
 //!
 //! ```
@@ -27,6 +28,7 @@
 
 pub mod combined;
 pub mod convention;
+pub mod detect;
 pub mod differential;
 pub mod error;
 pub mod height;

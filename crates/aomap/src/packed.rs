@@ -111,6 +111,12 @@ impl PackedNormals {
         self.convention
     }
 
+    /// The same data decoded with another convention (the texels are not touched).
+    pub fn with_convention(mut self, convention: Convention) -> Self {
+        self.convention = convention;
+        self
+    }
+
     /// Decodes row `y` into the three component slices (each `width` long).
     pub fn decode_row(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         let (w, c) = (self.width, self.channels);

@@ -1,0 +1,215 @@
+//! Game-texture pipeline features end to end: DDS in and out, `--convention auto` with its
+//! report, `--json` reports and presets holding the new options.
+
+mod common;
+
+use std::fs;
+
+use aomap::synth::{generate, normals_from_height, Kind};
+use aomap::{Convention, Wrap};
+use common::*;
+
+/// A cobblestone normal map written as an 8-bit PNG in the given convention.
+fn cobbles(dir: &std::path::Path, name: &str, convention: Convention) -> std::path::PathBuf {
+    let map = normals_from_height(&generate(Kind::Cobbles, 64, 48, 2), Wrap::Repeat);
+    let img = image::RgbImage::from_raw(64, 48, map.to_rgb8(convention)).unwrap();
+    let path = dir.join(name);
+    img.save(&path).unwrap();
+    path
+}
+
+/// The same texels as an uncompressed BGRA8 DDS (legacy header).
+fn as_dds(png: &std::path::Path, out: &std::path::Path) {
+    let img = image::open(png).unwrap().to_rgb8();
+    let (w, h) = img.dimensions();
+    let mut hd = [0u32; 31];
+    hd[0] = 124;
+    hd[1] = 0x100F;
+    hd[2] = h;
+    hd[3] = w;
+    hd[18] = 32;
+    hd[19] = 0x41;
+    hd[21] = 32;
+    hd[22..26].copy_from_slice(&[0xFF_0000, 0xFF00, 0xFF, 0xFF00_0000]);
+    hd[26] = 0x1000;
+    let mut bytes = b"DDS ".to_vec();
+    bytes.extend(hd.iter().flat_map(|v| v.to_le_bytes()));
+    bytes.extend(img.pixels().flat_map(|p| [p[2], p[1], p[0], 255]));
+    fs::write(out, bytes).unwrap();
+}
+
+fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+#[test]
+fn dds_input_gives_the_same_ao_as_png() {
+    let t = tempfile::tempdir().unwrap();
+    let png = cobbles(t.path(), "c_n.png", Convention::OpenGl);
+    let dds = t.path().join("d_n.dds");
+    as_dds(&png, &dds);
+    for (input, out) in [(&png, "png_ao.png"), (&dds, "dds_ao.png")] {
+        let o = aomap()
+            .args(["--method", "horizon", "--radius", "8", "-o"])
+            .arg(t.path().join(out))
+            .arg(input)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{o:?}");
+    }
+    assert_eq!(
+        fs::read(t.path().join("png_ao.png")).unwrap(),
+        fs::read(t.path().join("dds_ao.png")).unwrap()
+    );
+}
+
+#[test]
+fn dds_output_bc4_by_default_r8_and_r16_on_request() {
+    let t = tempfile::tempdir().unwrap();
+    let png = cobbles(t.path(), "c_n.png", Convention::OpenGl);
+    for (args, dxgi) in [
+        (&[][..], 80u32),
+        (&["--dds-format", "r8"][..], 61),
+        (&["--bits", "16"][..], 56),
+    ] {
+        let out = t.path().join(format!("ao{dxgi}.dds"));
+        let o = aomap()
+            .args(args)
+            .arg("-o")
+            .arg(&out)
+            .arg(&png)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{o:?}");
+        let bytes = fs::read(&out).unwrap();
+        assert_eq!(&bytes[..4], b"DDS ");
+        assert_eq!(
+            u32::from_le_bytes(bytes[128..132].try_into().unwrap()),
+            dxgi
+        );
+        assert_eq!(u32::from_le_bytes(bytes[28..32].try_into().unwrap()), 7); // 64 → 1
+    }
+}
+
+#[test]
+fn auto_convention_is_reported_and_right() {
+    let t = tempfile::tempdir().unwrap();
+    let gl = cobbles(t.path(), "gl_n.png", Convention::OpenGl);
+    let dx = cobbles(t.path(), "dx_n.png", Convention::DirectX);
+    let o = aomap()
+        .args(["--method", "horizon", "--radius", "8", "-v", "--json", "-q"])
+        .args([&gl, &dx])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("gl_n.png: convention opengl"), "{stderr}");
+    assert!(stderr.contains("dx_n.png: convention directx"), "{stderr}");
+    let mut reports = json_lines(&o);
+    reports.sort_by_key(|r| r["input"].as_str().unwrap().to_owned());
+    assert_eq!(reports.len(), 2);
+    let d = &reports[0]["decisions"]["convention"];
+    assert!(reports[0]["input"].as_str().unwrap().ends_with("dx_n.png"));
+    assert_eq!(d["convention"], "directx");
+    assert_eq!(d["fallback"], false);
+    assert!(d["confidence"].as_f64().unwrap() > 0.1);
+    assert_eq!(
+        reports[1]["decisions"]["convention"]["convention"],
+        "opengl"
+    );
+    // The AO of the DirectX map detected equals the AO with the convention given.
+    let fixed = t.path().join("fixed.png");
+    let o = aomap()
+        .args([
+            "--method",
+            "horizon",
+            "--radius",
+            "8",
+            "--convention",
+            "directx",
+            "-o",
+        ])
+        .arg(&fixed)
+        .arg(&dx)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    assert_eq!(
+        fs::read(fixed).unwrap(),
+        fs::read(t.path().join("dx_ao.png")).unwrap()
+    );
+}
+
+#[test]
+fn json_report_holds_every_field_and_errors() {
+    let t = tempfile::tempdir().unwrap();
+    let png = cobbles(t.path(), "c_n.png", Convention::OpenGl);
+    let bad = t.path().join("bad_n.png");
+    fs::write(&bad, b"not an image").unwrap();
+    let o = aomap()
+        .args(["--json", "-q", "--strength", "2"])
+        .args([&png, &bad])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let reports = json_lines(&o);
+    assert_eq!(reports.len(), 2);
+    for r in &reports {
+        for key in [
+            "input",
+            "output",
+            "ok",
+            "error",
+            "method",
+            "settings",
+            "decisions",
+            "width",
+            "height",
+            "ms",
+        ] {
+            assert!(r.get(key).is_some(), "{key} missing in {r}");
+        }
+        for stage in ["read", "compute", "write"] {
+            assert!(r["ms"][stage].as_f64().is_some(), "{r}");
+        }
+        assert_eq!(r["method"], "differential");
+        assert_eq!(r["settings"]["strength"], 2.0);
+        assert_eq!(r["settings"]["convention"], "auto");
+        assert_eq!(r["settings"]["output"]["dds_format"], "auto");
+    }
+    let ok = reports.iter().find(|r| r["ok"] == true).unwrap();
+    assert_eq!(
+        (ok["width"].as_u64(), ok["height"].as_u64()),
+        (Some(64), Some(48))
+    );
+    assert!(ok["error"].is_null());
+    let failed = reports.iter().find(|r| r["ok"] == false).unwrap();
+    assert!(failed["error"].as_str().unwrap().contains("bad_n.png"));
+}
+
+#[test]
+fn presets_hold_the_new_options() {
+    let t = tempfile::tempdir().unwrap();
+    let o = aomap()
+        .args(["preset", "--convention", "directx", "--dds-format", "r8"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("convention = \"directx\""), "{text}");
+    assert!(text.contains("dds_format = \"r8\""), "{text}");
+    let preset = t.path().join("p.toml");
+    fs::write(&preset, &text).unwrap();
+    let o = aomap()
+        .arg("preset")
+        .arg("--preset")
+        .arg(&preset)
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), text);
+    let defaults = String::from_utf8(aomap().arg("preset").output().unwrap().stdout).unwrap();
+    assert!(defaults.contains("convention = \"auto\""), "{defaults}");
+}

@@ -1,0 +1,104 @@
+//! `aomap-eval-detect [MATERIALS_DIR]`: the green-channel convention detector
+//! ([`aomap::detect::detect_convention`]) against known answers.
+//!
+//! Two sets: the six synthetic kinds (two seeds, 256×256) encoded both as OpenGL and as DirectX
+//! 8-bit maps, and the materials of `MATERIALS_DIR` (default `../shared/testdata/materials`),
+//! whose `index.tsv` gives the measured convention. Prints one line per map and a confusion
+//! table per set; exits 1 when any map is misclassified.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use aomap::detect::detect_convention;
+use aomap::synth::{generate, normals_from_height, Kind};
+use aomap::{Convention, PackedData, PackedNormals, Wrap};
+
+#[derive(Default)]
+struct Confusion {
+    /// [truth][decision], OpenGL = 0, DirectX = 1.
+    counts: [[usize; 2]; 2],
+    weak: usize,
+}
+
+impl Confusion {
+    fn add(&mut self, name: &str, truth: Convention, packed: &PackedNormals) -> bool {
+        let e = detect_convention(packed, packed.convention());
+        let idx = |c: Convention| usize::from(c == Convention::DirectX);
+        self.counts[idx(truth)][idx(e.convention)] += 1;
+        self.weak += usize::from(e.is_weak());
+        let ok = e.convention == truth;
+        println!(
+            "{:<34} truth {:<7} detected {:<7} score {:+.3}{}{}",
+            name,
+            truth.name(),
+            e.convention.name(),
+            e.score,
+            if e.is_weak() { " (weak)" } else { "" },
+            if ok { "" } else { "  WRONG" }
+        );
+        ok
+    }
+
+    fn print(&self, title: &str) {
+        let [[gg, gd], [dg, dd]] = self.counts;
+        println!("\n{title}: truth \\ detected | opengl | directx");
+        println!("  opengl                | {gg:>6} | {gd:>7}");
+        println!("  directx               | {dg:>6} | {dd:>7}");
+        println!(
+            "  correct {}/{}, weak {}\n",
+            gg + dd,
+            gg + gd + dg + dd,
+            self.weak
+        );
+    }
+}
+
+fn main() -> ExitCode {
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("../shared/testdata/materials"));
+    let mut all_ok = true;
+
+    let mut synth = Confusion::default();
+    for kind in Kind::ALL {
+        for seed in [1, 2] {
+            let normals = normals_from_height(&generate(kind, 256, 256, seed), Wrap::Repeat);
+            for truth in [Convention::OpenGl, Convention::DirectX] {
+                let rgb = normals.to_rgb8(truth);
+                let packed =
+                    PackedNormals::new(256, 256, 3, PackedData::U8(rgb), Convention::OpenGl)
+                        .expect("valid buffer");
+                let name = format!("synth {} seed {seed} as {}", kind.name(), truth.name());
+                all_ok &= synth.add(&name, truth, &packed);
+            }
+        }
+    }
+    synth.print("synthetic");
+
+    match aomap_eval::real::list_materials(&dir) {
+        Ok(materials) => {
+            let mut real = Confusion::default();
+            for m in materials {
+                let opts = aomap_io::ReadOptions::default();
+                match aomap_io::read_packed_normals(&m.normal_path, &opts) {
+                    Ok(packed) => all_ok &= real.add(&m.name, m.convention, &packed),
+                    Err(e) => {
+                        eprintln!("{e}");
+                        all_ok = false;
+                    }
+                }
+            }
+            real.print("materials");
+        }
+        Err(e) => {
+            eprintln!("{}: {e}", dir.display());
+            all_ok = false;
+        }
+    }
+    if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}

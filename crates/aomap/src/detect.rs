@@ -1,0 +1,244 @@
+//! Telling a map's green-channel convention from its normals alone.
+//!
+//! ## Convention: integrability of the implied gradient field
+//!
+//! A tangent-space normal map of a height field `h` has `n ∝ (−∂h/∂x, −∂h/∂y, 1)` in the OpenGL
+//! frame (x right, y *up* the image). In image coordinates (column `c`, row `r` growing down,
+//! so `∂/∂r = −∂/∂y`) the implied gradient is
+//!
+//! * `p = ∂h/∂c = −nx/nz`,
+//! * `q = ∂h/∂r = +ny/nz` when the map is OpenGL, and `q = −ny/nz` when it is DirectX
+//!   (its green is stored pointing down, so the decoded `ny` has the opposite sign).
+//!
+//! A true gradient is curl-free: `∂p/∂r − ∂q/∂c = 0`. Only the right hypothesis makes it so;
+//! the wrong one flips the sign of the second term and leaves a curl of `2 ∂q/∂c` (as large as
+//! the signal itself). On every 2×2 cell of texels the curl is discretised as the circulation
+//! of the cell (the mean of the two vertical differences of `p` minus the mean of the two
+//! horizontal differences of `q`). Writing `A = ∂p/∂r` and `B = ∂(ny/nz)/∂c` for the two terms,
+//! the curl energies of the hypotheses are `E_gl = Σ (A − B)²` and `E_dx = Σ (A + B)²`, and the
+//! score
+//!
+//! ```text
+//! s = (E_dx − E_gl) / (E_dx + E_gl) = 2 Σ AB / Σ (A² + B²)   ∈ [−1, 1]
+//! ```
+//!
+//! is positive for OpenGL, negative for DirectX; `|s|` is the confidence (1 for an exact
+//! height-field map, 0 when the evidence cancels). Real maps mix integrable shape with
+//! non-integrable noise and compression artefacts at the texel scale, so the sums are also taken
+//! at three coarser scales (the slopes box-filtered to 1/2, 1/4 and 1/8 resolution) and added
+//! to the full-resolution ones before the ratio is formed (coarse scales have less energy, so
+//! the fine scale leads where it is clean). Texels
+//! whose `nz` is below [`MIN_NZ`] are clamped to it so a broken texel cannot dominate.
+//!
+//! A map with no evidence either way (flat, or varying along one axis only) has `s ≈ 0`; callers
+//! should treat `|s|` below [`WEAK_CONFIDENCE`] as weak and keep their default.
+
+use crate::convention::Convention;
+use crate::rows::NormalRows;
+
+/// Lower bound of `nz` when forming slopes.
+pub const MIN_NZ: f32 = 0.1;
+
+/// Convention scores with a smaller magnitude are weak evidence.
+pub const WEAK_CONFIDENCE: f32 = 0.05;
+
+/// The convention found for a map, with its evidence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConventionEstimate {
+    /// The more integrable hypothesis (OpenGL when the score is exactly 0).
+    pub convention: Convention,
+    /// The signed score in [−1, 1]: positive means OpenGL.
+    pub score: f32,
+    /// `|score|`.
+    pub confidence: f32,
+    /// The score at each scale (full, 1/2, 1/4, 1/8 resolution); NaN where the map is too small.
+    pub scales: [f32; 4],
+}
+
+impl ConventionEstimate {
+    /// True when the evidence is too weak to act on.
+    pub fn is_weak(&self) -> bool {
+        self.confidence.is_nan() || self.confidence < WEAK_CONFIDENCE
+    }
+}
+
+/// Sums of one scale: `Σ AB` and `Σ (A² + B²)`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
+    ab: f64,
+    energy: f64,
+}
+
+impl Sums {
+    fn score(self) -> f32 {
+        if self.energy > 0.0 {
+            (2.0 * self.ab / self.energy) as f32
+        } else {
+            f32::NAN
+        }
+    }
+}
+
+/// Adds the cells of two consecutive rows of slopes `p` and `t = ny/nz` to `sums`.
+fn add_cells(sums: &mut Sums, p0: &[f32], p1: &[f32], t0: &[f32], t1: &[f32]) {
+    let (mut ab, mut energy) = (0.0f64, 0.0f64);
+    for c in 0..p0.len().saturating_sub(1) {
+        let a = 0.5 * ((p1[c] - p0[c]) + (p1[c + 1] - p0[c + 1]));
+        let b = 0.5 * ((t0[c + 1] - t0[c]) + (t1[c + 1] - t1[c]));
+        ab += f64::from(a * b);
+        energy += f64::from(a * a + b * b);
+    }
+    sums.ab += ab;
+    sums.energy += energy;
+}
+
+/// Detects the convention of `rows`, decoded with `decoded_as` (the convention their rows were
+/// decoded with): the result is the convention of the stored data.
+pub fn detect_convention<R: NormalRows + ?Sized>(
+    rows: &R,
+    decoded_as: Convention,
+) -> ConventionEstimate {
+    let (w, h) = (rows.width(), rows.height());
+    let (hw, hh) = (w / 2, h / 2);
+    // Half-resolution slope planes, built while streaming the rows.
+    let mut half_p = vec![0.0f32; hw * hh];
+    let mut half_t = vec![0.0f32; hw * hh];
+    let mut sums = [Sums::default(); 4];
+    let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+    let (mut p_prev, mut t_prev) = (vec![0.0f32; w], vec![0.0f32; w]);
+    let (mut p_cur, mut t_cur) = (vec![0.0f32; w], vec![0.0f32; w]);
+    for r in 0..h {
+        rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
+        for c in 0..w {
+            let nz = if zs[c].is_finite() {
+                zs[c].max(MIN_NZ)
+            } else {
+                1.0
+            };
+            let clean = |v: f32| if v.is_finite() { v } else { 0.0 };
+            p_cur[c] = -clean(xs[c]) / nz;
+            t_cur[c] = clean(ys[c]) / nz;
+        }
+        if r > 0 {
+            add_cells(&mut sums[0], &p_prev, &p_cur, &t_prev, &t_cur);
+        }
+        if r / 2 < hh {
+            let row = &mut half_p[(r / 2) * hw..(r / 2 + 1) * hw];
+            let trow = &mut half_t[(r / 2) * hw..(r / 2 + 1) * hw];
+            for c in 0..hw {
+                row[c] += 0.25 * (p_cur[2 * c] + p_cur[2 * c + 1]);
+                trow[c] += 0.25 * (t_cur[2 * c] + t_cur[2 * c + 1]);
+            }
+        }
+        std::mem::swap(&mut p_prev, &mut p_cur);
+        std::mem::swap(&mut t_prev, &mut t_cur);
+    }
+    let (mut p, mut t, mut lw, mut lh) = (half_p, half_t, hw, hh);
+    for s in sums.iter_mut().skip(1) {
+        for r in 1..lh {
+            let (a, b) = ((r - 1) * lw..r * lw, r * lw..(r + 1) * lw);
+            add_cells(s, &p[a.clone()], &p[b.clone()], &t[a], &t[b]);
+        }
+        let (np, nw, nh) = halve(&p, lw, lh);
+        t = halve(&t, lw, lh).0;
+        (p, lw, lh) = (np, nw, nh);
+    }
+    finish(sums, decoded_as)
+}
+
+/// Halves a plane with a 2×2 box filter (odd last rows and columns are dropped).
+fn halve(v: &[f32], w: usize, h: usize) -> (Vec<f32>, usize, usize) {
+    let (nw, nh) = (w / 2, h / 2);
+    let mut out = Vec::with_capacity(nw * nh);
+    for r in 0..nh {
+        for c in 0..nw {
+            let i = 2 * r * w + 2 * c;
+            out.push(0.25 * (v[i] + v[i + 1] + v[i + w] + v[i + w + 1]));
+        }
+    }
+    (out, nw, nh)
+}
+
+fn finish(sums: [Sums; 4], decoded_as: Convention) -> ConventionEstimate {
+    let scales = sums.map(Sums::score);
+    let total = sums.iter().fold(Sums::default(), |acc, s| Sums {
+        ab: acc.ab + s.ab,
+        energy: acc.energy + s.energy,
+    });
+    let score = if total.energy > 0.0 {
+        total.score()
+    } else {
+        0.0
+    };
+    let as_decoded = score >= 0.0;
+    let convention = match (as_decoded, decoded_as) {
+        (true, c) => c,
+        (false, Convention::OpenGl) => Convention::DirectX,
+        (false, Convention::DirectX) => Convention::OpenGl,
+    };
+    // Report the score in absolute terms: positive = OpenGL.
+    let sign = if decoded_as == Convention::OpenGl {
+        1.0
+    } else {
+        -1.0
+    };
+    ConventionEstimate {
+        convention,
+        score: score * sign,
+        confidence: score.abs(),
+        scales: scales.map(|s| s * sign),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{generate, normals_from_height, Kind};
+    use crate::wrap::Wrap;
+    use crate::NormalMap;
+
+    fn flipped(map: &NormalMap) -> NormalMap {
+        let y: Vec<f32> = map.y().iter().map(|v| -v).collect();
+        NormalMap::from_planes(
+            map.width(),
+            map.height(),
+            map.x().to_vec(),
+            y,
+            map.z().to_vec(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn every_synthetic_kind_in_both_conventions() {
+        for kind in Kind::ALL {
+            for seed in [1, 2] {
+                let height = generate(kind, 96, 64, seed);
+                let gl = normals_from_height(&height, Wrap::Repeat);
+                let e = detect_convention(&gl, Convention::OpenGl);
+                assert_eq!(e.convention, Convention::OpenGl, "{kind:?} {e:?}");
+                assert!(!e.is_weak(), "{kind:?} {e:?}");
+                // The same map stored as DirectX (green flipped), read as OpenGL.
+                let dx = flipped(&gl);
+                let e = detect_convention(&dx, Convention::OpenGl);
+                assert_eq!(e.convention, Convention::DirectX, "{kind:?} {e:?}");
+                assert!(e.score < 0.0);
+                // Rows decoded as DirectX that are consistent: the stored data is DirectX.
+                let e = detect_convention(&gl, Convention::DirectX);
+                assert_eq!(e.convention, Convention::DirectX, "{kind:?} {e:?}");
+                assert!(e.score < 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn flat_maps_are_weak() {
+        let flat =
+            NormalMap::from_planes(8, 8, vec![0.0; 64], vec![0.0; 64], vec![1.0; 64]).unwrap();
+        let e = detect_convention(&flat, Convention::OpenGl);
+        assert!(e.is_weak());
+        assert_eq!(e.convention, Convention::OpenGl);
+        let tiny = NormalMap::from_planes(1, 1, vec![0.0], vec![0.0], vec![1.0]).unwrap();
+        assert!(detect_convention(&tiny, Convention::OpenGl).is_weak());
+    }
+}
