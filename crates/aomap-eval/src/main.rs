@@ -46,6 +46,19 @@ enum Command {
         #[arg(long, default_value_t = 16)]
         directions: u32,
     },
+    /// Put images side by side (grey ones expanded to RGB) into one PNG, e.g. a normal map and
+    /// its AO maps for the documentation.
+    Figure {
+        /// Output PNG.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Scale every image to this height (texels), keeping its aspect.
+        #[arg(long)]
+        height: Option<u32>,
+        /// Images, left to right.
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
+    },
     /// Score every method against the baked AO of real materials (Pearson r per material).
     Real {
         /// Folder with index.tsv and one sub-folder per material.
@@ -67,6 +80,11 @@ fn main() -> ExitCode {
             height_out,
         } => sample(&out, size, seed, height_out.as_deref()),
         Command::Real { dir, explore } => real(&dir, explore),
+        Command::Figure {
+            out,
+            height,
+            images,
+        } => figure(&out, height, &images),
         Command::Synth {
             size,
             radius,
@@ -232,5 +250,35 @@ fn synth_table(size: usize, radius: f32, rays: u32, directions: u32) -> Result<(
             m(3)
         );
     }
+    Ok(())
+}
+
+fn figure(out: &std::path::Path, fit: Option<u32>, images: &[PathBuf]) -> Result<(), String> {
+    let loaded: Vec<image::RgbImage> = images
+        .iter()
+        .map(|p| {
+            let img = image::open(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            Ok(match fit {
+                Some(h) => img
+                    .resize(u32::MAX, h, image::imageops::FilterType::Triangle)
+                    .to_rgb8(),
+                None => img.to_rgb8(),
+            })
+        })
+        .collect::<Result<_, String>>()?;
+    let height = loaded.iter().map(|i| i.height()).max().unwrap_or(0);
+    let gap = 8;
+    let width = loaded.iter().map(|i| i.width()).sum::<u32>()
+        + gap * (loaded.len() as u32).saturating_sub(1);
+    let mut canvas = image::RgbImage::from_pixel(width, height, image::Rgb([24, 24, 28]));
+    let mut x = 0;
+    for img in &loaded {
+        image::imageops::replace(&mut canvas, img, x as i64, 0);
+        x += img.width() + gap;
+    }
+    canvas
+        .save(out)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    eprintln!("wrote {}", out.display());
     Ok(())
 }
