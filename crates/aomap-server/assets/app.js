@@ -130,7 +130,7 @@
       for (const c of spec.choices) {
         const o = document.createElement("option");
         o.value = c;
-        o.textContent = c === "opengl" ? "OpenGL (Y+)" : c === "directx" ? "DirectX (Y−)" : c.charAt(0).toUpperCase() + c.slice(1);
+        o.textContent = c === "opengl" ? "OpenGL (Y+)" : c === "directx" ? "DirectX (Y−)" : c === "auto" ? "Auto (detect)" : c.charAt(0).toUpperCase() + c.slice(1);
         select.append(o);
       }
       wrap.append(label, select);
@@ -245,7 +245,7 @@
     buildMethodParams();
     for (const c of state.controls.values()) c.set();
     const bits = getPath(state.settings, "output.bits");
-    if ($("out-format").value !== "exr") $("out-format").value = bits === 16 ? "png16" : "png8";
+    if (["png8", "png16"].includes($("out-format").value)) $("out-format").value = bits === 16 ? "png16" : "png8";
     if (viewer) viewer.setOptions({ directx: state.settings.convention === "directx" });
   }
 
@@ -295,6 +295,8 @@
       const h = response.headers.get("x-aomap-height");
       const scale = Number(response.headers.get("x-aomap-scale") || 1);
       const ms = Number(response.headers.get("x-aomap-millis") || 0);
+      const used = response.headers.get("x-aomap-convention") || "";
+      if (viewer) viewer.setOptions({ directx: used.startsWith("directx") });
       await showAo(blob);
       if (state.inflight !== me) return;
       state.aoKind = scale > 1 ? "proxy" : "full";
@@ -302,7 +304,8 @@
       document.body.dataset.aoRevision = String(state.revision);
       document.body.dataset.aoKind = state.aoKind;
       clearError();
-      setStatus((scale > 1 ? "Preview " : "Full ") + w + "×" + h + " · " + Math.round(ms) + " ms", false);
+      const auto = used.includes("auto") ? " · " + (used.startsWith("directx") ? "DirectX" : "OpenGL") + " detected" : "";
+      setStatus((scale > 1 ? "Preview " : "Full ") + w + "×" + h + " · " + Math.round(ms) + " ms" + auto, false);
       state.inflight = null;
       if (state.pendingKind) requestAo(state.pendingKind);
       else if (kind === "proxy" && state.aoKind === "proxy" && !dragging()) requestAo("full");
@@ -403,8 +406,8 @@
   async function downloadAo() {
     if (!state.image) return;
     const choice = $("out-format").value;
-    const format = choice === "exr" ? "exr" : "png";
-    if (choice !== "exr") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
+    const format = choice === "exr" || choice === "dds" ? choice : "png";
+    if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
     setStatus("Preparing the full-resolution AO…", true);
     try {
       const response = await api("/api/images/" + state.image.id + "/download?format=" + format, {
@@ -422,7 +425,7 @@
 
   async function savePreset() {
     const choice = $("out-format").value;
-    if (choice !== "exr") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
+    if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
     try {
       const response = await api("/api/presets/export", {
         method: "POST",
@@ -691,7 +694,7 @@
     });
     $("out-format").addEventListener("change", () => {
       const choice = $("out-format").value;
-      if (choice !== "exr") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
+      if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
     });
     $("proxy-size").addEventListener("change", () => requestAo("proxy"));
     for (const b of document.querySelectorAll(".tabs button")) {

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use aomap::{Convention, ScalarMap};
 use aomap_io::{OutputFormat, ReadOptions};
-use aomap_job::{compute_ao, Method, Settings};
+use aomap_job::{compute_ao, ConventionDecision, Extras, Method, Settings};
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Path, Query, Request, State};
@@ -124,7 +124,7 @@ async fn info(State(state): State<AppState>) -> Json<Value> {
             "cache_bytes": s.images().capacity(),
         },
         "input_extensions": aomap_io::INPUT_EXTENSIONS,
-        "output_formats": ["png", "exr", "tif", "tga"],
+        "output_formats": ["png", "exr", "tif", "tga", "dds"],
     }))
 }
 
@@ -484,6 +484,32 @@ fn compute_key(complete: &Value) -> String {
     v.to_string()
 }
 
+/// The convention the normals are decoded with, decided as `aomap` decides it: when the result
+/// does not depend on it (the differential method), the settings' fixed one or OpenGL; else the
+/// fixed one, or for `auto` the detector's decision on this image (made once and kept).
+fn convention_for(
+    entry: &ImageEntry,
+    settings: &Settings,
+) -> (Convention, Option<ConventionDecision>) {
+    if !settings.convention_matters(Extras::default()) {
+        return (settings.read_options().convention, None);
+    }
+    if let Some(c) = settings.convention.fixed() {
+        return (c, None);
+    }
+    let decision = *entry.auto_convention.get_or_init(|| {
+        let normals = (*entry.normals(Convention::OpenGl)).clone();
+        let (_, decision) = aomap_job::resolve_convention(settings.convention, normals);
+        decision.expect("auto always decides")
+    });
+    let used = if decision.convention == Convention::DirectX.name() {
+        Convention::DirectX
+    } else {
+        Convention::OpenGl
+    };
+    (used, Some(decision))
+}
+
 /// The full-resolution AO for `settings`, exactly [`compute_ao`]'s, reusing the last one when
 /// the settings are the same.
 fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Arc<ScalarMap>> {
@@ -502,7 +528,8 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
             ),
         ));
     }
-    let normals = entry.normals(settings.convention);
+    let (convention, _) = convention_for(entry, settings);
+    let normals = entry.normals(convention);
     let ao = Arc::new(compute_ao(settings, &normals)?);
     *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
     Ok(ao)
@@ -550,18 +577,19 @@ async fn preview_ao(
                 .is_some_and(|(lane, t)| entry.superseded(lane, *t))
         }
     };
-    let (png, w, h, f, millis) = compute(&state.inner, move || {
+    let (png, w, h, f, millis, used) = compute(&state.inner, move || {
         if is_stale() {
             return Err(superseded_error());
         }
         let start = Instant::now();
+        let (convention, decision) = convention_for(&entry, &settings);
         let f = query
             .proxy
             .map(|p| crate::proxy::factor(entry.info.width, entry.info.height, p))
             .unwrap_or(1);
         let ao = if f > 1 {
             let scaled = proxy_settings(&settings, &complete, f)?;
-            let normals = entry.proxy(settings.convention, f);
+            let normals = entry.proxy(convention, f);
             Arc::new(compute_ao(&scaled, &normals)?)
         } else {
             full_ao(&entry, &settings, compute_key(&complete))?
@@ -575,12 +603,18 @@ async fn preview_ao(
             &aomap_io::WriteOptions::default(),
         )?;
         let millis = start.elapsed().as_secs_f64() * 1000.0;
-        Ok((png, ao.width(), ao.height(), f, millis))
+        let used = match decision {
+            Some(d) if d.fallback => format!("{} (auto: weak evidence)", d.convention),
+            Some(d) => format!("{} (auto)", d.convention),
+            None => convention.name().to_owned(),
+        };
+        Ok((png, ao.width(), ao.height(), f, millis, used))
     })
     .await?;
     Ok(png_response(
         png,
         &[
+            ("x-aomap-convention", used),
             ("x-aomap-width", w.to_string()),
             ("x-aomap-height", h.to_string()),
             ("x-aomap-scale", f.to_string()),
@@ -632,7 +666,7 @@ fn attachment(name: &str) -> String {
     format!("attachment; filename=\"{name}\"")
 }
 
-/// `POST /api/images/{id}/download?format=png|exr|tif|tga` with a settings JSON body: the
+/// `POST /api/images/{id}/download?format=png|exr|tif|tga|dds` with a settings JSON body: the
 /// full-resolution AO file, the exact bytes `aomap --preset` writes with these settings.
 async fn download_ao(
     State(state): State<AppState>,
@@ -655,10 +689,11 @@ async fn download_ao(
         "exr" => OutputFormat::Exr,
         "tif" | "tiff" => OutputFormat::Tiff,
         "tga" => OutputFormat::Tga,
+        "dds" => OutputFormat::Dds,
         other => {
             let shown: String = other.chars().take(20).collect();
             return Err(ApiError::unprocessable(format!(
-                "unknown output format '{shown}' (expected png, exr, tif or tga)"
+                "unknown output format '{shown}' (expected png, exr, tif, tga or dds)"
             )));
         }
     };
@@ -677,6 +712,7 @@ async fn download_ao(
         OutputFormat::Exr => "image/x-exr",
         OutputFormat::Tiff => "image/tiff",
         OutputFormat::Tga => "image/x-tga",
+        OutputFormat::Dds => "image/vnd-ms.dds",
     };
     Ok((
         [

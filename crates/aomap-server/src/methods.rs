@@ -347,8 +347,8 @@ fn common_params(defaults: &Value) -> Vec<ParamSpec> {
         choice(
             "convention",
             "Convention",
-            "Green channel of the normal map: OpenGL (green up) or DirectX (green down).",
-            &["opengl", "directx"],
+            "Green channel of the normal map: detected, OpenGL (green up) or DirectX (green down).",
+            &["auto", "opengl", "directx"],
         ),
         number(
             "post.black",

@@ -113,6 +113,8 @@ pub(crate) struct ImageEntry {
     /// The latest full-resolution AO and the settings (JSON, output table removed) it was
     /// computed with, so a download right after the page's refresh is not computed twice.
     pub last_full: Mutex<Option<(String, Arc<ScalarMap>)>>,
+    /// The `auto` convention decision for this image, made on first use.
+    pub auto_convention: std::sync::OnceLock<aomap_job::ConventionDecision>,
     /// Per-lane request counters: a newer request in the same lane supersedes older ones.
     lanes: Mutex<HashMap<String, u64>>,
 }
@@ -128,6 +130,7 @@ impl ImageEntry {
             normals: Mutex::new(Arc::new(normals)),
             proxies: Mutex::new(Vec::new()),
             last_full: Mutex::new(None),
+            auto_convention: std::sync::OnceLock::new(),
             lanes: Mutex::new(HashMap::new()),
         }
     }

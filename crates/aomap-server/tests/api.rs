@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use aomap_io::OutputFormat;
-use aomap_job::{compute_ao, Method, Settings};
+use aomap_job::{compute_ao, Extras, Method, Settings};
 use aomap_server::{router, AppState, ServeConfig};
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
@@ -118,6 +118,12 @@ async fn upload(app: &Router, bytes: Vec<u8>) -> Value {
 fn expected_file(png: &[u8], settings: &Settings, format: OutputFormat) -> Vec<u8> {
     let normals =
         aomap_io::decode_packed_normals(png, Path::new("x.png"), &settings.read_options()).unwrap();
+    // As `aomap` does: the convention is resolved (detected for `auto`) when it matters.
+    let normals = if settings.convention_matters(Extras::default()) {
+        aomap_job::resolve_convention(settings.convention, normals).0
+    } else {
+        normals
+    };
     let ao = compute_ao(settings, &normals).unwrap();
     aomap_io::encode_scalar_map(&ao, format, &settings.write_options(false)).unwrap()
 }
@@ -203,6 +209,7 @@ async fn every_method_computes_and_downloads_match_the_cli_bytes() {
             (OutputFormat::Png, 16, "png"),
             (OutputFormat::Exr, 8, "exr"),
             (OutputFormat::Tiff, 16, "tif"),
+            (OutputFormat::Dds, 8, "dds"),
         ] {
             let mut s = settings.clone();
             s.output.bits = bits.try_into().unwrap();
@@ -252,8 +259,8 @@ async fn settings_are_applied_like_the_cli() {
     );
     // Back to OpenGL: the normals are decoded again with that convention.
     let gl = Settings {
-        convention: aomap::Convention::OpenGl,
-        ..settings
+        convention: aomap::Convention::OpenGl.into(),
+        ..settings.clone()
     };
     let reply = post_json(
         &app,
@@ -262,6 +269,31 @@ async fn settings_are_applied_like_the_cli() {
     )
     .await;
     assert_eq!(reply.body, expected_file(&png, &gl, OutputFormat::Png));
+    // A method that depends on the convention: fixed and detected.
+    for convention in ["auto", "directx", "opengl"] {
+        let body = json!({ "method": "horizon", "radius": 6.0, "directions": 4, "convention": convention });
+        let s: Settings = serde_json::from_value(body.clone()).unwrap();
+        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+        assert_eq!(reply.status, StatusCode::OK, "{convention}");
+        assert_eq!(
+            reply.body,
+            expected_file(&png, &s, OutputFormat::Png),
+            "{convention}"
+        );
+        let shown = post_json(&app, &format!("/api/images/{id}/ao"), &body).await;
+        let used = shown.headers["x-aomap-convention"].to_str().unwrap();
+        assert!(
+            used.contains(if convention == "directx" {
+                "directx"
+            } else {
+                ""
+            }),
+            "{used}"
+        );
+        if convention == "auto" {
+            assert!(used.contains("auto"), "{used}");
+        }
+    }
 }
 
 #[tokio::test]
