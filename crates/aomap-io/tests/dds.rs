@@ -408,3 +408,24 @@ fn uncompressed_outputs_hold_the_quantised_values() {
     assert_eq!(u32_at(&r16, 28), 4);
     assert_eq!(r16.len(), 148 + 2 * (45 + 8 + 2 + 1));
 }
+
+/// Decode time of a 2048² BC5 and BC7 surface (run with `--release -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn decode_speed_2048() {
+    let n = 2048usize;
+    for (name, file) in [
+        ("BC5", dds_dx10(2048, 2048, 83, &noise_bytes(blocks(n, n, 16), 1))),
+        ("BC7", dds_dx10(2048, 2048, 98, &noise_bytes(blocks(n, n, 16), 2))),
+    ] {
+        let t = std::time::Instant::now();
+        let runs = 5;
+        for _ in 0..runs {
+            read(&file).unwrap();
+        }
+        eprintln!(
+            "{name} 2048²: {:.1} ms per decode",
+            t.elapsed().as_secs_f64() * 1e3 / runs as f64
+        );
+    }
+}
