@@ -59,6 +59,37 @@ pub enum Command {
     /// Reconstruct the height field from a normal map (least-squares integration): EXR keeps
     /// heights in texels, PNG/TIFF store them normalised to [0, 1] at 16 bits (white = high).
     Height(HeightArgs),
+    /// Start the local web page: drop a normal map, tune the AO by eye with a lit 3D preview,
+    /// download the AO and the settings as a preset for batches.
+    Serve(ServeArgs),
+}
+
+/// Arguments of `aomap serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// TCP port (0 picks a free one).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+
+    /// Address to listen on; the default accepts connections from this machine only.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub bind: std::net::IpAddr,
+
+    /// Open the page in the default browser.
+    #[arg(long)]
+    pub open: bool,
+
+    /// Largest accepted upload, in MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 256)]
+    pub max_upload: usize,
+
+    /// Largest accepted image, in texels (width × height), checked before decoding.
+    #[arg(long, value_name = "N", default_value_t = 8192 * 8192)]
+    pub max_pixels: u64,
+
+    /// Computations running at once [default: number of cores].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
 }
 
 /// Arguments of `aomap height`.
@@ -112,6 +143,13 @@ pub struct RunArgs {
     /// No progress bar and no summary line; errors are still printed.
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Write the AO into one channel (--channel) of this texture instead of a file of its own
+    /// (one input only). An existing PNG, TGA, TIFF or uncompressed DDS is modified in place,
+    /// atomically, keeping its other channels bit-exact (no --overwrite needed); a missing one is
+    /// created as RGBA with glTF ORM defaults (R = 1, G = 1, B = 0, A = 1). JPEG is refused.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["output", "out_dir"], help_heading = "Extra outputs")]
+    pub pack_into: Option<PathBuf>,
 
     /// Print the decisions made automatically (convention) for each file on stderr.
     #[arg(short, long)]
@@ -172,6 +210,11 @@ fn bits_parser() -> impl TypedValueParser<Value = Bits> {
 fn dds_format_parser() -> impl TypedValueParser<Value = DdsFormatSetting> {
     PossibleValuesParser::new(DdsFormatSetting::ALL.iter().map(|c| c.name()))
         .map(|s| s.parse::<DdsFormatSetting>().expect("listed"))
+}
+
+fn channel_parser() -> impl TypedValueParser<Value = aomap_io::Channel> {
+    PossibleValuesParser::new(["r", "g", "b", "a"])
+        .map(|s| s.parse::<aomap_io::Channel>().expect("listed"))
 }
 
 fn compression_parser() -> impl TypedValueParser<Value = Compression> {
@@ -298,6 +341,10 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "F", value_parser = dds_format_parser(), help_heading = "Output")]
     pub dds_format: Option<DdsFormatSetting>,
 
+    /// The channel --pack-into writes: r (glTF ORM occlusion), g, b or a [default: r].
+    #[arg(long, value_name = "r|g|b|a", value_parser = channel_parser(), help_heading = "Output")]
+    pub channel: Option<aomap_io::Channel>,
+
     /// Appended to the input's name (after removing _normal, _nrm...) to name the output
     /// [default: _ao].
     #[arg(
@@ -361,6 +408,9 @@ impl SettingsArgs {
         }
         if let Some(f) = self.dds_format {
             s.output.dds_format = f;
+        }
+        if let Some(c) = self.channel {
+            s.output.pack_channel = c;
         }
         if let Some(suffix) = &self.suffix {
             s.output.suffix.clone_from(suffix);

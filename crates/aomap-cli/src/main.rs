@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cli::{Cli, Command, HeightArgs, PresetArgs};
+use cli::{Cli, Command, HeightArgs, PresetArgs, ServeArgs};
 
 /// Exit status of a run in which some file failed.
 const EXIT_FAILED: u8 = 1;
@@ -31,6 +31,7 @@ fn main() -> ExitCode {
     match cli.command {
         Some(Command::Preset(args)) => print_preset(&args),
         Some(Command::Height(args)) => height(&args),
+        Some(Command::Serve(args)) => serve(&args),
         None => batch::run(&cli.run),
     }
 }
@@ -76,6 +77,28 @@ fn height(args: &HeightArgs) -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {}: {e}", args.input.display());
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `aomap serve`: the local web page, until Ctrl-C.
+fn serve(args: &ServeArgs) -> ExitCode {
+    let mut config = aomap_server::ServeConfig {
+        port: args.port,
+        bind: args.bind,
+        open: args.open,
+        max_upload: args.max_upload.saturating_mul(1 << 20),
+        max_pixels: args.max_pixels,
+        ..Default::default()
+    };
+    if let Some(n) = args.jobs {
+        config.max_concurrent = n as usize;
+    }
+    match aomap_server::run(config) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::from(EXIT_FAILED)
         }
     }
