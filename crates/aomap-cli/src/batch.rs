@@ -50,6 +50,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
     for (flag, given) in [
         ("--height-out", args.height_out.is_some()),
         ("--bent-normals-out", args.bent_normals_out.is_some()),
+        ("--pack-into", args.pack_into.is_some()),
     ] {
         if given && inputs.len() != 1 {
             return usage_error(format_args!(
@@ -212,7 +213,7 @@ fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), Strin
     if args.json {
         let object = serde_json::json!({
             "input": task.input.display().to_string(),
-            "output": task.output.display().to_string(),
+            "output": args.pack_into.as_ref().unwrap_or(&task.output).display().to_string(),
             "ok": result.is_ok(),
             "error": result.as_ref().err(),
             "method": settings.method.name(),
@@ -238,8 +239,9 @@ fn process_task(
     if let Some(reason) = &task.refused {
         return Err(reason.clone());
     }
-    // Fail before the work when the write would be refused anyway.
-    if !overwrite && task.output.exists() {
+    // Fail before the work when the write would be refused anyway (packing modifies its
+    // target in place by design).
+    if !overwrite && args.pack_into.is_none() && task.output.exists() {
         return Err(IoError::OutputExists {
             path: task.output.clone(),
         }
@@ -250,6 +252,7 @@ fn process_task(
             ao: task.output.clone(),
             height: args.height_out.clone(),
             bent_normals: args.bent_normals_out.clone(),
+            pack_into: args.pack_into.clone(),
         };
         aomap_job::process_file_report(settings, &task.input, &paths, overwrite, report)
     }));

@@ -213,3 +213,60 @@ fn presets_hold_the_new_options() {
     let defaults = String::from_utf8(aomap().arg("preset").output().unwrap().stdout).unwrap();
     assert!(defaults.contains("convention = \"auto\""), "{defaults}");
 }
+
+#[test]
+fn pack_into_an_existing_texture_and_a_new_one() {
+    let t = tempfile::tempdir().unwrap();
+    let png = cobbles(t.path(), "c_n.png", Convention::OpenGl);
+    // The plain AO, for comparison.
+    let plain = t.path().join("plain.png");
+    let o = aomap().arg("-o").arg(&plain).arg(&png).output().unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let ao = image::open(&plain).unwrap().to_luma8();
+
+    let mask = t.path().join("mask.png");
+    let before = image::RgbaImage::from_fn(64, 48, |x, y| {
+        image::Rgba([x as u8, y as u8, (x * y) as u8, 200])
+    });
+    before.save(&mask).unwrap();
+    let o = aomap()
+        .args(["--channel", "g", "--pack-into"])
+        .arg(&mask)
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let after = image::open(&mask).unwrap().to_rgba8();
+    for ((a, b), v) in after.pixels().zip(before.pixels()).zip(ao.pixels()) {
+        assert_eq!([a[0], a[2], a[3]], [b[0], b[2], b[3]]);
+        assert_eq!(a[1], v[0]);
+    }
+    assert!(!t.path().join("c_ao.png").exists(), "no separate AO file");
+
+    let orm = t.path().join("orm.tga");
+    let o = aomap()
+        .arg("--pack-into")
+        .arg(&orm)
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let img = image::open(&orm).unwrap().to_rgba8();
+    for (p, v) in img.pixels().zip(ao.pixels()) {
+        assert_eq!(p.0, [v[0], 255, 0, 255]);
+    }
+
+    let jpg = t.path().join("x.jpg");
+    image::RgbImage::new(64, 48).save(&jpg).unwrap();
+    let o = aomap()
+        .arg("--pack-into")
+        .arg(&jpg)
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("lossy"),
+        "{o:?}"
+    );
+}

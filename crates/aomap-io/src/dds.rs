@@ -132,6 +132,7 @@ struct Uncompressed {
     r: usize,
     g: usize,
     b: Option<usize>,
+    a: Option<usize>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -267,24 +268,26 @@ fn parse_header<R: Read>(
                     .read_exact(&mut ext)
                     .map_err(|e| read_io_error(path, e))?;
                 let dxgi = u32_at(&ext, 0);
-                let raw = |bytes_per_texel, r, g, b| {
+                let raw = |bytes_per_texel, r, g, b, a| {
                     Ok(header(
                         Layout::Raw(Uncompressed {
                             bytes_per_texel,
                             r,
                             g,
                             b,
+                            a,
                         }),
                         false,
                     ))
                 };
                 match dxgi {
                     // R8G8B8A8_UNORM, _SRGB
-                    28 | 29 => raw(4, 0, 1, Some(2)),
+                    28 | 29 => raw(4, 0, 1, Some(2), Some(3)),
                     // B8G8R8A8_UNORM, B8G8R8X8_UNORM, and their _SRGB forms
-                    87 | 88 | 91 | 93 => raw(4, 2, 1, Some(0)),
+                    87 | 91 => raw(4, 2, 1, Some(0), Some(3)),
+                    88 | 93 => raw(4, 2, 1, Some(0), None),
                     // R8G8_UNORM
-                    49 => raw(2, 0, 1, None),
+                    49 => raw(2, 0, 1, None, None),
                     70..=72 => block(Block::Bc1),
                     73..=75 => block(Block::Bc2),
                     76..=78 => block(Block::Bc3),
@@ -339,12 +342,15 @@ fn parse_header<R: Read>(
                 }
             }
         };
+        let a =
+            byte_of(masks[3]).filter(|&a| pf_flags & 0x1 != 0 && Some(a) != b && a != r && a != g);
         return Ok(header(
             Layout::Raw(Uncompressed {
                 bytes_per_texel,
                 r,
                 g,
                 b,
+                a,
             }),
             false,
         ));
@@ -453,6 +459,68 @@ fn looks_like_dxt5nm(rgba: &[u8]) -> bool {
         alpha_varies |= p[3] != first[3];
     }
     alpha_varies
+}
+
+/// An uncompressed DDS surface's layout, for writing one channel in place: the byte offset of
+/// mip 0, the bytes per texel, and the byte of each of R, G, B, A within a texel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct RawLayout {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    pub(crate) data_offset: usize,
+    pub(crate) bytes_per_texel: usize,
+    pub(crate) channels: [Option<usize>; 4],
+}
+
+/// The layout of an uncompressed 8-bit DDS in `bytes`, or why it cannot be packed into.
+pub(crate) fn raw_layout(bytes: &[u8], path: &Path) -> Result<RawLayout, IoError> {
+    if bytes.len() < 4 + HEADER_LEN || &bytes[..4] != b"DDS " {
+        return Err(IoError::Corrupt {
+            path: path.to_path_buf(),
+            detail: "not a complete DDS header".to_string(),
+        });
+    }
+    let head: &[u8; 4 + HEADER_LEN] = bytes[..4 + HEADER_LEN].try_into().expect("length checked");
+    let mut rest = &bytes[4 + HEADER_LEN..];
+    let before = rest.len();
+    let header = parse_header(head, &mut rest, path)?;
+    let data_offset = 4 + HEADER_LEN + (before - rest.len());
+    match header.layout {
+        Layout::Raw(u) => {
+            let (w, h) = (header.width as usize, header.height as usize);
+            let end = w
+                .checked_mul(h)
+                .and_then(|n| n.checked_mul(u.bytes_per_texel))
+                .and_then(|n| n.checked_add(data_offset));
+            if !matches!(end, Some(end) if end <= bytes.len()) || w == 0 || h == 0 {
+                return Err(IoError::Corrupt {
+                    path: path.to_path_buf(),
+                    detail: "unexpected end of file (truncated)".to_string(),
+                });
+            }
+            Ok(RawLayout {
+                width: w,
+                height: h,
+                data_offset,
+                bytes_per_texel: u.bytes_per_texel,
+                channels: [Some(u.r), Some(u.g), u.b, u.a],
+            })
+        }
+        Layout::Block(_) => Err(IoError::UnsupportedOutput {
+            path: path.to_path_buf(),
+            detail: "cannot pack into a block-compressed DDS (re-encoding would change the other \
+                     channels); use an uncompressed RGBA8/BGRA8 DDS"
+                .to_string(),
+        }),
+    }
+}
+
+/// A new uncompressed `R8G8B8A8_UNORM` DDS (DX10 header, no mips) holding `rgba`.
+pub(crate) fn encode_rgba8_dds(w: u32, h: u32, rgba: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(4 + HEADER_LEN + DX10_LEN + rgba.len());
+    write_header(&mut out, w, h, 1, 28, w.saturating_mul(4));
+    out.extend_from_slice(rgba);
+    out
 }
 
 // ---------------------------------------------------------------------------------------------

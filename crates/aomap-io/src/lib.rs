@@ -13,6 +13,7 @@
 //! * [`OutputFormat`], [`BitDepth`], [`Compression`], [`WriteOptions`]
 //! * [`encode_scalar_map`], [`write_scalar_map`], [`encode_normal_map`], [`write_normal_map`]
 //! * [`is_supported_input`], [`INPUT_EXTENSIONS`]
+//! * [`pack_into`], [`Channel`]: the AO into one channel of an RGB(A) texture
 //! * [`IoError`]: every failure names the file and the reason.
 //!
 //! ## Reading
@@ -44,10 +45,12 @@ use aomap::Convention;
 pub mod dds;
 mod detect;
 mod exr_read;
+mod pack;
 mod read;
 mod write;
 
 pub use dds::{encode_bc4_block, DdsFormat};
+pub use pack::{pack_into, Channel, NEW_FILE_DEFAULTS};
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
 pub use write::{
     encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map, EXR_SCALAR_CHANNEL,

@@ -415,8 +415,14 @@ fn uncompressed_outputs_hold_the_quantised_values() {
 fn decode_speed_2048() {
     let n = 2048usize;
     for (name, file) in [
-        ("BC5", dds_dx10(2048, 2048, 83, &noise_bytes(blocks(n, n, 16), 1))),
-        ("BC7", dds_dx10(2048, 2048, 98, &noise_bytes(blocks(n, n, 16), 2))),
+        (
+            "BC5",
+            dds_dx10(2048, 2048, 83, &noise_bytes(blocks(n, n, 16), 1)),
+        ),
+        (
+            "BC7",
+            dds_dx10(2048, 2048, 98, &noise_bytes(blocks(n, n, 16), 2)),
+        ),
     ] {
         let t = std::time::Instant::now();
         let runs = 5;

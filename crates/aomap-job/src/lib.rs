@@ -36,6 +36,7 @@
 //! suffix = "_ao"
 //! max_pixels = 1073741824
 //! dds_format = "auto"    # auto (BC4 at 8 bits, R16 at 16) | bc4 | r8 | r16
+//! pack_channel = "r"     # r | g | b | a: the channel --pack-into writes
 //! ```
 //!
 //! ```
@@ -458,6 +459,9 @@ pub struct OutputSettings {
     pub max_pixels: u64,
     /// Encoding of `.dds` outputs.
     pub dds_format: DdsFormatSetting,
+    /// The channel (r, g, b or a) the AO goes into when packed into another texture.
+    #[serde(with = "by_name")]
+    pub pack_channel: aomap_io::Channel,
 }
 
 impl Default for OutputSettings {
@@ -468,6 +472,7 @@ impl Default for OutputSettings {
             suffix: "_ao".to_owned(),
             max_pixels: aomap_io::DEFAULT_MAX_PIXELS,
             dds_format: DdsFormatSetting::Auto,
+            pack_channel: aomap_io::Channel::R,
         }
     }
 }
@@ -825,6 +830,9 @@ pub struct OutputPaths {
     pub height: Option<std::path::PathBuf>,
     /// The bent normals, encoded in the settings' convention.
     pub bent_normals: Option<std::path::PathBuf>,
+    /// Pack the AO into `output.pack_channel` of this texture (created when missing) instead of
+    /// writing `ao`; see [`aomap_io::pack_into`].
+    pub pack_into: Option<std::path::PathBuf>,
 }
 
 /// Reads the normal map at `input`, computes its AO and writes it to `output`.
@@ -904,7 +912,17 @@ pub fn process_file_report(
     drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
-    write_ao(settings, &out.ao, &paths.ao, overwrite)?;
+    match &paths.pack_into {
+        Some(target) => {
+            aomap_io::pack_into(
+                &out.ao,
+                target,
+                settings.output.pack_channel,
+                settings.output.bits.into(),
+            )?;
+        }
+        None => write_ao(settings, &out.ao, &paths.ao, overwrite)?,
+    }
     if let (Some(path), Some(height)) = (&paths.height, &out.height) {
         write_height(settings, height, path, overwrite)?;
     }
@@ -1004,6 +1022,7 @@ mod tests {
                 suffix: "_occlusion".into(),
                 max_pixels: 12345,
                 dds_format: DdsFormatSetting::R8,
+                pack_channel: aomap_io::Channel::G,
             },
             ..Settings::default()
         };
