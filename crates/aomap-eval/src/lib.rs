@@ -1,5 +1,7 @@
 //! Evaluation tooling for aomap: agreement metrics, synthetic ground truth and quality tables.
 //! The `aomap-eval` binary drives it; see `docs/QUALITY.md` for the tables it produces.
 
+pub mod cache;
+pub mod explore;
 pub mod metrics;
 pub mod real;

@@ -41,6 +41,9 @@ enum Command {
         /// Score a grid of parameter variants instead of the defaults.
         #[arg(long)]
         explore: bool,
+        /// Cache computed terms here ("none" to disable).
+        #[arg(long, default_value = "target/aomap-eval-cache")]
+        cache: PathBuf,
     },
 }
 
@@ -53,7 +56,11 @@ fn main() -> ExitCode {
             seed,
             height_out,
         } => sample(&out, size, seed, height_out.as_deref()),
-        Command::Real { dir, explore } => real(&dir, explore),
+        Command::Real {
+            dir,
+            explore,
+            cache,
+        } => real(&dir, explore, &cache),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -96,77 +103,12 @@ fn sample(
     Ok(())
 }
 
-fn real(dir: &std::path::Path, explore: bool) -> Result<(), String> {
-    use aomap::combined::fuse;
-    use aomap::differential::{differential_ao, DifferentialParams};
-    use aomap::height::{integrate_normals, HeightParams};
-    use aomap::horizon::{horizon_ao, HorizonParams};
-    use aomap_eval::{metrics, real};
+fn real(dir: &std::path::Path, explore: bool, cache: &std::path::Path) -> Result<(), String> {
+    use aomap_eval::{cache::Cache, explore, real};
     let materials = real::list_materials(dir)?;
-    let mut labels: Vec<String> = Vec::new();
-    let mut table: Vec<(String, Vec<f64>)> = Vec::new();
-    for m in &materials {
-        let (normals, baked) = real::load(m)?;
-        let e = |e: aomap::Error| e.to_string();
-        let mut row: Vec<(String, f64)> = Vec::new();
-        let mut push = |label: String, ao: &aomap::ScalarMap| {
-            row.push((label, metrics::pearson(ao.data(), baked.data())))
-        };
-        let diff = differential_ao(&normals, &DifferentialParams::default()).map_err(e)?;
-        push("differential".into(), &diff);
-        let radii: &[f32] = if explore {
-            &[16.0, 32.0, 64.0, 128.0, f32::INFINITY]
-        } else {
-            &[32.0]
-        };
-        let scales: &[f32] = if explore { &[1.0, 2.0] } else { &[1.0] };
-        for &scale in scales {
-            let hp = HeightParams {
-                height_scale: scale,
-                ..Default::default()
-            };
-            let height = integrate_normals(&normals, &hp).map_err(e)?;
-            for &radius in radii {
-                let p = HorizonParams {
-                    radius,
-                    ..Default::default()
-                };
-                let hor = horizon_ao(&height, &normals, &p).map_err(e)?;
-                push(format!("horizon r{radius} s{scale}"), &hor);
-                let mixes: &[f32] = if explore { &[0.3, 0.5, 0.7] } else { &[0.5] };
-                for &mix in mixes {
-                    push(
-                        format!("combined r{radius} s{scale} w{mix}"),
-                        &fuse(&diff, &hor, mix),
-                    );
-                }
-            }
-        }
-        if labels.is_empty() {
-            labels = row.iter().map(|(l, _)| l.clone()).collect();
-        }
-        eprintln!("{}: done", m.name);
-        table.push((m.name.clone(), row.into_iter().map(|(_, r)| r).collect()));
+    let cache = Cache::new((cache != std::path::Path::new("none")).then_some(cache));
+    if explore {
+        return explore::run(&materials, &cache);
     }
-    println!(
-        "| method | {} | mean |",
-        table
-            .iter()
-            .map(|(n, _)| n.as_str())
-            .collect::<Vec<_>>()
-            .join(" | ")
-    );
-    println!("| --- |{} ---: |", " ---: |".repeat(table.len()));
-    for (i, label) in labels.iter().enumerate() {
-        let rs: Vec<f64> = table.iter().map(|(_, r)| r[i]).collect();
-        let mean = rs.iter().sum::<f64>() / rs.len() as f64;
-        println!(
-            "| {label} | {} | {mean:.3} |",
-            rs.iter()
-                .map(|r| format!("{r:.3}"))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
-    }
-    Ok(())
+    explore::final_table(&materials, &cache)
 }

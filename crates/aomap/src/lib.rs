@@ -14,6 +14,7 @@
 //! * [`raytrace`] — the ray-traced reference AO of a height field.
 //! * [`synth`] — synthetic, tileable height fields with exact ground truth.
 //! * [`combined`] — the differential and horizon terms fused.
+//! * [`filter`] — separable box and Gaussian blur, high-pass.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
 //!
 //! ```
@@ -29,6 +30,7 @@ pub mod combined;
 pub mod convention;
 pub mod differential;
 pub mod error;
+pub mod filter;
 pub mod height;
 pub mod horizon;
 pub mod normal_map;

@@ -1,0 +1,418 @@
+//! `aomap-eval real --explore`: the variants of the combined method tried on the real materials,
+//! so that the evidence in `docs/combined.md` can be reproduced.
+//!
+//! Every term (differential variants, horizon variants) is computed once per material and cached;
+//! every fusion of every pair is then scored. The output lists the terms, the fusions ranked by
+//! mean Pearson r, and a leave-one-out check: for each material, the configuration with the best
+//! mean over the other nine is chosen and scored on it.
+
+use aomap::combined::fuse;
+use aomap::differential::{differential_ao, DifferentialParams};
+use aomap::filter::{blur_normals, high_pass};
+use aomap::height::{integrate_normals, HeightParams};
+use aomap::horizon::{horizon_ao, HorizonParams};
+use aomap::{NormalMap, ScalarMap, Wrap};
+
+use crate::cache::Cache;
+use crate::metrics::pearson;
+use crate::real::{load, Material};
+
+/// A horizon-term variant.
+#[derive(Clone, Copy)]
+pub struct HorizonVariant {
+    pub radius: f32,
+    pub scale: f32,
+    /// σ of the high-pass of the height, as a multiple of the radius (0 = none).
+    pub high_pass: f32,
+    /// σ (texels) of the blur of the normals before the integration (0 = none).
+    pub smooth: f32,
+    pub directions: u32,
+}
+
+impl HorizonVariant {
+    pub fn label(&self) -> String {
+        let mut s = format!("hor r{} s{}", self.radius, self.scale);
+        if self.high_pass > 0.0 {
+            s += &format!(" hp{}r", self.high_pass);
+        }
+        if self.smooth > 0.0 {
+            s += &format!(" sm{}", self.smooth);
+        }
+        if self.directions != 16 {
+            s += &format!(" d{}", self.directions);
+        }
+        s
+    }
+
+    /// The horizon AO of `normals` for this variant.
+    pub fn compute(&self, normals: &NormalMap) -> Result<ScalarMap, String> {
+        let e = |e: aomap::Error| e.to_string();
+        let hp = HeightParams {
+            height_scale: self.scale,
+            ..Default::default()
+        };
+        let src = if self.smooth > 0.0 {
+            blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?
+        } else {
+            normals.clone()
+        };
+        let mut height = integrate_normals(&src, &hp).map_err(e)?;
+        if self.high_pass > 0.0 {
+            height = high_pass(&height, self.high_pass * self.radius, Wrap::Repeat).map_err(e)?;
+        }
+        let p = HorizonParams {
+            radius: self.radius,
+            directions: self.directions,
+            ..Default::default()
+        };
+        horizon_ao(&height, normals, &p).map_err(e)
+    }
+}
+
+/// A differential-term variant: the mean AO over several steps, optionally on blurred normals.
+#[derive(Clone)]
+pub struct DiffVariant {
+    pub steps: Vec<f32>,
+    pub smooth: f32,
+}
+
+impl DiffVariant {
+    pub fn label(&self) -> String {
+        let steps: Vec<String> = self.steps.iter().map(|s| s.to_string()).collect();
+        let mut s = format!("diff s{}", steps.join("+"));
+        if self.smooth > 0.0 {
+            s += &format!(" sm{}", self.smooth);
+        }
+        s
+    }
+
+    pub fn compute(&self, normals: &NormalMap) -> Result<ScalarMap, String> {
+        let e = |e: aomap::Error| e.to_string();
+        let src = if self.smooth > 0.0 {
+            blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?
+        } else {
+            normals.clone()
+        };
+        let mut acc = vec![0.0f32; normals.len()];
+        for &step in &self.steps {
+            let p = DifferentialParams {
+                step,
+                ..Default::default()
+            };
+            let d = differential_ao(&src, &p).map_err(e)?;
+            acc.iter_mut().zip(d.data()).for_each(|(a, v)| *a += v);
+        }
+        let n = self.steps.len() as f32;
+        acc.iter_mut().for_each(|a| *a /= n);
+        ScalarMap::from_vec(normals.width(), normals.height(), acc).map_err(|e| e.to_string())
+    }
+}
+
+/// How two terms are fused.
+#[derive(Clone, Copy)]
+enum Fusion {
+    /// The current [`fuse`]: std-normalised weighted sum of occlusions.
+    Std(f32),
+    /// Each occlusion replaced by its rank quantile, weighted sum.
+    Rank(f32),
+    /// `AO_h · AO_d'`, the differential occlusion rescaled to the horizon's spread.
+    Product,
+    /// Only the differential occlusion above its median (cavities), then as `Std`.
+    Cavity(f32),
+}
+
+impl Fusion {
+    fn label(&self) -> String {
+        match self {
+            Fusion::Std(w) => format!("std w{w}"),
+            Fusion::Rank(w) => format!("rank w{w}"),
+            Fusion::Product => "product".into(),
+            Fusion::Cavity(w) => format!("cavity w{w}"),
+        }
+    }
+
+    fn apply(&self, d: &ScalarMap, h: &ScalarMap) -> Vec<f32> {
+        match *self {
+            Fusion::Std(w) => fuse(d, h, w).into_vec(),
+            Fusion::Rank(w) => {
+                let (rd, rh) = (ranks(d.data()), ranks(h.data()));
+                rd.iter()
+                    .zip(&rh)
+                    .map(|(a, b)| 1.0 - (w * a + (1.0 - w) * b))
+                    .collect()
+            }
+            Fusion::Product => {
+                let (sd, sh) = (std_dev(d.data()), std_dev(h.data()));
+                let k = if sd > 0.0 { sh / sd } else { 0.0 };
+                d.data()
+                    .iter()
+                    .zip(h.data())
+                    .map(|(&a, &b)| b * (1.0 - k * (1.0 - a)).max(0.0))
+                    .collect()
+            }
+            Fusion::Cavity(w) => {
+                let mut od: Vec<f32> = d.data().iter().map(|v| 1.0 - v).collect();
+                let mut sorted = od.clone();
+                sorted.sort_by(|a, b| a.total_cmp(b));
+                let med = sorted[sorted.len() / 2];
+                od.iter_mut().for_each(|v| *v = (*v - med).max(0.0));
+                let dm = ScalarMap::from_vec(
+                    d.width(),
+                    d.height(),
+                    od.iter().map(|v| 1.0 - v).collect(),
+                )
+                .expect("same size");
+                fuse(&dm, h, w).into_vec()
+            }
+        }
+    }
+}
+
+fn ranks(v: &[f32]) -> Vec<f32> {
+    // Occlusion rank: 1 − AO ascending → quantile in [0, 1].
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[b].total_cmp(&v[a]));
+    let mut out = vec![0.0f32; v.len()];
+    let n = (v.len().max(2) - 1) as f32;
+    for (r, &i) in idx.iter().enumerate() {
+        out[i] = r as f32 / n;
+    }
+    out
+}
+
+fn std_dev(v: &[f32]) -> f32 {
+    let n = v.len() as f64;
+    let m = v.iter().map(|&x| x as f64).sum::<f64>() / n;
+    (v.iter().map(|&x| (x as f64 - m).powi(2)).sum::<f64>() / n).sqrt() as f32
+}
+
+/// The horizon variants tried.
+pub fn horizon_variants() -> Vec<HorizonVariant> {
+    let v = |radius, scale, high_pass, smooth, directions| HorizonVariant {
+        radius,
+        scale,
+        high_pass,
+        smooth,
+        directions,
+    };
+    vec![
+        v(32.0, 1.0, 0.0, 0.0, 8),
+        v(64.0, 1.0, 0.0, 0.0, 8),
+        v(32.0, 2.0, 0.0, 0.0, 8),
+        v(32.0, 1.0, 0.5, 0.0, 8),
+        v(32.0, 1.0, 1.0, 0.0, 8),
+        v(32.0, 1.0, 2.0, 0.0, 8),
+        v(64.0, 1.0, 1.0, 0.0, 8),
+        v(16.0, 1.0, 1.0, 0.0, 8),
+        v(32.0, 2.0, 1.0, 0.0, 8),
+        v(32.0, 1.0, 1.0, 1.5, 8),
+        v(32.0, 1.0, 0.0, 1.5, 8),
+        v(32.0, 1.0, 0.0, 3.0, 8),
+        v(64.0, 1.0, 0.0, 2.0, 8),
+        v(32.0, 1.0, 0.0, 2.0, 16),
+    ]
+}
+
+/// The differential variants tried.
+pub fn diff_variants() -> Vec<DiffVariant> {
+    vec![
+        DiffVariant {
+            steps: vec![1.0],
+            smooth: 0.0,
+        },
+        DiffVariant {
+            steps: vec![1.0, 2.0, 4.0],
+            smooth: 0.0,
+        },
+        DiffVariant {
+            steps: vec![1.0, 2.0, 4.0, 8.0],
+            smooth: 0.0,
+        },
+        DiffVariant {
+            steps: vec![2.0],
+            smooth: 0.0,
+        },
+        DiffVariant {
+            steps: vec![1.0],
+            smooth: 1.0,
+        },
+    ]
+}
+
+/// Runs the exploration and prints its tables.
+pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
+    let hvs = horizon_variants();
+    let dvs = diff_variants();
+    let fusions = [
+        Fusion::Std(0.3),
+        Fusion::Std(0.5),
+        Fusion::Std(0.7),
+        Fusion::Rank(0.5),
+        Fusion::Product,
+        Fusion::Cavity(0.5),
+    ];
+    let mut term_labels: Vec<String> = Vec::new();
+    let mut fusion_labels: Vec<String> = Vec::new();
+    let mut term_r: Vec<Vec<f64>> = Vec::new();
+    let mut fusion_r: Vec<Vec<f64>> = Vec::new();
+    for m in materials {
+        let (normals, baked) = load(m)?;
+        let mut tr = Vec::new();
+        let mut fr = Vec::new();
+        let ds: Vec<ScalarMap> = dvs
+            .iter()
+            .map(|d| cache.get_or(&format!("{} {}", m.name, d.label()), || d.compute(&normals)))
+            .collect::<Result<_, _>>()?;
+        let hs: Vec<ScalarMap> = hvs
+            .iter()
+            .map(|h| cache.get_or(&format!("{} {}", m.name, h.label()), || h.compute(&normals)))
+            .collect::<Result<_, _>>()?;
+        let first = term_labels.is_empty();
+        for (d, map) in dvs.iter().zip(&ds) {
+            tr.push(pearson(map.data(), baked.data()));
+            if first {
+                term_labels.push(d.label());
+            }
+        }
+        for (h, map) in hvs.iter().zip(&hs) {
+            tr.push(pearson(map.data(), baked.data()));
+            if first {
+                term_labels.push(h.label());
+            }
+        }
+        for (dv, d) in dvs.iter().zip(&ds) {
+            for (hv, h) in hvs.iter().zip(&hs) {
+                for f in &fusions {
+                    fr.push(pearson(&f.apply(d, h), baked.data()));
+                    if first {
+                        fusion_labels.push(format!(
+                            "{} · {} · {}",
+                            dv.label(),
+                            hv.label(),
+                            f.label()
+                        ));
+                    }
+                }
+            }
+        }
+        eprintln!("{}: done", m.name);
+        term_r.push(tr);
+        fusion_r.push(fr);
+    }
+    let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    println!("## Terms\n");
+    print_table(&names, &term_labels, &term_r, None);
+    println!("\n## Fusions, best 40 by mean\n");
+    let mut order: Vec<usize> = (0..fusion_labels.len()).collect();
+    let mean = |i: usize| fusion_r.iter().map(|r| r[i]).sum::<f64>() / fusion_r.len() as f64;
+    order.sort_by(|&a, &b| mean(b).total_cmp(&mean(a)));
+    print_table(
+        &names,
+        &fusion_labels,
+        &fusion_r,
+        Some(&order[..order.len().min(40)]),
+    );
+    println!(
+        "\n## Leave-one-out over all {} fusions\n",
+        fusion_labels.len()
+    );
+    let mut loo = Vec::new();
+    for out in 0..materials.len() {
+        let best = (0..fusion_labels.len())
+            .max_by(|&a, &b| {
+                let s = |i: usize| {
+                    (0..materials.len())
+                        .filter(|&k| k != out)
+                        .map(|k| fusion_r[k][i])
+                        .sum::<f64>()
+                };
+                s(a).total_cmp(&s(b))
+            })
+            .expect("fusions");
+        println!(
+            "- {}: chose `{}` → r = {:.3}",
+            names[out], fusion_labels[best], fusion_r[out][best]
+        );
+        loo.push(fusion_r[out][best]);
+    }
+    println!(
+        "\nleave-one-out mean r = {:.3}",
+        loo.iter().sum::<f64>() / loo.len() as f64
+    );
+    Ok(())
+}
+
+/// Prints a markdown table with one row per label (`rows[material][label]`).
+pub fn print_table(names: &[&str], labels: &[String], rows: &[Vec<f64>], order: Option<&[usize]>) {
+    println!("| method | {} | mean |", names.join(" | "));
+    println!("| --- |{} ---: |", " ---: |".repeat(names.len()));
+    let all: Vec<usize> = (0..labels.len()).collect();
+    for &i in order.unwrap_or(&all) {
+        let rs: Vec<f64> = rows.iter().map(|r| r[i]).collect();
+        let mean = rs.iter().sum::<f64>() / rs.len() as f64;
+        println!(
+            "| {} | {} | {mean:.3} |",
+            labels[i],
+            rs.iter()
+                .map(|r| format!("{r:.3}"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
+}
+
+/// The default table: differential, horizon and combined with their defaults, per material
+/// and mean. The horizon row uses the settings layer's defaults (radius 32, 16 directions,
+/// height scale 1, the raw integrated height).
+pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> {
+    use aomap::combined::{combined_ao, CombinedParams};
+    use std::hash::{Hash, Hasher};
+    let e = |e: aomap::Error| e.to_string();
+    let cp = CombinedParams::default();
+    let hor = HorizonVariant {
+        radius: 32.0,
+        scale: 1.0,
+        high_pass: 0.0,
+        smooth: 0.0,
+        directions: 16,
+    };
+    let diff = DiffVariant {
+        steps: vec![1.0],
+        smooth: 0.0,
+    };
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    {
+        use aomap::combined::*;
+        format!("{cp:?} {HIGH_PASS_PER_RADIUS} {NORMAL_SMOOTHING} {DIFFERENTIAL_OCTAVES}")
+    }
+    .hash(&mut hasher);
+    let key = format!("combined {:016x}", hasher.finish());
+    let labels = vec![
+        diff.label(),
+        hor.label(),
+        format!("combined (defaults, mix {})", cp.mix),
+    ];
+    let mut rows = Vec::new();
+    for m in materials {
+        let (normals, baked) = load(m)?;
+        let d = cache.get_or(&format!("{} {}", m.name, diff.label()), || {
+            diff.compute(&normals)
+        })?;
+        let h = cache.get_or(&format!("{} {}", m.name, hor.label()), || {
+            hor.compute(&normals)
+        })?;
+        let c = cache.get_or(&format!("{} {key}", m.name), || {
+            combined_ao(&normals, &cp).map_err(e)
+        })?;
+        rows.push(
+            [d, h, c]
+                .iter()
+                .map(|a| pearson(a.data(), baked.data()))
+                .collect(),
+        );
+        eprintln!("{}: done", m.name);
+    }
+    let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    print_table(&names, &labels, &rows, None);
+    Ok(())
+}

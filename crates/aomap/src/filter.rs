@@ -1,0 +1,287 @@
+//! Separable low-level filters on [`ScalarMap`]s and [`NormalMap`]s: box and Gaussian blur,
+//! high-pass.
+//!
+//! * [`box_blur`] — the mean over a `(2r + 1) × (2r + 1)` window, as two 1-D running sums (cost
+//!   independent of `r`).
+//! * [`gaussian_blur`] — for `σ ≥ 2`, three box passes whose widths are chosen so that their
+//!   combined variance equals `σ²` (Kovesi, "Fast Almost-Gaussian Filtering", DICTA 2010): a
+//!   piecewise-quadratic kernel within a few percent of the Gaussian, at a cost of six running
+//!   sums per texel whatever `σ`. Below 2 texels odd box widths are too coarse to hit `σ`, and a
+//!   sampled Gaussian kernel (truncated at 3σ, normalised) is applied directly.
+//! * [`high_pass`] — `m − gaussian_blur(m, σ)`: removes the structure wider than about `σ`.
+//! * [`blur_normals`] — the three planes blurred and the result renormalised.
+//!
+//! Samples beyond the border follow [`Wrap`]: `Repeat` tiles (windows wider than the image wrap
+//! around as often as needed), `Clamp` repeats the edge texel. Rows are filtered in parallel with
+//! rayon; the vertical pass runs on a transposed copy so that it is a row pass as well.
+
+use crate::error::{Error, Result};
+use crate::normal_map::NormalMap;
+use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
+use rayon::prelude::*;
+
+/// Mean over the `(2r + 1) × (2r + 1)` window around every texel.
+pub fn box_blur(map: &ScalarMap, radius: usize, wrap: Wrap) -> ScalarMap {
+    separable(map, &[radius], wrap)
+}
+
+/// Gaussian blur of standard deviation `sigma` texels (three box passes, see the module
+/// documentation). `sigma ≤ 0` returns a copy; non-finite `sigma` is an error.
+pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
+    if !sigma.is_finite() {
+        return Err(Error::InvalidParameter {
+            name: "sigma",
+            value: sigma as f64,
+            reason: "must be finite",
+        });
+    }
+    if sigma >= 2.0 {
+        return Ok(separable(map, &box_radii(sigma as f64), wrap));
+    }
+    if sigma <= 0.0 {
+        return Ok(map.clone());
+    }
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f32 = k.iter().sum();
+    let k: Vec<f32> = k.iter().map(|v| v / total).collect();
+    let (w, h) = (map.width(), map.height());
+    let conv = |data: &mut [f32], n: usize| {
+        data.par_chunks_mut(n).for_each_init(Vec::new, |ext, row| {
+            ext.clear();
+            ext.extend((0..n as isize + 2 * r).map(|i| row[wrap.index(i - r, n)]));
+            for (x, out) in row.iter_mut().enumerate() {
+                *out = k.iter().zip(&ext[x..]).map(|(a, b)| a * b).sum();
+            }
+        })
+    };
+    let mut data = map.data().to_vec();
+    conv(&mut data, w);
+    let mut t = transpose(&data, w, h);
+    conv(&mut t, h);
+    ScalarMap::from_vec(w, h, transpose(&t, h, w))
+}
+
+/// `map − gaussian_blur(map, sigma)`: the structure finer than about `sigma` texels.
+pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
+    let low = gaussian_blur(map, sigma, wrap)?;
+    let data = map
+        .data()
+        .par_iter()
+        .zip(low.data().par_iter())
+        .map(|(&v, &l)| v - l)
+        .collect();
+    ScalarMap::from_vec(map.width(), map.height(), data)
+}
+
+/// The normal map with each plane Gaussian-blurred (`sigma` texels) and every normal
+/// renormalised (a zero result becomes `(0, 0, 1)`).
+pub fn blur_normals(map: &NormalMap, sigma: f32, wrap: Wrap) -> Result<NormalMap> {
+    let (w, h) = (map.width(), map.height());
+    let plane = |p: &[f32]| -> Result<Vec<f32>> {
+        let m = ScalarMap::from_vec(w, h, p.to_vec())?;
+        Ok(gaussian_blur(&m, sigma, wrap)?.into_vec())
+    };
+    let (x, y, z) = (plane(map.x())?, plane(map.y())?, plane(map.z())?);
+    Ok(NormalMap::from_planes(w, h, x, y, z)?.normalized())
+}
+
+/// Radii of the three boxes whose variances add up to `sigma²` as closely as odd widths allow.
+fn box_radii(sigma: f64) -> Vec<usize> {
+    if sigma <= 0.0 {
+        return Vec::new();
+    }
+    const N: f64 = 3.0;
+    let ideal = (12.0 * sigma * sigma / N + 1.0).sqrt();
+    let mut wl = ideal.floor() as i64;
+    if wl % 2 == 0 {
+        wl -= 1;
+    }
+    let wl = wl.max(1);
+    let wlf = wl as f64;
+    let m = ((12.0 * sigma * sigma - N * wlf * wlf - 4.0 * N * wlf - 3.0 * N) / (-4.0 * wlf - 4.0))
+        .round()
+        .clamp(0.0, N) as usize;
+    (0..3)
+        .map(|i| if i < m { wl } else { wl + 2 })
+        .map(|width| (width as usize - 1) / 2)
+        .collect()
+}
+
+/// Applies the boxes of `radii` along rows, then along columns.
+fn separable(map: &ScalarMap, radii: &[usize], wrap: Wrap) -> ScalarMap {
+    let (w, h) = (map.width(), map.height());
+    let mut data = map.data().to_vec();
+    if radii.iter().all(|&r| r == 0) {
+        return map.clone();
+    }
+    rows_pass(&mut data, w, radii, wrap);
+    let mut t = transpose(&data, w, h);
+    rows_pass(&mut t, h, radii, wrap);
+    let data = transpose(&t, h, w);
+    ScalarMap::from_vec(w, h, data).expect("same size as the input")
+}
+
+/// Box-filters every row (length `w`) of `data` once per radius, in parallel.
+fn rows_pass(data: &mut [f32], w: usize, radii: &[usize], wrap: Wrap) {
+    data.par_chunks_mut(w).for_each_init(
+        || (Vec::new(), Vec::new()),
+        |(ext, acc): &mut (Vec<f32>, Vec<f64>), row| {
+            for &r in radii.iter().filter(|&&r| r > 0) {
+                box_row(row, r, wrap, ext, acc);
+            }
+        },
+    );
+}
+
+/// One box pass of radius `r` over `row`, in place. `ext` and `acc` are scratch buffers.
+fn box_row(row: &mut [f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>, acc: &mut Vec<f64>) {
+    let n = row.len();
+    ext.clear();
+    ext.extend((0..n + 2 * r).map(|i| row[wrap.index(i as isize - r as isize, n)]));
+    // Prefix sums in f64: exact enough for any row length, and no drift along the row.
+    acc.clear();
+    acc.push(0.0);
+    let mut s = 0.0f64;
+    for &v in ext.iter() {
+        s += v as f64;
+        acc.push(s);
+    }
+    let inv = 1.0 / (2 * r + 1) as f64;
+    for (x, out) in row.iter_mut().enumerate() {
+        *out = ((acc[x + 2 * r + 1] - acc[x]) * inv) as f32;
+    }
+}
+
+/// The `h × w` transpose of the row-major `w × h` image `src`, in 32 × 32 tiles, in parallel.
+fn transpose(src: &[f32], w: usize, h: usize) -> Vec<f32> {
+    const T: usize = 32;
+    let mut dst = vec![0.0f32; w * h];
+    // Each task writes a band of T destination rows (T source columns).
+    dst.par_chunks_mut(h * T)
+        .enumerate()
+        .for_each(|(band, out)| {
+            let x0 = band * T;
+            let x1 = (x0 + T).min(w);
+            for y0 in (0..h).step_by(T) {
+                let y1 = (y0 + T).min(h);
+                for x in x0..x1 {
+                    let o = &mut out[(x - x0) * h..(x - x0 + 1) * h];
+                    for y in y0..y1 {
+                        o[y] = src[y * w + x];
+                    }
+                }
+            }
+        });
+    dst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp(w: usize, h: usize) -> ScalarMap {
+        ScalarMap::from_fn(w, h, |x, y| ((x * 7 + y * 13) % 17) as f32 / 17.0).unwrap()
+    }
+
+    #[test]
+    fn box_blur_matches_a_direct_window_mean() {
+        let m = ramp(9, 5);
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let b = box_blur(&m, 2, wrap);
+            for y in 0..5 {
+                for x in 0..9 {
+                    let mut s = 0.0;
+                    for dy in -2..=2isize {
+                        for dx in -2..=2isize {
+                            let xx = wrap.index(x as isize + dx, 9);
+                            let yy = wrap.index(y as isize + dy, 5);
+                            s += m.get(xx, yy);
+                        }
+                    }
+                    assert!((b.get(x, y) - s / 25.0).abs() < 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn blur_keeps_constants_and_the_periodic_mean() {
+        let c = ScalarMap::filled(10, 6, 0.25).unwrap();
+        let b = gaussian_blur(&c, 3.0, Wrap::Clamp).unwrap();
+        assert!(b.data().iter().all(|&v| (v - 0.25).abs() < 1e-6));
+        let m = ramp(40, 24);
+        // Windows far wider than the image still wrap correctly.
+        for sigma in [0.7, 2.0, 9.0, 60.0] {
+            let b = gaussian_blur(&m, sigma, Wrap::Repeat).unwrap();
+            assert!((b.mean() - m.mean()).abs() < 1e-5, "sigma {sigma}");
+        }
+    }
+
+    #[test]
+    fn box_radii_give_the_requested_variance() {
+        for sigma in [2.0f64, 2.5, 8.0, 32.0] {
+            let var: f64 = box_radii(sigma)
+                .iter()
+                .map(|&r| {
+                    let w = (2 * r + 1) as f64;
+                    (w * w - 1.0) / 12.0
+                })
+                .sum();
+            assert!(
+                (var.sqrt() - sigma).abs() / sigma < 0.1,
+                "sigma {sigma}: {var}"
+            );
+        }
+        assert!(box_radii(0.0).is_empty());
+    }
+
+    #[test]
+    fn high_pass_removes_a_wide_sine_and_keeps_a_fine_one() {
+        let (w, h) = (256, 8);
+        let wide = |x: usize| (2.0 * std::f32::consts::PI * x as f32 / 256.0).sin();
+        let fine = |x: usize| (2.0 * std::f32::consts::PI * x as f32 / 4.0).sin();
+        let m = ScalarMap::from_fn(w, h, |x, _| wide(x) + fine(x)).unwrap();
+        let hp = high_pass(&m, 4.0, Wrap::Repeat).unwrap();
+        let err: f32 = (0..w).map(|x| (hp.get(x, 3) - fine(x)).abs()).sum::<f32>() / w as f32;
+        assert!(err < 0.05, "{err}");
+    }
+
+    #[test]
+    fn blurred_normals_are_unit_and_flat_stays_flat() {
+        let flat = NormalMap::flat(12, 7).unwrap();
+        let b = blur_normals(&flat, 2.0, Wrap::Repeat).unwrap();
+        assert!(b.z().iter().all(|&z| (z - 1.0).abs() < 1e-6));
+        let tilted = NormalMap::from_fn(12, 7, |x, _| {
+            let a = x as f32 * 0.3;
+            [a.sin() * 0.5, 0.0, 1.0]
+        })
+        .unwrap();
+        let b = blur_normals(&tilted, 1.5, Wrap::Clamp).unwrap();
+        for i in 0..b.len() {
+            let l = b.x()[i].powi(2) + b.y()[i].powi(2) + b.z()[i].powi(2);
+            assert!((l - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn small_sigma_uses_the_sampled_kernel() {
+        // An impulse blurred with σ = 1 has the Gaussian's variance along a row.
+        let mut m = ScalarMap::filled(33, 1, 0.0).unwrap();
+        m.data_mut()[16] = 1.0;
+        let b = gaussian_blur(&m, 1.0, Wrap::Repeat).unwrap();
+        let var: f32 = (0..33)
+            .map(|x| b.get(x, 0) * (x as f32 - 16.0).powi(2))
+            .sum();
+        assert!((var - 1.0).abs() < 0.02, "{var}");
+        assert!((b.data().iter().sum::<f32>() - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn non_finite_sigma_is_an_error() {
+        assert!(gaussian_blur(&ramp(4, 4), f32::NAN, Wrap::Repeat).is_err());
+    }
+}
