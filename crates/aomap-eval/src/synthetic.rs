@@ -5,7 +5,7 @@
 //! method then runs on the field's **8-bit normal map alone** (quantised as a texture would be),
 //! so height integration, quantisation and the method's own approximations all count.
 
-use aomap::combined::fuse;
+use aomap::combined::{combined_ao, CombinedParams};
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::height::{integrate_normals, HeightParams};
 use aomap::horizon::{horizon_ao, HorizonParams};
@@ -75,7 +75,17 @@ pub fn run_case(case: &Case) -> aomap::Result<CaseScores> {
     let (w, h) = (case.size, case.size);
     let diff = differential_ao(&normals, &DifferentialParams::default())?;
     let hor = horizon_from_normals(&normals, case)?;
-    let comb = fuse(&diff, &hor, 0.5);
+    let comb = combined_ao(
+        &normals,
+        &CombinedParams {
+            horizon: HorizonParams {
+                directions: case.directions,
+                radius: case.radius,
+                wrap: Wrap::Repeat,
+            },
+            ..Default::default()
+        },
+    )?;
     let s = |m: &ScalarMap| score(m.data(), truth.data(), w, h);
     Ok(CaseScores {
         kind: case.kind,

@@ -53,7 +53,7 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-use aomap::combined::{fuse, CombinedParams};
+use aomap::combined::{combined_from_parts, combined_height, CombinedParams};
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::height::{integrate_normals, HeightParams};
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
@@ -726,15 +726,17 @@ pub fn compute(
     } else {
         let planes = normals.to_normal_map();
         let height = integrate_normals(&planes, &settings.height_params()).map_err(err)?;
-        let horizon = |want_bent: bool| -> Result<(ScalarMap, Option<NormalMap>), JobError> {
+        let horizon = |height: &ScalarMap,
+                       want_bent: bool|
+         -> Result<(ScalarMap, Option<NormalMap>), JobError> {
             if want_bent {
                 let (ao, bent) =
-                    horizon_ao_with_bent_normals(&height, &planes, &settings.horizon_params())
+                    horizon_ao_with_bent_normals(height, &planes, &settings.horizon_params())
                         .map_err(err)?;
                 Ok((ao, Some(bent)))
             } else {
                 Ok((
-                    horizon_ao(&height, &planes, &settings.horizon_params()).map_err(err)?,
+                    horizon_ao(height, &planes, &settings.horizon_params()).map_err(err)?,
                     None,
                 ))
             }
@@ -744,7 +746,7 @@ pub fn compute(
                 differential_ao(&planes, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
-                let (ao, bent) = horizon(extras.bent_normals)?;
+                let (ao, bent) = horizon(&height, extras.bent_normals)?;
                 bent_out = bent;
                 ao
             }
@@ -752,11 +754,13 @@ pub fn compute(
                 raytrace_ao(&height, &planes, &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
-                let (hor, bent) = horizon(extras.bent_normals)?;
+                // The horizon term sees the height of the smoothed normals (see
+                // `aomap::combined`); `--height-out` still gets the plain integration.
+                let params = settings.combined_params();
+                let smooth_height = combined_height(&planes, &params).map_err(err)?;
+                let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
-                let diff =
-                    differential_ao(&planes, &settings.differential_params()).map_err(err)?;
-                fuse(&diff, &hor, settings.mix as f32)
+                combined_from_parts(&planes, &hor, &params).map_err(err)?
             }
         };
         if extras.height {

@@ -15,6 +15,7 @@
 //! * [`synth`] — synthetic, tileable height fields with exact ground truth.
 //! * [`combined`] — the differential and horizon terms fused.
 //! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
+//! * [`filter`] — separable box and Gaussian blur, high-pass.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
 //!
 //! ```
@@ -31,6 +32,7 @@ pub mod convention;
 pub mod detect;
 pub mod differential;
 pub mod error;
+pub mod filter;
 pub mod height;
 pub mod horizon;
 pub mod normal_map;
