@@ -30,11 +30,12 @@ fn bench(c: &mut Criterion) {
     }
     let read = ReadOptions::default();
     let write = WriteOptions::default();
-    // An AO-like image of the same size for the codec-only baseline.
-    let grey = ScalarMap::from_fn(SIZE, SIZE, |x, y| {
-        0.75 + 0.25 * ((x as f32 * 0.013).sin() * (y as f32 * 0.011).cos())
-    })
-    .unwrap();
+    // The codec-only baseline encodes the very AO map the tool writes, computed once here, so
+    // both sides compress the same bytes.
+    let grey: ScalarMap = {
+        let packed = aomap_io::read_packed_normals(&input, &read).unwrap();
+        differential_ao(&packed, &DifferentialParams::default()).unwrap()
+    };
 
     let mut g = c.benchmark_group("end_to_end_4096_rgb8_png");
     g.sample_size(10);

@@ -59,6 +59,18 @@ enum Command {
         #[arg(required = true)]
         images: Vec<PathBuf>,
     },
+    /// Time the horizon stage alone on a height field image (grey, white = high; scaled to
+    /// `--relief` texels), median of `--runs`: the aomap side of `bench/snowy_compare.py`.
+    HorizonTime {
+        height: PathBuf,
+        #[arg(long, default_value_t = 16)]
+        directions: u32,
+        /// Height of white above black, in texels.
+        #[arg(long, default_value_t = 64.0)]
+        relief: f32,
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+    },
     /// Score every method against the baked AO of real materials (Pearson r per material).
     Real {
         /// Folder with index.tsv and one sub-folder per material.
@@ -87,6 +99,12 @@ fn main() -> ExitCode {
             explore,
             cache,
         } => real(&dir, explore, &cache),
+        Command::HorizonTime {
+            height,
+            directions,
+            relief,
+            runs,
+        } => horizon_time(&height, directions, relief, runs),
         Command::Figure {
             out,
             height,
@@ -222,5 +240,40 @@ fn figure(out: &std::path::Path, fit: Option<u32>, images: &[PathBuf]) -> Result
         .save(out)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn horizon_time(
+    path: &std::path::Path,
+    directions: u32,
+    relief: f32,
+    runs: usize,
+) -> Result<(), String> {
+    use aomap::horizon::{horizon_ao, HorizonParams};
+    let mut height = aomap_eval::real::read_grey(path)?;
+    height.data_mut().iter_mut().for_each(|v| *v *= relief);
+    let normals = synth::normals_from_height(&height, Wrap::Repeat);
+    let params = HorizonParams {
+        directions,
+        radius: f32::INFINITY,
+        wrap: Wrap::Repeat,
+    };
+    let mut times = Vec::new();
+    for _ in 0..runs.max(1) {
+        let t = std::time::Instant::now();
+        let ao = horizon_ao(&height, &normals, &params).map_err(|e| e.to_string())?;
+        times.push(t.elapsed().as_secs_f64());
+        std::hint::black_box(ao);
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    let median = times[times.len() / 2];
+    let texels = (height.width() * height.height()) as f64;
+    println!(
+        "aomap horizon {}x{} directions {directions}: median {:.3} s ({:.1} ns per texel per direction)",
+        height.width(),
+        height.height(),
+        median,
+        median * 1e9 / texels / directions as f64
+    );
     Ok(())
 }
