@@ -352,7 +352,7 @@ fn bgr(rgb: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// The largest map the issue asks for: 16384² RGB8 (768 MiB decoded). Slow in debug builds and
+/// The largest map aomap promises to read: 16384² RGB8 (768 MiB decoded). Slow in debug builds and
 /// memory-hungry (about 2.5 GiB at peak), so it runs only when asked:
 /// `cargo test -p aomap-io --test read_formats -- --ignored`.
 #[test]
