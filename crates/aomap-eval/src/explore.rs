@@ -391,7 +391,13 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
         diff.label(),
         hor.label(),
         format!("combined (defaults, mix {})", cp.mix),
+        "differential, strength 1024 (the paper's listing)".to_owned(),
     ];
+    let listing_params = aomap::differential::DifferentialParams {
+        strength: 1024.0,
+        ..Default::default()
+    };
+    let mut listing_mean_ao = 0.0;
     let mut rows = Vec::new();
     for m in materials {
         let (normals, baked) = load(m)?;
@@ -404,8 +410,10 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
         let c = cache.get_or(&format!("{} {key}", m.name), || {
             combined_ao(&normals, &cp).map_err(e)
         })?;
+        let listing = aomap::differential::differential_ao(&normals, &listing_params).map_err(e)?;
+        listing_mean_ao += listing.mean() / materials.len() as f64;
         rows.push(
-            [d, h, c]
+            [d, h, c, listing]
                 .iter()
                 .map(|a| pearson(a.data(), baked.data()))
                 .collect(),
@@ -414,5 +422,6 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
     }
     let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
     print_table(&names, &labels, &rows, None);
+    println!("\nMean AO with the listing's strength 1024: {listing_mean_ao:.3}");
     Ok(())
 }
