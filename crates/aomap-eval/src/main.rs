@@ -142,12 +142,7 @@ fn sample(
     aomap_io::write_normal_map(&normals, Convention::OpenGl, out, &opts)
         .map_err(|e| e.to_string())?;
     if let Some(path) = height_out {
-        let (lo, hi) = height.min_max();
-        let mut unit = height.clone();
-        let span = (hi - lo).max(1e-6);
-        unit.data_mut()
-            .iter_mut()
-            .for_each(|v| *v = (*v - lo) / span);
+        let unit = height.normalized();
         let opts = aomap_io::WriteOptions {
             bits: aomap_io::BitDepth::Sixteen,
             ..opts

@@ -785,18 +785,6 @@ pub fn compute_height(settings: &Settings, normals: &PackedNormals) -> Result<Sc
         .map_err(JobError::Compute)
 }
 
-/// A height field as a displayable image: `(h − min) / (max − min)`, so white = high
-/// (what 16-bit PNG height outputs hold; EXR outputs keep texels).
-pub fn normalized_height(height: &ScalarMap) -> ScalarMap {
-    let (lo, hi) = height.min_max();
-    let span = hi - lo;
-    let mut out = height.clone();
-    out.data_mut()
-        .iter_mut()
-        .for_each(|v| *v = if span > 0.0 { (*v - lo) / span } else { 0.5 });
-    out
-}
-
 /// Encodes an AO map in `format` with the settings' bit depth and compression.
 pub fn encode_ao(
     settings: &Settings,
@@ -956,7 +944,7 @@ pub fn write_height(
         aomap_io::BitDepth::Sixteen
     };
     Ok(aomap_io::write_scalar_map(
-        &normalized_height(height),
+        &height.normalized(),
         path,
         &opts,
     )?)

@@ -60,7 +60,6 @@ impl NormalRows for PackedNormals {
 /// that are missing, evicting only rows outside the request, so a worker walking down the image
 /// unpacks each row about once.
 pub(crate) struct RowCache {
-    width: usize,
     slots: Vec<CachedRow>,
 }
 
@@ -74,23 +73,15 @@ struct CachedRow {
 impl RowCache {
     /// A cache holding up to `capacity` rows of `width` texels.
     pub(crate) fn new(width: usize, capacity: usize) -> Self {
+        let empty = || CachedRow {
+            row: usize::MAX,
+            x: vec![0.0; width],
+            y: vec![0.0; width],
+            z: vec![0.0; width],
+        };
         Self {
-            width,
-            slots: Vec::with_capacity(capacity),
+            slots: (0..capacity).map(|_| empty()).collect(),
         }
-        .with_capacity(capacity)
-    }
-
-    fn with_capacity(mut self, capacity: usize) -> Self {
-        for _ in 0..capacity {
-            self.slots.push(CachedRow {
-                row: usize::MAX,
-                x: vec![0.0; self.width],
-                y: vec![0.0; self.width],
-                z: vec![0.0; self.width],
-            });
-        }
-        self
     }
 
     /// Makes every row of `needed` available (`needed.len()` must not exceed the capacity).

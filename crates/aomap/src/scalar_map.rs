@@ -111,6 +111,18 @@ impl ScalarMap {
         }
     }
 
+    /// The map rescaled to `[0, 1]`: `(v − min) / (max − min)`; a constant map becomes 0.5.
+    /// This is how height fields are stored in integer images (white = high).
+    pub fn normalized(&self) -> ScalarMap {
+        let (lo, hi) = self.min_max();
+        let span = hi - lo;
+        let mut out = self.clone();
+        out.data
+            .iter_mut()
+            .for_each(|v| *v = if span > 0.0 { (*v - lo) / span } else { 0.5 });
+        out
+    }
+
     /// Mean value.
     pub fn mean(&self) -> f64 {
         self.data.iter().map(|&v| v as f64).sum::<f64>() / self.data.len() as f64
