@@ -178,10 +178,15 @@ pub(crate) struct Direction {
     /// Major size `M` and minor size `N`.
     pub major: usize,
     pub minor: usize,
-    /// First major coordinate of the sample table (`−M` for Repeat, 0 for Clamp).
-    pub m_lo: isize,
-    /// Per sample `m − m_lo`: `⌊s·m⌋` (reduced mod `N` for Repeat), the interpolation weight
-    /// `s·m − ⌊s·m⌋`, and `round(s·m)` (reduced likewise).
+    /// Samples before the image (and after it) that warm the hull up: Repeat, one period or
+    /// the radius window if that is shorter; Clamp, none.
+    pub warm: usize,
+    /// `1/(o·step)` over the radius window (see [`sweep::SweepSpec`]); empty when unlimited.
+    pub inv_dist: Vec<f32>,
+    /// Per sample `t` (major coordinate `m = t − warm`): the start of its major slice in the
+    /// direction's layout (`(m mod M)·pitch(N)`), `⌊s·m⌋` (reduced mod `N` for Repeat), the
+    /// interpolation weight `s·m − ⌊s·m⌋`, and `round(s·m)` (reduced likewise).
+    pub base: Vec<usize>,
     pub floor: Vec<isize>,
     pub frac: Vec<f32>,
     pub round: Vec<isize>,
@@ -192,7 +197,16 @@ pub(crate) struct Direction {
 }
 
 impl Direction {
-    pub(crate) fn new(k: u32, directions: u32, width: usize, height: usize, wrap: Wrap) -> Self {
+    /// Slice direction `k` of `directions` over an image of `width × height`, with occluders
+    /// up to `radius` texels away.
+    pub(crate) fn new(
+        k: u32,
+        directions: u32,
+        width: usize,
+        height: usize,
+        wrap: Wrap,
+        radius: f32,
+    ) -> Self {
         let phi = std::f64::consts::PI * k as f64 / directions as f64;
         // Image step: +col = +x, +row = −y.
         let (mut dc, mut dr) = (phi.cos(), -phi.sin());
@@ -211,20 +225,25 @@ impl Direction {
         } else {
             (width, height)
         };
-        let m_lo = match wrap {
-            Wrap::Repeat => -(major as isize),
+        let step = (1.0 + s * s).sqrt() as f32;
+        let window = if radius.is_finite() {
+            ((radius / step).floor() as usize).min(1 << 23)
+        } else {
+            usize::MAX
+        };
+        let warm = match wrap {
+            Wrap::Repeat => major.min(window),
             Wrap::Clamp => 0,
         };
-        let m_hi = match wrap {
-            Wrap::Repeat => 2 * major as isize,
-            Wrap::Clamp => major as isize,
-        };
+        let (m_lo, m_hi) = (-(warm as isize), (major + warm) as isize);
         let n = minor as isize;
+        let pitch = pitch(minor);
         let reduce = |v: isize| match wrap {
             Wrap::Repeat => v.rem_euclid(n),
             Wrap::Clamp => v,
         };
         let len = (m_hi - m_lo) as usize;
+        let mut base = Vec::with_capacity(len);
         let (mut floor, mut frac, mut round) = (
             Vec::with_capacity(len),
             Vec::with_capacity(len),
@@ -239,6 +258,7 @@ impl Direction {
                 rmin = rmin.min(r);
                 rmax = rmax.max(r);
             }
+            base.push(m.rem_euclid(major as isize) as usize * pitch);
             floor.push(reduce(f as isize));
             frac.push((p - f) as f32);
             round.push(reduce(r));
@@ -250,11 +270,13 @@ impl Direction {
         let norm = (dc * dc + dr * dr).sqrt();
         Self {
             steep,
-            step: (1.0 + s * s).sqrt() as f32,
+            step,
             d: [(dc / norm) as f32, (-dr / norm) as f32],
             major,
             minor,
-            m_lo,
+            warm,
+            inv_dist: sweep::inverse_distances(step, window),
+            base,
             floor,
             frac,
             round,
@@ -269,25 +291,61 @@ impl Direction {
         self.floor.len()
     }
 
-    /// Fills `z` (`LANES` per sample, sample-major, no sentinel) with the samples of the lines
-    /// `c0 .. c0 + LANES`, and `texel` with the texel each output sample (`m ∈ 0..M`) stands
-    /// for (`usize::MAX`: none).
+    /// The texel (index in the direction's layout) that sample `m ∈ 0..M` of line `c` stands
+    /// for, if any.
+    fn texel(&self, m: usize, c: isize) -> Option<usize> {
+        let n = self.minor as isize;
+        let t = m + self.warm;
+        match self.wrap {
+            Wrap::Repeat if (0..n).contains(&c) => {
+                let r = c + self.round[t];
+                Some(self.base[t] + if r >= n { r - n } else { r } as usize)
+            }
+            Wrap::Clamp if (0..n).contains(&(c + self.round[t])) => {
+                Some(self.base[t] + (c + self.round[t]) as usize)
+            }
+            _ => None,
+        }
+    }
+
+    /// Fills the sweep buffers of the lines `c0 .. c0 + LANES`: `fwd` with the sentinel and
+    /// then the samples from the first up to the end of the image (`t < warm + M`), `bwd` with
+    /// the sentinel and then the samples from the last down to the start of the image
+    /// (`t ≥ warm`), `LANES` values per sample. `first[m]` is the texel of lane 0 at sample
+    /// `m ∈ 0..M` when the sixteen lanes stand for sixteen consecutive texels, `usize::MAX`
+    /// otherwise (then [`Direction::texel`] tells each lane's).
     ///
-    /// `heights` is in the direction's layout, `heights[major·N + minor]`: the image itself for
+    /// `heights` is in the direction's layout, `heights[major·pitch(N) + minor]` ([`to_layout`]): the image itself for
     /// steep directions and its transpose for shallow ones, so that the lanes of one sample are
     /// neighbours in memory (rows of a 2ⁿ-wide image are otherwise 4 KiB apart, and the lanes
     /// of a group would all fall into the same L1 cache set).
-    fn fill(&self, heights: &[f32], c0: isize, z: &mut [f32], texel: &mut [usize]) {
+    fn fill(
+        &self,
+        heights: &[f32],
+        c0: isize,
+        fwd: &mut [f32],
+        bwd: &mut [f32],
+        first: &mut [usize],
+    ) {
         let n = self.minor as isize;
         let lanes = LANES as isize;
-        let out_from = (-self.m_lo) as usize;
-        for t in 0..self.samples() {
-            let m = self.m_lo + t as isize;
-            let mm = m.rem_euclid(self.major as isize) as usize;
-            let base = mm * self.minor;
+        let total = self.samples();
+        let (warm, major) = (self.warm, self.major);
+        fwd[..LANES].fill(SENTINEL);
+        bwd[..LANES].fill(SENTINEL);
+        let mut v = [0.0f32; LANES];
+        for t in 0..total {
+            if t + PREFETCH < total {
+                // The rows are far apart in memory and visited once per group: ask for the
+                // samples a few steps ahead so their loads overlap.
+                let u = t + PREFETCH;
+                let at = self.base[u] as isize + (c0 + self.floor[u]).clamp(0, n - 1);
+                prefetch(heights.as_ptr().wrapping_offset(at));
+                prefetch(heights.as_ptr().wrapping_offset(at + LANES as isize));
+            }
+            let base = self.base[t];
             let row = &heights[base..base + self.minor];
             let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
-            let zs = &mut z[t * LANES..(t + 1) * LANES];
             let i0 = c0 + fl;
             let fast = match self.wrap {
                 Wrap::Repeat => i0 + lanes < n,
@@ -296,10 +354,10 @@ impl Direction {
             if fast {
                 let a = &row[i0 as usize..i0 as usize + LANES + 1];
                 for l in 0..LANES {
-                    zs[l] = a[l] + (a[l + 1] - a[l]) * fr;
+                    v[l] = a[l] + (a[l + 1] - a[l]) * fr;
                 }
             } else {
-                for (l, zl) in zs.iter_mut().enumerate() {
+                for (l, zl) in v.iter_mut().enumerate() {
                     let c = c0 + l as isize;
                     *zl = match self.wrap {
                         Wrap::Repeat => {
@@ -324,48 +382,70 @@ impl Direction {
                     };
                 }
             }
-            if t < out_from || t >= out_from + self.major {
-                continue;
+            if t < warm + major {
+                fwd[(t + 1) * LANES..(t + 2) * LANES].copy_from_slice(&v);
             }
-            let out = &mut texel[(t - out_from) * LANES..(t - out_from + 1) * LANES];
-            for (l, o) in out.iter_mut().enumerate() {
-                let c = c0 + l as isize;
-                *o = match self.wrap {
-                    Wrap::Repeat if c < n => {
-                        let mut r = c + rd;
-                        if r >= n {
-                            r -= n;
+            if t >= warm {
+                let b = total - t;
+                bwd[b * LANES..(b + 1) * LANES].copy_from_slice(&v);
+            }
+            if (warm..warm + major).contains(&t) {
+                let contiguous = match self.wrap {
+                    Wrap::Repeat => {
+                        c0 + lanes <= n && {
+                            let r = c0 + rd;
+                            let r = if r >= n { r - n } else { r };
+                            r + lanes <= n
                         }
-                        base + r as usize
                     }
-                    Wrap::Clamp if (0..n).contains(&(c + rd)) => base + (c + rd) as usize,
-                    _ => usize::MAX,
+                    Wrap::Clamp => c0 + rd >= 0 && c0 + rd + lanes <= n,
+                };
+                first[t - warm] = if contiguous {
+                    self.texel(t - warm, c0).expect("lane 0 stands for a texel")
+                } else {
+                    usize::MAX
                 };
             }
         }
     }
 }
 
+/// How many samples ahead [`Direction::fill`] and [`scatter`] prefetch.
+const PREFETCH: usize = 12;
+
+/// Hints that the cache line at `p` will be used soon (no effect on results; any address).
+#[inline(always)]
+fn prefetch(p: *const f32) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing observable.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Per-worker buffers of one line group.
 struct Scratch {
-    samples: Vec<f32>,
-    swept: Vec<f32>,
+    fwd: Vec<f32>,
+    bwd: Vec<f32>,
     hor: Vec<i32>,
     hz: Vec<f32>,
     out: Vec<f32>,
-    texel: Vec<usize>,
+    first: Vec<usize>,
 }
 
 impl Scratch {
     fn new(dir: &Direction) -> Self {
-        let s = dir.samples();
+        let len = (dir.warm + dir.major + 1) * LANES;
         Self {
-            samples: vec![0.0; s * LANES],
-            swept: vec![0.0; (s + 1) * LANES],
-            hor: vec![0; (s + 1) * LANES],
-            hz: vec![0.0; (s + 1) * LANES],
+            fwd: vec![0.0; len],
+            bwd: vec![0.0; len],
+            hor: vec![0; len],
+            hz: vec![0.0; len],
             out: vec![0.0; dir.major * LANES],
-            texel: vec![0; dir.major * LANES],
+            first: vec![0; dir.major],
         }
     }
 }
@@ -390,6 +470,15 @@ impl Shared {
         }
     }
 
+    /// Prefetches the run of `LANES` values at `start` (nothing for `usize::MAX`).
+    #[inline]
+    fn prefetch(self, start: usize) {
+        if start < self.len {
+            prefetch(self.ptr.wrapping_add(start));
+            prefetch(self.ptr.wrapping_add(start + LANES));
+        }
+    }
+
     /// # Safety
     /// No other thread may access index `i` during the parallel loop.
     #[inline]
@@ -407,16 +496,15 @@ impl Shared {
     }
 }
 
-/// Writes the eight outputs of one sample to the texels in `texel` (`usize::MAX`: none).
+/// Writes the `LANES` outputs of sample `m` of the lines `c0 ..` to their texels.
 #[inline]
-fn scatter(dst: Shared, texel: &[usize], out: &[f32]) {
-    let first = texel[0];
-    if first != usize::MAX && texel[LANES - 1] == first + LANES - 1 {
+fn scatter(dst: Shared, dir: &Direction, c0: isize, m: usize, first: usize, out: &[f32]) {
+    if first != usize::MAX {
         // SAFETY: the texels `first .. first + LANES` are this group's (one line per texel).
         unsafe { dst.write_slice(first, &out[..LANES]) };
     } else {
-        for (&t, &v) in texel.iter().zip(out) {
-            if t != usize::MAX {
+        for (l, &v) in out[..LANES].iter().enumerate() {
+            if let Some(t) = dir.texel(m, c0 + l as isize) {
                 // SAFETY: as above.
                 unsafe { dst.write(t, v) };
             }
@@ -430,89 +518,99 @@ fn scatter(dst: Shared, texel: &[usize], out: &[f32]) {
 pub(crate) fn direction_horizons(
     heights: &[f32],
     dir: &Direction,
-    radius: f32,
     minus: &mut [f32],
     plus: &mut [f32],
 ) {
     let (sm, sp) = (Shared::new(minus), Shared::new(plus));
     let groups = dir.count.div_ceil(LANES);
-    let window = if radius.is_finite() {
-        (radius / dir.step).floor() as usize
-    } else {
-        usize::MAX
-    };
-    let total = dir.samples();
-    let before = (-dir.m_lo) as usize;
     let major = dir.major;
+    let len = (dir.warm + major + 1) * LANES;
     (0..groups).into_par_iter().for_each_init(
         || Scratch::new(dir),
         |s, g| {
             let c0 = dir.c_lo + (g * LANES) as isize;
-            dir.fill(heights, c0, &mut s.samples, &mut s.texel);
-            // Forward: sentinel, then the samples up to the end of the image.
-            let fwd = before + major;
-            s.swept[..LANES].fill(SENTINEL);
-            s.swept[LANES..(fwd + 1) * LANES].copy_from_slice(&s.samples[..fwd * LANES]);
+            dir.fill(heights, c0, &mut s.fwd, &mut s.bwd, &mut s.first);
             let spec = SweepSpec {
                 step: dir.step,
-                window,
-                skip: before,
+                inv_dist: &dir.inv_dist,
+                skip: dir.warm,
             };
-            sweep::sweep(
-                &s.swept[..(fwd + 1) * LANES],
-                spec,
-                &mut s.hor,
-                &mut s.hz,
-                &mut s.out,
-            );
-            for (o, t) in s.out.chunks_exact(LANES).zip(s.texel.chunks_exact(LANES)) {
-                scatter(sm, t, o);
+            // Forward: the horizons behind (side −d), output m = 0 .. M.
+            sweep::sweep(&s.fwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
+            for (m, o) in s.out.chunks_exact(LANES).enumerate() {
+                if let Some(&f) = s.first.get(m + PREFETCH) {
+                    sm.prefetch(f);
+                }
+                scatter(sm, dir, c0, m, s.first[m], o);
             }
-            // Backward: sentinel, then the samples from the far end down to m = 0.
-            let bwd = total - before;
-            for (dst, src) in s.swept[LANES..(bwd + 1) * LANES]
-                .chunks_exact_mut(LANES)
-                .zip(s.samples[before * LANES..].chunks_exact(LANES).rev())
-            {
-                dst.copy_from_slice(src);
-            }
-            let spec = SweepSpec {
-                skip: bwd - major,
-                ..spec
-            };
-            sweep::sweep(
-                &s.swept[..(bwd + 1) * LANES],
-                spec,
-                &mut s.hor,
-                &mut s.hz,
-                &mut s.out,
-            );
-            // Output row r is m = M − 1 − r.
-            for (o, t) in s
-                .out
-                .chunks_exact(LANES)
-                .zip(s.texel.chunks_exact(LANES).rev())
-            {
-                scatter(sp, t, o);
+            // Backward: the horizons ahead (side +d); output r is m = M − 1 − r.
+            sweep::sweep(&s.bwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
+            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
+                let m = major - 1 - r;
+                if m >= PREFETCH {
+                    sp.prefetch(s.first[m - PREFETCH]);
+                }
+                scatter(sp, dir, c0, m, s.first[m], o);
             }
         },
     );
 }
 
-/// The row-major transpose of a `w × h` plane.
-fn transpose(src: &[f32], w: usize, h: usize) -> Vec<f32> {
-    let mut dst = vec![0.0; w * h];
+/// Row pitch, in floats, of a layout whose rows hold `minor` values: a whole and odd number of
+/// 64-byte cache lines. A group of lines reads and writes one short run per row, row after row;
+/// with a power-of-two pitch (a 1024-wide image: 4 KiB) all those runs would fall into the same
+/// few cache sets and evict each other. An odd number of lines steps through every set.
+pub(crate) fn pitch(minor: usize) -> usize {
+    (minor.div_ceil(16) | 1) * 16
+}
+
+/// The `w × h` row-major plane `src` in a direction layout: its rows (`transposed`: its
+/// columns) one after the other, each padded with `pad` to [`pitch`].
+pub(crate) fn to_layout(src: &[f32], w: usize, h: usize, transposed: bool, pad: f32) -> Vec<f32> {
+    let (rows, minor) = if transposed { (w, h) } else { (h, w) };
+    let p = pitch(minor);
+    let mut dst = vec![pad; rows * p];
+    if !transposed {
+        for (d, s) in dst.chunks_exact_mut(p).zip(src.chunks_exact(w)) {
+            d[..w].copy_from_slice(s);
+        }
+        return dst;
+    }
     const B: usize = 32;
     for y0 in (0..h).step_by(B) {
         for x0 in (0..w).step_by(B) {
             for y in y0..(y0 + B).min(h) {
                 for x in x0..(x0 + B).min(w) {
-                    dst[x * h + y] = src[y * w + x];
+                    dst[x * p + y] = src[y * w + x];
                 }
             }
         }
     }
     dst
+}
+
+/// Adds the layout plane `src` (see [`to_layout`]) onto the `w × h` row-major plane `dst`.
+fn add_from_layout(dst: &mut [f32], src: &[f32], w: usize, h: usize, transposed: bool) {
+    if !transposed {
+        let p = pitch(w);
+        for (d, s) in dst.chunks_exact_mut(w).zip(src.chunks_exact(p)) {
+            for (d, s) in d.iter_mut().zip(s) {
+                *d += s;
+            }
+        }
+        return;
+    }
+    let p = pitch(h);
+    const B: usize = 32;
+    for y0 in (0..h).step_by(B) {
+        for x0 in (0..w).step_by(B) {
+            for y in y0..(y0 + B).min(h) {
+                for x in x0..(x0 + B).min(w) {
+                    dst[y * w + x] += src[x * p + y];
+                }
+            }
+        }
+    }
 }
 
 /// The accumulators and inputs of one layout (the image, or its transpose).
@@ -586,51 +684,44 @@ fn compute(
     let n = w * h;
     let unit = normals.normalized();
     let dirs: Vec<Direction> = (0..params.directions)
-        .map(|k| Direction::new(k, params.directions, w, h, params.wrap))
+        .map(|k| Direction::new(k, params.directions, w, h, params.wrap, params.radius))
         .collect();
     // Steep directions run in the image's layout, shallow ones in the transpose.
-    let planes = |p: &[f32], t: bool| if t { transpose(p, w, h) } else { p.to_vec() };
     let layout = |t: bool| {
         Layout::new(
-            planes(height.data(), t),
+            to_layout(height.data(), w, h, t, 0.0),
             [
-                planes(unit.x(), t),
-                planes(unit.y(), t),
-                planes(unit.z(), t),
+                to_layout(unit.x(), w, h, t, 0.0),
+                to_layout(unit.y(), w, h, t, 0.0),
+                to_layout(unit.z(), w, h, t, 1.0),
             ],
             bent,
         )
     };
     let mut image = dirs.iter().any(|d| d.steep).then(|| layout(false));
     let mut transposed = dirs.iter().any(|d| !d.steep).then(|| layout(true));
-    let mut minus = vec![0.0f32; n];
-    let mut plus = vec![0.0f32; n];
+    let len = (h * pitch(w)).max(w * pitch(h));
+    let mut minus = vec![0.0f32; len];
+    let mut plus = vec![0.0f32; len];
     for dir in &dirs {
-        let (l, row) = if dir.steep {
-            (image.as_mut().expect("steep layout"), w)
+        let l = if dir.steep {
+            image.as_mut().expect("steep layout")
         } else {
-            (transposed.as_mut().expect("shallow layout"), h)
+            transposed.as_mut().expect("shallow layout")
         };
-        direction_horizons(&l.heights, dir, params.radius, &mut minus, &mut plus);
-        l.accumulate(&minus, &plus, dir.d, row);
+        let len = l.heights.len();
+        let (minus, plus) = (&mut minus[..len], &mut plus[..len]);
+        direction_horizons(&l.heights, dir, minus, plus);
+        l.accumulate(minus, plus, dir.d, pitch(dir.minor));
     }
-    let (mut acc, mut b) = match image {
-        Some(l) => (l.acc, l.bent),
-        None => (
-            vec![0.0; n],
-            bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]),
-        ),
-    };
-    if let Some(t) = transposed {
-        let add = |dst: &mut [f32], src: &[f32]| {
-            for (d, s) in dst.iter_mut().zip(transpose(src, h, w)) {
-                *d += s;
-            }
-        };
-        add(&mut acc, &t.acc);
-        if let (Some(b), Some(tb)) = (b.as_mut(), t.bent.as_ref()) {
-            for (d, s) in b.iter_mut().zip(tb) {
-                add(d, s);
+    let mut acc = vec![0.0; n];
+    let mut b = bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]);
+    for (l, t) in [(image, false), (transposed, true)] {
+        let Some(l) = l else { continue };
+        add_from_layout(&mut acc, &l.acc, w, h, t);
+        if let (Some(b), Some(lb)) = (b.as_mut(), l.bent.as_ref()) {
+            for (d, s) in b.iter_mut().zip(lb) {
+                add_from_layout(d, s, w, h, t);
             }
         }
     }

@@ -14,35 +14,68 @@ fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
 
 /// The height field in the direction's layout.
 fn layout_of(height: &ScalarMap, dir: &Direction) -> Vec<f32> {
-    if dir.steep {
-        height.data().to_vec()
-    } else {
-        transpose(height.data(), height.width(), height.height())
-    }
+    to_layout(
+        height.data(),
+        height.width(),
+        height.height(),
+        !dir.steep,
+        0.0,
+    )
 }
 
-/// Brute force along the same sampled lines: for every texel, the largest slope over all
-/// samples behind (forward side) and ahead (backward side), then the radius test.
-fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, Vec<f32>) {
-    let (w, h) = (height.width(), height.height());
-    let mut minus = vec![f32::NAN; w * h];
-    let mut plus = vec![f32::NAN; w * h];
+/// The sample table of the lines `c0 .. c0 + LANES` (`z[t·LANES + l]`, every sample `t` of the
+/// direction) and the texel of every output sample (`texel[m·LANES + l]`), from
+/// [`Direction::fill`].
+fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<usize>>) {
     let total = dir.samples();
-    let before = (-dir.m_lo) as usize;
-    let mut z = vec![0.0; total * LANES];
-    let mut texel = vec![0; dir.major * LANES];
+    let len = (dir.warm + dir.major + 1) * LANES;
+    let (mut fwd, mut bwd) = (vec![0.0; len], vec![0.0; len]);
+    let mut first = vec![0; dir.major];
+    dir.fill(heights, c0, &mut fwd, &mut bwd, &mut first);
+    let mut z = vec![f32::NAN; total * LANES];
+    for t in 0..total {
+        let src = if t < dir.warm + dir.major {
+            &fwd[(t + 1) * LANES..(t + 2) * LANES]
+        } else {
+            &bwd[(total - t) * LANES..(total - t + 1) * LANES]
+        };
+        z[t * LANES..(t + 1) * LANES].copy_from_slice(src);
+        if t >= dir.warm {
+            // Both buffers hold the samples of the image.
+            let b = &bwd[(total - t) * LANES..(total - t + 1) * LANES];
+            assert_eq!(src, b);
+        }
+    }
+    let mut texel = vec![None; dir.major * LANES];
+    for m in 0..dir.major {
+        for l in 0..LANES {
+            let t = dir.texel(m, c0 + l as isize);
+            if first[m] != usize::MAX {
+                assert_eq!(t, Some(first[m] + l), "contiguous run at m={m}");
+            }
+            texel[m * LANES + l] = t;
+        }
+    }
+    (z, texel)
+}
+
+/// Brute force along the sampled lines of `dir`: for every texel, the largest slope over all
+/// samples behind (forward side) and ahead (backward side) within `radius`.
+fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, Vec<f32>) {
     let layout = layout_of(height, dir);
+    let mut minus = vec![f32::NAN; layout.len()];
+    let mut plus = vec![f32::NAN; layout.len()];
+    let total = dir.samples();
     let mut c0 = dir.c_lo;
     while c0 < dir.c_lo + dir.count as isize {
-        dir.fill(&layout, c0, &mut z, &mut texel);
+        let (z, texel) = table(dir, &layout, c0);
         for l in 0..LANES {
             let zl: Vec<f32> = (0..total).map(|t| z[t * LANES + l]).collect();
             for m in 0..dir.major {
-                let p = texel[m * LANES + l];
-                if p == usize::MAX {
+                let Some(p) = texel[m * LANES + l] else {
                     continue;
-                }
-                let t = before + m;
+                };
+                let t = dir.warm + m;
                 let best = |range: &mut dyn Iterator<Item = usize>| {
                     let mut best = (f32::NEG_INFINITY, 0.0f32);
                     for u in range {
@@ -77,7 +110,7 @@ fn brute_force(height: &ScalarMap, dir: &Direction, radius: f32) -> (Vec<f32>, V
 
 #[test]
 fn hull_sweep_matches_brute_force() {
-    for (w, h) in [(37usize, 29usize), (16, 40)] {
+    for (w, h) in [(37usize, 29usize), (16, 40), (45, 21)] {
         let field = random_field(w, h, (w * h) as u64, 12.0);
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
             for (k, dirs) in [
@@ -90,19 +123,20 @@ fn hull_sweep_matches_brute_force() {
                 (4, 8),
                 (1, 7),
             ] {
-                let dir = Direction::new(k, dirs, w, h, wrap);
-                for radius in [f32::INFINITY, 6.0] {
-                    let mut minus = vec![f32::NAN; w * h];
-                    let mut plus = vec![f32::NAN; w * h];
-                    direction_horizons(
-                        &layout_of(&field, &dir),
-                        &dir,
-                        radius,
-                        &mut minus,
-                        &mut plus,
-                    );
-                    let (bm, bp) = brute_force(&field, &dir, radius);
+                // The brute force always reads a full period of warm-up (Repeat), so it also
+                // checks that the shorter warm-up of a finite radius loses nothing.
+                let full = Direction::new(k, dirs, w, h, wrap, f32::INFINITY);
+                for radius in [f32::INFINITY, 6.0, 2.5] {
+                    let dir = Direction::new(k, dirs, w, h, wrap, radius);
+                    let layout = layout_of(&field, &dir);
+                    let mut minus = vec![f32::NAN; layout.len()];
+                    let mut plus = vec![f32::NAN; layout.len()];
+                    direction_horizons(&layout, &dir, &mut minus, &mut plus);
+                    let (bm, bp) = brute_force(&field, &full, radius);
                     for (a, b) in minus.iter().zip(&bm).chain(plus.iter().zip(&bp)) {
+                        if a.is_nan() && b.is_nan() {
+                            continue; // row padding: no texel
+                        }
                         assert!(
                             (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
                             "{wrap} k={k}/{dirs} r={radius}: sweep {a}, brute force {b}"
@@ -117,27 +151,28 @@ fn hull_sweep_matches_brute_force() {
 #[test]
 fn every_texel_is_covered_once_per_direction() {
     for wrap in [Wrap::Repeat, Wrap::Clamp] {
-        for (w, h) in [(1usize, 1usize), (2, 3), (13, 5), (5, 13)] {
+        for (w, h) in [(1usize, 1usize), (2, 3), (13, 5), (5, 13), (40, 19)] {
             for k in 0..10 {
-                let dir = Direction::new(k, 10, w, h, wrap);
-                let mut seen = vec![0u32; w * h];
-                let mut z = vec![0.0; dir.samples() * LANES];
-                let mut texel = vec![0; dir.major * LANES];
-                let heights = vec![0.0; w * h];
-                let mut c0 = dir.c_lo;
-                while c0 < dir.c_lo + dir.count as isize {
-                    dir.fill(&heights, c0, &mut z, &mut texel);
-                    for &t in &texel {
-                        if t != usize::MAX {
+                for radius in [f32::INFINITY, 3.0] {
+                    let dir = Direction::new(k, 10, w, h, wrap, radius);
+                    let heights = to_layout(&vec![0.0; w * h], w, h, !dir.steep, 0.0);
+                    let mut seen = vec![0u32; heights.len()];
+                    let mut c0 = dir.c_lo;
+                    while c0 < dir.c_lo + dir.count as isize {
+                        let (_, texel) = table(&dir, &heights, c0);
+                        for t in texel.into_iter().flatten() {
                             seen[t] += 1;
                         }
+                        c0 += LANES as isize;
                     }
-                    c0 += LANES as isize;
+                    // Every texel once, the padding never.
+                    let rows = seen.chunks_exact(pitch(dir.minor));
+                    assert!(
+                        rows.clone().all(|r| r[..dir.minor].iter().all(|&s| s == 1)
+                            && r[dir.minor..].iter().all(|&s| s == 0)),
+                        "{wrap} {w}x{h} k={k}: {seen:?}"
+                    );
                 }
-                assert!(
-                    seen.iter().all(|&s| s == 1),
-                    "{wrap} {w}x{h} k={k}: {seen:?}"
-                );
             }
         }
     }
