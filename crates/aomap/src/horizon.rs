@@ -59,12 +59,14 @@
 //! Z_s = c·(1 − cos³h)/3 + s·sin³h/3                 (along z)
 //! ```
 
+mod layout;
 mod sweep;
 
 use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
+use layout::{add_from_strips, to_strips, Strips};
 use multiversion::multiversion;
 use rayon::prelude::*;
 use std::f32::consts::FRAC_PI_2;
@@ -183,10 +185,12 @@ pub(crate) struct Direction {
     pub warm: usize,
     /// `1/(o·step)` over the radius window (see [`sweep::SweepSpec`]); empty when unlimited.
     pub inv_dist: Vec<f32>,
-    /// Per sample `t` (major coordinate `m = t − warm`): the start of its major slice in the
-    /// direction's layout (`(m mod M)·pitch(N)`), `⌊s·m⌋` (reduced mod `N` for Repeat), the
-    /// interpolation weight `s·m − ⌊s·m⌋`, and `round(s·m)` (reduced likewise).
-    pub base: Vec<usize>,
+    /// The layout of the direction's planes ([`layout`]).
+    pub strips: Strips,
+    /// Per sample `t` (major coordinate `m = t − warm`): the major index `m mod M` it reads,
+    /// `⌊s·m⌋` (reduced mod `N` for Repeat), the interpolation weight `s·m − ⌊s·m⌋`, and
+    /// `round(s·m)` (reduced likewise).
+    pub row: Vec<usize>,
     pub floor: Vec<isize>,
     pub frac: Vec<f32>,
     pub round: Vec<isize>,
@@ -237,13 +241,12 @@ impl Direction {
         };
         let (m_lo, m_hi) = (-(warm as isize), (major + warm) as isize);
         let n = minor as isize;
-        let pitch = pitch(minor);
         let reduce = |v: isize| match wrap {
             Wrap::Repeat => v.rem_euclid(n),
             Wrap::Clamp => v,
         };
         let len = (m_hi - m_lo) as usize;
-        let mut base = Vec::with_capacity(len);
+        let mut row = Vec::with_capacity(len);
         let (mut floor, mut frac, mut round) = (
             Vec::with_capacity(len),
             Vec::with_capacity(len),
@@ -258,7 +261,7 @@ impl Direction {
                 rmin = rmin.min(r);
                 rmax = rmax.max(r);
             }
-            base.push(m.rem_euclid(major as isize) as usize * pitch);
+            row.push(m.rem_euclid(major as isize) as usize);
             floor.push(reduce(f as isize));
             frac.push((p - f) as f32);
             round.push(reduce(r));
@@ -276,7 +279,8 @@ impl Direction {
             minor,
             warm,
             inv_dist: sweep::inverse_distances(step, window),
-            base,
+            strips: Strips { major, minor },
+            row,
             floor,
             frac,
             round,
@@ -299,10 +303,13 @@ impl Direction {
         match self.wrap {
             Wrap::Repeat if (0..n).contains(&c) => {
                 let r = c + self.round[t];
-                Some(self.base[t] + if r >= n { r - n } else { r } as usize)
+                Some(
+                    self.strips
+                        .index(m, if r >= n { r - n } else { r } as usize),
+                )
             }
             Wrap::Clamp if (0..n).contains(&(c + self.round[t])) => {
-                Some(self.base[t] + (c + self.round[t]) as usize)
+                Some(self.strips.index(m, (c + self.round[t]) as usize))
             }
             _ => None,
         }
@@ -311,15 +318,14 @@ impl Direction {
     /// Fills the sweep buffers of the lines `c0 .. c0 + LANES`: `fwd` with the sentinel and
     /// then the samples from the first up to the end of the image (`t < warm + M`), `bwd` with
     /// the sentinel and then the samples from the last down to the start of the image
-    /// (`t ≥ warm`), `LANES` values per sample. `first[m]` is the texel of lane 0 at sample
-    /// `m ∈ 0..M` when the sixteen lanes stand for sixteen consecutive texels, `usize::MAX`
+    /// (`t ≥ warm`), `LANES` values per sample. `first[m]` is the minor index of lane 0's texel
+    /// at sample `m ∈ 0..M` when the lanes stand for `LANES` consecutive texels, `usize::MAX`
     /// otherwise (then [`Direction::texel`] tells each lane's).
     ///
-    /// `heights` is in the direction's layout, `heights[major·pitch(N) + minor]` ([`to_layout`]): the image itself for
-    /// steep directions and its transpose for shallow ones, so that the lanes of one sample are
-    /// neighbours in memory (rows of a 2ⁿ-wide image are otherwise 4 KiB apart, and the lanes
-    /// of a group would all fall into the same L1 cache set).
-    fn fill(
+    /// `heights` is in the direction's strip layout ([`layout`]). `VECTOR`: AVX-512F is
+    /// enabled in the caller.
+    #[inline(always)]
+    fn fill<const VECTOR: bool>(
         &self,
         heights: &[f32],
         c0: isize,
@@ -331,31 +337,30 @@ impl Direction {
         let lanes = LANES as isize;
         let total = self.samples();
         let (warm, major) = (self.warm, self.major);
+        let strips = self.strips;
+        let at = |m: usize, i: isize| heights[strips.index(m, i as usize)];
         fwd[..LANES].fill(SENTINEL);
         bwd[..LANES].fill(SENTINEL);
         let mut v = [0.0f32; LANES];
         for t in 0..total {
-            if t + PREFETCH < total {
-                // The rows are far apart in memory and visited once per group: ask for the
-                // samples a few steps ahead so their loads overlap.
-                let u = t + PREFETCH;
-                let at = self.base[u] as isize + (c0 + self.floor[u]).clamp(0, n - 1);
-                prefetch(heights.as_ptr().wrapping_offset(at));
-                prefetch(heights.as_ptr().wrapping_offset(at + LANES as isize));
-            }
-            let base = self.base[t];
-            let row = &heights[base..base + self.minor];
+            let mm = self.row[t];
             let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
-            let i0 = c0 + fl;
-            let fast = match self.wrap {
-                Wrap::Repeat => i0 + lanes < n,
-                Wrap::Clamp => i0 >= 0 && i0 + lanes < n && c0 + rd >= 0 && c0 + rd + lanes - 1 < n,
-            };
-            if fast {
-                let a = &row[i0 as usize..i0 as usize + LANES + 1];
-                for l in 0..LANES {
-                    v[l] = a[l] + (a[l + 1] - a[l]) * fr;
+            let fast_start = match self.wrap {
+                // The run need not wrap around within the lanes; lanes past the last line
+                // (their output is dropped) may read anything.
+                Wrap::Repeat => {
+                    let i0 = c0 + fl;
+                    let i0 = if i0 >= n { i0 - n } else { i0 };
+                    (i0 + lanes < n).then_some(i0)
                 }
+                Wrap::Clamp => {
+                    let i0 = c0 + fl;
+                    let inside = c0 + rd >= 0 && c0 + rd + lanes - 1 < n;
+                    (i0 >= 0 && i0 + lanes < n && inside).then_some(i0)
+                }
+            };
+            if let Some(i0) = fast_start {
+                v = layout::lerp_run::<VECTOR>(heights, strips, mm, i0 as usize, fr);
             } else {
                 for (l, zl) in v.iter_mut().enumerate() {
                     let c = c0 + l as isize;
@@ -367,13 +372,13 @@ impl Direction {
                                 i0 -= n;
                             }
                             let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
-                            let (h0, h1) = (row[i0 as usize], row[i1 as usize]);
+                            let (h0, h1) = (at(mm, i0), at(mm, i1));
                             h0 + (h1 - h0) * fr
                         }
                         Wrap::Clamp => {
                             if (0..n).contains(&(c + rd)) {
-                                let h0 = row[(c + fl).clamp(0, n - 1) as usize];
-                                let h1 = row[(c + fl + 1).clamp(0, n - 1) as usize];
+                                let h0 = at(mm, (c + fl).clamp(0, n - 1));
+                                let h1 = at(mm, (c + fl + 1).clamp(0, n - 1));
                                 h0 + (h1 - h0) * fr
                             } else {
                                 SENTINEL
@@ -390,40 +395,22 @@ impl Direction {
                 bwd[b * LANES..(b + 1) * LANES].copy_from_slice(&v);
             }
             if (warm..warm + major).contains(&t) {
-                let contiguous = match self.wrap {
-                    Wrap::Repeat => {
-                        c0 + lanes <= n && {
-                            let r = c0 + rd;
-                            let r = if r >= n { r - n } else { r };
-                            r + lanes <= n
+                let r = c0 + rd;
+                first[t - warm] = match self.wrap {
+                    Wrap::Repeat if c0 + lanes <= n => {
+                        let r = if r >= n { r - n } else { r };
+                        if r + lanes <= n {
+                            r as usize
+                        } else {
+                            usize::MAX
                         }
                     }
-                    Wrap::Clamp => c0 + rd >= 0 && c0 + rd + lanes <= n,
-                };
-                first[t - warm] = if contiguous {
-                    self.texel(t - warm, c0).expect("lane 0 stands for a texel")
-                } else {
-                    usize::MAX
+                    Wrap::Clamp if r >= 0 && r + lanes <= n => r as usize,
+                    _ => usize::MAX,
                 };
             }
         }
     }
-}
-
-/// How many samples ahead [`Direction::fill`] and [`scatter`] prefetch.
-const PREFETCH: usize = 12;
-
-/// Hints that the cache line at `p` will be used soon (no effect on results; any address).
-#[inline(always)]
-fn prefetch(p: *const f32) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults and reads nothing observable.
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }
 
 /// Per-worker buffers of one line group.
@@ -470,15 +457,6 @@ impl Shared {
         }
     }
 
-    /// Prefetches the run of `LANES` values at `start` (nothing for `usize::MAX`).
-    #[inline]
-    fn prefetch(self, start: usize) {
-        if start < self.len {
-            prefetch(self.ptr.wrapping_add(start));
-            prefetch(self.ptr.wrapping_add(start + LANES));
-        }
-    }
-
     /// # Safety
     /// No other thread may access index `i` during the parallel loop.
     #[inline]
@@ -486,30 +464,80 @@ impl Shared {
         assert!(i < self.len);
         *self.ptr.add(i) = v;
     }
-
-    /// # Safety
-    /// No other thread may access `start .. start + v.len()` during the parallel loop.
-    #[inline]
-    unsafe fn write_slice(self, start: usize, v: &[f32]) {
-        assert!(start + v.len() <= self.len);
-        std::ptr::copy_nonoverlapping(v.as_ptr(), self.ptr.add(start), v.len());
-    }
 }
 
-/// Writes the `LANES` outputs of sample `m` of the lines `c0 ..` to their texels.
-#[inline]
-fn scatter(dst: Shared, dir: &Direction, c0: isize, m: usize, first: usize, out: &[f32]) {
+/// Writes the `LANES` outputs of sample `m` of the lines `c0 ..` to their texels; `first` is
+/// lane 0's minor index when the lanes' texels are consecutive (see [`Direction::fill`]).
+#[inline(always)]
+fn scatter<const VECTOR: bool>(
+    dst: Shared,
+    dir: &Direction,
+    c0: isize,
+    m: usize,
+    first: usize,
+    out: &[f32],
+) {
+    let out: &[f32; LANES] = out.try_into().expect("one sample of a group");
     if first != usize::MAX {
-        // SAFETY: the texels `first .. first + LANES` are this group's (one line per texel).
-        unsafe { dst.write_slice(first, &out[..LANES]) };
+        assert!(dst.len >= dir.strips.len() && first + LANES <= dir.minor);
+        // SAFETY: the layout fits in `dst`; these texels are this group's (one line per
+        // texel).
+        unsafe { layout::write_run::<VECTOR>(dst.ptr, dir.strips, m, first, out) };
     } else {
-        for (l, &v) in out[..LANES].iter().enumerate() {
+        for (l, &v) in out.iter().enumerate() {
             if let Some(t) = dir.texel(m, c0 + l as isize) {
                 // SAFETY: as above.
                 unsafe { dst.write(t, v) };
             }
         }
     }
+}
+
+/// Everything one group of lines does: fill, sweep forwards and backwards, write the
+/// horizons. `VECTOR`: AVX-512F is enabled in the caller.
+#[inline(always)]
+fn process_group<const VECTOR: bool>(
+    heights: &[f32],
+    dir: &Direction,
+    g: usize,
+    s: &mut Scratch,
+    minus: Shared,
+    plus: Shared,
+) {
+    let major = dir.major;
+    let len = (dir.warm + major + 1) * LANES;
+    let c0 = dir.c_lo + (g * LANES) as isize;
+    dir.fill::<VECTOR>(heights, c0, &mut s.fwd, &mut s.bwd, &mut s.first);
+    let spec = SweepSpec {
+        step: dir.step,
+        inv_dist: &dir.inv_dist,
+        skip: dir.warm,
+    };
+    // Forward: the horizons behind (side −d), output m = 0 .. M.
+    sweep::sweep(&s.fwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
+    for (m, o) in s.out.chunks_exact(LANES).enumerate() {
+        scatter::<VECTOR>(minus, dir, c0, m, s.first[m], o);
+    }
+    // Backward: the horizons ahead (side +d); output r is m = M − 1 − r.
+    sweep::sweep(&s.bwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
+    for (r, o) in s.out.chunks_exact(LANES).enumerate() {
+        let m = major - 1 - r;
+        scatter::<VECTOR>(plus, dir, c0, m, s.first[m], o);
+    }
+}
+
+/// [`process_group`] with AVX-512F enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn process_group_avx512(
+    heights: &[f32],
+    dir: &Direction,
+    g: usize,
+    s: &mut Scratch,
+    minus: Shared,
+    plus: Shared,
+) {
+    process_group::<true>(heights, dir, g, s, minus, plus);
 }
 
 /// The horizon slopes of every texel for one direction: `minus` (side `−d`, from the forward
@@ -523,94 +551,23 @@ pub(crate) fn direction_horizons(
 ) {
     let (sm, sp) = (Shared::new(minus), Shared::new(plus));
     let groups = dir.count.div_ceil(LANES);
-    let major = dir.major;
-    let len = (dir.warm + major + 1) * LANES;
+    #[cfg(target_arch = "x86_64")]
+    let vector = std::arch::is_x86_feature_detected!("avx512f");
+    #[cfg(not(target_arch = "x86_64"))]
+    let vector = false;
     (0..groups).into_par_iter().for_each_init(
         || Scratch::new(dir),
         |s, g| {
-            let c0 = dir.c_lo + (g * LANES) as isize;
-            dir.fill(heights, c0, &mut s.fwd, &mut s.bwd, &mut s.first);
-            let spec = SweepSpec {
-                step: dir.step,
-                inv_dist: &dir.inv_dist,
-                skip: dir.warm,
-            };
-            // Forward: the horizons behind (side −d), output m = 0 .. M.
-            sweep::sweep(&s.fwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
-            for (m, o) in s.out.chunks_exact(LANES).enumerate() {
-                if let Some(&f) = s.first.get(m + PREFETCH) {
-                    sm.prefetch(f);
-                }
-                scatter(sm, dir, c0, m, s.first[m], o);
+            #[cfg(target_arch = "x86_64")]
+            if vector {
+                // SAFETY: AVX-512F is available.
+                unsafe { process_group_avx512(heights, dir, g, s, sm, sp) };
+                return;
             }
-            // Backward: the horizons ahead (side +d); output r is m = M − 1 − r.
-            sweep::sweep(&s.bwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
-            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
-                let m = major - 1 - r;
-                if m >= PREFETCH {
-                    sp.prefetch(s.first[m - PREFETCH]);
-                }
-                scatter(sp, dir, c0, m, s.first[m], o);
-            }
+            let _ = vector;
+            process_group::<false>(heights, dir, g, s, sm, sp);
         },
     );
-}
-
-/// Row pitch, in floats, of a layout whose rows hold `minor` values: a whole and odd number of
-/// 64-byte cache lines. A group of lines reads and writes one short run per row, row after row;
-/// with a power-of-two pitch (a 1024-wide image: 4 KiB) all those runs would fall into the same
-/// few cache sets and evict each other. An odd number of lines steps through every set.
-pub(crate) fn pitch(minor: usize) -> usize {
-    (minor.div_ceil(16) | 1) * 16
-}
-
-/// The `w × h` row-major plane `src` in a direction layout: its rows (`transposed`: its
-/// columns) one after the other, each padded with `pad` to [`pitch`].
-pub(crate) fn to_layout(src: &[f32], w: usize, h: usize, transposed: bool, pad: f32) -> Vec<f32> {
-    let (rows, minor) = if transposed { (w, h) } else { (h, w) };
-    let p = pitch(minor);
-    let mut dst = vec![pad; rows * p];
-    if !transposed {
-        for (d, s) in dst.chunks_exact_mut(p).zip(src.chunks_exact(w)) {
-            d[..w].copy_from_slice(s);
-        }
-        return dst;
-    }
-    const B: usize = 32;
-    for y0 in (0..h).step_by(B) {
-        for x0 in (0..w).step_by(B) {
-            for y in y0..(y0 + B).min(h) {
-                for x in x0..(x0 + B).min(w) {
-                    dst[x * p + y] = src[y * w + x];
-                }
-            }
-        }
-    }
-    dst
-}
-
-/// Adds the layout plane `src` (see [`to_layout`]) onto the `w × h` row-major plane `dst`.
-fn add_from_layout(dst: &mut [f32], src: &[f32], w: usize, h: usize, transposed: bool) {
-    if !transposed {
-        let p = pitch(w);
-        for (d, s) in dst.chunks_exact_mut(w).zip(src.chunks_exact(p)) {
-            for (d, s) in d.iter_mut().zip(s) {
-                *d += s;
-            }
-        }
-        return;
-    }
-    let p = pitch(h);
-    const B: usize = 32;
-    for y0 in (0..h).step_by(B) {
-        for x0 in (0..w).step_by(B) {
-            for y in y0..(y0 + B).min(h) {
-                for x in x0..(x0 + B).min(w) {
-                    dst[y * w + x] += src[x * p + y];
-                }
-            }
-        }
-    }
 }
 
 /// The accumulators and inputs of one layout (the image, or its transpose).
@@ -633,8 +590,8 @@ impl Layout {
     }
 
     /// Adds one direction's visibility (and bent-normal integral) from the horizon slopes.
-    fn accumulate(&mut self, minus: &[f32], plus: &[f32], d: [f32; 2], row: usize) {
-        let chunk = row * (16384 / row).clamp(1, 64);
+    fn accumulate(&mut self, minus: &[f32], plus: &[f32], d: [f32; 2]) {
+        let chunk = 16384;
         let [nx, ny, nz] = &self.normals;
         match self.bent.as_mut() {
             None => {
@@ -689,18 +646,20 @@ fn compute(
     // Steep directions run in the image's layout, shallow ones in the transpose.
     let layout = |t: bool| {
         Layout::new(
-            to_layout(height.data(), w, h, t, 0.0),
+            to_strips(height.data(), w, h, t, 0.0),
             [
-                to_layout(unit.x(), w, h, t, 0.0),
-                to_layout(unit.y(), w, h, t, 0.0),
-                to_layout(unit.z(), w, h, t, 1.0),
+                to_strips(unit.x(), w, h, t, 0.0),
+                to_strips(unit.y(), w, h, t, 0.0),
+                to_strips(unit.z(), w, h, t, 1.0),
             ],
             bent,
         )
     };
     let mut image = dirs.iter().any(|d| d.steep).then(|| layout(false));
     let mut transposed = dirs.iter().any(|d| !d.steep).then(|| layout(true));
-    let len = (h * pitch(w)).max(w * pitch(h));
+    let len = Strips::of_image(w, h, false)
+        .len()
+        .max(Strips::of_image(w, h, true).len());
     let mut minus = vec![0.0f32; len];
     let mut plus = vec![0.0f32; len];
     for dir in &dirs {
@@ -712,16 +671,16 @@ fn compute(
         let len = l.heights.len();
         let (minus, plus) = (&mut minus[..len], &mut plus[..len]);
         direction_horizons(&l.heights, dir, minus, plus);
-        l.accumulate(minus, plus, dir.d, pitch(dir.minor));
+        l.accumulate(minus, plus, dir.d);
     }
     let mut acc = vec![0.0; n];
     let mut b = bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]);
     for (l, t) in [(image, false), (transposed, true)] {
         let Some(l) = l else { continue };
-        add_from_layout(&mut acc, &l.acc, w, h, t);
+        add_from_strips(&mut acc, &l.acc, w, h, t);
         if let (Some(b), Some(lb)) = (b.as_mut(), l.bent.as_ref()) {
             for (d, s) in b.iter_mut().zip(lb) {
-                add_from_layout(d, s, w, h, t);
+                add_from_strips(d, s, w, h, t);
             }
         }
     }

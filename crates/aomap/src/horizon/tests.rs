@@ -14,7 +14,7 @@ fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
 
 /// The height field in the direction's layout.
 fn layout_of(height: &ScalarMap, dir: &Direction) -> Vec<f32> {
-    to_layout(
+    to_strips(
         height.data(),
         height.width(),
         height.height(),
@@ -31,7 +31,7 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
     let len = (dir.warm + dir.major + 1) * LANES;
     let (mut fwd, mut bwd) = (vec![0.0; len], vec![0.0; len]);
     let mut first = vec![0; dir.major];
-    dir.fill(heights, c0, &mut fwd, &mut bwd, &mut first);
+    dir.fill::<false>(heights, c0, &mut fwd, &mut bwd, &mut first);
     let mut z = vec![f32::NAN; total * LANES];
     for t in 0..total {
         let src = if t < dir.warm + dir.major {
@@ -51,7 +51,11 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
         for l in 0..LANES {
             let t = dir.texel(m, c0 + l as isize);
             if first[m] != usize::MAX {
-                assert_eq!(t, Some(first[m] + l), "contiguous run at m={m}");
+                assert_eq!(
+                    t,
+                    Some(dir.strips.index(m, first[m] + l)),
+                    "contiguous run at m={m}"
+                );
             }
             texel[m * LANES + l] = t;
         }
@@ -155,7 +159,8 @@ fn every_texel_is_covered_once_per_direction() {
             for k in 0..10 {
                 for radius in [f32::INFINITY, 3.0] {
                     let dir = Direction::new(k, 10, w, h, wrap, radius);
-                    let heights = to_layout(&vec![0.0; w * h], w, h, !dir.steep, 0.0);
+                    let heights = to_strips(&vec![0.0; w * h], w, h, !dir.steep, 0.0);
+                    let is_texel = to_strips(&vec![1.0; w * h], w, h, !dir.steep, 0.0);
                     let mut seen = vec![0u32; heights.len()];
                     let mut c0 = dir.c_lo;
                     while c0 < dir.c_lo + dir.count as isize {
@@ -166,10 +171,8 @@ fn every_texel_is_covered_once_per_direction() {
                         c0 += LANES as isize;
                     }
                     // Every texel once, the padding never.
-                    let rows = seen.chunks_exact(pitch(dir.minor));
                     assert!(
-                        rows.clone().all(|r| r[..dir.minor].iter().all(|&s| s == 1)
-                            && r[dir.minor..].iter().all(|&s| s == 0)),
+                        seen.iter().zip(&is_texel).all(|(&s, &t)| s as f32 == t),
                         "{wrap} {w}x{h} k={k}: {seen:?}"
                     );
                 }

@@ -1,0 +1,268 @@
+//! The memory layout the sweeps of one direction family read and write.
+//!
+//! The lines of a direction advance one sample per *major* index `m` (a row for steep
+//! directions, a column for shallow ones) and a group of [`LANES`] neighbouring lines reads, at
+//! every sample, a short run of neighbouring *minor* indices. In a plain row-major plane those
+//! runs are one row apart: for a 1024-wide image every sample of a group lands on another
+//! 4 KiB page and in the same few cache sets, and the sweep waits on the memory system
+//! rather than computing.
+//!
+//! So the plane is stored in *strips* of [`LANES`] minor indices: strip `a` holds, for every
+//! major index in order, the `LANES` values of minor indices `a·LANES ..= a·LANES + LANES − 1`:
+//!
+//! ```text
+//! index(m, i) = ⌊i / LANES⌋ · (M · LANES) + m · LANES + (i mod LANES)
+//! ```
+//!
+//! A group walks down one or two strips sequentially (the lines' shear moves it from one strip
+//! to the next only gradually), which the hardware prefetchers follow and which keeps the
+//! number of pages touched small. Minor indices past `N` (the last strip's padding) hold a
+//! neutral value and are never a texel.
+//!
+//! The layout of steep directions has the image's rows as major index, that of shallow ones its
+//! columns. Per-texel work that does not care about order (the visibility integral) runs over
+//! the layout directly, padding included; the results are added back to the image at the end.
+
+use super::sweep::LANES;
+
+/// Sizes of one strip layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Strips {
+    /// Number of major indices `M`.
+    pub major: usize,
+    /// Number of minor indices `N` (before padding).
+    pub minor: usize,
+}
+
+impl Strips {
+    /// Values per strip.
+    #[inline(always)]
+    pub fn strip_len(self) -> usize {
+        self.major * LANES
+    }
+
+    /// Values in the whole layout, padding included.
+    pub fn len(self) -> usize {
+        self.minor.div_ceil(LANES) * self.strip_len()
+    }
+
+    /// The position of major index `m`, minor index `i`.
+    #[inline(always)]
+    pub fn index(self, m: usize, i: usize) -> usize {
+        (i / LANES) * self.strip_len() + m * LANES + i % LANES
+    }
+
+    /// The layout of a `w × h` image for steep directions (major = rows) or shallow ones
+    /// (major = columns).
+    pub fn of_image(w: usize, h: usize, shallow: bool) -> Self {
+        if shallow {
+            Self { major: w, minor: h }
+        } else {
+            Self { major: h, minor: w }
+        }
+    }
+}
+
+/// The `w × h` row-major plane `src` in the strip layout of steep (`shallow = false`) or
+/// shallow directions, padding filled with `pad`.
+pub(crate) fn to_strips(src: &[f32], w: usize, h: usize, shallow: bool, pad: f32) -> Vec<f32> {
+    let s = Strips::of_image(w, h, shallow);
+    let mut dst = vec![pad; s.len()];
+    if shallow {
+        // Strip a: rows a·LANES.., stored column after column.
+        for (a, strip) in dst.chunks_exact_mut(s.strip_len()).enumerate() {
+            let rows = (a * LANES..((a + 1) * LANES).min(h)).enumerate();
+            for (o, y) in rows {
+                let row = &src[y * w..(y + 1) * w];
+                for (x, &v) in row.iter().enumerate() {
+                    strip[x * LANES + o] = v;
+                }
+            }
+        }
+    } else {
+        // Strip a: columns a·LANES.., stored row after row.
+        for (y, row) in src.chunks_exact(w).enumerate() {
+            for (a, run) in row.chunks(LANES).enumerate() {
+                let at = a * s.strip_len() + y * LANES;
+                dst[at..at + run.len()].copy_from_slice(run);
+            }
+        }
+    }
+    dst
+}
+
+/// Adds the strip-layout plane `src` (see [`to_strips`]) onto the `w × h` row-major `dst`.
+pub(crate) fn add_from_strips(dst: &mut [f32], src: &[f32], w: usize, h: usize, shallow: bool) {
+    let s = Strips::of_image(w, h, shallow);
+    if shallow {
+        for (a, strip) in src.chunks_exact(s.strip_len()).enumerate() {
+            let rows = (a * LANES..((a + 1) * LANES).min(h)).enumerate();
+            for (o, y) in rows {
+                let row = &mut dst[y * w..(y + 1) * w];
+                for (x, d) in row.iter_mut().enumerate() {
+                    *d += strip[x * LANES + o];
+                }
+            }
+        }
+    } else {
+        for (y, row) in dst.chunks_exact_mut(w).enumerate() {
+            for (a, run) in row.chunks_mut(LANES).enumerate() {
+                let at = a * s.strip_len() + y * LANES;
+                for (d, v) in run.iter_mut().zip(&src[at..]) {
+                    *d += v;
+                }
+            }
+        }
+    }
+}
+
+/// `LANES` values linearly interpolated along the minor axis at major index `m`:
+/// `v[l] = h(i0 + l) + (h(i0 + l + 1) − h(i0 + l))·f`, for `i0 + LANES < N` (so the run lies
+/// in strip `⌊i0/LANES⌋` and the next). `VECTOR`: use AVX-512 (the caller runs with it
+/// enabled); the arithmetic is the same, so the result is too.
+#[inline(always)]
+pub(crate) fn lerp_run<const VECTOR: bool>(
+    heights: &[f32],
+    s: Strips,
+    m: usize,
+    i0: usize,
+    f: f32,
+) -> [f32; LANES] {
+    let o = i0 % LANES;
+    let a = s.index(m, i0 - o);
+    let b = a + s.strip_len();
+    let (ra, rb) = (&heights[a..a + LANES], &heights[b..b + LANES]);
+    #[cfg(target_arch = "x86_64")]
+    if VECTOR {
+        // SAFETY: the caller has AVX-512F enabled; both runs are LANES values long.
+        return unsafe { avx512::lerp_run(ra, rb, o, f) };
+    }
+    let mut run = [0.0f32; 2 * LANES];
+    run[..LANES].copy_from_slice(ra);
+    run[LANES..].copy_from_slice(rb);
+    let r = &run[o..o + LANES + 1];
+    std::array::from_fn(|l| r[l] + (r[l + 1] - r[l]) * f)
+}
+
+/// Writes `v` to the `LANES` consecutive minor indices `first ..` at major index `m` of the
+/// layout behind `dst` (`first + LANES ≤ N`): the end of one strip's run and the start of the
+/// next's. Only those positions are written.
+///
+/// # Safety
+/// `dst` points to a layout of sizes `s`, and no other thread accesses these positions.
+#[inline(always)]
+pub(crate) unsafe fn write_run<const VECTOR: bool>(
+    dst: *mut f32,
+    s: Strips,
+    m: usize,
+    first: usize,
+    v: &[f32; LANES],
+) {
+    let o = first % LANES;
+    let a = s.index(m, first);
+    #[cfg(target_arch = "x86_64")]
+    if VECTOR {
+        avx512::write_run(dst, a, a - o + s.strip_len(), o, v);
+        return;
+    }
+    for (l, &x) in v[..LANES - o].iter().enumerate() {
+        *dst.add(a + l) = x;
+    }
+    let b = a - o + s.strip_len();
+    for (l, &x) in v[LANES - o..].iter().enumerate() {
+        *dst.add(b + l) = x;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::LANES;
+    use std::arch::x86_64::*;
+
+    /// See [`super::lerp_run`]: the two runs as one 32-value table, two permutes.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn lerp_run(ra: &[f32], rb: &[f32], o: usize, f: f32) -> [f32; LANES] {
+        let (a, b) = (_mm512_loadu_ps(ra.as_ptr()), _mm512_loadu_ps(rb.as_ptr()));
+        let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let i = _mm512_add_epi32(iota, _mm512_set1_epi32(o as i32));
+        let lo = _mm512_permutex2var_ps(a, i, b);
+        let hi = _mm512_permutex2var_ps(a, _mm512_add_epi32(i, _mm512_set1_epi32(1)), b);
+        let v = _mm512_add_ps(lo, _mm512_mul_ps(_mm512_sub_ps(hi, lo), _mm512_set1_ps(f)));
+        let mut out = [0.0f32; LANES];
+        _mm512_storeu_ps(out.as_mut_ptr(), v);
+        out
+    }
+
+    /// See [`super::write_run`]: two masked stores (`a`: lanes `..LANES − o`, `b`: the rest).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
+        let x = _mm512_loadu_ps(v.as_ptr());
+        let head: __mmask16 = (1u32 << (LANES - o)) as __mmask16;
+        let head = if o == 0 { 0xffff } else { head.wrapping_sub(1) };
+        _mm512_mask_storeu_ps(dst.add(a), head, x);
+        if o > 0 {
+            // Lane l ≥ LANES − o goes to b + l − (LANES − o).
+            _mm512_mask_storeu_ps(dst.add(b).wrapping_sub(LANES - o), !head, x);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn vector_paths(l: &[f32], s: Strips, m: usize, i0: usize) -> ([f32; LANES], Vec<f32>) {
+        let v = lerp_run::<true>(l, s, m, i0, 0.25);
+        let mut out = vec![0.0; s.len()];
+        write_run::<true>(out.as_mut_ptr(), s, m, i0, &v);
+        (v, out)
+    }
+
+    #[test]
+    fn strips_round_trip_and_index() {
+        for (w, h) in [(1usize, 1usize), (17, 3), (5, 40), (33, 35)] {
+            let src: Vec<f32> = (0..w * h).map(|i| i as f32 + 1.0).collect();
+            for shallow in [false, true] {
+                let s = Strips::of_image(w, h, shallow);
+                let l = to_strips(&src, w, h, shallow, 0.0);
+                assert_eq!(l.len(), s.len());
+                for y in 0..h {
+                    for x in 0..w {
+                        let (m, i) = if shallow { (x, y) } else { (y, x) };
+                        assert_eq!(l[s.index(m, i)], src[y * w + x]);
+                    }
+                }
+                // Padding only where no texel is.
+                assert_eq!(l.iter().filter(|&&v| v == 0.0).count(), s.len() - w * h);
+                // Runs of LANES neighbours, read and written through both code paths.
+                for m in 0..s.major {
+                    for i0 in 0..s.minor.saturating_sub(LANES) {
+                        let portable = lerp_run::<false>(&l, s, m, i0, 0.25);
+                        let mut out = vec![0.0; s.len()];
+                        unsafe { write_run::<false>(out.as_mut_ptr(), s, m, i0, &portable) };
+                        for k in 0..LANES {
+                            let (p, q) = (l[s.index(m, i0 + k)], l[s.index(m, i0 + k + 1)]);
+                            assert_eq!(portable[k], p + (q - p) * 0.25);
+                            assert_eq!(out[s.index(m, i0 + k)], portable[k]);
+                        }
+                        assert_eq!(out.iter().filter(|&&v| v != 0.0).count(), LANES);
+                        #[cfg(target_arch = "x86_64")]
+                        if std::arch::is_x86_feature_detected!("avx512f") {
+                            // SAFETY: AVX-512F is available.
+                            let (v, out2) = unsafe { vector_paths(&l, s, m, i0) };
+                            assert_eq!(v, portable);
+                            assert_eq!(out2, out);
+                        }
+                    }
+                }
+                let mut back = vec![0.5; w * h];
+                add_from_strips(&mut back, &l, w, h, shallow);
+                assert!(back.iter().zip(&src).all(|(b, s)| *b == s + 0.5));
+            }
+        }
+    }
+}
