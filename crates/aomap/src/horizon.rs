@@ -435,6 +435,17 @@ impl Scratch {
             first: vec![0; dir.major],
         }
     }
+
+    /// The samples of the forward or backward sweep (`len` values) and the sweep's scratch and
+    /// output.
+    fn sweep_buffers(
+        &mut self,
+        forward: bool,
+        len: usize,
+    ) -> (&[f32], &mut [i32], &mut [f32], &mut [f32]) {
+        let z = if forward { &self.fwd } else { &self.bwd };
+        (&z[..len], &mut self.hor, &mut self.hz, &mut self.out)
+    }
 }
 
 /// A slice shared by workers that write disjoint indices.
@@ -493,51 +504,67 @@ fn scatter<const VECTOR: bool>(
     }
 }
 
-/// Everything one group of lines does: fill, sweep forwards and backwards, write the
-/// horizons. `VECTOR`: AVX-512F is enabled in the caller.
+/// Everything a task does for the groups `g0 .. g0 + count` (`count` 1 or 2, swept together):
+/// fill, sweep forwards and backwards, write the horizons. `VECTOR`: AVX-512F is enabled in the
+/// caller.
 #[inline(always)]
-fn process_group<const VECTOR: bool>(
+fn process_groups<const VECTOR: bool>(
     heights: &[f32],
     dir: &Direction,
-    g: usize,
-    s: &mut Scratch,
+    g0: usize,
+    count: usize,
+    s: &mut [Scratch; 2],
     minus: Shared,
     plus: Shared,
 ) {
     let major = dir.major;
     let len = (dir.warm + major + 1) * LANES;
-    let c0 = dir.c_lo + (g * LANES) as isize;
-    dir.fill::<VECTOR>(heights, c0, &mut s.fwd, &mut s.bwd, &mut s.first);
+    let c0 = |p: usize| dir.c_lo + ((g0 + p) * LANES) as isize;
+    for (p, s) in s[..count].iter_mut().enumerate() {
+        dir.fill::<VECTOR>(heights, c0(p), &mut s.fwd, &mut s.bwd, &mut s.first);
+    }
     let spec = SweepSpec {
         step: dir.step,
         inv_dist: &dir.inv_dist,
         skip: dir.warm,
     };
-    // Forward: the horizons behind (side −d), output m = 0 .. M.
-    sweep::sweep(&s.fwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
-    for (m, o) in s.out.chunks_exact(LANES).enumerate() {
-        scatter::<VECTOR>(minus, dir, c0, m, s.first[m], o);
-    }
-    // Backward: the horizons ahead (side +d); output r is m = M − 1 − r.
-    sweep::sweep(&s.bwd[..len], spec, &mut s.hor, &mut s.hz, &mut s.out);
-    for (r, o) in s.out.chunks_exact(LANES).enumerate() {
-        let m = major - 1 - r;
-        scatter::<VECTOR>(plus, dir, c0, m, s.first[m], o);
+    for forward in [true, false] {
+        let [a, b] = s;
+        let (za, hora, hza, outa) = a.sweep_buffers(forward, len);
+        if count == 2 {
+            let (zb, horb, hzb, outb) = b.sweep_buffers(forward, len);
+            sweep::sweep_pair([za, zb], spec, [hora, horb], [hza, hzb], [outa, outb]);
+        } else {
+            sweep::sweep(za, spec, hora, hza, outa);
+        }
+        for (p, s) in s[..count].iter().enumerate() {
+            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
+                // Forward: the horizons behind (side −d), output r is m = r. Backward: the
+                // horizons ahead (side +d), output r is m = M − 1 − r.
+                let (dst, m) = if forward {
+                    (minus, r)
+                } else {
+                    (plus, major - 1 - r)
+                };
+                scatter::<VECTOR>(dst, dir, c0(p), m, s.first[m], o);
+            }
+        }
     }
 }
 
-/// [`process_group`] with AVX-512F enabled.
+/// [`process_groups`] with AVX-512F enabled.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn process_group_avx512(
+unsafe fn process_groups_avx512(
     heights: &[f32],
     dir: &Direction,
-    g: usize,
-    s: &mut Scratch,
+    g0: usize,
+    count: usize,
+    s: &mut [Scratch; 2],
     minus: Shared,
     plus: Shared,
 ) {
-    process_group::<true>(heights, dir, g, s, minus, plus);
+    process_groups::<true>(heights, dir, g0, count, s, minus, plus);
 }
 
 /// The horizon slopes of every texel for one direction: `minus` (side `−d`, from the forward
@@ -555,17 +582,18 @@ pub(crate) fn direction_horizons(
     let vector = std::arch::is_x86_feature_detected!("avx512f");
     #[cfg(not(target_arch = "x86_64"))]
     let vector = false;
-    (0..groups).into_par_iter().for_each_init(
-        || Scratch::new(dir),
-        |s, g| {
+    (0..groups.div_ceil(2)).into_par_iter().for_each_init(
+        || [Scratch::new(dir), Scratch::new(dir)],
+        |s, task| {
+            let (g0, count) = (2 * task, (groups - 2 * task).min(2));
             #[cfg(target_arch = "x86_64")]
             if vector {
                 // SAFETY: AVX-512F is available.
-                unsafe { process_group_avx512(heights, dir, g, s, sm, sp) };
+                unsafe { process_groups_avx512(heights, dir, g0, count, s, sm, sp) };
                 return;
             }
             let _ = vector;
-            process_group::<false>(heights, dir, g, s, sm, sp);
+            process_groups::<false>(heights, dir, g0, count, s, sm, sp);
         },
     );
 }

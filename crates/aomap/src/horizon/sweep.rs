@@ -30,7 +30,9 @@
 //! kernels perform exactly the same arithmetic in the same order and give bit-identical
 //! results:
 //!
-//! * AVX-512: the sixteen lanes in one register, comparisons into a mask register.
+//! * AVX-512: the sixteen lanes in one register, comparisons into a mask register; two groups
+//!   can be swept in one loop ([`sweep_pair`]) so that one's dependent loads overlap the
+//!   other's.
 //! * AVX2: two independent halves of eight lanes, interleaved in one loop so that the latency of
 //!   one half's dependent loads overlaps the other's work.
 //! * scalar: one lane after the other (the reference, and the fallback).
@@ -116,6 +118,32 @@ pub(crate) fn sweep(z: &[f32], spec: SweepSpec, hor: &mut [i32], hz: &mut [f32],
     sweep_scalar(z, spec, hor, hz, out);
 }
 
+/// [`sweep`] of two groups of the same length at once (the same results; on AVX-512 the two
+/// walks overlap each other's waits).
+pub(crate) fn sweep_pair(
+    z: [&[f32]; 2],
+    spec: SweepSpec,
+    hor: [&mut [i32]; 2],
+    hz: [&mut [f32]; 2],
+    out: [&mut [f32]; 2],
+) {
+    assert_eq!(z[0].len(), z[1].len());
+    for p in 0..2 {
+        check(z[p], &spec, hor[p], hz[p], out[p]);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: AVX-512F is available; the sizes were checked above.
+            unsafe { avx512::sweep_pair(z, spec, hor, hz, out) };
+            return;
+        }
+    }
+    let ([h0, h1], [z0, z1], [o0, o1]) = (hor, hz, out);
+    sweep(z[0], spec, h0, z0, o0);
+    sweep(z[1], spec, h1, z1, o1);
+}
+
 /// The size checks every kernel relies on.
 fn check(z: &[f32], spec: &SweepSpec, hor: &[i32], hz: &[f32], out: &[f32]) {
     let samples = z.len() / LANES - 1;
@@ -197,12 +225,37 @@ mod avx512 {
         hz: &mut [f32],
         out: &mut [f32],
     ) {
-        let samples = z.len() / LANES - 1;
+        sweep_chains::<1>([z], spec, [hor], [hz], [out]);
+    }
+
+    /// See [`super::sweep_pair`]; the caller checked the sizes and that AVX-512F is available.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn sweep_pair(
+        z: [&[f32]; 2],
+        spec: SweepSpec,
+        hor: [&mut [i32]; 2],
+        hz: [&mut [f32]; 2],
+        out: [&mut [f32]; 2],
+    ) {
+        sweep_chains::<2>(z, spec, hor, hz, out);
+    }
+
+    /// `P` independent groups of the same length swept in one loop: the walk of each sample
+    /// waits on dependent loads, and the groups' walks overlap those waits.
+    #[inline(always)]
+    unsafe fn sweep_chains<const P: usize>(
+        z: [&[f32]; P],
+        spec: SweepSpec,
+        hor: [&mut [i32]; P],
+        hz: [&mut [f32]; P],
+        out: [&mut [f32]; P],
+    ) {
+        let samples = z[0].len() / LANES - 1;
         let window = spec.window();
-        let zp = z.as_ptr();
-        let horp = hor.as_mut_ptr();
-        let hzp = hz.as_mut_ptr();
-        let outp = out.as_mut_ptr();
+        let zp = z.map(|z| z.as_ptr());
+        let horp = hor.map(|h| h.as_mut_ptr());
+        let hzp = hz.map(|h| h.as_mut_ptr());
+        let outp = out.map(|o| o.as_mut_ptr());
         let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let step = _mm512_set1_ps(spec.step);
         let window_v = _mm512_set1_epi32(window.min(1 << 24) as i32);
@@ -210,57 +263,70 @@ mod avx512 {
         let hi = _mm512_set1_ps(-NO_HORIZON);
 
         // Sample 0: the sentinel, its own horizon.
-        let mut prev_z = _mm512_loadu_ps(zp);
-        let mut prev_hor = _mm512_setzero_si512();
+        let mut prev_z = zp.map(|zp| _mm512_loadu_ps(zp));
+        let mut prev_hor = [_mm512_setzero_si512(); P];
         let mut prev_hz = prev_z;
-        _mm512_storeu_si512(horp as *mut _, prev_hor);
-        _mm512_storeu_ps(hzp, prev_hz);
+        for p in 0..P {
+            _mm512_storeu_si512(horp[p] as *mut _, prev_hor[p]);
+            _mm512_storeu_ps(hzp[p], prev_hz[p]);
+        }
 
         for i in 1..=samples {
-            let zi = _mm512_loadu_ps(zp.add(i * LANES));
+            let zi = zp.map(|zp| _mm512_loadu_ps(zp.add(i * LANES)));
             let fi = _mm512_set1_ps(i as f32);
-            let mut j = _mm512_set1_epi32((i - 1) as i32);
-            let mut fj = _mm512_set1_ps((i - 1) as f32);
+            let mut j = [_mm512_set1_epi32((i - 1) as i32); P];
+            let mut fj = [_mm512_set1_ps((i - 1) as f32); P];
             let mut zj = prev_z;
             let mut k = prev_hor;
             let mut zk = prev_hz;
             loop {
-                let fk = _mm512_cvtepi32_ps(k);
-                let lhs = _mm512_mul_ps(_mm512_sub_ps(zk, zi), _mm512_sub_ps(fi, fj));
-                let rhs = _mm512_mul_ps(_mm512_sub_ps(zj, zi), _mm512_sub_ps(fi, fk));
-                let pop = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(lhs, rhs);
-                if pop == 0 {
+                let mut pop = [0 as __mmask16; P];
+                let mut fk = [_mm512_setzero_ps(); P];
+                for p in 0..P {
+                    fk[p] = _mm512_cvtepi32_ps(k[p]);
+                    let lhs = _mm512_mul_ps(_mm512_sub_ps(zk[p], zi[p]), _mm512_sub_ps(fi, fj[p]));
+                    let rhs = _mm512_mul_ps(_mm512_sub_ps(zj[p], zi[p]), _mm512_sub_ps(fi, fk[p]));
+                    pop[p] = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(lhs, rhs);
+                }
+                if pop.iter().all(|&m| m == 0) {
                     break;
                 }
-                j = _mm512_mask_blend_epi32(pop, j, k);
-                fj = _mm512_mask_blend_ps(pop, fj, fk);
-                zj = _mm512_mask_blend_ps(pop, zj, zk);
-                let idx = _mm512_add_epi32(_mm512_slli_epi32::<4>(j), lane);
-                k = _mm512_mask_i32gather_epi32::<4>(k, pop, idx, horp as *const _);
-                zk = _mm512_mask_i32gather_ps::<4>(zk, pop, idx, hzp as *const _);
+                for p in 0..P {
+                    j[p] = _mm512_mask_blend_epi32(pop[p], j[p], k[p]);
+                    fj[p] = _mm512_mask_blend_ps(pop[p], fj[p], fk[p]);
+                    zj[p] = _mm512_mask_blend_ps(pop[p], zj[p], zk[p]);
+                    let idx = _mm512_add_epi32(_mm512_slli_epi32::<4>(j[p]), lane);
+                    k[p] = _mm512_mask_i32gather_epi32::<4>(k[p], pop[p], idx, horp[p] as *const _);
+                    zk[p] = _mm512_mask_i32gather_ps::<4>(zk[p], pop[p], idx, hzp[p] as *const _);
+                }
             }
-            _mm512_storeu_si512(horp.add(i * LANES) as *mut _, j);
-            _mm512_storeu_ps(hzp.add(i * LANES), zj);
+            for p in 0..P {
+                _mm512_storeu_si512(horp[p].add(i * LANES) as *mut _, j[p]);
+                _mm512_storeu_ps(hzp[p].add(i * LANES), zj[p]);
+            }
             prev_z = zi;
             prev_hor = j;
             prev_hz = zj;
-            if i > spec.skip {
-                let dz = _mm512_sub_ps(zj, zi);
-                let d = _mm512_mul_ps(_mm512_sub_ps(fi, fj), step);
+            if i <= spec.skip {
+                continue;
+            }
+            for p in 0..P {
+                let dz = _mm512_sub_ps(zj[p], zi[p]);
+                let d = _mm512_mul_ps(_mm512_sub_ps(fi, fj[p]), step);
                 let mut t = _mm512_div_ps(dz, d);
-                let offset = _mm512_sub_epi32(_mm512_set1_epi32(i as i32), j);
+                let offset = _mm512_sub_epi32(_mm512_set1_epi32(i as i32), j[p]);
                 let far = _mm512_cmpgt_epi32_mask(offset, window_v);
                 if far != 0 {
                     let mut best = _mm512_set1_ps(f32::NEG_INFINITY);
                     for o in 1..=window.min(i) {
-                        let zo = _mm512_loadu_ps(zp.add((i - o) * LANES));
+                        let zo = _mm512_loadu_ps(zp[p].add((i - o) * LANES));
                         let inv = _mm512_set1_ps(*spec.inv_dist.get_unchecked(o));
-                        best = _mm512_max_ps(best, _mm512_mul_ps(_mm512_sub_ps(zo, zi), inv));
+                        best = _mm512_max_ps(best, _mm512_mul_ps(_mm512_sub_ps(zo, zi[p]), inv));
                     }
                     t = _mm512_mask_blend_ps(far, t, best);
                 }
                 let t = _mm512_min_ps(_mm512_max_ps(t, lo), hi);
-                _mm512_storeu_ps(outp.add((i - 1 - spec.skip) * LANES), t);
+                _mm512_storeu_ps(outp[p].add((i - 1 - spec.skip) * LANES), t);
             }
         }
     }
@@ -420,6 +486,22 @@ mod tests {
             let mut got = expected.clone();
             sweep(&z, spec, &mut hor, &mut hz, &mut got);
             assert_eq!(bits(&got), bits(&expected));
+            // Paired with another line group (reversed samples), both come out the same.
+            let mut z2 = z.clone();
+            z2[LANES..].reverse();
+            let mut expected2 = vec![0.0; expected.len()];
+            sweep_scalar(&z2, spec, &mut hor, &mut hz, &mut expected2);
+            let (mut hor2, mut hz2) = (hor.clone(), hz.clone());
+            let (mut a, mut b) = (vec![0.0; expected.len()], vec![0.0; expected.len()]);
+            sweep_pair(
+                [&z, &z2],
+                spec,
+                [&mut hor, &mut hor2],
+                [&mut hz, &mut hz2],
+                [&mut a, &mut b],
+            );
+            assert_eq!(bits(&a), bits(&expected), "pair, first");
+            assert_eq!(bits(&b), bits(&expected2), "pair, second");
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
                 let mut got = vec![0.0; expected.len()];
