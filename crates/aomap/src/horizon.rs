@@ -343,6 +343,13 @@ impl Direction {
         bwd[..LANES].fill(SENTINEL);
         let mut v = [0.0f32; LANES];
         for t in 0..total {
+            if let Some(&ahead) = self.row.get(t + PREFETCH) {
+                // The strips stream from memory: ask for the runs a few samples ahead.
+                let i = (c0 + self.floor[t + PREFETCH]).clamp(0, n - 1) as usize;
+                let at = strips.index(ahead, i);
+                prefetch(heights.as_ptr().wrapping_add(at));
+                prefetch(heights.as_ptr().wrapping_add(at + strips.strip_len()));
+            }
             let mm = self.row[t];
             let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
             let fast_start = match self.wrap {
@@ -413,6 +420,22 @@ impl Direction {
     }
 }
 
+/// How many samples ahead [`Direction::fill`] and [`process_groups`] prefetch.
+const PREFETCH: usize = 16;
+
+/// Hints that the cache line at `p` will be used soon (no effect on results; any address).
+#[inline(always)]
+fn prefetch(p: *const f32) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing observable.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Per-worker buffers of one line group.
 struct Scratch {
     fwd: Vec<f32>,
@@ -465,6 +488,20 @@ impl Shared {
         Self {
             ptr: v.as_mut_ptr(),
             len: v.len(),
+        }
+    }
+
+    /// Prefetches the run of `LANES` minor indices from `first` at major index `m` (nothing
+    /// for `usize::MAX`).
+    #[inline(always)]
+    fn prefetch(self, strips: Strips, m: usize, first: usize) {
+        if first < strips.minor {
+            let at = strips.index(m, first);
+            prefetch(self.ptr.wrapping_add(at));
+            prefetch(
+                self.ptr
+                    .wrapping_add(at - first % LANES + strips.strip_len()),
+            );
         }
     }
 
@@ -546,6 +583,14 @@ fn process_groups<const VECTOR: bool>(
                 } else {
                     (plus, major - 1 - r)
                 };
+                let ahead = if forward {
+                    m + PREFETCH
+                } else {
+                    m.wrapping_sub(PREFETCH)
+                };
+                if let Some(&f) = s.first.get(ahead) {
+                    dst.prefetch(dir.strips, ahead, f);
+                }
                 scatter::<VECTOR>(dst, dir, c0(p), m, s.first[m], o);
             }
         }
