@@ -17,7 +17,9 @@
 //! are `step = √(1 + s²)` texels apart.
 //!
 //! * [`Wrap::Repeat`]: the minor index wraps, and every line starts one full period (`M`
-//!   samples, the major size) before the image, so the first texels see the far side.
+//!   samples, the major size) before the image, so the first texels see the far side (and ends
+//!   one period after it, for the other side). With a finite radius the warm-up shrinks to the
+//!   `⌊R/step⌋` samples that can still occlude, when that is shorter: the same result.
 //! * [`Wrap::Clamp`]: a line holds only the samples whose texel is inside the image; nothing
 //!   outside occludes (interpolation at the very edge reads the edge texel twice).
 //!
@@ -29,7 +31,7 @@
 //! `i` is the exact maximum slope over the samples `j` with `(i − j)·step ≤ R`. The hull sweep
 //! stays as it is (linear, over the whole line behind) and gives the unlimited horizon; when
 //! that one lies within `R` it is also the answer within `R`. Only where it lies farther are
-//! the `⌊R/step⌋` samples of the window scanned, eight lines at a time. So the cost is the
+//! the `⌊R/step⌋` samples of the window scanned, sixteen lines at a time. So the cost is the
 //! linear sweep plus `O(R)` per texel whose unlimited horizon is beyond `R`; `R = ∞` (the
 //! default) is the pure sweep.
 //!
