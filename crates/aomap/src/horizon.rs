@@ -69,7 +69,6 @@ use crate::normal_map::NormalMap;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 use layout::{add_from_strips, to_strips, Strips};
-use multiversion::multiversion;
 use rayon::prelude::*;
 use std::f32::consts::FRAC_PI_2;
 use sweep::{SweepSpec, LANES, SENTINEL};
@@ -444,7 +443,9 @@ struct Scratch {
     bwd: Vec<f32>,
     hor: Vec<i32>,
     hz: Vec<f32>,
-    out: Vec<f32>,
+    /// Outputs of the forward and the backward sweep.
+    out_f: Vec<f32>,
+    out_b: Vec<f32>,
     first: Vec<usize>,
 }
 
@@ -456,7 +457,8 @@ impl Scratch {
             bwd: vec![0.0; len],
             hor: vec![0; len],
             hz: vec![0.0; len],
-            out: vec![0.0; dir.major * LANES],
+            out_f: vec![0.0; dir.major * LANES],
+            out_b: vec![0.0; dir.major * LANES],
             first: vec![0; dir.major],
         }
     }
@@ -468,8 +470,12 @@ impl Scratch {
         forward: bool,
         len: usize,
     ) -> (&[f32], &mut [i32], &mut [f32], &mut [f32]) {
-        let z = if forward { &self.fwd } else { &self.bwd };
-        (&z[..len], &mut self.hor, &mut self.hz, &mut self.out)
+        let (z, out) = if forward {
+            (&self.fwd, &mut self.out_f)
+        } else {
+            (&self.bwd, &mut self.out_b)
+        };
+        (&z[..len], &mut self.hor, &mut self.hz, out)
     }
 }
 
@@ -493,20 +499,6 @@ impl Shared {
         }
     }
 
-    /// Prefetches the run of `LANES` minor indices from `first` at major index `m` (nothing
-    /// for `usize::MAX`).
-    #[inline(always)]
-    fn prefetch(self, strips: Strips, m: usize, first: usize) {
-        if first < strips.minor {
-            let at = strips.index(m, first);
-            prefetch(self.ptr.wrapping_add(at));
-            prefetch(
-                self.ptr
-                    .wrapping_add(at - first % LANES + strips.strip_len()),
-            );
-        }
-    }
-
     /// # Safety
     /// No other thread may access index `i` during the parallel loop.
     #[inline]
@@ -514,38 +506,35 @@ impl Shared {
         assert!(i < self.len);
         *self.ptr.add(i) = v;
     }
-}
 
-/// Writes the `LANES` outputs of sample `m` of the lines `c0 ..` to their texels; `first` is
-/// lane 0's minor index when the lanes' texels are consecutive (see [`Direction::fill`]).
-#[inline(always)]
-fn scatter<const VECTOR: bool>(
-    dst: Shared,
-    dir: &Direction,
-    c0: isize,
-    m: usize,
-    first: usize,
-    out: &[f32],
-) {
-    let out: &[f32; LANES] = out.try_into().expect("one sample of a group");
-    if first != usize::MAX {
-        assert!(dst.len >= dir.strips.len() && first + LANES <= dir.minor);
-        // SAFETY: the layout fits in `dst`; these texels are this group's (one line per
-        // texel).
-        unsafe { layout::write_run::<VECTOR>(dst.ptr, dir.strips, m, first, out) };
-    } else {
-        for (l, &v) in out.iter().enumerate() {
-            if let Some(t) = dir.texel(m, c0 + l as isize) {
-                // SAFETY: as above.
-                unsafe { dst.write(t, v) };
-            }
-        }
+    /// # Safety
+    /// As for [`Shared::write`].
+    #[inline]
+    unsafe fn add(self, i: usize, v: f32) {
+        assert!(i < self.len);
+        *self.ptr.add(i) += v;
     }
 }
 
+/// Where the horizons of a direction go.
+#[derive(Clone, Copy)]
+enum Sink<'a> {
+    /// The two horizon planes, side `−d` and side `+d`, in the direction's layout.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Planes { minus: Shared, plus: Shared },
+    /// The slice's visibility (and bent-normal integral), added to the layout's accumulators
+    /// right away, so the horizons never travel through memory.
+    Visibility {
+        normals: [&'a [f32]; 3],
+        acc: Shared,
+        bent: Option<[Shared; 3]>,
+        d: [f32; 2],
+    },
+}
+
 /// Everything a task does for the groups `g0 .. g0 + count` (`count` 1 or 2, swept together):
-/// fill, sweep forwards and backwards, write the horizons. `VECTOR`: AVX-512F is enabled in the
-/// caller.
+/// fill, sweep forwards and backwards, hand the horizons to `sink`. `VECTOR`: AVX-512F is
+/// enabled in the caller.
 #[inline(always)]
 fn process_groups<const VECTOR: bool>(
     heights: &[f32],
@@ -553,8 +542,7 @@ fn process_groups<const VECTOR: bool>(
     g0: usize,
     count: usize,
     s: &mut [Scratch; 2],
-    minus: Shared,
-    plus: Shared,
+    sink: Sink,
 ) {
     let major = dir.major;
     let len = (dir.warm + major + 1) * LANES;
@@ -567,6 +555,8 @@ fn process_groups<const VECTOR: bool>(
         inv_dist: &dir.inv_dist,
         skip: dir.warm,
     };
+    // Forward: the horizons behind (side −d), output r is m = r. Backward: the horizons ahead
+    // (side +d), output r is m = M − 1 − r.
     for forward in [true, false] {
         let [a, b] = s;
         let (za, hora, hza, outa) = a.sweep_buffers(forward, len);
@@ -576,24 +566,43 @@ fn process_groups<const VECTOR: bool>(
         } else {
             sweep::sweep(za, spec, hora, hza, outa);
         }
-        for (p, s) in s[..count].iter().enumerate() {
-            for (r, o) in s.out.chunks_exact(LANES).enumerate() {
-                // Forward: the horizons behind (side −d), output r is m = r. Backward: the
-                // horizons ahead (side +d), output r is m = M − 1 − r.
-                let (dst, m) = if forward {
-                    (minus, r)
-                } else {
-                    (plus, major - 1 - r)
-                };
-                let ahead = if forward {
-                    m + PREFETCH
-                } else {
-                    m.wrapping_sub(PREFETCH)
-                };
-                if let Some(&f) = s.first.get(ahead) {
-                    dst.prefetch(dir.strips, ahead, f);
+    }
+    for (p, s) in s[..count].iter().enumerate() {
+        for m in 0..major {
+            let run = |v: &[f32], r: usize| -> [f32; LANES] {
+                v[r * LANES..(r + 1) * LANES]
+                    .try_into()
+                    .expect("LANES values")
+            };
+            let (minus, plus) = (run(&s.out_f, m), run(&s.out_b, major - 1 - m));
+            let at = Texels {
+                dir,
+                c0: c0(p),
+                m,
+                first: s.first[m],
+            };
+            match sink {
+                Sink::Planes {
+                    minus: dm,
+                    plus: dp,
+                } => {
+                    scatter::<VECTOR>(dm, at, &minus);
+                    scatter::<VECTOR>(dp, at, &plus);
                 }
-                scatter::<VECTOR>(dst, dir, c0(p), m, s.first[m], o);
+                Sink::Visibility {
+                    normals,
+                    acc,
+                    bent,
+                    d,
+                } => {
+                    if let Some(&f) = s.first.get(m + PREFETCH) {
+                        for plane in normals {
+                            prefetch_run(plane.as_ptr(), dir.strips, m + PREFETCH, f);
+                        }
+                        prefetch_run(acc.ptr, dir.strips, m + PREFETCH, f);
+                    }
+                    accumulate::<VECTOR>(at, &minus, &plus, normals, acc, bent, d);
+                }
             }
         }
     }
@@ -608,39 +617,179 @@ unsafe fn process_groups_avx512(
     g0: usize,
     count: usize,
     s: &mut [Scratch; 2],
-    minus: Shared,
-    plus: Shared,
+    sink: Sink,
 ) {
-    process_groups::<true>(heights, dir, g0, count, s, minus, plus);
+    process_groups::<true>(heights, dir, g0, count, s, sink);
+}
+
+/// [`process_groups`] compiled for AVX2 and FMA (the portable code, vectorised by the
+/// compiler).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn process_groups_avx2(
+    heights: &[f32],
+    dir: &Direction,
+    g0: usize,
+    count: usize,
+    s: &mut [Scratch; 2],
+    sink: Sink,
+) {
+    process_groups::<false>(heights, dir, g0, count, s, sink);
+}
+
+/// The texels of the lanes of one sample of a group.
+#[derive(Clone, Copy)]
+struct Texels<'a> {
+    dir: &'a Direction,
+    /// The group's first line.
+    c0: isize,
+    /// The sample's major index.
+    m: usize,
+    /// Lane 0's minor index when the lanes' texels are consecutive, else `usize::MAX`.
+    first: usize,
+}
+
+/// Prefetches the run of `LANES` minor indices from `first` at major index `m` of the layout
+/// behind `p` (nothing for `usize::MAX`).
+#[inline(always)]
+fn prefetch_run(p: *const f32, strips: Strips, m: usize, first: usize) {
+    if first < strips.minor {
+        let at = strips.index(m, first);
+        prefetch(p.wrapping_add(at));
+        prefetch(p.wrapping_add(at - first % LANES + strips.strip_len()));
+    }
+}
+
+/// Writes the lanes' values to their texels.
+#[inline(always)]
+fn scatter<const VECTOR: bool>(dst: Shared, at: Texels, v: &[f32; LANES]) {
+    let strips = at.dir.strips;
+    if at.first != usize::MAX {
+        assert!(dst.len >= strips.len() && at.first + LANES <= strips.minor);
+        // SAFETY: the layout fits in `dst`; these texels are this group's (one line per
+        // texel).
+        unsafe { layout::write_run::<VECTOR>(dst.ptr, strips, at.m, at.first, v) };
+        return;
+    }
+    for (l, &x) in v.iter().enumerate() {
+        if let Some(t) = at.dir.texel(at.m, at.c0 + l as isize) {
+            // SAFETY: as above.
+            unsafe { dst.write(t, x) };
+        }
+    }
+}
+
+/// Adds the slice's visibility `|n_p|·(â₊ + â₋)` (and the bent-normal integral) of the lanes
+/// of one sample to the accumulators.
+#[inline(always)]
+fn accumulate<const VECTOR: bool>(
+    at: Texels,
+    minus: &[f32; LANES],
+    plus: &[f32; LANES],
+    normals: [&[f32]; 3],
+    acc: Shared,
+    bent: Option<[Shared; 3]>,
+    d: [f32; 2],
+) {
+    let strips = at.dir.strips;
+    if at.first != usize::MAX {
+        assert!(at.first + LANES <= strips.minor);
+        assert!(normals.iter().all(|p| p.len() >= strips.len()) && acc.len >= strips.len());
+        assert!(bent.is_none_or(|b| b.iter().all(|p| p.len >= strips.len())));
+        let (m, first) = (at.m, at.first);
+        // SAFETY: the normals are read-only and hold the layout; the accumulators hold the
+        // layout and these texels are this group's alone (one line per texel).
+        unsafe {
+            let [nx, ny, nz] =
+                normals.map(|p| layout::read_run::<VECTOR>(p.as_ptr(), strips, m, first));
+            match bent {
+                None => {
+                    let v = std::array::from_fn(|l| {
+                        slice_visibility(minus[l], plus[l], nx[l], ny[l], nz[l], d)
+                    });
+                    layout::add_run::<VECTOR>(acc.ptr, strips, m, first, &v);
+                }
+                Some(b) => {
+                    let mut v = [[0.0f32; LANES]; 4];
+                    for l in 0..LANES {
+                        let (a, [x, y, z]) =
+                            slice_visibility_bent(minus[l], plus[l], nx[l], ny[l], nz[l], d);
+                        (v[0][l], v[1][l], v[2][l], v[3][l]) = (a, x, y, z);
+                    }
+                    layout::add_run::<VECTOR>(acc.ptr, strips, m, first, &v[0]);
+                    for (plane, v) in b.iter().zip(&v[1..]) {
+                        layout::add_run::<VECTOR>(plane.ptr, strips, m, first, v);
+                    }
+                }
+            }
+        }
+        return;
+    }
+    for l in 0..LANES {
+        let Some(t) = at.dir.texel(at.m, at.c0 + l as isize) else {
+            continue;
+        };
+        let (nx, ny, nz) = (normals[0][t], normals[1][t], normals[2][t]);
+        // SAFETY: texel `t` is this group's alone.
+        unsafe {
+            match bent {
+                None => acc.add(t, slice_visibility(minus[l], plus[l], nx, ny, nz, d)),
+                Some(b) => {
+                    let (a, xyz) = slice_visibility_bent(minus[l], plus[l], nx, ny, nz, d);
+                    acc.add(t, a);
+                    for (plane, v) in b.iter().zip(xyz) {
+                        plane.add(t, v);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The horizon slopes of every texel for one direction: `minus` (side `−d`, from the forward
 /// sweep) and `plus` (side `+d`), all three in the direction's layout (see
 /// [`Direction::fill`]).
+#[cfg(test)]
 pub(crate) fn direction_horizons(
     heights: &[f32],
     dir: &Direction,
     minus: &mut [f32],
     plus: &mut [f32],
 ) {
-    let (sm, sp) = (Shared::new(minus), Shared::new(plus));
+    let sink = Sink::Planes {
+        minus: Shared::new(minus),
+        plus: Shared::new(plus),
+    };
+    run_direction(heights, dir, sink);
+}
+
+/// Sweeps every line of `dir` over `heights` (in the direction's layout), in parallel, and
+/// hands the horizons to `sink`.
+fn run_direction(heights: &[f32], dir: &Direction, sink: Sink) {
     let groups = dir.count.div_ceil(LANES);
     #[cfg(target_arch = "x86_64")]
-    let vector = std::arch::is_x86_feature_detected!("avx512f");
-    #[cfg(not(target_arch = "x86_64"))]
-    let vector = false;
+    let (avx512, avx2) = (
+        std::arch::is_x86_feature_detected!("avx512f"),
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
+    );
     (0..groups.div_ceil(2)).into_par_iter().for_each_init(
         || [Scratch::new(dir), Scratch::new(dir)],
         |s, task| {
             let (g0, count) = (2 * task, (groups - 2 * task).min(2));
             #[cfg(target_arch = "x86_64")]
-            if vector {
-                // SAFETY: AVX-512F is available.
-                unsafe { process_groups_avx512(heights, dir, g0, count, s, sm, sp) };
-                return;
+            {
+                if avx512 {
+                    // SAFETY: AVX-512F is available.
+                    unsafe { process_groups_avx512(heights, dir, g0, count, s, sink) };
+                    return;
+                }
+                if avx2 {
+                    // SAFETY: AVX2 and FMA are available.
+                    unsafe { process_groups_avx2(heights, dir, g0, count, s, sink) };
+                    return;
+                }
             }
-            let _ = vector;
-            process_groups::<false>(heights, dir, g0, count, s, sm, sp);
+            process_groups::<false>(heights, dir, g0, count, s, sink);
         },
     );
 }
@@ -661,45 +810,6 @@ impl Layout {
             normals,
             acc: vec![0.0; n],
             bent: bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]),
-        }
-    }
-
-    /// Adds one direction's visibility (and bent-normal integral) from the horizon slopes.
-    fn accumulate(&mut self, minus: &[f32], plus: &[f32], d: [f32; 2]) {
-        let chunk = 16384;
-        let [nx, ny, nz] = &self.normals;
-        match self.bent.as_mut() {
-            None => {
-                self.acc
-                    .par_chunks_mut(chunk)
-                    .zip(minus.par_chunks(chunk))
-                    .zip(plus.par_chunks(chunk))
-                    .zip(nx.par_chunks(chunk))
-                    .zip(ny.par_chunks(chunk))
-                    .zip(nz.par_chunks(chunk))
-                    .for_each(|(((((a, tm), tp), nx), ny), nz)| {
-                        accumulate_ao(a, tm, tp, nx, ny, nz, d)
-                    });
-            }
-            Some([bx, by, bz]) => {
-                self.acc
-                    .par_chunks_mut(chunk)
-                    .zip(bx.par_chunks_mut(chunk))
-                    .zip(by.par_chunks_mut(chunk))
-                    .zip(bz.par_chunks_mut(chunk))
-                    .enumerate()
-                    .for_each(|(c, (((a, bx), by), bz))| {
-                        let r = c * chunk..(c * chunk + a.len());
-                        accumulate_bent(
-                            a,
-                            [bx, by, bz],
-                            &minus[r.clone()],
-                            &plus[r.clone()],
-                            [&nx[r.clone()], &ny[r.clone()], &nz[r]],
-                            d,
-                        )
-                    });
-            }
         }
     }
 }
@@ -732,21 +842,27 @@ fn compute(
     };
     let mut image = dirs.iter().any(|d| d.steep).then(|| layout(false));
     let mut transposed = dirs.iter().any(|d| !d.steep).then(|| layout(true));
-    let len = Strips::of_image(w, h, false)
-        .len()
-        .max(Strips::of_image(w, h, true).len());
-    let mut minus = vec![0.0f32; len];
-    let mut plus = vec![0.0f32; len];
     for dir in &dirs {
         let l = if dir.steep {
             image.as_mut().expect("steep layout")
         } else {
             transposed.as_mut().expect("shallow layout")
         };
-        let len = l.heights.len();
-        let (minus, plus) = (&mut minus[..len], &mut plus[..len]);
-        direction_horizons(&l.heights, dir, minus, plus);
-        l.accumulate(minus, plus, dir.d);
+        let Layout {
+            heights,
+            normals,
+            acc,
+            bent,
+        } = l;
+        let sink = Sink::Visibility {
+            normals: [&normals[0], &normals[1], &normals[2]],
+            acc: Shared::new(acc),
+            bent: bent
+                .as_mut()
+                .map(|[x, y, z]| [x, y, z].map(|p| Shared::new(p))),
+            d: dir.d,
+        };
+        run_direction(heights, dir, sink);
     }
     let mut acc = vec![0.0; n];
     let mut b = bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]);
@@ -857,43 +973,26 @@ fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
     (a, sh, ch)
 }
 
-/// Adds one direction's visibility `|n_p|·(â₊ + â₋)` to `acc`.
-#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
-fn accumulate_ao(
-    acc: &mut [f32],
-    minus: &[f32],
-    plus: &[f32],
-    nx: &[f32],
-    ny: &[f32],
-    nz: &[f32],
-    d: [f32; 2],
-) {
-    let len = acc.len();
-    let (minus, plus) = (&minus[..len], &plus[..len]);
-    let (nx, ny, nz) = (&nx[..len], &ny[..len], &nz[..len]);
-    for i in 0..len {
-        let (np, cg, sg, g) = project(nx[i], ny[i], nz[i], d);
-        let (ap, _, _) = side(plus[i], cg, sg, g);
-        let (am, _, _) = side(minus[i], cg, -sg, -g);
-        acc[i] += np * (ap + am);
-    }
+/// One slice's visibility `|n_p|·(â₊ + â₋)` of a texel with unit normal `(nx, ny, nz)` and
+/// horizon slopes `minus` (side `−d`) and `plus` (side `+d`).
+#[inline(always)]
+fn slice_visibility(minus: f32, plus: f32, nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> f32 {
+    let (np, cg, sg, g) = project(nx, ny, nz, d);
+    let (ap, _, _) = side(plus, cg, sg, g);
+    let (am, _, _) = side(minus, cg, -sg, -g);
+    np * (ap + am)
 }
 
-/// [`accumulate_ao`] plus the bent-normal integral.
-#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
-fn accumulate_bent(
-    acc: &mut [f32],
-    bent: [&mut [f32]; 3],
-    minus: &[f32],
-    plus: &[f32],
-    n: [&[f32]; 3],
+/// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
+#[inline(always)]
+fn slice_visibility_bent(
+    minus: f32,
+    plus: f32,
+    nx: f32,
+    ny: f32,
+    nz: f32,
     d: [f32; 2],
-) {
-    let len = acc.len();
-    let [bx, by, bz] = bent;
-    let (bx, by, bz) = (&mut bx[..len], &mut by[..len], &mut bz[..len]);
-    let (minus, plus) = (&minus[..len], &plus[..len]);
-    let (nx, ny, nz) = (&n[0][..len], &n[1][..len], &n[2][..len]);
+) -> (f32, [f32; 3]) {
     const THIRD: f32 = 1.0 / 3.0;
     let xz = |sh: f32, ch: f32, c: f32, s: f32| {
         let sh3 = sh * sh * sh;
@@ -903,18 +1002,13 @@ fn accumulate_bent(
             (c * (1.0 - ch3) + s * sh3) * THIRD,
         )
     };
-    for i in 0..len {
-        let (np, cg, sg, g) = project(nx[i], ny[i], nz[i], d);
-        let (ap, shp, chp) = side(plus[i], cg, sg, g);
-        let (am, shm, chm) = side(minus[i], cg, -sg, -g);
-        acc[i] += np * (ap + am);
-        let (xp, zp) = xz(shp, chp, cg, sg);
-        let (xm, zm) = xz(shm, chm, cg, -sg);
-        let x = np * (xp - xm);
-        bx[i] += x * d[0];
-        by[i] += x * d[1];
-        bz[i] += np * (zp + zm);
-    }
+    let (np, cg, sg, g) = project(nx, ny, nz, d);
+    let (ap, shp, chp) = side(plus, cg, sg, g);
+    let (am, shm, chm) = side(minus, cg, -sg, -g);
+    let (xp, zp) = xz(shp, chp, cg, sg);
+    let (xm, zm) = xz(shm, chm, cg, -sg);
+    let x = np * (xp - xm);
+    (np * (ap + am), [x * d[0], x * d[1], np * (zp + zm)])
 }
 
 #[cfg(test)]

@@ -174,6 +174,52 @@ pub(crate) unsafe fn write_run<const VECTOR: bool>(
     }
 }
 
+/// The `LANES` values at minor indices `first ..` (`first + LANES ≤ N`) of major index `m`
+/// of the layout behind `src`. Only those positions are read.
+///
+/// # Safety
+/// `src` points to a layout of sizes `s`, and no other thread writes these positions.
+#[inline(always)]
+pub(crate) unsafe fn read_run<const VECTOR: bool>(
+    src: *const f32,
+    s: Strips,
+    m: usize,
+    first: usize,
+) -> [f32; LANES] {
+    let o = first % LANES;
+    let a = s.index(m, first);
+    let b = a - o + s.strip_len();
+    #[cfg(target_arch = "x86_64")]
+    if VECTOR {
+        return avx512::read_run(src, a, b, o);
+    }
+    std::array::from_fn(|l| {
+        if l < LANES - o {
+            *src.add(a + l)
+        } else {
+            *src.add(b + l - (LANES - o))
+        }
+    })
+}
+
+/// Adds `v` to the `LANES` values at minor indices `first ..` of major index `m` (see
+/// [`write_run`]).
+///
+/// # Safety
+/// As for [`write_run`].
+#[inline(always)]
+pub(crate) unsafe fn add_run<const VECTOR: bool>(
+    dst: *mut f32,
+    s: Strips,
+    m: usize,
+    first: usize,
+    v: &[f32; LANES],
+) {
+    let old = read_run::<VECTOR>(dst, s, m, first);
+    let sum: [f32; LANES] = std::array::from_fn(|l| old[l] + v[l]);
+    write_run::<VECTOR>(dst, s, m, first, &sum);
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::LANES;
@@ -194,13 +240,30 @@ mod avx512 {
         out
     }
 
+    /// The lanes `..LANES − o` (a run starting `o` values into a strip's row).
+    #[inline(always)]
+    fn head_mask(o: usize) -> __mmask16 {
+        (((1u32 << (LANES - o)) - 1) & 0xffff) as __mmask16
+    }
+
+    /// See [`super::read_run`]: two masked loads.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn read_run(src: *const f32, a: usize, b: usize, o: usize) -> [f32; LANES] {
+        let head = head_mask(o);
+        let x = _mm512_maskz_loadu_ps(head, src.add(a));
+        let y = _mm512_maskz_loadu_ps(!head, src.wrapping_add(b).wrapping_sub(LANES - o));
+        let mut out = [0.0f32; LANES];
+        _mm512_storeu_ps(out.as_mut_ptr(), _mm512_mask_blend_ps(head, y, x));
+        out
+    }
+
     /// See [`super::write_run`]: two masked stores (`a`: lanes `..LANES − o`, `b`: the rest).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
         let x = _mm512_loadu_ps(v.as_ptr());
-        let head: __mmask16 = (1u32 << (LANES - o)) as __mmask16;
-        let head = if o == 0 { 0xffff } else { head.wrapping_sub(1) };
+        let head = head_mask(o);
         _mm512_mask_storeu_ps(dst.add(a), head, x);
         if o > 0 {
             // Lane l ≥ LANES − o goes to b + l − (LANES − o).
@@ -215,11 +278,20 @@ mod tests {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn vector_paths(l: &[f32], s: Strips, m: usize, i0: usize) -> ([f32; LANES], Vec<f32>) {
+    unsafe fn vector_paths(
+        l: &[f32],
+        s: Strips,
+        m: usize,
+        i0: usize,
+        written: &[f32],
+    ) -> ([f32; LANES], Vec<f32>, [f32; LANES], Vec<f32>) {
         let v = lerp_run::<true>(l, s, m, i0, 0.25);
         let mut out = vec![0.0; s.len()];
         write_run::<true>(out.as_mut_ptr(), s, m, i0, &v);
-        (v, out)
+        let read = read_run::<true>(l.as_ptr(), s, m, i0);
+        let mut twice = written.to_vec();
+        add_run::<true>(twice.as_mut_ptr(), s, m, i0, &v);
+        (v, out, read, twice)
     }
 
     #[test]
@@ -250,12 +322,22 @@ mod tests {
                             assert_eq!(out[s.index(m, i0 + k)], portable[k]);
                         }
                         assert_eq!(out.iter().filter(|&&v| v != 0.0).count(), LANES);
+                        let read = unsafe { read_run::<false>(l.as_ptr(), s, m, i0) };
+                        let mut twice = out.clone();
+                        unsafe { add_run::<false>(twice.as_mut_ptr(), s, m, i0, &portable) };
+                        for k in 0..LANES {
+                            assert_eq!(read[k], l[s.index(m, i0 + k)]);
+                            assert_eq!(twice[s.index(m, i0 + k)], 2.0 * portable[k]);
+                        }
                         #[cfg(target_arch = "x86_64")]
                         if std::arch::is_x86_feature_detected!("avx512f") {
                             // SAFETY: AVX-512F is available.
-                            let (v, out2) = unsafe { vector_paths(&l, s, m, i0) };
+                            let (v, out2, read2, twice2) =
+                                unsafe { vector_paths(&l, s, m, i0, &out) };
                             assert_eq!(v, portable);
                             assert_eq!(out2, out);
+                            assert_eq!(read2, read);
+                            assert_eq!(twice2, twice);
                         }
                     }
                 }

@@ -211,3 +211,75 @@ fn slice_integral_matches_quadrature() {
         }
     }
 }
+
+/// The fused pass (visibility added per line group) against the horizon planes with the
+/// visibility integral applied texel by texel afterwards.
+#[test]
+fn fused_visibility_matches_the_planes() {
+    let (w, h) = (45usize, 38usize);
+    let field = random_field(w, h, 11, 6.0);
+    let normals = NormalMap::from_fn(w, h, |x, y| {
+        let a = (x as f32 * 0.7).sin() * 0.5;
+        let b = (y as f32 * 0.4).cos() * 0.4;
+        [a, b, 1.0]
+    })
+    .unwrap()
+    .normalized();
+    for wrap in [Wrap::Repeat, Wrap::Clamp] {
+        for radius in [f32::INFINITY, 5.0] {
+            let params = HorizonParams {
+                directions: 7,
+                radius,
+                wrap,
+            };
+            let mut acc = vec![0.0f32; w * h];
+            let mut bent = [
+                vec![0.0f32; w * h],
+                vec![0.0f32; w * h],
+                vec![0.0f32; w * h],
+            ];
+            for k in 0..params.directions {
+                let dir = Direction::new(k, params.directions, w, h, wrap, radius);
+                let layout = layout_of(&field, &dir);
+                let mut minus = vec![f32::NAN; layout.len()];
+                let mut plus = vec![f32::NAN; layout.len()];
+                direction_horizons(&layout, &dir, &mut minus, &mut plus);
+                for y in 0..h {
+                    for x in 0..w {
+                        let (m, i) = if dir.steep { (y, x) } else { (x, y) };
+                        let t = dir.strips.index(m, i);
+                        let [nx, ny, nz] = normals.get(x, y);
+                        let (a, b) = slice_visibility_bent(minus[t], plus[t], nx, ny, nz, dir.d);
+                        acc[y * w + x] += a;
+                        for (p, v) in bent.iter_mut().zip(b) {
+                            p[y * w + x] += v;
+                        }
+                    }
+                }
+            }
+            let inv = 1.0 / params.directions as f32;
+            let expected: Vec<f32> = acc.iter().map(|a| (a * inv).clamp(0.0, 1.0)).collect();
+            let ao = horizon_ao(&field, &normals, &params).unwrap();
+            let (ao2, bn) = horizon_ao_with_bent_normals(&field, &normals, &params).unwrap();
+            for (i, e) in expected.iter().enumerate() {
+                let (x, y) = (i % w, i / w);
+                assert!(
+                    (ao.get(x, y) - e).abs() < 1e-6,
+                    "{wrap} r={radius} ({x},{y})"
+                );
+                assert!(
+                    (ao2.get(x, y) - e).abs() < 1e-6,
+                    "{wrap} r={radius} ({x},{y})"
+                );
+                let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
+                let got = bn.get(x, y);
+                for c in 0..3 {
+                    assert!(
+                        (got[c] - bent[c][i] / l).abs() < 1e-5,
+                        "{wrap} bent ({x},{y})"
+                    );
+                }
+            }
+        }
+    }
+}
