@@ -6,3 +6,4 @@ pub mod explore;
 pub mod metrics;
 pub mod real;
 pub mod synthetic;
+pub mod tiling;

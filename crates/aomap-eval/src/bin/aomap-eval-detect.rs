@@ -1,10 +1,18 @@
-//! `aomap-eval-detect [MATERIALS_DIR]`: the green-channel convention detector
-//! ([`aomap::detect::detect_convention`]) against known answers.
+//! `aomap-eval-detect [tiling] [MATERIALS_DIR]`: the detectors of [`aomap::detect`] against
+//! known answers.
 //!
-//! Two sets: the six synthetic kinds (two seeds, 256×256) encoded both as OpenGL and as DirectX
-//! 8-bit maps, and the materials of `MATERIALS_DIR` (default `../shared/testdata/materials`),
-//! whose `index.tsv` gives the measured convention. Prints one line per map and a confusion
-//! table per set; exits 1 when any map is misclassified.
+//! Without `tiling`, the green-channel convention detector
+//! ([`aomap::detect::detect_convention`]) on two sets: the six synthetic kinds (two seeds,
+//! 256×256) encoded both as OpenGL and as DirectX 8-bit maps, and the materials of
+//! `MATERIALS_DIR` (default `../shared/testdata/materials`), whose `index.tsv` gives the measured
+//! convention.
+//!
+//! With `tiling`, the tiling detector ([`aomap::detect::detect_tiling`]) on tileable maps and
+//! crops of them (see [`aomap_eval::tiling`]).
+//!
+//! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified.
+
+
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -54,10 +62,29 @@ impl Confusion {
 }
 
 fn main() -> ExitCode {
-    let dir = std::env::args()
-        .nth(1)
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let want_tiling = args.first().is_some_and(|a| a == "tiling");
+    if want_tiling {
+        args.remove(0);
+    }
+    let dir = args
+        .first()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("../shared/testdata/materials"));
+    let all_ok = if want_tiling {
+        aomap_eval::tiling::run(&dir)
+    } else {
+        convention(&dir)
+    };
+    if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// The convention detector on the synthetic and real sets; true when every map is right.
+fn convention(dir: &std::path::Path) -> bool {
     let mut all_ok = true;
 
     let mut synth = Confusion::default();
@@ -76,7 +103,7 @@ fn main() -> ExitCode {
     }
     synth.print("synthetic");
 
-    match aomap_eval::real::list_materials(&dir) {
+    match aomap_eval::real::list_materials(dir) {
         Ok(materials) => {
             let mut real = Confusion::default();
             for m in materials {
@@ -96,9 +123,5 @@ fn main() -> ExitCode {
             all_ok = false;
         }
     }
-    if all_ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
+    all_ok
 }
