@@ -210,6 +210,29 @@ fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), Strin
             eprintln!("{line}");
         }
     }
+    if let Some(d) = &report.wrap {
+        let axis = |a: &aomap_job::AxisDecision| {
+            format!(
+                "{} {:.2}{}",
+                if a.tiles { "tiles" } else { "does not tile" },
+                a.score,
+                if a.weak { " weak" } else { "" }
+            )
+        };
+        let line = format!(
+            "{}: wrap {} (detected {}; horizontal {}, vertical {})",
+            task.input.display(),
+            d.wrap,
+            d.detected,
+            axis(&d.horizontal),
+            axis(&d.vertical)
+        );
+        if d.fallback {
+            eprintln!("warning: {line}: weak evidence, using repeat");
+        } else if args.verbose {
+            eprintln!("{line}");
+        }
+    }
     if args.json {
         let object = serde_json::json!({
             "input": task.input.display().to_string(),
@@ -218,7 +241,7 @@ fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), Strin
             "error": result.as_ref().err(),
             "method": settings.method.name(),
             "settings": settings,
-            "decisions": { "convention": report.convention },
+            "decisions": { "convention": report.convention, "wrap": report.wrap },
             "width": report.width,
             "height": report.height,
             "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },

@@ -2,9 +2,8 @@
 
 use std::path::PathBuf;
 
-use aomap::Wrap;
 use aomap_job::{
-    Bits, Compression, ConventionSetting, DdsFormatSetting, JobError, Method, Settings,
+    Bits, Compression, ConventionSetting, DdsFormatSetting, JobError, Method, Settings, WrapSetting,
 };
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
@@ -151,7 +150,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["output", "out_dir"], help_heading = "Extra outputs")]
     pub pack_into: Option<PathBuf>,
 
-    /// Print the decisions made automatically (convention) for each file on stderr.
+    /// Print the decisions made automatically (convention, wrap) for each file on stderr.
     #[arg(short, long)]
     pub verbose: bool,
 
@@ -186,8 +185,9 @@ fn method_parser() -> impl TypedValueParser<Value = Method> {
         .map(|s| s.parse::<Method>().expect("listed names parse"))
 }
 
-fn wrap_parser() -> impl TypedValueParser<Value = Wrap> {
-    PossibleValuesParser::new(["repeat", "clamp"]).map(|s| s.parse::<Wrap>().expect("listed"))
+fn wrap_parser() -> impl TypedValueParser<Value = WrapSetting> {
+    PossibleValuesParser::new(WrapSetting::ALL.iter().map(|w| w.name()))
+        .map(|s| s.parse::<WrapSetting>().expect("listed"))
 }
 
 fn convention_parser() -> impl TypedValueParser<Value = ConventionSetting> {
@@ -248,9 +248,10 @@ pub struct SettingsArgs {
     pub strength: Option<f64>,
 
     /// Samples beyond the borders: `repeat` for tiling textures (seamless AO), `clamp` for
-    /// the others [default: repeat].
+    /// the others, `auto` to detect per map whether it tiles (repeat with a warning when
+    /// unclear; it misses some crops, see docs/detection.md) [default: repeat].
     #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO")]
-    pub wrap: Option<Wrap>,
+    pub wrap: Option<WrapSetting>,
 
     /// Green channel of the inputs: `auto` (detected per map from the normals' integrability;
     /// OpenGL with a warning when unclear), `opengl` (green up: Blender, Unity) or `directx`
@@ -442,7 +443,7 @@ mod tests {
         .unwrap();
         let s = cli.run.settings.resolve().unwrap();
         assert_eq!(s.step, 2.0);
-        assert_eq!(s.wrap, Wrap::Clamp);
+        assert_eq!(s.wrap, WrapSetting::Clamp);
         assert_eq!(s.output.bits, Bits::Sixteen);
         assert!(s.post.invert);
         assert_eq!(s.output.suffix, "-occ");

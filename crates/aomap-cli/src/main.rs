@@ -67,8 +67,17 @@ fn height(args: &HeightArgs) -> ExitCode {
     let result = aomap_io::read_packed_normals(&args.input, &settings.read_options())
         .map_err(aomap_job::JobError::from)
         .map(|normals| aomap_job::resolve_convention(settings.convention, normals).0)
-        .and_then(|normals| aomap_job::compute_height(&settings, &normals))
-        .and_then(|h| aomap_job::write_height(&settings, &h, &output, args.overwrite));
+        .and_then(|normals| aomap_job::compute_height_report(&settings, &normals))
+        .and_then(|(h, wrap)| {
+            if let Some(d) = wrap.filter(|d| d.fallback) {
+                eprintln!(
+                    "warning: {}: wrap {}: weak evidence, using repeat",
+                    args.input.display(),
+                    d.detected
+                );
+            }
+            aomap_job::write_height(&settings, &h, &output, args.overwrite)
+        });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(aomap_job::JobError::Io(e)) => {

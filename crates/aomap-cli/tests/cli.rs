@@ -5,7 +5,7 @@ mod common;
 
 use std::fs;
 
-use aomap::{Convention, Wrap};
+use aomap::Convention;
 use aomap_job::{compute_ao, Bits, Settings};
 use common::*;
 use image::DynamicImage;
@@ -63,7 +63,7 @@ fn written_ao_equals_compute_ao_quantised() {
     let settings = Settings {
         strength: 3.0,
         step: 1.5,
-        wrap: Wrap::Clamp,
+        wrap: aomap_job::WrapSetting::Clamp,
         post: aomap_job::PostSettings {
             gamma: 1.3,
             black: 0.05,
@@ -714,7 +714,7 @@ fn preset_subcommand_prints_resolved_settings() {
     let s = Settings::from_toml(&text).unwrap();
     assert_eq!(s.step, 3.0);
     assert_eq!(s.strength, 0.1);
-    assert_eq!(s.wrap, Wrap::Clamp);
+    assert_eq!(s.wrap, aomap_job::WrapSetting::Clamp);
     assert_eq!(s.convention, Convention::DirectX.into());
     assert_eq!(s.post.gamma, 2.2);
     assert!(s.post.invert);

@@ -1,5 +1,5 @@
-//! Game-texture pipeline features end to end: DDS in and out, `--convention auto` with its
-//! report, `--json` reports and presets holding the new options.
+//! Game-texture pipeline features end to end: DDS in and out, `--convention auto` and
+//! `--wrap auto` with their reports, `--json` reports and presets holding the new options.
 
 mod common;
 
@@ -143,6 +143,71 @@ fn auto_convention_is_reported_and_right() {
     );
 }
 
+/// A tileable rock normal map (`crop = None`) or a window cut out of it, as an 8-bit PNG.
+fn rock(dir: &std::path::Path, name: &str, crop: Option<(u32, u32)>) -> std::path::PathBuf {
+    let map = normals_from_height(&generate(Kind::Rock, 128, 112, 3), Wrap::Repeat);
+    let img = image::RgbImage::from_raw(128, 112, map.to_rgb8(Convention::OpenGl)).unwrap();
+    let img = match crop {
+        Some((w, h)) => image::imageops::crop_imm(&img, 9, 5, w, h).to_image(),
+        None => img,
+    };
+    let path = dir.join(name);
+    img.save(&path).unwrap();
+    path
+}
+
+#[test]
+fn auto_wrap_is_reported_and_used() {
+    let t = tempfile::tempdir().unwrap();
+    let tile = rock(t.path(), "tile_n.png", None);
+    let crop = rock(t.path(), "crop_n.png", Some((90, 80)));
+    let o = aomap()
+        .args(["--wrap", "auto", "-v", "--json", "-q"])
+        .args([&tile, &crop])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("tile_n.png: wrap repeat (detected repeat"), "{stderr}");
+    assert!(stderr.contains("crop_n.png: wrap clamp (detected clamp"), "{stderr}");
+    assert!(stderr.contains("horizontal "), "{stderr}");
+    let mut reports = json_lines(&o);
+    reports.sort_by_key(|r| r["input"].as_str().unwrap().to_owned());
+    assert!(reports[0]["input"].as_str().unwrap().ends_with("crop_n.png"));
+    let d = &reports[0]["decisions"]["wrap"];
+    assert_eq!((d["wrap"].as_str(), d["fallback"].as_bool()), (Some("clamp"), Some(false)), "{d}");
+    assert!(d["horizontal"]["score"].as_f64().unwrap() > 2.5, "{d}");
+    assert_eq!(reports[1]["decisions"]["wrap"]["wrap"], "repeat");
+    assert_eq!(reports[1]["settings"]["wrap"], "auto");
+    // The AO of the crop with the wrap detected equals the AO with `--wrap clamp`.
+    let fixed = t.path().join("fixed.png");
+    let o = aomap()
+        .args(["--wrap", "clamp", "-o"])
+        .arg(&fixed)
+        .arg(&crop)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    assert_eq!(
+        fs::read(&fixed).unwrap(),
+        fs::read(t.path().join("crop_ao.png")).unwrap()
+    );
+    // Without -v, a fixed wrap reports no decision, and a flat map's weak evidence warns.
+    let flat = t.path().join("flat_n.png");
+    image::RgbImage::from_pixel(32, 32, image::Rgb([128, 128, 255]))
+        .save(&flat)
+        .unwrap();
+    let o = aomap().args(["--wrap", "auto"]).arg(&flat).output().unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("warning: ") && stderr.contains("weak evidence, using repeat"),
+        "{stderr}"
+    );
+    let o = aomap().args(["--json", "-q"]).arg(&tile).output().unwrap();
+    assert!(json_lines(&o)[0]["decisions"]["wrap"].is_null());
+}
+
 #[test]
 fn json_report_holds_every_field_and_errors() {
     let t = tempfile::tempdir().unwrap();
@@ -212,6 +277,13 @@ fn presets_hold_the_new_options() {
     assert_eq!(String::from_utf8(o.stdout).unwrap(), text);
     let defaults = String::from_utf8(aomap().arg("preset").output().unwrap().stdout).unwrap();
     assert!(defaults.contains("convention = \"auto\""), "{defaults}");
+    assert!(defaults.contains("wrap = \"repeat\""), "{defaults}");
+    let o = aomap().args(["preset", "--wrap", "auto"]).output().unwrap();
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("wrap = \"auto\""), "{text}");
+    fs::write(&preset, &text).unwrap();
+    let o = aomap().arg("preset").arg("--preset").arg(&preset).output().unwrap();
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), text);
 }
 
 #[test]

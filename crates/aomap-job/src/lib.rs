@@ -15,7 +15,7 @@
 //! method = "differential"
 //! step = 1.0
 //! strength = 1.0
-//! wrap = "repeat"        # repeat | clamp
+//! wrap = "repeat"        # repeat | clamp | auto (tiling detected per map)
 //! convention = "auto"    # auto | opengl | directx
 //! radius = 32.0          # horizon, raytrace, combined: occluder distance in texels
 //! directions = 16        # horizon, combined
@@ -356,6 +356,133 @@ pub struct ConventionDecision {
     pub fallback: bool,
 }
 
+/// The wrap setting: a fixed [`Wrap`] or `auto`, decided per map by
+/// [`aomap::detect::detect_tiling`] (falling back to `repeat` when the evidence is weak).
+///
+/// The default is `repeat`: `auto` is not reliable enough to be the default (see
+/// `docs/detection.md`, which has its confusion tables).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum WrapSetting {
+    /// Detected from each map's normals.
+    #[serde(rename = "auto")]
+    Auto,
+    /// The texture tiles: samples beyond a border come from the opposite one.
+    #[default]
+    #[serde(rename = "repeat")]
+    Repeat,
+    /// Samples beyond a border repeat the edge texel.
+    #[serde(rename = "clamp")]
+    Clamp,
+}
+
+impl WrapSetting {
+    /// Every value, as listed to users.
+    pub const ALL: &'static [WrapSetting] =
+        &[WrapSetting::Repeat, WrapSetting::Clamp, WrapSetting::Auto];
+
+    /// The fixed wrap, `None` for `auto`.
+    pub fn fixed(self) -> Option<Wrap> {
+        match self {
+            WrapSetting::Auto => None,
+            WrapSetting::Repeat => Some(Wrap::Repeat),
+            WrapSetting::Clamp => Some(Wrap::Clamp),
+        }
+    }
+
+    /// The lowercase name used on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            WrapSetting::Auto => "auto",
+            WrapSetting::Repeat => "repeat",
+            WrapSetting::Clamp => "clamp",
+        }
+    }
+}
+
+impl From<Wrap> for WrapSetting {
+    fn from(w: Wrap) -> Self {
+        match w {
+            Wrap::Repeat => WrapSetting::Repeat,
+            Wrap::Clamp => WrapSetting::Clamp,
+        }
+    }
+}
+
+impl fmt::Display for WrapSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for WrapSetting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        WrapSetting::ALL
+            .iter()
+            .copied()
+            .find(|w| w.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown wrap '{s}' (expected repeat, clamp or auto)"))
+    }
+}
+
+/// The tiling evidence of one axis, as reported.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AxisDecision {
+    /// True when the opposite borders continue each other.
+    pub tiles: bool,
+    /// The seam score (below 2.5 tiles; `null` in JSON when there was no evidence).
+    pub score: f32,
+    /// True when the score was too close to the threshold (or missing) to act on.
+    pub weak: bool,
+}
+
+impl From<&aomap::detect::AxisTiling> for AxisDecision {
+    fn from(a: &aomap::detect::AxisTiling) -> Self {
+        Self {
+            tiles: a.tiles,
+            score: a.score,
+            weak: a.weak,
+        }
+    }
+}
+
+/// A wrap decided from a map's normals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WrapDecision {
+    /// The wrap used.
+    pub wrap: &'static str,
+    /// What the per-axis answers alone give (`repeat` when both axes tile), before any fallback.
+    pub detected: &'static str,
+    /// Across the left and right borders.
+    pub horizontal: AxisDecision,
+    /// Across the top and bottom borders.
+    pub vertical: AxisDecision,
+    /// True when an axis was weak and `repeat` was used as the fallback.
+    pub fallback: bool,
+}
+
+/// Resolves the settings' wrap for `normals`: a fixed one is returned as is; `auto` runs the
+/// tiling detector, uses `clamp` when an axis confidently does not tile and `repeat` otherwise
+/// (flagged as a fallback when an axis was weak).
+pub fn resolve_wrap<R: aomap::NormalRows + ?Sized>(
+    setting: WrapSetting,
+    normals: &R,
+) -> (Wrap, Option<WrapDecision>) {
+    if let Some(w) = setting.fixed() {
+        return (w, None);
+    }
+    let e = aomap::detect::detect_tiling(normals);
+    let detected = if e.tiles() { Wrap::Repeat } else { Wrap::Clamp };
+    let decision = WrapDecision {
+        wrap: e.wrap.name(),
+        detected: detected.name(),
+        horizontal: (&e.horizontal).into(),
+        vertical: (&e.vertical).into(),
+        fallback: e.is_weak(),
+    };
+    (e.wrap, Some(decision))
+}
+
 /// Resolves the settings' convention for `normals` (decoded with any convention): a fixed one
 /// is applied as is; `auto` runs the detector and falls back to OpenGL on weak evidence.
 pub fn resolve_convention(
@@ -490,9 +617,9 @@ pub struct Settings {
     pub step: f64,
     /// Scale of the slopes against the step: higher gives darker, more contrasted AO.
     pub strength: f64,
-    /// Addressing beyond the borders: `repeat` for tiling textures, `clamp` for the others.
-    #[serde(with = "by_name")]
-    pub wrap: Wrap,
+    /// Addressing beyond the borders: `repeat` for tiling textures, `clamp` for the others,
+    /// `auto` to detect it per map ([`resolve_wrap`]).
+    pub wrap: WrapSetting,
     /// Green-channel convention of the inputs: `auto` (detected per map), `opengl` (green up)
     /// or `directx` (green down).
     pub convention: ConventionSetting,
@@ -520,7 +647,7 @@ impl Default for Settings {
             method: Method::Differential,
             step: 1.0,
             strength: 1.0,
-            wrap: Wrap::Repeat,
+            wrap: WrapSetting::Repeat,
             convention: ConventionSetting::Auto,
             radius: 32.0,
             directions: 16,
@@ -601,21 +728,37 @@ impl Settings {
         Ok(())
     }
 
-    /// Parameters of the differential method.
+    /// The settings with the wrap fixed to `wrap` (what [`compute`] runs with once `auto` is
+    /// resolved for a map).
+    pub fn with_wrap(&self, wrap: Wrap) -> Settings {
+        Settings {
+            wrap: wrap.into(),
+            ..self.clone()
+        }
+    }
+
+    /// The fixed wrap; `auto`, which is decided per map ([`resolve_wrap`]), reads as its
+    /// fallback `repeat` here.
+    pub fn fixed_wrap(&self) -> Wrap {
+        self.wrap.fixed().unwrap_or(Wrap::Repeat)
+    }
+
+    /// Parameters of the differential method (with [`Settings::fixed_wrap`]).
     pub fn differential_params(&self) -> DifferentialParams {
         DifferentialParams {
             step: self.step as f32,
             strength: self.strength as f32,
-            wrap: self.wrap,
+            wrap: self.fixed_wrap(),
         }
     }
 
-    /// Parameters of the height integration (horizon, raytrace, combined, `aomap height`).
+    /// Parameters of the height integration (horizon, raytrace, combined, `aomap height`), with
+    /// [`Settings::fixed_wrap`].
     pub fn height_params(&self) -> HeightParams {
         HeightParams {
             min_nz: self.min_nz as f32,
             height_scale: self.height_scale as f32,
-            wrap: self.wrap,
+            wrap: self.fixed_wrap(),
         }
     }
 
@@ -624,7 +767,7 @@ impl Settings {
         HorizonParams {
             directions: self.directions,
             radius: self.radius as f32,
-            wrap: self.wrap,
+            wrap: self.fixed_wrap(),
         }
     }
 
@@ -633,7 +776,7 @@ impl Settings {
         RaytraceParams {
             rays: self.rays,
             radius: self.radius as f32,
-            wrap: self.wrap,
+            wrap: self.fixed_wrap(),
             ..RaytraceParams::default()
         }
     }
@@ -697,21 +840,26 @@ pub struct Outputs {
     pub height: Option<ScalarMap>,
     /// The bent normals (OpenGL frame), when asked for.
     pub bent_normals: Option<NormalMap>,
+    /// The wrap decision, when `wrap = "auto"`.
+    pub wrap: Option<WrapDecision>,
 }
 
 /// Computes the AO map of `normals`: the chosen method, then the post-processing.
-/// The settings are validated first.
+/// The settings are validated first; `wrap = "auto"` is resolved on `normals`.
 pub fn compute_ao(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
     Ok(compute(settings, normals, Extras::default())?.ao)
 }
 
-/// Computes the AO map and the requested extra maps.
+/// Computes the AO map and the requested extra maps; `wrap = "auto"` is resolved on `normals`
+/// first ([`resolve_wrap`]) and its decision returned.
 pub fn compute(
     settings: &Settings,
     normals: &PackedNormals,
     extras: Extras,
 ) -> Result<Outputs, JobError> {
     settings.validate()?;
+    let (wrap, wrap_decision) = resolve_wrap(settings.wrap, normals);
+    let settings = &settings.with_wrap(wrap);
     let err = JobError::Compute;
     if extras.bent_normals && !matches!(settings.method, Method::Horizon | Method::Combined) {
         return Err(JobError::InvalidSetting(format!(
@@ -773,16 +921,27 @@ pub fn compute(
         ao,
         height: height_out,
         bent_normals: bent_out,
+        wrap: wrap_decision,
     })
 }
 
-/// Integrates the height field of `normals` with the settings' wrap, `min_nz` and
-/// `height_scale` (texel units, mean zero).
+/// Integrates the height field of `normals` with the settings' wrap (`auto` resolved on
+/// `normals`), `min_nz` and `height_scale` (texel units, mean zero).
 pub fn compute_height(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+    Ok(compute_height_report(settings, normals)?.0)
+}
+
+/// [`compute_height`] with the wrap decision, when `wrap = "auto"`.
+pub fn compute_height_report(
+    settings: &Settings,
+    normals: &PackedNormals,
+) -> Result<(ScalarMap, Option<WrapDecision>), JobError> {
     let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
     settings.height_params().validate().map_err(invalid)?;
-    integrate_normals(&normals.to_normal_map(), &settings.height_params())
-        .map_err(JobError::Compute)
+    let (wrap, decision) = resolve_wrap(settings.wrap, normals);
+    let height = integrate_normals(&normals.to_normal_map(), &settings.with_wrap(wrap).height_params())
+        .map_err(JobError::Compute)?;
+    Ok((height, decision))
 }
 
 /// Encodes an AO map in `format` with the settings' bit depth and compression.
@@ -850,6 +1009,8 @@ pub struct RunReport {
     pub height: usize,
     /// The convention decision, when `convention = "auto"`.
     pub convention: Option<ConventionDecision>,
+    /// The wrap decision, when `wrap = "auto"`.
+    pub wrap: Option<WrapDecision>,
     /// Milliseconds spent reading and decoding the input.
     pub read_ms: f64,
     /// Milliseconds spent computing (detection, method, post-processing).
@@ -901,6 +1062,7 @@ pub fn process_file_report(
     };
     let convention = normals.convention();
     let out = compute(settings, &normals, extras)?;
+    report.wrap = out.wrap;
     drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
@@ -950,7 +1112,7 @@ pub fn write_height(
     )?)
 }
 
-/// Serde through the types' `name()`/`FromStr`: `"repeat"`, `"opengl"`...
+/// Serde through the types' `name()`/`FromStr`: `"r"`, `"g"`...
 mod by_name {
     use serde::{de::Error, Deserialize, Deserializer, Serializer};
     use std::fmt::Display;
@@ -980,7 +1142,7 @@ mod tests {
         let s = Settings::default();
         assert_eq!(s.method, Method::Differential);
         assert_eq!((s.step, s.strength), (1.0, 1.0));
-        assert_eq!(s.wrap, Wrap::Repeat);
+        assert_eq!(s.wrap, WrapSetting::Repeat);
         assert_eq!(s.convention, ConventionSetting::Auto);
         assert_eq!(s.post, PostSettings::default());
         assert_eq!(s.output.bits, Bits::Eight);
@@ -1000,7 +1162,7 @@ mod tests {
         let s = Settings {
             step: 2.5,
             strength: 0.1,
-            wrap: Wrap::Clamp,
+            wrap: WrapSetting::Clamp,
             convention: ConventionSetting::DirectX,
             post: PostSettings {
                 black: 0.1,
@@ -1049,6 +1211,94 @@ mod tests {
                 .unwrap()
                 .convention,
             ConventionSetting::OpenGl
+        );
+    }
+
+    #[test]
+    fn every_wrap_round_trips() {
+        for w in WrapSetting::ALL.iter().copied() {
+            let s = Settings {
+                wrap: w,
+                ..Settings::default()
+            };
+            let text = s.to_toml();
+            assert!(text.contains(&format!("wrap = \"{w}\"\n")), "{text}");
+            assert_eq!(Settings::from_toml(&text).unwrap(), s);
+            assert_eq!(w.name().to_uppercase().parse::<WrapSetting>(), Ok(w));
+        }
+        assert_eq!(
+            Settings::from_toml("wrap = \"auto\"").unwrap().wrap,
+            WrapSetting::Auto
+        );
+        assert!("mirror".parse::<WrapSetting>().is_err());
+    }
+
+    /// A tileable synthetic map (`crop = None`) or a window cut out of it, 8-bit.
+    fn synthetic(crop: Option<(usize, usize)>) -> PackedNormals {
+        use aomap::synth::{generate, normals_from_height, Kind};
+        let map = normals_from_height(&generate(Kind::Rock, 160, 128, 4), Wrap::Repeat);
+        let (w, h) = crop.unwrap_or((160, 128));
+        let map = match crop {
+            Some(_) => NormalMap::from_fn(w, h, |x, y| map.get(x + 13, y + 7)).unwrap(),
+            None => map,
+        };
+        PackedNormals::new(
+            w,
+            h,
+            3,
+            PackedData::U8(map.to_rgb8(Convention::OpenGl)),
+            Convention::OpenGl,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn auto_wrap_repeats_tiles_and_clamps_crops() {
+        let (w, d) = resolve_wrap(WrapSetting::Auto, &synthetic(None));
+        let d = d.unwrap();
+        assert_eq!((w, d.wrap, d.fallback), (Wrap::Repeat, "repeat", false), "{d:?}");
+        assert!(d.horizontal.tiles && d.vertical.tiles);
+        let (w, d) = resolve_wrap(WrapSetting::Auto, &synthetic(Some((110, 100))));
+        let d = d.unwrap();
+        assert_eq!((w, d.wrap, d.detected), (Wrap::Clamp, "clamp", "clamp"), "{d:?}");
+        assert_eq!(
+            resolve_wrap(WrapSetting::Clamp, &synthetic(None)),
+            (Wrap::Clamp, None)
+        );
+        // A flat map has no evidence: repeat, flagged as the fallback.
+        let flat = NormalMap::flat(32, 32).unwrap();
+        let (w, d) = resolve_wrap(WrapSetting::Auto, &flat);
+        assert_eq!((w, d.unwrap().fallback), (Wrap::Repeat, true));
+    }
+
+    #[test]
+    fn compute_runs_with_the_resolved_wrap() {
+        let crop = synthetic(Some((110, 100)));
+        for method in Method::ALL.iter().copied() {
+            let auto = Settings {
+                method,
+                wrap: WrapSetting::Auto,
+                rays: 16,
+                directions: 4,
+                radius: 8.0,
+                ..Settings::default()
+            };
+            let out = compute(&auto, &crop, Extras::default()).unwrap();
+            assert_eq!(out.wrap.unwrap().wrap, "clamp", "{method}");
+            let clamp = compute_ao(&auto.with_wrap(Wrap::Clamp), &crop).unwrap();
+            assert_eq!(out.ao, clamp, "{method}");
+            let repeat = compute_ao(&auto.with_wrap(Wrap::Repeat), &crop).unwrap();
+            assert_ne!(out.ao, repeat, "{method}");
+        }
+        let auto = Settings {
+            wrap: WrapSetting::Auto,
+            ..Settings::default()
+        };
+        let (height, d) = compute_height_report(&auto, &crop).unwrap();
+        assert_eq!(d.unwrap().wrap, "clamp");
+        assert_eq!(
+            height,
+            compute_height(&auto.with_wrap(Wrap::Clamp), &crop).unwrap()
         );
     }
 

@@ -304,7 +304,9 @@
       document.body.dataset.aoRevision = String(state.revision);
       document.body.dataset.aoKind = state.aoKind;
       clearError();
-      const auto = used.includes("auto") ? " · " + (used.startsWith("directx") ? "DirectX" : "OpenGL") + " detected" : "";
+      const wrapUsed = response.headers.get("x-aomap-wrap") || "";
+      const auto = (used.includes("auto") ? " · " + (used.startsWith("directx") ? "DirectX" : "OpenGL") + " detected" : "")
+        + (wrapUsed.includes("auto") ? " · " + (wrapUsed.startsWith("clamp") ? "not tiling (clamp)" : "tiling (repeat)") + (wrapUsed.includes("weak") ? "?" : "") : "");
       setStatus((scale > 1 ? "Preview " : "Full ") + w + "×" + h + " · " + Math.round(ms) + " ms" + auto, false);
       state.inflight = null;
       if (state.pendingKind) requestAo(state.pendingKind);

@@ -5,9 +5,9 @@ use std::path::Path as FsPath;
 use std::sync::Arc;
 use std::time::Instant;
 
-use aomap::{Convention, ScalarMap};
+use aomap::{Convention, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, ReadOptions};
-use aomap_job::{compute_ao, ConventionDecision, Extras, Method, Settings};
+use aomap_job::{compute_ao, ConventionDecision, Extras, Method, Settings, WrapDecision};
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Path, Query, Request, State};
@@ -510,6 +510,21 @@ fn convention_for(
     (used, Some(decision))
 }
 
+/// The wrap the AO is computed with, decided as `aomap` decides it: the settings' fixed one,
+/// or for `auto` the detector's decision on this image's full-resolution normals (made once
+/// and kept, so that the proxies use the decision of the full map).
+fn wrap_for(entry: &ImageEntry, settings: &Settings) -> (Wrap, Option<WrapDecision>) {
+    if let Some(w) = settings.wrap.fixed() {
+        return (w, None);
+    }
+    let (wrap, decision) = *entry.auto_wrap.get_or_init(|| {
+        let normals = entry.normals(Convention::OpenGl);
+        let (wrap, decision) = aomap_job::resolve_wrap(settings.wrap, &*normals);
+        (wrap, decision.expect("auto always decides"))
+    });
+    (wrap, Some(decision))
+}
+
 /// The full-resolution AO for `settings`, exactly [`compute_ao`]'s, reusing the last one when
 /// the settings are the same.
 fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Arc<ScalarMap>> {
@@ -529,8 +544,9 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
         ));
     }
     let (convention, _) = convention_for(entry, settings);
+    let (wrap, _) = wrap_for(entry, settings);
     let normals = entry.normals(convention);
-    let ao = Arc::new(compute_ao(settings, &normals)?);
+    let ao = Arc::new(compute_ao(&settings.with_wrap(wrap), &normals)?);
     *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
     Ok(ao)
 }
@@ -583,12 +599,13 @@ async fn preview_ao(
         }
         let start = Instant::now();
         let (convention, decision) = convention_for(&entry, &settings);
+        let (wrap, wrap_decision) = wrap_for(&entry, &settings);
         let f = query
             .proxy
             .map(|p| crate::proxy::factor(entry.info.width, entry.info.height, p))
             .unwrap_or(1);
         let ao = if f > 1 {
-            let scaled = proxy_settings(&settings, &complete, f)?;
+            let scaled = proxy_settings(&settings, &complete, f)?.with_wrap(wrap);
             let normals = entry.proxy(convention, f);
             Arc::new(compute_ao(&scaled, &normals)?)
         } else {
@@ -608,13 +625,20 @@ async fn preview_ao(
             Some(d) => format!("{} (auto)", d.convention),
             None => convention.name().to_owned(),
         };
-        Ok((png, ao.width(), ao.height(), f, millis, used))
+        let wrap_used = match wrap_decision {
+            Some(d) if d.fallback => format!("{} (auto: weak evidence)", d.wrap),
+            Some(d) => format!("{} (auto)", d.wrap),
+            None => wrap.name().to_owned(),
+        };
+        Ok((png, ao.width(), ao.height(), f, millis, (used, wrap_used)))
     })
     .await?;
+    let (used, wrap_used) = used;
     Ok(png_response(
         png,
         &[
             ("x-aomap-convention", used),
+            ("x-aomap-wrap", wrap_used),
             ("x-aomap-width", w.to_string()),
             ("x-aomap-height", h.to_string()),
             ("x-aomap-scale", f.to_string()),

@@ -341,8 +341,8 @@ fn common_params(defaults: &Value) -> Vec<ParamSpec> {
         choice(
             "wrap",
             "Wrap",
-            "Repeat for tiling textures, clamp for the others.",
-            &["repeat", "clamp"],
+            "Repeat for tiling textures, clamp for the others, auto to detect whether the map tiles.",
+            &["repeat", "clamp", "auto"],
         ),
         choice(
             "convention",

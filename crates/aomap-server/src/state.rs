@@ -115,6 +115,9 @@ pub(crate) struct ImageEntry {
     pub last_full: Mutex<Option<(String, Arc<ScalarMap>)>>,
     /// The `auto` convention decision for this image, made on first use.
     pub auto_convention: std::sync::OnceLock<aomap_job::ConventionDecision>,
+    /// The `auto` wrap decision for this image (made on the full-resolution normals on first
+    /// use, so that proxies and downloads address borders alike).
+    pub auto_wrap: std::sync::OnceLock<(aomap::Wrap, aomap_job::WrapDecision)>,
     /// Per-lane request counters: a newer request in the same lane supersedes older ones.
     lanes: Mutex<HashMap<String, u64>>,
 }
@@ -131,6 +134,7 @@ impl ImageEntry {
             proxies: Mutex::new(Vec::new()),
             last_full: Mutex::new(None),
             auto_convention: std::sync::OnceLock::new(),
+            auto_wrap: std::sync::OnceLock::new(),
             lanes: Mutex::new(HashMap::new()),
         }
     }

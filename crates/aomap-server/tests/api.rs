@@ -128,6 +128,50 @@ fn expected_file(png: &[u8], settings: &Settings, format: OutputFormat) -> Vec<u
     aomap_io::encode_scalar_map(&ao, format, &settings.write_options(false)).unwrap()
 }
 
+/// A window cut out of a tileable synthetic rock map (`crop = None`: the whole map), as PNG.
+fn rock_png(crop: Option<(usize, usize)>) -> Vec<u8> {
+    use aomap::synth::{generate, normals_from_height, Kind};
+    let map = normals_from_height(&generate(Kind::Rock, 128, 96, 6), aomap::Wrap::Repeat);
+    let (w, h) = crop.unwrap_or((128, 96));
+    let mut img = image::RgbImage::new(w as u32, h as u32);
+    let rgb = map.to_rgb8(aomap::Convention::OpenGl);
+    for y in 0..h {
+        for x in 0..w {
+            let i = ((y + 4) % 96 * 128 + (x + 7) % 128) * 3;
+            img.put_pixel(x as u32, y as u32, image::Rgb([rgb[i], rgb[i + 1], rgb[i + 2]]));
+        }
+    }
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+#[tokio::test]
+async fn auto_wrap_is_decided_once_on_the_full_map() {
+    let app = app();
+    for (crop, wrap) in [(Some((90, 70)), "clamp"), (None, "repeat")] {
+        let png = rock_png(crop);
+        let id = upload(&app, png.clone()).await["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        let body = json!({ "wrap": "auto", "method": "horizon", "radius": 6.0, "directions": 4 });
+        let settings: Settings = serde_json::from_value(body.clone()).unwrap();
+        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+        assert_eq!(reply.status, StatusCode::OK);
+        assert_eq!(reply.body, expected_file(&png, &settings, OutputFormat::Png));
+        for query in ["", "?proxy=32"] {
+            let shown = post_json(&app, &format!("/api/images/{id}/ao{query}"), &body).await;
+            assert_eq!(shown.status, StatusCode::OK);
+            let used = shown.headers["x-aomap-wrap"].to_str().unwrap();
+            assert_eq!(used, format!("{wrap} (auto)"), "{query}");
+        }
+        let fixed = post_json(&app, &format!("/api/images/{id}/ao"), &json!({})).await;
+        assert_eq!(fixed.headers["x-aomap-wrap"].to_str().unwrap(), "repeat");
+    }
+}
+
 #[tokio::test]
 async fn upload_reports_what_was_detected() {
     let app = app();
