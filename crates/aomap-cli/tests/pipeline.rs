@@ -168,14 +168,27 @@ fn auto_wrap_is_reported_and_used() {
         .unwrap();
     assert!(o.status.success(), "{o:?}");
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("tile_n.png: wrap repeat (detected repeat"), "{stderr}");
-    assert!(stderr.contains("crop_n.png: wrap clamp (detected clamp"), "{stderr}");
+    assert!(
+        stderr.contains("tile_n.png: wrap repeat (detected repeat"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("crop_n.png: wrap clamp (detected clamp"),
+        "{stderr}"
+    );
     assert!(stderr.contains("horizontal "), "{stderr}");
     let mut reports = json_lines(&o);
     reports.sort_by_key(|r| r["input"].as_str().unwrap().to_owned());
-    assert!(reports[0]["input"].as_str().unwrap().ends_with("crop_n.png"));
+    assert!(reports[0]["input"]
+        .as_str()
+        .unwrap()
+        .ends_with("crop_n.png"));
     let d = &reports[0]["decisions"]["wrap"];
-    assert_eq!((d["wrap"].as_str(), d["fallback"].as_bool()), (Some("clamp"), Some(false)), "{d}");
+    assert_eq!(
+        (d["wrap"].as_str(), d["fallback"].as_bool()),
+        (Some("clamp"), Some(false)),
+        "{d}"
+    );
     assert!(d["horizontal"]["score"].as_f64().unwrap() > 2.5, "{d}");
     assert_eq!(reports[1]["decisions"]["wrap"]["wrap"], "repeat");
     assert_eq!(reports[1]["settings"]["wrap"], "auto");
@@ -197,7 +210,11 @@ fn auto_wrap_is_reported_and_used() {
     image::RgbImage::from_pixel(32, 32, image::Rgb([128, 128, 255]))
         .save(&flat)
         .unwrap();
-    let o = aomap().args(["--wrap", "auto"]).arg(&flat).output().unwrap();
+    let o = aomap()
+        .args(["--wrap", "auto"])
+        .arg(&flat)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{o:?}");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -282,7 +299,12 @@ fn presets_hold_the_new_options() {
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(text.contains("wrap = \"auto\""), "{text}");
     fs::write(&preset, &text).unwrap();
-    let o = aomap().arg("preset").arg("--preset").arg(&preset).output().unwrap();
+    let o = aomap()
+        .arg("preset")
+        .arg("--preset")
+        .arg(&preset)
+        .output()
+        .unwrap();
     assert_eq!(String::from_utf8(o.stdout).unwrap(), text);
 }
 

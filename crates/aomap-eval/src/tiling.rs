@@ -115,27 +115,117 @@ impl Confusion {
 
 /// The synthetic windows of a 384² field.
 const SYNTH_WINDOWS: [Window; 8] = [
-    Window { name: "whole", x: 0, y: 0, w: 384, h: 384 },
-    Window { name: "rolled", x: 97, y: 41, w: 384, h: 384 },
-    Window { name: "crop 250", x: 0, y: 0, w: 250, h: 250 },
-    Window { name: "crop 300", x: 0, y: 0, w: 300, h: 300 },
-    Window { name: "crop 383", x: 0, y: 0, w: 383, h: 383 },
-    Window { name: "crop 300 at (50,70)", x: 50, y: 70, w: 300, h: 300 },
-    Window { name: "crop 384x300", x: 0, y: 0, w: 384, h: 300 },
-    Window { name: "crop 300x384", x: 0, y: 0, w: 300, h: 384 },
+    Window {
+        name: "whole",
+        x: 0,
+        y: 0,
+        w: 384,
+        h: 384,
+    },
+    Window {
+        name: "rolled",
+        x: 97,
+        y: 41,
+        w: 384,
+        h: 384,
+    },
+    Window {
+        name: "crop 250",
+        x: 0,
+        y: 0,
+        w: 250,
+        h: 250,
+    },
+    Window {
+        name: "crop 300",
+        x: 0,
+        y: 0,
+        w: 300,
+        h: 300,
+    },
+    Window {
+        name: "crop 383",
+        x: 0,
+        y: 0,
+        w: 383,
+        h: 383,
+    },
+    Window {
+        name: "crop 300 at (50,70)",
+        x: 50,
+        y: 70,
+        w: 300,
+        h: 300,
+    },
+    Window {
+        name: "crop 384x300",
+        x: 0,
+        y: 0,
+        w: 384,
+        h: 300,
+    },
+    Window {
+        name: "crop 300x384",
+        x: 0,
+        y: 0,
+        w: 300,
+        h: 384,
+    },
 ];
 
 /// The windows of a `w × h` material.
 fn material_windows(w: usize, h: usize) -> Vec<Window> {
     let pct = |n: usize, p: usize| n * p / 100;
     vec![
-        Window { name: "whole", x: 0, y: 0, w, h },
-        Window { name: "rolled", x: w / 3, y: h / 3, w, h },
-        Window { name: "central 70%", x: pct(w, 15), y: pct(h, 15), w: pct(w, 70), h: pct(h, 70) },
-        Window { name: "60% at (10%,25%)", x: pct(w, 10), y: pct(h, 25), w: pct(w, 60), h: pct(h, 60) },
-        Window { name: "less last col/row", x: 0, y: 0, w: w - 1, h: h - 1 },
-        Window { name: "full x 70%", x: 0, y: pct(h, 15), w, h: pct(h, 70) },
-        Window { name: "70% x full", x: pct(w, 15), y: 0, w: pct(w, 70), h },
+        Window {
+            name: "whole",
+            x: 0,
+            y: 0,
+            w,
+            h,
+        },
+        Window {
+            name: "rolled",
+            x: w / 3,
+            y: h / 3,
+            w,
+            h,
+        },
+        Window {
+            name: "central 70%",
+            x: pct(w, 15),
+            y: pct(h, 15),
+            w: pct(w, 70),
+            h: pct(h, 70),
+        },
+        Window {
+            name: "60% at (10%,25%)",
+            x: pct(w, 10),
+            y: pct(h, 25),
+            w: pct(w, 60),
+            h: pct(h, 60),
+        },
+        Window {
+            name: "less last col/row",
+            x: 0,
+            y: 0,
+            w: w - 1,
+            h: h - 1,
+        },
+        Window {
+            name: "full x 70%",
+            x: 0,
+            y: pct(h, 15),
+            w,
+            h: pct(h, 70),
+        },
+        Window {
+            name: "70% x full",
+            x: pct(w, 15),
+            y: 0,
+            w: pct(w, 70),
+            h,
+        },
     ]
 }
 

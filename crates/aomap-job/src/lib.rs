@@ -939,8 +939,11 @@ pub fn compute_height_report(
     let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
     settings.height_params().validate().map_err(invalid)?;
     let (wrap, decision) = resolve_wrap(settings.wrap, normals);
-    let height = integrate_normals(&normals.to_normal_map(), &settings.with_wrap(wrap).height_params())
-        .map_err(JobError::Compute)?;
+    let height = integrate_normals(
+        &normals.to_normal_map(),
+        &settings.with_wrap(wrap).height_params(),
+    )
+    .map_err(JobError::Compute)?;
     Ok((height, decision))
 }
 
@@ -1256,11 +1259,19 @@ mod tests {
     fn auto_wrap_repeats_tiles_and_clamps_crops() {
         let (w, d) = resolve_wrap(WrapSetting::Auto, &synthetic(None));
         let d = d.unwrap();
-        assert_eq!((w, d.wrap, d.fallback), (Wrap::Repeat, "repeat", false), "{d:?}");
+        assert_eq!(
+            (w, d.wrap, d.fallback),
+            (Wrap::Repeat, "repeat", false),
+            "{d:?}"
+        );
         assert!(d.horizontal.tiles && d.vertical.tiles);
         let (w, d) = resolve_wrap(WrapSetting::Auto, &synthetic(Some((110, 100))));
         let d = d.unwrap();
-        assert_eq!((w, d.wrap, d.detected), (Wrap::Clamp, "clamp", "clamp"), "{d:?}");
+        assert_eq!(
+            (w, d.wrap, d.detected),
+            (Wrap::Clamp, "clamp", "clamp"),
+            "{d:?}"
+        );
         assert_eq!(
             resolve_wrap(WrapSetting::Clamp, &synthetic(None)),
             (Wrap::Clamp, None)

@@ -138,7 +138,11 @@ fn rock_png(crop: Option<(usize, usize)>) -> Vec<u8> {
     for y in 0..h {
         for x in 0..w {
             let i = ((y + 4) % 96 * 128 + (x + 7) % 128) * 3;
-            img.put_pixel(x as u32, y as u32, image::Rgb([rgb[i], rgb[i + 1], rgb[i + 2]]));
+            img.put_pixel(
+                x as u32,
+                y as u32,
+                image::Rgb([rgb[i], rgb[i + 1], rgb[i + 2]]),
+            );
         }
     }
     let mut out = Vec::new();
@@ -160,7 +164,10 @@ async fn auto_wrap_is_decided_once_on_the_full_map() {
         let settings: Settings = serde_json::from_value(body.clone()).unwrap();
         let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
         assert_eq!(reply.status, StatusCode::OK);
-        assert_eq!(reply.body, expected_file(&png, &settings, OutputFormat::Png));
+        assert_eq!(
+            reply.body,
+            expected_file(&png, &settings, OutputFormat::Png)
+        );
         for query in ["", "?proxy=32"] {
             let shown = post_json(&app, &format!("/api/images/{id}/ao{query}"), &body).await;
             assert_eq!(shown.status, StatusCode::OK);

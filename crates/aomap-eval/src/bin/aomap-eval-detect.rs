@@ -12,8 +12,6 @@
 //!
 //! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified.
 
-
-
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -376,11 +376,7 @@ pub fn detect_tiling<R: NormalRows + ?Sized>(rows: &R) -> TilingEstimate {
     let plus = fine.total.plus <= fine.total.minus;
     let coarse = blocks.pair_sums();
     let coarser = blocks.coarsen(SCALES[2]).pair_sums();
-    let ratios = [
-        fine.ratios(plus),
-        coarse.ratios(plus),
-        coarser.ratios(plus),
-    ];
+    let ratios = [fine.ratios(plus), coarse.ratios(plus), coarser.ratios(plus)];
     let horizontal = AxisTiling::from_scales(ratios.map(|r| r.0));
     let vertical = AxisTiling::from_scales(ratios.map(|r| r.1));
     let confidently_not = |a: &AxisTiling| !a.tiles && !a.weak;
@@ -453,7 +449,10 @@ mod tests {
         let e = detect_tiling(&packed8(&window(&map, 0, 20, 256, 150), Convention::OpenGl));
         assert!(e.horizontal.tiles && !e.vertical.tiles, "{e:?}");
         assert_eq!(e.wrap, Wrap::Clamp);
-        let e = detect_tiling(&packed8(&window(&map, 30, 0, 170, 224), Convention::DirectX));
+        let e = detect_tiling(&packed8(
+            &window(&map, 30, 0, 170, 224),
+            Convention::DirectX,
+        ));
         assert!(!e.horizontal.tiles && e.vertical.tiles, "{e:?}");
         assert_eq!(e.wrap, Wrap::Clamp);
     }
