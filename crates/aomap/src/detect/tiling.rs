@@ -35,13 +35,14 @@
 //! a crop. The neighbours, rather than the whole interior, are the reference because the energy
 //! of a line depends on the features it crosses: a seam through a sparse cluster of bumps is
 //! compared with lines through the same bumps.
+//!
 //! Real maps are not exactly integrable at the texel scale (compression, resampling, authored
 //! detail), and the borders of published tileable maps are often slightly worse than their
 //! interior at that scale; a crop's seam stays discontinuous at every scale. So the ratio is
 //! also formed on the normals box-filtered by 4 and by 16 (blocks anchored at the origin, the
-//! last block of a line shorter when the size is not a multiple), and the axis score is the
-//! geometric mean of the available scales, each floored at 1 (a seam smoother than its
-//! neighbours is no evidence either way):
+//! last block of a line shorter when the size is not a multiple). The axis score is the larger
+//! of the geometric mean of the available scales, each floored at 1 (a seam smoother than its
+//! neighbours is no evidence either way), and the texel-scale ratio over [`FINE_DISCOUNT`]:
 //!
 //! ```text
 //! s = max( (max(k₁, 1) · max(k₄, 1) · max(k₁₆, 1))^(1/3),  k₁ / 1.5 )
