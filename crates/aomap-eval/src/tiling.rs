@@ -2,7 +2,8 @@
 //!
 //! Two sets, each made of tileable maps and of windows cut out of them:
 //!
-//! * **synthetic** — the six synthetic kinds (two seeds) generated periodic at 384×384, encoded
+//! * **synthetic** — the six synthetic kinds (two seeds) generated periodic at 384×384 (other
+//!   sizes and seeds on request, the windows scaled with the size), encoded
 //!   as 8-bit and 16-bit maps in both conventions. Per field: the map itself, the map rolled by
 //!   (97, 41) texels (still tileable), crops of 250², 300² and 383² from the origin, a 300² crop
 //!   at (50, 70), and the one-axis crops 384×300 (tiles horizontally only) and 300×384.
@@ -113,65 +114,69 @@ impl Confusion {
     }
 }
 
-/// The synthetic windows of a 384² field.
-const SYNTH_WINDOWS: [Window; 8] = [
-    Window {
-        name: "whole",
-        x: 0,
-        y: 0,
-        w: 384,
-        h: 384,
-    },
-    Window {
-        name: "rolled",
-        x: 97,
-        y: 41,
-        w: 384,
-        h: 384,
-    },
-    Window {
-        name: "crop 250",
-        x: 0,
-        y: 0,
-        w: 250,
-        h: 250,
-    },
-    Window {
-        name: "crop 300",
-        x: 0,
-        y: 0,
-        w: 300,
-        h: 300,
-    },
-    Window {
-        name: "crop 383",
-        x: 0,
-        y: 0,
-        w: 383,
-        h: 383,
-    },
-    Window {
-        name: "crop 300 at (50,70)",
-        x: 50,
-        y: 70,
-        w: 300,
-        h: 300,
-    },
-    Window {
-        name: "crop 384x300",
-        x: 0,
-        y: 0,
-        w: 384,
-        h: 300,
-    },
-    Window {
-        name: "crop 300x384",
-        x: 0,
-        y: 0,
-        w: 300,
-        h: 384,
-    },
-];
+/// The synthetic windows of an `n × n` field (for 384: the map, rolled by (97, 41), crops of
+/// 250², 300², 383², a 300² crop at (50, 70), 384×300 and 300×384).
+fn synth_windows(n: usize) -> Vec<Window> {
+    let at = |k: usize| k * n / 384;
+    vec![
+        Window {
+            name: "whole",
+            x: 0,
+            y: 0,
+            w: n,
+            h: n,
+        },
+        Window {
+            name: "rolled",
+            x: at(97),
+            y: at(41),
+            w: n,
+            h: n,
+        },
+        Window {
+            name: "crop 250",
+            x: 0,
+            y: 0,
+            w: at(250),
+            h: at(250),
+        },
+        Window {
+            name: "crop 300",
+            x: 0,
+            y: 0,
+            w: at(300),
+            h: at(300),
+        },
+        Window {
+            name: "crop 383",
+            x: 0,
+            y: 0,
+            w: n - 1,
+            h: n - 1,
+        },
+        Window {
+            name: "crop 300 at (50,70)",
+            x: at(50),
+            y: at(70),
+            w: at(300),
+            h: at(300),
+        },
+        Window {
+            name: "crop 384x300",
+            x: 0,
+            y: 0,
+            w: n,
+            h: at(300),
+        },
+        Window {
+            name: "crop 300x384",
+            x: 0,
+            y: 0,
+            w: at(300),
+            h: n,
+        },
+    ]
+}
 
 /// The windows of a `w × h` material.
 fn material_windows(w: usize, h: usize) -> Vec<Window> {
@@ -236,13 +241,14 @@ fn scored(set: &mut Confusion, label: &str, src: &PackedNormals, win: Window) ->
     set.add(&format!("{label} {}", win.name), truth, &e)
 }
 
-/// Runs both sets (materials from `dir`); true when every map and axis is right.
-pub fn run(dir: &Path) -> bool {
+/// Runs both sets (materials from `dir`, synthetic fields of `n²` from `seeds`; the documented
+/// tables use 384 and seeds 1, 2); true when every map and axis is right.
+pub fn run(dir: &Path, n: usize, seeds: &[u64]) -> bool {
     let mut all_ok = true;
     let mut synth = Confusion::default();
     for kind in Kind::ALL {
-        for seed in [1, 2] {
-            let normals = normals_from_height(&generate(kind, 384, 384, seed), Wrap::Repeat);
+        for &seed in seeds {
+            let normals = normals_from_height(&generate(kind, n, n, seed), Wrap::Repeat);
             for truth in [Convention::OpenGl, Convention::DirectX] {
                 for bits in [8, 16] {
                     let data = if bits == 8 {
@@ -250,10 +256,9 @@ pub fn run(dir: &Path) -> bool {
                     } else {
                         PackedData::U16(normals.to_rgb16(truth))
                     };
-                    let packed =
-                        PackedNormals::new(384, 384, 3, data, truth).expect("valid buffer");
+                    let packed = PackedNormals::new(n, n, 3, data, truth).expect("valid buffer");
                     let label = format!("{} s{seed} {} {bits}b", kind.name(), truth.name());
-                    for win in SYNTH_WINDOWS {
+                    for win in synth_windows(n) {
                         all_ok &= scored(&mut synth, &label, &packed, win);
                     }
                 }

@@ -1,5 +1,5 @@
-//! `aomap-eval-detect [tiling] [MATERIALS_DIR]`: the detectors of [`aomap::detect`] against
-//! known answers.
+//! `aomap-eval-detect [tiling] [MATERIALS_DIR] [SIZE SEED...]`: the detectors of
+//! [`aomap::detect`] against known answers.
 //!
 //! Without `tiling`, the green-channel convention detector
 //! ([`aomap::detect::detect_convention`]) on two sets: the six synthetic kinds (two seeds,
@@ -8,7 +8,8 @@
 //! convention.
 //!
 //! With `tiling`, the tiling detector ([`aomap::detect::detect_tiling`]) on tileable maps and
-//! crops of them (see [`aomap_eval::tiling`]).
+//! crops of them (see [`aomap_eval::tiling`]); `SIZE` and the seeds choose the synthetic fields
+//! (default 384, seeds 1 and 2).
 //!
 //! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified.
 
@@ -69,8 +70,22 @@ fn main() -> ExitCode {
         .first()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("../shared/testdata/materials"));
+    let numbers: Result<Vec<u64>, _> = args.iter().skip(1).map(|a| a.parse::<u64>()).collect();
+    let numbers = match numbers {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("SIZE and SEED must be numbers: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let size = numbers.first().map_or(384, |&n| n as usize).max(16);
+    let seeds = if numbers.len() > 1 {
+        numbers[1..].to_vec()
+    } else {
+        vec![1, 2]
+    };
     let all_ok = if want_tiling {
-        aomap_eval::tiling::run(&dir)
+        aomap_eval::tiling::run(&dir, size, &seeds)
     } else {
         convention(&dir)
     };
