@@ -830,18 +830,22 @@ fn compute(
         .collect();
     // Steep directions run in the image's layout, shallow ones in the transpose.
     let layout = |t: bool| {
-        Layout::new(
-            to_strips(height.data(), w, h, t, 0.0),
-            [
-                to_strips(unit.x(), w, h, t, 0.0),
-                to_strips(unit.y(), w, h, t, 0.0),
-                to_strips(unit.z(), w, h, t, 1.0),
-            ],
-            bent,
-        )
+        let planes: Vec<Vec<f32>> = [
+            (height.data(), 0.0),
+            (unit.x(), 0.0),
+            (unit.y(), 0.0),
+            (unit.z(), 1.0),
+        ]
+        .into_par_iter()
+        .map(|(p, pad)| to_strips(p, w, h, t, pad))
+        .collect();
+        let [hs, nx, ny, nz]: [Vec<f32>; 4] = planes.try_into().expect("four planes");
+        Layout::new(hs, [nx, ny, nz], bent)
     };
-    let mut image = dirs.iter().any(|d| d.steep).then(|| layout(false));
-    let mut transposed = dirs.iter().any(|d| !d.steep).then(|| layout(true));
+    let (mut image, mut transposed) = rayon::join(
+        || dirs.iter().any(|d| d.steep).then(|| layout(false)),
+        || dirs.iter().any(|d| !d.steep).then(|| layout(true)),
+    );
     for dir in &dirs {
         let l = if dir.steep {
             image.as_mut().expect("steep layout")
