@@ -18,7 +18,7 @@
 //!    `Quality::Fast`). Encoding is not timed.
 //! 3. Times decoding of mip 0 to a fresh RGBA8 buffer with
 //!    (a) `texture2ddecoder`, block by block with the B,G,R,A → R,G,B,A swizzle, exactly as
-//!        `crates/aomap-io/src/dds.rs` does it, and
+//!    `crates/aomap-io/src/dds.rs` does it, and
 //!    (b) `image_dds::Surface::decode_rgba8`,
 //!    plus a copy of the same number of bytes into a fresh buffer as the memory baseline.
 //!    Each is run N times interleaved in the same process; the median is reported.
@@ -79,9 +79,12 @@ fn synth_normal_map() -> Vec<u8> {
     out
 }
 
+/// A `texture2ddecoder` block decoder: one block in, 16 packed B,G,R,A texels out.
+type BlockDecoder = fn(&[u8], &mut [u32]);
+
 /// Decoding as `aomap-io` does it: per block with `texture2ddecoder`, swizzled to RGBA8.
 fn decode_t2d(data: &[u8], w: usize, h: usize, format: ImageFormat) -> Vec<u8> {
-    let (decode, block_bytes): (fn(&[u8], &mut [u32]), usize) = match format {
+    let (decode, block_bytes): (BlockDecoder, usize) = match format {
         ImageFormat::BC1RgbaUnorm => (texture2ddecoder::decode_bc1_block, 8),
         ImageFormat::BC3RgbaUnorm => (texture2ddecoder::decode_bc3_block, 16),
         ImageFormat::BC5RgUnorm => (texture2ddecoder::decode_bc5_block, 16),
@@ -147,7 +150,10 @@ fn main() {
 
     let t = Instant::now();
     let rgba = synth_normal_map();
-    eprintln!("synthesised {SIZE}x{SIZE} in {:.0} ms", t.elapsed().as_secs_f64() * 1e3);
+    eprintln!(
+        "synthesised {SIZE}x{SIZE} in {:.0} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
     let source = SurfaceRgba8 {
         width: SIZE as u32,
         height: SIZE as u32,
@@ -164,7 +170,10 @@ fn main() {
         ("BC7", ImageFormat::BC7RgbaUnorm),
     ];
 
-    println!("Decode of mip 0, {SIZE}x{SIZE} to RGBA8 ({} MiB), median of {runs} runs", SIZE * SIZE * 4 >> 20);
+    println!(
+        "Decode of mip 0, {SIZE}x{SIZE} to RGBA8 ({} MiB), median of {runs} runs",
+        (SIZE * SIZE * 4) >> 20
+    );
     println!();
     println!("| format | texture2ddecoder ms | image_dds ms | memcpy ms | image_dds / texture2ddecoder | max abs diff (R,G,B,A) |");
     println!("|---|---:|---:|---:|---:|---|");
