@@ -43,7 +43,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
         recursive: args.recursive,
         output_suffix: &settings.output.suffix,
     };
-    let inputs = match expand.expand(&args.inputs) {
+    let inputs = match expand.expand_with_subdirs(&args.inputs) {
         Ok(v) => v,
         Err(e) => return usage_error(e),
     };
@@ -153,15 +153,20 @@ pub fn run(args: &RunArgs) -> ExitCode {
 
 /// Assigns each input its output, refusing outputs that would replace an input or that an
 /// earlier input already claimed.
-fn plan(inputs: &[PathBuf], args: &RunArgs, settings: &Settings) -> Vec<Task> {
-    let input_ids: HashSet<PathBuf> = inputs.iter().map(|p| identity(p)).collect();
+fn plan(inputs: &[(PathBuf, PathBuf)], args: &RunArgs, settings: &Settings) -> Vec<Task> {
+    let input_ids: HashSet<PathBuf> = inputs.iter().map(|(p, _)| identity(p)).collect();
     let mut claimed: HashMap<PathBuf, &Path> = HashMap::new();
     inputs
         .iter()
-        .map(|input| {
+        .map(|(input, subdir)| {
             let output = match &args.output {
                 Some(o) => o.clone(),
-                None => default_output(input, args.out_dir.as_deref(), &settings.output.suffix),
+                None => default_output(
+                    input,
+                    args.out_dir.as_deref(),
+                    subdir,
+                    &settings.output.suffix,
+                ),
             };
             let id = identity(&output);
             let refused = if input_ids.contains(&id) {
@@ -269,6 +274,13 @@ fn process_task(
             path: task.output.clone(),
         }
         .to_string());
+    }
+    if args.out_dir.is_some() {
+        // Subfolders of --out-dir mirror those the inputs were found in.
+        if let Some(dir) = task.output.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
+        }
     }
     let result = catch_unwind(AssertUnwindSafe(|| {
         let paths = OutputPaths {

@@ -123,7 +123,8 @@ pub struct RunArgs {
     #[arg(short, long, value_name = "PATH", conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
 
-    /// Write the outputs in DIR (which must exist) instead of next to each input.
+    /// Write the outputs in DIR (which must exist) instead of next to each input; inputs found
+    /// in subfolders of a scanned directory go to the same subfolders of DIR.
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
 

@@ -42,12 +42,32 @@ impl Expand<'_> {
     /// * an argument with `*`, `?` or `[` that is not an existing path is a glob pattern whose
     ///   matching image files (and directories, scanned as above) are taken;
     /// * anything else is kept as is, so reading it reports the missing file.
+    #[cfg(test)]
     pub fn expand(&self, args: &[PathBuf]) -> Result<Vec<PathBuf>, InputError> {
+        Ok(self
+            .expand_with_subdirs(args)?
+            .into_iter()
+            .map(|f| f.0)
+            .collect())
+    }
+
+    /// [`Expand::expand`], each file with the folder it was found in relative to the directory
+    /// argument (or the directory a pattern matched) that was scanned: empty for files given
+    /// directly, for pattern matches and for the scanned directory's own files; `b/c` for
+    /// `dir/b/c/x.png` found with `-r` under `dir`. `--out-dir` mirrors it.
+    pub fn expand_with_subdirs(
+        &self,
+        args: &[PathBuf],
+    ) -> Result<Vec<(PathBuf, PathBuf)>, InputError> {
         let mut seen = HashSet::new();
         let mut out = Vec::new();
-        let mut push = |p: PathBuf, out: &mut Vec<PathBuf>| {
+        let mut push = |p: PathBuf, root: Option<&Path>, out: &mut Vec<(PathBuf, PathBuf)>| {
             if seen.insert(crate::naming::identity(&p)) {
-                out.push(p);
+                let sub = root
+                    .and_then(|r| p.parent()?.strip_prefix(r).ok())
+                    .map(Path::to_path_buf)
+                    .unwrap_or_default();
+                out.push((p, sub));
             }
         };
         for arg in args {
@@ -59,9 +79,9 @@ impl Expand<'_> {
                         recursive: self.recursive,
                     });
                 }
-                files.into_iter().for_each(|f| push(f, &mut out));
+                files.into_iter().for_each(|f| push(f, Some(arg), &mut out));
             } else if arg.exists() {
-                push(arg.clone(), &mut out);
+                push(arg.clone(), None, &mut out);
             } else if is_pattern(&arg.to_string_lossy()) {
                 let pattern = arg.to_string_lossy().into_owned();
                 let matches = glob::glob(&pattern).map_err(|e| InputError::BadPattern {
@@ -71,17 +91,20 @@ impl Expand<'_> {
                 let mut found = Vec::new();
                 for path in matches.flatten() {
                     if path.is_dir() {
-                        found.extend(self.scan_dir(&path)?);
+                        let files = self.scan_dir(&path)?;
+                        found.extend(files.into_iter().map(|f| (f, Some(path.clone()))));
                     } else if self.is_candidate(&path) {
-                        found.push(path);
+                        found.push((path, None));
                     }
                 }
                 if found.is_empty() {
                     return Err(InputError::NoMatch(pattern));
                 }
-                found.into_iter().for_each(|f| push(f, &mut out));
+                for (f, root) in found {
+                    push(f, root.as_deref(), &mut out);
+                }
             } else {
-                push(arg.clone(), &mut out);
+                push(arg.clone(), None, &mut out);
             }
         }
         Ok(out)
@@ -133,6 +156,29 @@ mod tests {
     fn touch(p: &Path) {
         fs::create_dir_all(p.parent().unwrap()).unwrap();
         fs::write(p, b"").unwrap();
+    }
+
+    #[test]
+    fn subfolders_are_reported_relative_to_the_scanned_directory() {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        touch(&d.join("a_n.png"));
+        touch(&d.join("x/b_n.png"));
+        touch(&d.join("x/y/c_n.png"));
+        let deep = Expand {
+            recursive: true,
+            output_suffix: "_ao",
+        };
+        let found = deep
+            .expand_with_subdirs(&[d.to_path_buf(), d.join("x/b_n.png")])
+            .unwrap();
+        let subs: Vec<_> = found.iter().map(|(_, s)| s.clone()).collect();
+        assert_eq!(
+            subs,
+            vec![PathBuf::new(), PathBuf::from("x"), PathBuf::from("x/y")]
+        );
+        let direct = deep.expand_with_subdirs(&[d.join("x/y/c_n.png")]).unwrap();
+        assert_eq!(direct[0].1, PathBuf::new());
     }
 
     #[test]

@@ -57,10 +57,9 @@ fn height(args: &HeightArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return usage_error(e),
     };
-    let output = args
-        .output
-        .clone()
-        .unwrap_or_else(|| naming::default_output(&args.input, None, "_height"));
+    let output = args.output.clone().unwrap_or_else(|| {
+        naming::default_output(&args.input, None, std::path::Path::new(""), "_height")
+    });
     if let Err(e) = aomap_io::OutputFormat::from_path(&output) {
         return usage_error(e);
     }

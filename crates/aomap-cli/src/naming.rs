@@ -39,11 +39,17 @@ pub fn output_file_name(input: &Path, suffix: &str) -> String {
     format!("{}{suffix}.png", strip_normal_suffix(&stem))
 }
 
-/// The default output path for `input`: next to it, or in `out_dir` when given.
-pub fn default_output(input: &Path, out_dir: Option<&Path>, suffix: &str) -> PathBuf {
+/// The default output path for `input`: next to it, or in `out_dir` when given (in its
+/// subfolder `subdir`, which mirrors where a directory scan found the input).
+pub fn default_output(
+    input: &Path,
+    out_dir: Option<&Path>,
+    subdir: &Path,
+    suffix: &str,
+) -> PathBuf {
     let name = output_file_name(input, suffix);
     match out_dir {
-        Some(dir) => dir.join(name),
+        Some(dir) => dir.join(subdir).join(name),
         None => input.with_file_name(name),
     }
 }
@@ -146,20 +152,30 @@ mod tests {
             "a.b_ao.png"
         );
         assert_eq!(
-            default_output(Path::new("tex/Bricks_nrm.png"), None, "_ao"),
+            default_output(Path::new("tex/Bricks_nrm.png"), None, Path::new(""), "_ao"),
             Path::new("tex/Bricks_ao.png")
         );
         assert_eq!(
-            default_output(Path::new("Bricks_nrm.png"), None, "_ao"),
+            default_output(Path::new("Bricks_nrm.png"), None, Path::new(""), "_ao"),
             Path::new("Bricks_ao.png")
         );
         assert_eq!(
             default_output(
                 Path::new("tex/Bricks_nrm.png"),
                 Some(Path::new("out")),
+                Path::new(""),
                 "_ao"
             ),
             Path::new("out/Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(
+                Path::new("tex/a/Bricks_nrm.png"),
+                Some(Path::new("out")),
+                Path::new("a"),
+                "_ao"
+            ),
+            Path::new("out/a/Bricks_ao.png")
         );
     }
 

@@ -191,6 +191,31 @@ fn out_dir_receives_the_outputs() {
 }
 
 #[test]
+fn out_dir_mirrors_the_subfolders_of_a_recursive_scan() {
+    let t = tempfile::tempdir().unwrap();
+    let src = t.path().join("src");
+    let dst = t.path().join("dst");
+    fs::create_dir_all(src.join("walls")).unwrap();
+    fs::create_dir_all(src.join("floors/old")).unwrap();
+    fs::create_dir_all(&dst).unwrap();
+    // The same file name in two folders: two outputs, not a collision.
+    normal_map(&src.join("walls"), "stone_n.png", 8, 8);
+    normal_map(&src.join("floors/old"), "stone_n.png", 8, 8);
+    normal_map(&src, "top_n.png", 8, 8);
+    aomap()
+        .arg(&src)
+        .arg("-r")
+        .arg("--out-dir")
+        .arg(&dst)
+        .assert()
+        .success();
+    assert!(dst.join("top_ao.png").is_file());
+    assert!(dst.join("walls/stone_ao.png").is_file());
+    assert!(dst.join("floors/old/stone_ao.png").is_file());
+    assert_eq!(entries(&src.join("walls")), vec!["stone_n.png"]);
+}
+
+#[test]
 fn output_format_follows_the_extension() {
     let t = tempfile::tempdir().unwrap();
     let input = normal_map(t.path(), "x_n.png", 10, 6);
