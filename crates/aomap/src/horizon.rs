@@ -421,6 +421,9 @@ impl Direction {
     }
 }
 
+/// Line groups a task sweeps together (their dependent loads overlap).
+const TOGETHER: usize = 2;
+
 /// How many samples ahead [`Direction::fill`] and [`process_groups`] prefetch.
 const PREFETCH: usize = 16;
 
@@ -465,17 +468,18 @@ impl Scratch {
 
     /// The samples of the forward or backward sweep (`len` values) and the sweep's scratch and
     /// output.
-    fn sweep_buffers(
-        &mut self,
-        forward: bool,
-        len: usize,
-    ) -> (&[f32], &mut [i32], &mut [f32], &mut [f32]) {
+    fn sweep_buffers(&mut self, forward: bool, len: usize) -> sweep::SweepBuffers<'_> {
         let (z, out) = if forward {
             (&self.fwd, &mut self.out_f)
         } else {
             (&self.bwd, &mut self.out_b)
         };
-        (&z[..len], &mut self.hor, &mut self.hz, out)
+        sweep::SweepBuffers {
+            z: &z[..len],
+            hor: &mut self.hor,
+            hz: &mut self.hz,
+            out,
+        }
     }
 }
 
@@ -532,7 +536,8 @@ enum Sink<'a> {
     },
 }
 
-/// Everything a task does for the groups `g0 .. g0 + count` (`count` 1 or 2, swept together):
+/// Everything a task does for the groups `g0 .. g0 + count` (up to [`TOGETHER`], swept
+/// together):
 /// fill, sweep forwards and backwards, hand the horizons to `sink`. `VECTOR`: AVX-512F is
 /// enabled in the caller.
 #[inline(always)]
@@ -541,7 +546,7 @@ fn process_groups<const VECTOR: bool>(
     dir: &Direction,
     g0: usize,
     count: usize,
-    s: &mut [Scratch; 2],
+    s: &mut [Scratch; TOGETHER],
     sink: Sink,
 ) {
     let major = dir.major;
@@ -558,13 +563,14 @@ fn process_groups<const VECTOR: bool>(
     // Forward: the horizons behind (side −d), output r is m = r. Backward: the horizons ahead
     // (side +d), output r is m = M − 1 − r.
     for forward in [true, false] {
-        let [a, b] = s;
-        let (za, hora, hza, outa) = a.sweep_buffers(forward, len);
-        if count == 2 {
-            let (zb, horb, hzb, outb) = b.sweep_buffers(forward, len);
-            sweep::sweep_pair([za, zb], spec, [hora, horb], [hza, hzb], [outa, outb]);
+        if count == TOGETHER {
+            let groups = s.each_mut().map(|s| s.sweep_buffers(forward, len));
+            sweep::sweep_many(groups, spec);
         } else {
-            sweep::sweep(za, spec, hora, hza, outa);
+            for s in &mut s[..count] {
+                let b = s.sweep_buffers(forward, len);
+                sweep::sweep(b.z, spec, b.hor, b.hz, b.out);
+            }
         }
     }
     for (p, s) in s[..count].iter().enumerate() {
@@ -616,7 +622,7 @@ unsafe fn process_groups_avx512(
     dir: &Direction,
     g0: usize,
     count: usize,
-    s: &mut [Scratch; 2],
+    s: &mut [Scratch; TOGETHER],
     sink: Sink,
 ) {
     process_groups::<true>(heights, dir, g0, count, s, sink);
@@ -631,7 +637,7 @@ unsafe fn process_groups_avx2(
     dir: &Direction,
     g0: usize,
     count: usize,
-    s: &mut [Scratch; 2],
+    s: &mut [Scratch; TOGETHER],
     sink: Sink,
 ) {
     process_groups::<false>(heights, dir, g0, count, s, sink);
@@ -772,26 +778,29 @@ fn run_direction(heights: &[f32], dir: &Direction, sink: Sink) {
         std::arch::is_x86_feature_detected!("avx512f"),
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
     );
-    (0..groups.div_ceil(2)).into_par_iter().for_each_init(
-        || [Scratch::new(dir), Scratch::new(dir)],
-        |s, task| {
-            let (g0, count) = (2 * task, (groups - 2 * task).min(2));
-            #[cfg(target_arch = "x86_64")]
-            {
-                if avx512 {
-                    // SAFETY: AVX-512F is available.
-                    unsafe { process_groups_avx512(heights, dir, g0, count, s, sink) };
-                    return;
+    (0..groups.div_ceil(TOGETHER))
+        .into_par_iter()
+        .for_each_init(
+            || std::array::from_fn(|_| Scratch::new(dir)),
+            |s, task| {
+                let g0 = TOGETHER * task;
+                let count = (groups - g0).min(TOGETHER);
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if avx512 {
+                        // SAFETY: AVX-512F is available.
+                        unsafe { process_groups_avx512(heights, dir, g0, count, s, sink) };
+                        return;
+                    }
+                    if avx2 {
+                        // SAFETY: AVX2 and FMA are available.
+                        unsafe { process_groups_avx2(heights, dir, g0, count, s, sink) };
+                        return;
+                    }
                 }
-                if avx2 {
-                    // SAFETY: AVX2 and FMA are available.
-                    unsafe { process_groups_avx2(heights, dir, g0, count, s, sink) };
-                    return;
-                }
-            }
-            process_groups::<false>(heights, dir, g0, count, s, sink);
-        },
-    );
+                process_groups::<false>(heights, dir, g0, count, s, sink);
+            },
+        );
 }
 
 /// The accumulators and inputs of one layout (the image, or its transpose).

@@ -30,8 +30,8 @@
 //! kernels perform exactly the same arithmetic in the same order and give bit-identical
 //! results:
 //!
-//! * AVX-512: the sixteen lanes in one register, comparisons into a mask register; two groups
-//!   can be swept in one loop ([`sweep_pair`]) so that one's dependent loads overlap the
+//! * AVX-512: the sixteen lanes in one register, comparisons into a mask register; several groups
+//!   can be swept in one loop ([`sweep_many`]) so that one's dependent loads overlap the
 //!   other's.
 //! * AVX2: two independent halves of eight lanes, interleaved in one loop so that the latency of
 //!   one half's dependent loads overlaps the other's work.
@@ -118,30 +118,32 @@ pub(crate) fn sweep(z: &[f32], spec: SweepSpec, hor: &mut [i32], hz: &mut [f32],
     sweep_scalar(z, spec, hor, hz, out);
 }
 
-/// [`sweep`] of two groups of the same length at once (the same results; on AVX-512 the two
-/// walks overlap each other's waits).
-pub(crate) fn sweep_pair(
-    z: [&[f32]; 2],
-    spec: SweepSpec,
-    hor: [&mut [i32]; 2],
-    hz: [&mut [f32]; 2],
-    out: [&mut [f32]; 2],
-) {
-    assert_eq!(z[0].len(), z[1].len());
-    for p in 0..2 {
-        check(z[p], &spec, hor[p], hz[p], out[p]);
+/// The buffers of one group's sweep (see [`sweep`]).
+pub(crate) struct SweepBuffers<'a> {
+    pub z: &'a [f32],
+    pub hor: &'a mut [i32],
+    pub hz: &'a mut [f32],
+    pub out: &'a mut [f32],
+}
+
+/// [`sweep`] of `P` groups of the same length at once (the same results; on AVX-512 the
+/// groups' walks overlap each other's waits).
+pub(crate) fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
+    for g in &groups {
+        assert_eq!(g.z.len(), groups[0].z.len());
+        check(g.z, &spec, g.hor, g.hz, g.out);
     }
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: AVX-512F is available; the sizes were checked above.
-            unsafe { avx512::sweep_pair(z, spec, hor, hz, out) };
+            unsafe { avx512::sweep_many(groups, spec) };
             return;
         }
     }
-    let ([h0, h1], [z0, z1], [o0, o1]) = (hor, hz, out);
-    sweep(z[0], spec, h0, z0, o0);
-    sweep(z[1], spec, h1, z1, o1);
+    for g in groups {
+        sweep(g.z, spec, g.hor, g.hz, g.out);
+    }
 }
 
 /// The size checks every kernel relies on.
@@ -213,7 +215,7 @@ pub(crate) fn sweep_scalar(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{SweepSpec, LANES, NO_HORIZON};
+    use super::{SweepBuffers, SweepSpec, LANES, NO_HORIZON};
     use std::arch::x86_64::*;
 
     /// See [`super::sweep`]; the caller checked the sizes and that AVX-512F is available.
@@ -228,16 +230,15 @@ mod avx512 {
         sweep_chains::<1>([z], spec, [hor], [hz], [out]);
     }
 
-    /// See [`super::sweep_pair`]; the caller checked the sizes and that AVX-512F is available.
+    /// See [`super::sweep_many`]; the caller checked the sizes and that AVX-512F is available.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn sweep_pair(
-        z: [&[f32]; 2],
-        spec: SweepSpec,
-        hor: [&mut [i32]; 2],
-        hz: [&mut [f32]; 2],
-        out: [&mut [f32]; 2],
-    ) {
-        sweep_chains::<2>(z, spec, hor, hz, out);
+    pub(super) unsafe fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
+        let z = groups.each_ref().map(|g| g.z);
+        let mut groups = groups;
+        let hor = groups.each_mut().map(|g| g.hor.as_mut_ptr());
+        let hz = groups.each_mut().map(|g| g.hz.as_mut_ptr());
+        let out = groups.each_mut().map(|g| g.out.as_mut_ptr());
+        sweep_chains_raw::<P>(z, spec, hor, hz, out);
     }
 
     /// `P` independent groups of the same length swept in one loop: the walk of each sample
@@ -250,12 +251,24 @@ mod avx512 {
         hz: [&mut [f32]; P],
         out: [&mut [f32]; P],
     ) {
-        let samples = z[0].len() / LANES - 1;
-        let window = spec.window();
-        let zp = z.map(|z| z.as_ptr());
         let horp = hor.map(|h| h.as_mut_ptr());
         let hzp = hz.map(|h| h.as_mut_ptr());
         let outp = out.map(|o| o.as_mut_ptr());
+        sweep_chains_raw::<P>(z, spec, horp, hzp, outp);
+    }
+
+    /// [`sweep_chains`] on the scratch and output pointers (sizes checked by the caller).
+    #[inline(always)]
+    unsafe fn sweep_chains_raw<const P: usize>(
+        z: [&[f32]; P],
+        spec: SweepSpec,
+        horp: [*mut i32; P],
+        hzp: [*mut f32; P],
+        outp: [*mut f32; P],
+    ) {
+        let samples = z[0].len() / LANES - 1;
+        let window = spec.window();
+        let zp = z.map(|z| z.as_ptr());
         let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let step = _mm512_set1_ps(spec.step);
         let window_v = _mm512_set1_epi32(window.min(1 << 24) as i32);
@@ -493,12 +506,22 @@ mod tests {
             sweep_scalar(&z2, spec, &mut hor, &mut hz, &mut expected2);
             let (mut hor2, mut hz2) = (hor.clone(), hz.clone());
             let (mut a, mut b) = (vec![0.0; expected.len()], vec![0.0; expected.len()]);
-            sweep_pair(
-                [&z, &z2],
+            sweep_many(
+                [
+                    SweepBuffers {
+                        z: &z,
+                        hor: &mut hor,
+                        hz: &mut hz,
+                        out: &mut a,
+                    },
+                    SweepBuffers {
+                        z: &z2,
+                        hor: &mut hor2,
+                        hz: &mut hz2,
+                        out: &mut b,
+                    },
+                ],
                 spec,
-                [&mut hor, &mut hor2],
-                [&mut hz, &mut hz2],
-                [&mut a, &mut b],
             );
             assert_eq!(bits(&a), bits(&expected), "pair, first");
             assert_eq!(bits(&b), bits(&expected2), "pair, second");
