@@ -1,12 +1,13 @@
 //! `aomap-eval real --explore`: the variants of the combined method tried on the real materials,
 //! so that the evidence in `docs/combined.md` can be reproduced.
 //!
-//! Every term (differential variants, horizon variants) is computed once per material and cached;
-//! every fusion of every pair is then scored. The output lists the terms, the fusions ranked by
+//! Every term (differential, horizon and cavity variants) is computed once per material and
+//! cached; every fusion of every differential–horizon pair, with and without each cavity variant,
+//! is then scored. The output lists the terms, the fusions ranked by
 //! mean Pearson r, and a leave-one-out check: for each material, the configuration with the best
 //! mean over the other nine is chosen and scored on it.
 
-use aomap::combined::fuse;
+use aomap::combined::fuse_weighted;
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::filter::{blur_normals, high_pass};
 use aomap::height::{integrate_normals, HeightParams};
@@ -108,32 +109,59 @@ impl DiffVariant {
     }
 }
 
-/// How two terms are fused.
+/// A cavity-term variant: `blur(h, sigma) − h` on the height of the normals blurred by `smooth`.
+#[derive(Clone, Copy)]
+pub struct CavityVariant {
+    pub smooth: f32,
+    pub sigma: f32,
+}
+
+impl CavityVariant {
+    pub fn label(&self) -> String {
+        format!("cav sm{} σ{}", self.smooth, self.sigma)
+    }
+
+    pub fn compute(&self, normals: &NormalMap) -> Result<ScalarMap, String> {
+        let e = |e: aomap::Error| e.to_string();
+        let src = blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?;
+        let height = integrate_normals(&src, &HeightParams::default()).map_err(e)?;
+        let mut c = high_pass(&height, self.sigma, Wrap::Repeat).map_err(e)?;
+        c.data_mut().iter_mut().for_each(|v| *v = -*v);
+        Ok(c)
+    }
+}
+
+/// How the terms are fused.
 #[derive(Clone, Copy)]
 enum Fusion {
-    /// The current [`fuse`]: std-normalised weighted sum of occlusions.
+    /// [`fuse_weighted`] without a cavity term: std-normalised weighted sum of occlusions.
     Std(f32),
+    /// [`fuse_weighted`] with the cavity variant of that index and weight `c`.
+    StdCavity(f32, usize, f32),
     /// Each occlusion replaced by its rank quantile, weighted sum.
     Rank(f32),
     /// `AO_h · AO_d'`, the differential occlusion rescaled to the horizon's spread.
     Product,
-    /// Only the differential occlusion above its median (cavities), then as `Std`.
-    Cavity(f32),
+    /// Only the differential occlusion above its median (its pits), then as `Std`.
+    Pits(f32),
 }
 
 impl Fusion {
-    fn label(&self) -> String {
+    fn label(&self, cavities: &[CavityVariant]) -> String {
         match self {
             Fusion::Std(w) => format!("std w{w}"),
+            Fusion::StdCavity(w, i, c) => format!("std w{w} + {} c{c}", cavities[*i].label()),
             Fusion::Rank(w) => format!("rank w{w}"),
             Fusion::Product => "product".into(),
-            Fusion::Cavity(w) => format!("cavity w{w}"),
+            Fusion::Pits(w) => format!("pits w{w}"),
         }
     }
 
-    fn apply(&self, d: &ScalarMap, h: &ScalarMap) -> Vec<f32> {
+    fn apply(&self, d: &ScalarMap, h: &ScalarMap, cavities: &[ScalarMap]) -> Vec<f32> {
+        let none = || ScalarMap::filled(d.width(), d.height(), 0.0).expect("same size");
         match *self {
-            Fusion::Std(w) => fuse(d, h, w).into_vec(),
+            Fusion::Std(w) => fuse_weighted(d, h, &none(), w, 0.0).into_vec(),
+            Fusion::StdCavity(w, i, c) => fuse_weighted(d, h, &cavities[i], w, c).into_vec(),
             Fusion::Rank(w) => {
                 let (rd, rh) = (ranks(d.data()), ranks(h.data()));
                 rd.iter()
@@ -150,7 +178,7 @@ impl Fusion {
                     .map(|(&a, &b)| b * (1.0 - k * (1.0 - a)).max(0.0))
                     .collect()
             }
-            Fusion::Cavity(w) => {
+            Fusion::Pits(w) => {
                 let mut od: Vec<f32> = d.data().iter().map(|v| 1.0 - v).collect();
                 let mut sorted = od.clone();
                 sorted.sort_by(|a, b| a.total_cmp(b));
@@ -162,7 +190,7 @@ impl Fusion {
                     od.iter().map(|v| 1.0 - v).collect(),
                 )
                 .expect("same size");
-                fuse(&dm, h, w).into_vec()
+                fuse_weighted(&dm, h, &none(), w, 0.0).into_vec()
             }
         }
     }
@@ -210,6 +238,17 @@ pub fn horizon_variants() -> Vec<HorizonVariant> {
         v(32.0, 1.0, 0.0, 3.0, 8),
         v(64.0, 1.0, 0.0, 2.0, 8),
         v(32.0, 1.0, 0.0, 2.0, 16),
+        v(32.0, 1.0, 0.0, 0.75, 8),
+        v(32.0, 1.5, 0.0, 0.75, 8),
+        v(32.0, 2.0, 0.0, 0.75, 8),
+        v(32.0, 3.0, 0.0, 0.75, 8),
+        v(32.0, 4.0, 0.0, 0.75, 8),
+        v(32.0, 2.0, 0.0, 1.5, 8),
+        v(32.0, 3.0, 0.0, 1.5, 8),
+        v(32.0, 2.0, 2.0, 0.75, 8),
+        v(16.0, 2.0, 0.0, 0.75, 8),
+        v(64.0, 2.0, 0.0, 0.75, 8),
+        v(64.0, 2.0, 0.0, 1.5, 8),
     ]
 }
 
@@ -239,18 +278,32 @@ pub fn diff_variants() -> Vec<DiffVariant> {
     ]
 }
 
+/// The cavity variants tried.
+pub fn cavity_variants() -> Vec<CavityVariant> {
+    let v = |smooth, sigma| CavityVariant { smooth, sigma };
+    vec![v(0.75, 4.0), v(0.75, 8.0), v(0.75, 16.0), v(1.5, 8.0)]
+}
+
 /// Runs the exploration and prints its tables.
 pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
     let hvs = horizon_variants();
     let dvs = diff_variants();
-    let fusions = [
+    let cvs = cavity_variants();
+    let mut fusions = vec![
         Fusion::Std(0.3),
         Fusion::Std(0.5),
         Fusion::Std(0.7),
         Fusion::Rank(0.5),
         Fusion::Product,
-        Fusion::Cavity(0.5),
+        Fusion::Pits(0.5),
     ];
+    for w in [0.3, 0.5, 0.7] {
+        for i in 0..cvs.len() {
+            for c in [0.1, 0.2, 0.3] {
+                fusions.push(Fusion::StdCavity(w, i, c));
+            }
+        }
+    }
     let mut term_labels: Vec<String> = Vec::new();
     let mut fusion_labels: Vec<String> = Vec::new();
     let mut term_r: Vec<Vec<f64>> = Vec::new();
@@ -267,6 +320,10 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
             .iter()
             .map(|h| cache.get_or(&format!("{} {}", m.name, h.label()), || h.compute(&normals)))
             .collect::<Result<_, _>>()?;
+        let cs: Vec<ScalarMap> = cvs
+            .iter()
+            .map(|c| cache.get_or(&format!("{} {}", m.name, c.label()), || c.compute(&normals)))
+            .collect::<Result<_, _>>()?;
         let first = term_labels.is_empty();
         for (d, map) in dvs.iter().zip(&ds) {
             tr.push(pearson(map.data(), baked.data()));
@@ -280,16 +337,24 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
                 term_labels.push(h.label());
             }
         }
+        for (c, map) in cvs.iter().zip(&cs) {
+            // Occlusion-like: deeper = more occluded, so the AO-like sign is negative.
+            let ao: Vec<f32> = map.data().iter().map(|v| -v).collect();
+            tr.push(pearson(&ao, baked.data()));
+            if first {
+                term_labels.push(c.label());
+            }
+        }
         for (dv, d) in dvs.iter().zip(&ds) {
             for (hv, h) in hvs.iter().zip(&hs) {
                 for f in &fusions {
-                    fr.push(pearson(&f.apply(d, h), baked.data()));
+                    fr.push(pearson(&f.apply(d, h, &cs), baked.data()));
                     if first {
                         fusion_labels.push(format!(
                             "{} · {} · {}",
                             dv.label(),
                             hv.label(),
-                            f.label()
+                            f.label(&cvs)
                         ));
                     }
                 }
@@ -383,7 +448,10 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
     let mut hasher = std::collections::hash_map::DefaultHasher::new();
     {
         use aomap::combined::*;
-        format!("{cp:?} {HIGH_PASS_PER_RADIUS} {NORMAL_SMOOTHING} {DIFFERENTIAL_OCTAVES}")
+        format!(
+            "{cp:?} {HIGH_PASS_PER_RADIUS} {NORMAL_SMOOTHING} {DIFFERENTIAL_OCTAVES} \
+             {RELIEF_GAIN} {CAVITY_SIGMA} {CAVITY_WEIGHT}"
+        )
     }
     .hash(&mut hasher);
     let key = format!("combined {:016x}", hasher.finish());
@@ -399,6 +467,8 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
     };
     let mut listing_mean_ao = 0.0;
     let mut rows = Vec::new();
+    let mut mae_rows = Vec::new();
+    let mut level_rows = Vec::new();
     for m in materials {
         let (normals, baked) = load(m)?;
         let d = cache.get_or(&format!("{} {}", m.name, diff.label()), || {
@@ -412,16 +482,30 @@ pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> 
         })?;
         let listing = aomap::differential::differential_ao(&normals, &listing_params).map_err(e)?;
         listing_mean_ao += listing.mean() / materials.len() as f64;
+        let maps = [d, h, c, listing];
         rows.push(
-            [d, h, c, listing]
-                .iter()
+            maps.iter()
                 .map(|a| pearson(a.data(), baked.data()))
                 .collect(),
         );
+        mae_rows.push(
+            maps.iter()
+                .map(|a| crate::metrics::mae(a.data(), baked.data()))
+                .collect(),
+        );
+        let mut levels: Vec<f64> = maps.iter().map(|a| a.mean()).collect();
+        levels.push(baked.mean());
+        level_rows.push(levels);
         eprintln!("{}: done", m.name);
     }
     let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
     print_table(&names, &labels, &rows, None);
     println!("\nMean AO with the listing's strength 1024: {listing_mean_ao:.3}");
+    println!("\n## Mean absolute error against the baked AO\n");
+    print_table(&names, &labels, &mae_rows, None);
+    println!("\n## Mean AO\n");
+    let mut level_labels = labels.clone();
+    level_labels.push("baked AO".to_owned());
+    print_table(&names, &level_labels, &level_rows, None);
     Ok(())
 }

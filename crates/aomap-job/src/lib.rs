@@ -22,7 +22,7 @@
 //! rays = 256             # raytrace
 //! height_scale = 1.0     # horizon, raytrace, combined: multiplies the integrated heights
 //! min_nz = 0.05          # height integration: lower bound of the normals' z
-//! mix = 0.5              # combined: weight of the differential term
+//! mix = 0.5              # combined: weight of the differential term against the horizon
 //!
 //! [post]
 //! black = 0.0
@@ -98,7 +98,8 @@ pub enum Method {
     /// Height integrated from the normals, then `rays` cosine-weighted rays per texel marched
     /// against it within `radius`: the slow, bake-grade reference.
     Raytrace,
-    /// The differential and horizon terms fused (weight `mix` on the differential term).
+    /// The differential, horizon and cavity terms fused (weight `mix` on the differential
+    /// term against the horizon term).
     Combined,
 }
 
@@ -754,13 +755,14 @@ pub fn compute(
                 raytrace_ao(&height, &planes, &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
-                // The horizon term sees the height of the smoothed normals (see
-                // `aomap::combined`); `--height-out` still gets the plain integration.
+                // The horizon and cavity terms see the deepened height of the smoothed
+                // normals (see `aomap::combined`); `--height-out` still gets the plain
+                // integration.
                 let params = settings.combined_params();
                 let smooth_height = combined_height(&planes, &params).map_err(err)?;
                 let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
-                combined_from_parts(&planes, &hor, &params).map_err(err)?
+                combined_from_parts(&planes, &smooth_height, &hor, &params).map_err(err)?
             }
         };
         if extras.height {

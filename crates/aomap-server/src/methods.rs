@@ -305,7 +305,9 @@ fn method_text(method: Method) -> (String, String) {
         ),
         "combined" => (
             "Combined".into(),
-            "The differential and horizon terms fused; mix weighs the differential term.".into(),
+            "The differential, horizon and cavity terms fused; mix weighs the differential term \
+             against the horizon term."
+                .into(),
         ),
         other => (title_case(other), String::new()),
     }

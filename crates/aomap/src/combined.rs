@@ -1,42 +1,58 @@
-//! The combined method: the local differential term fused with the exact-horizon term.
+//! The combined method: the local differential term fused with the exact-horizon term and a
+//! cavity term on the height integrated from the normals.
 //!
-//! The two ideas fail in different places. The differential method sees only how the normal
-//! changes within ±step texels: it catches cracks, seams and grooves that a normal map encodes as
-//! sharp normal changes, but knows nothing of large-scale depth. The horizon method integrates a
-//! height field from the normals and measures real hemispherical visibility, but the fine
-//! "sprinkle" of a normal map (grain, pores, crumbs, JPEG noise) integrates into a rough height
-//! whose every bump occludes its neighbours, although the baked AO of the real geometry ignores
-//! it; on planks and other grainy materials that alone brought the horizon term down to r ≈ 0.35.
+//! The ideas fail in different places. The differential method sees only how the normal changes
+//! within ±step texels: it catches cracks, seams and grooves that a normal map encodes as sharp
+//! normal changes, but knows nothing of large-scale depth. The horizon method integrates a height
+//! field from the normals and measures real hemispherical visibility, but the fine "sprinkle" of
+//! a normal map (grain, pores, crumbs, JPEG noise) integrates into a rough height whose every bump
+//! occludes its neighbours, although the baked AO of the real geometry ignores it; and the depth
+//! of vertical steps and deep gaps, which a normal map records only as a thin line of tilted
+//! texels, is lost in the integration, so the integrated relief is too shallow.
 //!
-//! Three steps, each measured on real materials (`docs/combined.md`):
+//! Five steps, each measured on real materials and on synthetic fields (`docs/combined.md`):
 //!
-//! 1. **Smooth before integrating.** The horizon term sweeps the height of the normals blurred
-//!    with a Gaussian of σ = [`NORMAL_SMOOTHING`] texels (renormalised), while its cosine term
-//!    still uses the full-resolution normals. Relief at the scale of the radius survives; the
-//!    texel-scale noise does not become occluders.
-//! 2. **Detrend.** The height minus its Gaussian blur of σ = [`HIGH_PASS_PER_RADIUS`] × radius,
+//! 1. **Smooth before integrating.** The height terms use the normals blurred with a Gaussian of
+//!    σ = [`NORMAL_SMOOTHING`] texels (renormalised), while the horizon's cosine term still uses
+//!    the full-resolution normals. Texel-scale noise does not become occluders.
+//! 2. **Deepen.** The integrated height is multiplied by [`RELIEF_GAIN`] (on top of the
+//!    `height_scale` setting): the integration loses depth wherever the normal map cannot encode
+//!    it (steps, gaps, 8-bit and JPEG-softened slopes, and the smoothing itself), and the baked AO
+//!    of every material set was better matched by the deeper relief.
+//! 3. **Detrend.** The height minus its Gaussian blur of σ = [`HIGH_PASS_PER_RADIUS`] × radius,
 //!    so low-frequency drift from non-integrable normals cannot tilt whole regions into shadow
 //!    ([`detrend_height`]). Within a finite radius this changed nothing measurable; it is a
 //!    guard for long radii, nearly free.
-//! 3. **Multi-scale differential.** The differential AO is averaged over the steps `s`, `2s`,
+//! 4. **Multi-scale differential.** The differential AO is averaged over the steps `s`, `2s`,
 //!    `4s` ([`multiscale_differential`]), so grooves a few texels wide register as well as
 //!    one-texel seams.
+//! 5. **Cavity.** How far each texel lies below the Gaussian mean (σ = [`CAVITY_SIGMA`]) of the
+//!    height around it, `c = blur(h, σ) − h` ([`cavity`]): a band-pass of the height, `≈ −σ²/2 ·
+//!    ∇²h` for small σ, i.e. the divergence of the slopes. It marks grooves and the feet of
+//!    ridges a few texels wide, which the differential term sees only at its own step and the
+//!    horizon term only when they are deep.
 //!
 //! The fusion works on occlusion, `o = 1 − AO`. Each term's occlusion is divided by its own
-//! spread over the image (its standard deviation), so that neither dominates merely because of
+//! spread over the image (its standard deviation), so that none dominates merely because of
 //! its dynamic range; the weighted sum is then brought back to the horizon term's spread, which is
 //! physically scaled (a flat map has no spread and so gets no invented occlusion):
 //!
 //! ```text
+//! n'  = blur(normals, 0.75)
+//! h   = detrend(RELIEF_GAIN · integrate(n'))
 //! o_d = 1 − mean_k AO_differential(step·2^k),  k = 0, 1, 2
-//! o_h = 1 − AO_horizon(detrend(integrate(blur(normals, 1.5))), normals, radius)
-//! o   = σ_h · (w · o_d / σ_d + (1 − w) · o_h / σ_h)
+//! o_h = 1 − AO_horizon(h, normals, radius)
+//! o_c = blur(h, 8) − h
+//! o   = σ_h · ((1 − c)·(w·o_d/σ_d + (1 − w)·o_h/σ_h) + c·o_c/σ_c)
 //! AO  = clamp(1 − o, 0, 1)
 //! ```
 //!
-//! with `w` = `mix` (the weight of the differential term, default 0.5) and radius 32 texels.
-//! When a term is constant (σ = 0) it contributes nothing. A product `AO_h · (1 − k·o_d)` and
-//! rank (quantile) normalisation were tried instead of the sum and were no better.
+//! with `w` = `mix` (the weight of the differential term against the horizon term, default 0.5),
+//! `c` = [`CAVITY_WEIGHT`] and radius 32 texels. A term that is constant (σ = 0) contributes
+//! nothing and the weights of the others are renormalised to sum to 1. A product
+//! `AO_h · (1 − k·o_d)`, rank (quantile) normalisation, robust spreads (MAD, 10–90 % range), a
+//! soft clip of each term, a mean over several radii and a height scale chosen per map from its
+//! slope statistics were tried as well and were no better.
 
 use crate::differential::{differential_ao, DifferentialParams};
 use crate::error::{Error, Result};
@@ -45,12 +61,13 @@ use crate::height::{integrate_normals, HeightParams};
 use crate::horizon::{horizon_ao, HorizonParams};
 use crate::normal_map::NormalMap;
 use crate::scalar_map::ScalarMap;
+use crate::wrap::Wrap;
 
 /// Default occluder radius of the horizon term, texels: the high-pass of the height is tied to
 /// it, so the combined method needs a finite one.
 pub const DEFAULT_RADIUS: f32 = 32.0;
 
-/// Default weight of the differential term.
+/// Default weight of the differential term against the horizon term.
 pub const DEFAULT_MIX: f32 = 0.5;
 
 /// σ of the height high-pass as a multiple of the horizon radius. Measured to change nothing
@@ -58,18 +75,30 @@ pub const DEFAULT_MIX: f32 = 0.5;
 /// for long radii.
 pub const HIGH_PASS_PER_RADIUS: f32 = 2.0;
 
-/// σ, texels, of the blur of the normals before they are integrated for the horizon term.
-pub const NORMAL_SMOOTHING: f32 = 1.5;
+/// σ, texels, of the blur of the normals before they are integrated for the height terms.
+pub const NORMAL_SMOOTHING: f32 = 0.75;
+
+/// Factor on the integrated height of the horizon and cavity terms, on top of
+/// [`HeightParams::height_scale`]: the integration understates the relief (see the module
+/// documentation).
+pub const RELIEF_GAIN: f32 = 2.0;
 
 /// The differential term is the mean over the steps `s`, `2s`, `4s` (`s` = its `step`).
 pub const DIFFERENTIAL_OCTAVES: u32 = 3;
+
+/// σ, texels, of the local mean that the cavity term measures the height against.
+pub const CAVITY_SIGMA: f32 = 8.0;
+
+/// Weight `c` of the cavity term; `1 − c` goes to the differential and horizon terms.
+pub const CAVITY_WEIGHT: f32 = 0.2;
 
 /// Parameters of the combined method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CombinedParams {
     /// The differential term.
     pub differential: DifferentialParams,
-    /// Height integration for the horizon term.
+    /// Height integration for the horizon and cavity terms (its `height_scale` is multiplied
+    /// by [`RELIEF_GAIN`]).
     pub height: HeightParams,
     /// The horizon term.
     pub horizon: HorizonParams,
@@ -113,17 +142,20 @@ pub fn combined_ao(normals: &NormalMap, params: &CombinedParams) -> Result<Scala
     params.validate()?;
     let height = combined_height(normals, params)?;
     let horizon = horizon_ao(&height, normals, &params.horizon)?;
-    let differential = multiscale_differential(normals, &params.differential)?;
-    Ok(fuse(&differential, &horizon, params.mix))
+    combined_from_parts(normals, &height, &horizon, params)
 }
 
-/// The height field the horizon term of the combined method sweeps: the normals blurred by
-/// [`NORMAL_SMOOTHING`], integrated with `params.height`, then [`detrend_height`]. Callers that
-/// want the bent normals run [`horizon_ao_with_bent_normals`](crate::horizon) on it with the
-/// full-resolution normals.
+/// The height field the horizon and cavity terms of the combined method see: the normals
+/// blurred by [`NORMAL_SMOOTHING`], integrated with `params.height` and [`RELIEF_GAIN`], then
+/// [`detrend_height`]. Callers that want the bent normals run
+/// [`horizon_ao_with_bent_normals`](crate::horizon) on it with the full-resolution normals.
 pub fn combined_height(normals: &NormalMap, params: &CombinedParams) -> Result<ScalarMap> {
     let smooth = blur_normals(normals, NORMAL_SMOOTHING, params.height.wrap)?;
-    let height = integrate_normals(&smooth, &params.height)?;
+    let hp = HeightParams {
+        height_scale: params.height.height_scale * RELIEF_GAIN,
+        ..params.height
+    };
+    let height = integrate_normals(&smooth, &hp)?;
     detrend_height(&height, &params.horizon)
 }
 
@@ -147,17 +179,27 @@ pub fn multiscale_differential(
     ScalarMap::from_vec(normals.width(), normals.height(), acc)
 }
 
-/// The combined AO from the normals and a horizon AO already computed on
-/// [`combined_height`] (for callers that also want the bent normals of that sweep): runs the
-/// multi-scale differential term and fuses.
+/// The cavity term: `blur(height, CAVITY_SIGMA) − height`, how far each texel lies below the
+/// mean of the height around it (positive in pits and grooves, negative on ridges).
+pub fn cavity(height: &ScalarMap, wrap: Wrap) -> Result<ScalarMap> {
+    let mut c = high_pass(height, CAVITY_SIGMA, wrap)?;
+    c.data_mut().iter_mut().for_each(|v| *v = -*v);
+    Ok(c)
+}
+
+/// The combined AO from the normals, [`combined_height`] and a horizon AO already computed on
+/// it (for callers that also want the bent normals of that sweep): runs the multi-scale
+/// differential and the cavity terms and fuses.
 pub fn combined_from_parts(
     normals: &NormalMap,
+    height: &ScalarMap,
     horizon: &ScalarMap,
     params: &CombinedParams,
 ) -> Result<ScalarMap> {
     params.validate()?;
     let differential = multiscale_differential(normals, &params.differential)?;
-    Ok(fuse(&differential, horizon, params.mix))
+    let cav = cavity(height, params.horizon.wrap)?;
+    Ok(fuse(&differential, horizon, &cav, params.mix))
 }
 
 /// The height the horizon term of the combined method sees: `height` minus its Gaussian blur
@@ -170,18 +212,52 @@ pub fn detrend_height(height: &ScalarMap, horizon: &HorizonParams) -> Result<Sca
     high_pass(height, HIGH_PASS_PER_RADIUS * horizon.radius, horizon.wrap)
 }
 
-/// Fuses a differential and a horizon AO map of the same size (see the module documentation).
-pub fn fuse(differential: &ScalarMap, horizon: &ScalarMap, mix: f32) -> ScalarMap {
+/// Fuses a differential AO, a horizon AO and a cavity depth map of the same size (see the
+/// module documentation): `mix` weighs the differential term against the horizon term, the
+/// cavity term takes [`CAVITY_WEIGHT`].
+pub fn fuse(
+    differential: &ScalarMap,
+    horizon: &ScalarMap,
+    cavity: &ScalarMap,
+    mix: f32,
+) -> ScalarMap {
+    fuse_weighted(differential, horizon, cavity, mix, CAVITY_WEIGHT)
+}
+
+/// [`fuse`] with the cavity weight `c` given (`0` = differential and horizon terms only).
+pub fn fuse_weighted(
+    differential: &ScalarMap,
+    horizon: &ScalarMap,
+    cavity: &ScalarMap,
+    mix: f32,
+    c: f32,
+) -> ScalarMap {
+    let (mix, c) = (mix as f64, c as f64);
     let sd = std_dev(differential.data());
     let sh = std_dev(horizon.data());
-    let wd = if sd > 0.0 { mix as f64 * sh / sd } else { 0.0 };
-    let wh = 1.0 - mix as f64;
+    let sc = std_dev(cavity.data());
+    // Weights of the terms that vary, renormalised to sum to 1.
+    let mut w = [(1.0 - c) * mix, (1.0 - c) * (1.0 - mix), c];
+    for (wi, s) in w.iter_mut().zip([sd, sh, sc]) {
+        if s <= 0.0 {
+            *wi = 0.0;
+        }
+    }
+    let total: f64 = w.iter().sum();
+    if total > 0.0 {
+        w.iter_mut().for_each(|wi| *wi /= total);
+    }
+    // Occlusion of each term in units of its spread, back to the horizon's spread.
+    let kd = if sd > 0.0 { w[0] * sh / sd } else { 0.0 };
+    let kh = w[1];
+    let kc = if sc > 0.0 { w[2] * sh / sc } else { 0.0 };
     let data = differential
         .data()
         .iter()
         .zip(horizon.data())
-        .map(|(&d, &h)| {
-            let o = wd * (1.0 - d as f64) + wh * (1.0 - h as f64);
+        .zip(cavity.data())
+        .map(|((&d, &h), &cv)| {
+            let o = kd * (1.0 - d as f64) + kh * (1.0 - h as f64) + kc * cv as f64;
             (1.0 - o).clamp(0.0, 1.0) as f32
         })
         .collect();
@@ -210,11 +286,54 @@ mod tests {
     fn mix_extremes_reduce_to_one_term() {
         let d = ScalarMap::from_vec(4, 1, vec![1.0, 0.8, 0.6, 0.9]).unwrap();
         let h = ScalarMap::from_vec(4, 1, vec![0.9, 0.9, 0.5, 1.0]).unwrap();
-        assert_eq!(fuse(&d, &h, 0.0), h);
-        let only_d = fuse(&d, &h, 1.0);
+        let flat = ScalarMap::filled(4, 1, 0.0).unwrap();
+        // A constant cavity term drops out and its weight goes to the others.
+        assert_eq!(fuse(&d, &h, &flat, 0.0), h);
+        assert_eq!(fuse_weighted(&d, &h, &flat, 0.0, 0.0), h);
+        let only_d = fuse(&d, &h, &flat, 1.0);
         // Pure differential, rescaled to the horizon term's spread.
         let r = |m: &ScalarMap, i: usize, j: usize| m.data()[i] - m.data()[j];
         assert!((r(&only_d, 0, 1) / r(&only_d, 0, 2) - r(&d, 0, 1) / r(&d, 0, 2)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn cavity_darkens_pits_and_keeps_the_mean() {
+        let d = ScalarMap::filled(4, 1, 1.0).unwrap();
+        let h = ScalarMap::from_vec(4, 1, vec![0.9, 0.9, 0.7, 0.9]).unwrap();
+        let c = ScalarMap::from_vec(4, 1, vec![0.0, 1.0, 0.0, -1.0]).unwrap();
+        let both = fuse(&d, &h, &c, 0.5);
+        let none = fuse_weighted(&d, &h, &c, 0.5, 0.0);
+        assert_eq!(none, h, "a constant differential term drops out too");
+        assert!(both.data()[1] < both.data()[0], "the pit is darker");
+        assert!(both.data()[3] > both.data()[0], "the ridge is brighter");
+        // The constant differential term drops out: the horizon keeps (1 − c)/2 / ((1 − c)/2 + c)
+        // of the weight and the zero-mean cavity term does not move the mean.
+        let c = CAVITY_WEIGHT as f64;
+        let wh = (1.0 - c) * 0.5 / ((1.0 - c) * 0.5 + c);
+        assert!((both.mean() - (1.0 - wh * (1.0 - h.mean()))).abs() < 1e-6);
+    }
+
+    #[test]
+    fn cavity_is_depth_below_the_local_mean() {
+        // A square pit 4 texels deep in a flat field.
+        let height = ScalarMap::from_fn(64, 64, |x, y| {
+            if (28..36).contains(&x) && (28..36).contains(&y) {
+                -4.0
+            } else {
+                0.0
+            }
+        })
+        .unwrap();
+        let c = cavity(&height, Wrap::Repeat).unwrap();
+        assert!(c.get(32, 32) > 1.0, "pit: {}", c.get(32, 32));
+        assert!(c.get(26, 32) < 0.0, "rim: {}", c.get(26, 32));
+        assert!(c.mean().abs() < 1e-4);
+        let flat = ScalarMap::filled(16, 16, 3.0).unwrap();
+        assert!(cavity(&flat, Wrap::Repeat)
+            .unwrap()
+            .data()
+            .iter()
+            .all(|v| v.abs() < 1e-5));
     }
 
     #[test]
@@ -228,7 +347,21 @@ mod tests {
         assert!(lo < hi - 0.05, "bricks have occluded mortar: {lo}..{hi}");
         let h = combined_height(&normals, &p).unwrap();
         let hor = horizon_ao(&h, &normals, &p.horizon).unwrap();
-        assert_eq!(combined_from_parts(&normals, &hor, &p).unwrap(), ao);
+        assert_eq!(combined_from_parts(&normals, &h, &hor, &p).unwrap(), ao);
+    }
+
+    #[test]
+    fn height_is_deepened_by_the_relief_gain() {
+        let height = crate::synth::generate(crate::synth::Kind::Cobbles, 64, 64, 2);
+        let normals = crate::synth::normals_from_height(&height, crate::Wrap::Repeat);
+        let p = CombinedParams::default();
+        let smooth = blur_normals(&normals, NORMAL_SMOOTHING, Wrap::Repeat).unwrap();
+        let hp = HeightParams {
+            height_scale: RELIEF_GAIN,
+            ..p.height
+        };
+        let expected = detrend_height(&integrate_normals(&smooth, &hp).unwrap(), &p.horizon);
+        assert_eq!(combined_height(&normals, &p).unwrap(), expected.unwrap());
     }
 
     #[test]

@@ -13,7 +13,7 @@
 //! * [`horizon`] — exact-horizon, cosine-weighted AO of a height field (see `docs/horizon.md`).
 //! * [`raytrace`] — the ray-traced reference AO of a height field.
 //! * [`synth`] — synthetic, tileable height fields with exact ground truth.
-//! * [`combined`] — the differential and horizon terms fused.
+//! * [`combined`] — the differential, horizon and cavity terms fused.
 //! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
 //! * [`filter`] — separable box and Gaussian blur, high-pass.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
