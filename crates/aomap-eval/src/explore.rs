@@ -157,10 +157,16 @@ impl Fusion {
         }
     }
 
-    fn apply(&self, d: &ScalarMap, h: &ScalarMap, cavities: &[ScalarMap]) -> Vec<f32> {
-        let none = || ScalarMap::filled(d.width(), d.height(), 0.0).expect("same size");
+    /// `none` is a constant map (no cavity term).
+    fn apply(
+        &self,
+        d: &ScalarMap,
+        h: &ScalarMap,
+        cavities: &[ScalarMap],
+        none: &ScalarMap,
+    ) -> Vec<f32> {
         match *self {
-            Fusion::Std(w) => fuse_weighted(d, h, &none(), w, 0.0).into_vec(),
+            Fusion::Std(w) => fuse_weighted(d, h, none, w, 0.0).into_vec(),
             Fusion::StdCavity(w, i, c) => fuse_weighted(d, h, &cavities[i], w, c).into_vec(),
             Fusion::Rank(w) => {
                 let (rd, rh) = (ranks(d.data()), ranks(h.data()));
@@ -190,7 +196,7 @@ impl Fusion {
                     od.iter().map(|v| 1.0 - v).collect(),
                 )
                 .expect("same size");
-                fuse_weighted(&dm, h, &none(), w, 0.0).into_vec()
+                fuse_weighted(&dm, h, none, w, 0.0).into_vec()
             }
         }
     }
@@ -297,13 +303,13 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         Fusion::Product,
         Fusion::Pits(0.5),
     ];
-    for w in [0.3, 0.5, 0.7] {
-        for i in 0..cvs.len() {
-            for c in [0.1, 0.2, 0.3] {
-                fusions.push(Fusion::StdCavity(w, i, c));
-            }
+    for i in 0..cvs.len() {
+        for c in [0.1, 0.2, 0.3] {
+            fusions.push(Fusion::StdCavity(0.5, i, c));
         }
     }
+    fusions.push(Fusion::StdCavity(0.3, 1, 0.2));
+    fusions.push(Fusion::StdCavity(0.7, 1, 0.2));
     let mut term_labels: Vec<String> = Vec::new();
     let mut fusion_labels: Vec<String> = Vec::new();
     let mut term_r: Vec<Vec<f64>> = Vec::new();
@@ -324,6 +330,8 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
             .iter()
             .map(|c| cache.get_or(&format!("{} {}", m.name, c.label()), || c.compute(&normals)))
             .collect::<Result<_, _>>()?;
+        let none =
+            ScalarMap::filled(normals.width(), normals.height(), 0.0).map_err(|e| e.to_string())?;
         let first = term_labels.is_empty();
         for (d, map) in dvs.iter().zip(&ds) {
             tr.push(pearson(map.data(), baked.data()));
@@ -348,7 +356,7 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         for (dv, d) in dvs.iter().zip(&ds) {
             for (hv, h) in hvs.iter().zip(&hs) {
                 for f in &fusions {
-                    fr.push(pearson(&f.apply(d, h, &cs), baked.data()));
+                    fr.push(pearson(&f.apply(d, h, &cs, &none), baked.data()));
                     if first {
                         fusion_labels.push(format!(
                             "{} · {} · {}",
