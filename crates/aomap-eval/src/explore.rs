@@ -245,18 +245,16 @@ pub fn horizon_variants() -> Vec<HorizonVariant> {
         v(64.0, 1.0, 0.0, 2.0, 8),
         v(32.0, 1.0, 0.0, 2.0, 16),
         v(32.0, 1.0, 0.0, 0.75, 8),
-        v(32.0, 1.5, 0.0, 0.75, 8),
         v(32.0, 2.0, 0.0, 0.75, 8),
         v(32.0, 3.0, 0.0, 0.75, 8),
-        v(32.0, 4.0, 0.0, 0.75, 8),
         v(32.0, 2.0, 0.0, 1.5, 8),
-        v(32.0, 3.0, 0.0, 1.5, 8),
         v(32.0, 2.0, 2.0, 0.75, 8),
-        v(16.0, 2.0, 0.0, 0.75, 8),
         v(64.0, 2.0, 0.0, 0.75, 8),
-        v(64.0, 2.0, 0.0, 1.5, 8),
     ]
 }
+
+/// How many of [`diff_variants`] (the first) enter the fusions.
+const FUSED_DIFFS: usize = 3;
 
 /// The differential variants tried.
 pub fn diff_variants() -> Vec<DiffVariant> {
@@ -353,7 +351,9 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
                 term_labels.push(c.label());
             }
         }
-        for (dv, d) in dvs.iter().zip(&ds) {
+        // Fusions only with the differential variants that are candidates (the first
+        // FUSED_DIFFS); the others are listed as terms.
+        for (dv, d) in dvs.iter().zip(&ds).take(FUSED_DIFFS) {
             for (hv, h) in hvs.iter().zip(&hs) {
                 for f in &fusions {
                     fr.push(pearson(&f.apply(d, h, &cs, &none), baked.data()));
