@@ -385,6 +385,16 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         &fusion_r,
         Some(&order[..order.len().min(40)]),
     );
+    println!("\n## Around the default: diff s1+2+4, std w0.5, horizon r32\n");
+    let near: Vec<usize> = (0..fusion_labels.len())
+        .filter(|&i| {
+            let l = &fusion_labels[i];
+            l.starts_with("diff s1+2+4 · hor r32 ")
+                && l.contains(" · std w0.5")
+                && (l.contains(" sm0.75 ") || l.contains("s1 sm1.5 d8"))
+        })
+        .collect();
+    print_table(&names, &fusion_labels, &fusion_r, Some(&near));
     println!(
         "\n## Leave-one-out over all {} fusions\n",
         fusion_labels.len()

@@ -17,8 +17,11 @@
 //!    the full-resolution normals. Texel-scale noise does not become occluders.
 //! 2. **Deepen.** The integrated height is multiplied by [`RELIEF_GAIN`] (on top of the
 //!    `height_scale` setting): the integration loses depth wherever the normal map cannot encode
-//!    it (steps, gaps, 8-bit and JPEG-softened slopes, and the smoothing itself), and the baked AO
-//!    of every material set was better matched by the deeper relief.
+//!    it (steps, gaps, 8-bit and JPEG-softened slopes, and the smoothing itself): the previous
+//!    fusion was far brighter than the baked AO of the test materials, and twice the integrated
+//!    relief matched them better (mean r 0.789 against 0.773 with the gain 1). On synthetic
+//!    fields, whose normals lose no depth, it costs a little (r 0.926 against 0.944, and a
+//!    darker output); the fusion is still closer to their ray-traced truth than before (0.897).
 //! 3. **Detrend.** The height minus its Gaussian blur of σ = [`HIGH_PASS_PER_RADIUS`] × radius,
 //!    so low-frequency drift from non-integrable normals cannot tilt whole regions into shadow
 //!    ([`detrend_height`]). Within a finite radius this changed nothing measurable; it is a
@@ -39,7 +42,7 @@
 //!
 //! ```text
 //! n'  = blur(normals, 0.75)
-//! h   = detrend(RELIEF_GAIN · integrate(n'))
+//! h   = detrend(RELIEF_GAIN · height_scale · integrate(n'))
 //! o_d = 1 − mean_k AO_differential(step·2^k),  k = 0, 1, 2
 //! o_h = 1 − AO_horizon(h, normals, radius)
 //! o_c = blur(h, 8) − h
