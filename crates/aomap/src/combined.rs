@@ -19,7 +19,7 @@
 //!    `height_scale` setting): the integration loses depth wherever the normal map cannot encode
 //!    it (steps, gaps, 8-bit and JPEG-softened slopes, and the smoothing itself): the previous
 //!    fusion was far brighter than the baked AO of the test materials, and twice the integrated
-//!    relief matched them better (mean r 0.789 against 0.773 with the gain 1). On synthetic
+//!    relief matched them better (mean r 0.789 against 0.774 with the gain 1). On synthetic
 //!    fields, whose normals lose no depth, it costs a little (r 0.926 against 0.944, and a
 //!    darker output); the fusion is still closer to their ray-traced truth than before (0.897).
 //! 3. **Detrend.** The height minus its Gaussian blur of σ = [`HIGH_PASS_PER_RADIUS`] × radius,
