@@ -30,8 +30,8 @@
 //!    `4s` ([`multiscale_differential`]), so grooves a few texels wide register as well as
 //!    one-texel seams.
 //! 5. **Cavity.** How far each texel lies below the Gaussian mean (σ = [`CAVITY_SIGMA`]) of the
-//!    height around it, `c = blur(h, σ) − h` ([`cavity`]): a band-pass of the height, `≈ −σ²/2 ·
-//!    ∇²h` for small σ, i.e. the divergence of the slopes. It marks grooves and the feet of
+//!    height around it, `c = blur(h, σ) − h` ([`cavity`]): a band-pass of the height, `≈ σ²/2 ·
+//!    ∇²h` for small σ, i.e. the divergence of the slopes (positive in hollows). It marks grooves and the feet of
 //!    ridges a few texels wide, which the differential term sees only at its own step and the
 //!    horizon term only when they are deep.
 //!
