@@ -454,15 +454,40 @@ struct Scratch {
 
 impl Scratch {
     fn new(dir: &Direction) -> Self {
+        let mut s = Self {
+            fwd: Vec::new(),
+            bwd: Vec::new(),
+            hor: Vec::new(),
+            hz: Vec::new(),
+            out_f: Vec::new(),
+            out_b: Vec::new(),
+            first: Vec::new(),
+        };
+        s.fit(dir);
+        s
+    }
+
+    /// Grows the buffers to what `dir` needs. Their contents are left as they are: every
+    /// value is written before it is read.
+    fn fit(&mut self, dir: &Direction) {
         let len = (dir.warm + dir.major + 1) * LANES;
-        Self {
-            fwd: vec![0.0; len],
-            bwd: vec![0.0; len],
-            hor: vec![0; len],
-            hz: vec![0.0; len],
-            out_f: vec![0.0; dir.major * LANES],
-            out_b: vec![0.0; dir.major * LANES],
-            first: vec![0; dir.major],
+        let out = dir.major * LANES;
+        for (v, n) in [
+            (&mut self.fwd, len),
+            (&mut self.bwd, len),
+            (&mut self.hz, len),
+            (&mut self.out_f, out),
+            (&mut self.out_b, out),
+        ] {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+        }
+        if self.hor.len() < len {
+            self.hor.resize(len, 0);
+        }
+        if self.first.len() < dir.major {
+            self.first.resize(dir.major, 0);
         }
     }
 
@@ -766,12 +791,47 @@ pub(crate) fn direction_horizons(
         minus: Shared::new(minus),
         plus: Shared::new(plus),
     };
-    run_direction(heights, dir, sink);
+    run_direction(heights, dir, sink, &ScratchPool::default());
+}
+
+/// Scratch buffers kept from one direction to the next: allocating them per task would fault
+/// fresh pages in, and free them, for every direction.
+type ScratchPool = std::sync::Mutex<Vec<[Scratch; TOGETHER]>>;
+
+/// A worker's scratch, taken from the pool and given back when the worker is done.
+struct PooledScratch<'a> {
+    scratch: Option<[Scratch; TOGETHER]>,
+    pool: &'a ScratchPool,
+}
+
+impl<'a> PooledScratch<'a> {
+    fn take(pool: &'a ScratchPool, dir: &Direction) -> Self {
+        let taken = pool.lock().unwrap_or_else(|p| p.into_inner()).pop();
+        let scratch = match taken {
+            Some(mut s) => {
+                s.iter_mut().for_each(|s| s.fit(dir));
+                s
+            }
+            None => std::array::from_fn(|_| Scratch::new(dir)),
+        };
+        Self {
+            scratch: Some(scratch),
+            pool,
+        }
+    }
+}
+
+impl Drop for PooledScratch<'_> {
+    fn drop(&mut self) {
+        if let Some(s) = self.scratch.take() {
+            self.pool.lock().unwrap_or_else(|p| p.into_inner()).push(s);
+        }
+    }
 }
 
 /// Sweeps every line of `dir` over `heights` (in the direction's layout), in parallel, and
 /// hands the horizons to `sink`.
-fn run_direction(heights: &[f32], dir: &Direction, sink: Sink) {
+fn run_direction(heights: &[f32], dir: &Direction, sink: Sink, pool: &ScratchPool) {
     let groups = dir.count.div_ceil(LANES);
     #[cfg(target_arch = "x86_64")]
     let (avx512, avx2) = (
@@ -781,8 +841,9 @@ fn run_direction(heights: &[f32], dir: &Direction, sink: Sink) {
     (0..groups.div_ceil(TOGETHER))
         .into_par_iter()
         .for_each_init(
-            || std::array::from_fn(|_| Scratch::new(dir)),
-            |s, task| {
+            || PooledScratch::take(pool, dir),
+            |pooled, task| {
+                let s = pooled.scratch.as_mut().expect("taken until dropped");
                 let g0 = TOGETHER * task;
                 let count = (groups - g0).min(TOGETHER);
                 #[cfg(target_arch = "x86_64")]
@@ -855,6 +916,7 @@ fn compute(
         || dirs.iter().any(|d| d.steep).then(|| layout(false)),
         || dirs.iter().any(|d| !d.steep).then(|| layout(true)),
     );
+    let pool = ScratchPool::default();
     for dir in &dirs {
         let l = if dir.steep {
             image.as_mut().expect("steep layout")
@@ -875,7 +937,7 @@ fn compute(
                 .map(|[x, y, z]| [x, y, z].map(|p| Shared::new(p))),
             d: dir.d,
         };
-        run_direction(heights, dir, sink);
+        run_direction(heights, dir, sink, &pool);
     }
     let mut acc = vec![0.0; n];
     let mut b = bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]);
