@@ -326,24 +326,28 @@ impl Direction {
     /// `heights` is in the direction's strip layout ([`layout`]). `VECTOR`: AVX-512F is
     /// enabled in the caller.
     #[inline(always)]
+    ///
+    /// Only the samples `samples.start .. samples.end` are taken: all of them for `Repeat`,
+    /// for `Clamp` those where some lane stands for a texel ([`Direction::clamp_samples`]).
     fn fill<const VECTOR: bool>(
         &self,
         heights: &[f32],
         c0: isize,
+        samples: std::ops::Range<usize>,
         fwd: &mut [f32],
         bwd: &mut [f32],
         first: &mut [usize],
     ) {
         let n = self.minor as isize;
         let lanes = LANES as isize;
-        let total = self.samples();
+        let (t_lo, t_hi) = (samples.start, samples.end);
         let (warm, major) = (self.warm, self.major);
         let strips = self.strips;
         let at = |m: usize, i: isize| heights[strips.index(m, i as usize)];
         fwd[..LANES].fill(SENTINEL);
         bwd[..LANES].fill(SENTINEL);
         let mut v = [0.0f32; LANES];
-        for t in 0..total {
+        for t in t_lo..t_hi {
             if let Some(&ahead) = self.row.get(t + PREFETCH) {
                 // The strips stream from memory: ask for the runs a few samples ahead.
                 let i = (c0 + self.floor[t + PREFETCH]).clamp(0, n - 1) as usize;
@@ -396,10 +400,11 @@ impl Direction {
                 }
             }
             if t < warm + major {
-                fwd[(t + 1) * LANES..(t + 2) * LANES].copy_from_slice(&v);
+                let f = t - t_lo + 1;
+                fwd[f * LANES..(f + 1) * LANES].copy_from_slice(&v);
             }
             if t >= warm {
-                let b = total - t;
+                let b = t_hi - t;
                 bwd[b * LANES..(b + 1) * LANES].copy_from_slice(&v);
             }
             if (warm..warm + major).contains(&t) {
@@ -418,6 +423,26 @@ impl Direction {
                 };
             }
         }
+    }
+}
+
+impl Direction {
+    /// The samples the lines `c_a ..= c_b` need: all of them for `Repeat`; for `Clamp` the
+    /// samples where at least one of these lines stands for a texel (line `c` does at `m` when
+    /// `0 ≤ c + round(s·m) < N`; `round(s·m)` is monotonic in `m`, so that is one run of
+    /// samples). Near the corners of diagonal directions most lines of a group are outside the
+    /// image for most of the major axis; sweeping only this run skips that work.
+    fn clamp_samples(&self, c_a: isize, c_b: isize) -> std::ops::Range<usize> {
+        if self.wrap == Wrap::Repeat {
+            return 0..self.samples();
+        }
+        let n = self.minor as isize;
+        let inside = |m: usize| (-c_b..=n - 1 - c_a).contains(&self.round[m]);
+        let Some(lo) = (0..self.major).find(|&m| inside(m)) else {
+            return 0..0;
+        };
+        let hi = (lo..self.major).rev().find(|&m| inside(m)).unwrap_or(lo);
+        lo..hi + 1
     }
 }
 
@@ -574,19 +599,28 @@ fn process_groups<const VECTOR: bool>(
     s: &mut [Scratch; TOGETHER],
     sink: Sink,
 ) {
-    let major = dir.major;
-    let len = (dir.warm + major + 1) * LANES;
     let c0 = |p: usize| dir.c_lo + ((g0 + p) * LANES) as isize;
+    let last_line = (c0(count - 1) + LANES as isize - 1).min(dir.c_lo + dir.count as isize - 1);
+    let samples = dir.clamp_samples(c0(0), last_line);
+    if samples.is_empty() {
+        return;
+    }
+    // Samples per sweep (the same both ways) and outputs per sweep; output r of the forward
+    // sweep is m = m_lo + r, of the backward sweep m = m_lo + outputs − 1 − r.
+    let swept = samples.end.min(dir.warm + dir.major) - samples.start;
+    let outputs = swept - dir.warm;
+    let m_lo = samples.start;
+    let len = (swept + 1) * LANES;
     for (p, s) in s[..count].iter_mut().enumerate() {
-        dir.fill::<VECTOR>(heights, c0(p), &mut s.fwd, &mut s.bwd, &mut s.first);
+        let range = samples.clone();
+        dir.fill::<VECTOR>(heights, c0(p), range, &mut s.fwd, &mut s.bwd, &mut s.first);
     }
     let spec = SweepSpec {
         step: dir.step,
         inv_dist: &dir.inv_dist,
         skip: dir.warm,
     };
-    // Forward: the horizons behind (side −d), output r is m = r. Backward: the horizons ahead
-    // (side +d), output r is m = M − 1 − r.
+    // Forward: the horizons behind (side −d). Backward: the horizons ahead (side +d).
     for forward in [true, false] {
         if count == TOGETHER {
             let groups = s.each_mut().map(|s| s.sweep_buffers(forward, len));
@@ -599,13 +633,14 @@ fn process_groups<const VECTOR: bool>(
         }
     }
     for (p, s) in s[..count].iter().enumerate() {
-        for m in 0..major {
+        for r in 0..outputs {
             let run = |v: &[f32], r: usize| -> [f32; LANES] {
                 v[r * LANES..(r + 1) * LANES]
                     .try_into()
                     .expect("LANES values")
             };
-            let (minus, plus) = (run(&s.out_f, m), run(&s.out_b, major - 1 - m));
+            let m = m_lo + r;
+            let (minus, plus) = (run(&s.out_f, r), run(&s.out_b, outputs - 1 - r));
             let at = Texels {
                 dir,
                 c0: c0(p),

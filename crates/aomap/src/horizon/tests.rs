@@ -31,7 +31,7 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
     let len = (dir.warm + dir.major + 1) * LANES;
     let (mut fwd, mut bwd) = (vec![0.0; len], vec![0.0; len]);
     let mut first = vec![0; dir.major];
-    dir.fill::<false>(heights, c0, &mut fwd, &mut bwd, &mut first);
+    dir.fill::<false>(heights, c0, 0..total, &mut fwd, &mut bwd, &mut first);
     let mut z = vec![f32::NAN; total * LANES];
     for t in 0..total {
         let src = if t < dir.warm + dir.major {
