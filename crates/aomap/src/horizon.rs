@@ -634,13 +634,8 @@ fn process_groups<const VECTOR: bool>(
     }
     for (p, s) in s[..count].iter().enumerate() {
         for r in 0..outputs {
-            let run = |v: &[f32], r: usize| -> [f32; LANES] {
-                v[r * LANES..(r + 1) * LANES]
-                    .try_into()
-                    .expect("LANES values")
-            };
             let m = m_lo + r;
-            let (minus, plus) = (run(&s.out_f, r), run(&s.out_b, outputs - 1 - r));
+            let (minus, plus) = (lanes_of(&s.out_f, r), lanes_of(&s.out_b, outputs - 1 - r));
             let at = Texels {
                 dir,
                 c0: c0(p),
@@ -652,8 +647,8 @@ fn process_groups<const VECTOR: bool>(
                     minus: dm,
                     plus: dp,
                 } => {
-                    scatter::<VECTOR>(dm, at, &minus);
-                    scatter::<VECTOR>(dp, at, &plus);
+                    scatter::<VECTOR>(dm, at, minus);
+                    scatter::<VECTOR>(dp, at, plus);
                 }
                 Sink::Visibility {
                     normals,
@@ -667,11 +662,19 @@ fn process_groups<const VECTOR: bool>(
                         }
                         prefetch_run(acc.ptr, dir.strips, m + PREFETCH, f);
                     }
-                    accumulate::<VECTOR>(at, &minus, &plus, normals, acc, bent, d);
+                    accumulate::<VECTOR>(at, minus, plus, normals, acc, bent, d);
                 }
             }
         }
     }
+}
+
+/// The `LANES` values of sample `r` of a sample-major buffer.
+#[inline(always)]
+fn lanes_of(v: &[f32], r: usize) -> &[f32; LANES] {
+    v[r * LANES..(r + 1) * LANES]
+        .try_into()
+        .expect("LANES values")
 }
 
 /// [`process_groups`] with AVX-512F enabled.
@@ -766,13 +769,16 @@ fn accumulate<const VECTOR: bool>(
         // SAFETY: the normals are read-only and hold the layout; the accumulators hold the
         // layout and these texels are this group's alone (one line per texel).
         unsafe {
-            let [nx, ny, nz] =
-                normals.map(|p| layout::read_run::<VECTOR>(p.as_ptr(), strips, m, first));
+            let read = |p: &[f32]| layout::read_run::<VECTOR>(p.as_ptr(), strips, m, first);
+            let (nx, ny, nz) = (read(normals[0]), read(normals[1]), read(normals[2]));
             match bent {
                 None => {
-                    let v = std::array::from_fn(|l| {
-                        slice_visibility(minus[l], plus[l], nx[l], ny[l], nz[l], d)
-                    });
+                    // A plain loop (not `array::from_fn`) so the lanes stay inlined and
+                    // vectorised.
+                    let mut v = [0.0f32; LANES];
+                    for l in 0..LANES {
+                        v[l] = slice_visibility(minus[l], plus[l], nx[l], ny[l], nz[l], d);
+                    }
                     layout::add_run::<VECTOR>(acc.ptr, strips, m, first, &v);
                 }
                 Some(b) => {

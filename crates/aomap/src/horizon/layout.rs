@@ -141,7 +141,11 @@ pub(crate) fn lerp_run<const VECTOR: bool>(
     run[..LANES].copy_from_slice(ra);
     run[LANES..].copy_from_slice(rb);
     let r = &run[o..o + LANES + 1];
-    std::array::from_fn(|l| r[l] + (r[l + 1] - r[l]) * f)
+    let mut v = [0.0f32; LANES];
+    for l in 0..LANES {
+        v[l] = r[l] + (r[l + 1] - r[l]) * f;
+    }
+    v
 }
 
 /// Writes `v` to the `LANES` consecutive minor indices `first ..` at major index `m` of the
@@ -193,13 +197,15 @@ pub(crate) unsafe fn read_run<const VECTOR: bool>(
     if VECTOR {
         return avx512::read_run(src, a, b, o);
     }
-    std::array::from_fn(|l| {
-        if l < LANES - o {
+    let mut v = [0.0f32; LANES];
+    for (l, x) in v.iter_mut().enumerate() {
+        *x = if l < LANES - o {
             *src.add(a + l)
         } else {
             *src.add(b + l - (LANES - o))
-        }
-    })
+        };
+    }
+    v
 }
 
 /// Adds `v` to the `LANES` values at minor indices `first ..` of major index `m` (see
@@ -216,7 +222,10 @@ pub(crate) unsafe fn add_run<const VECTOR: bool>(
     v: &[f32; LANES],
 ) {
     let old = read_run::<VECTOR>(dst, s, m, first);
-    let sum: [f32; LANES] = std::array::from_fn(|l| old[l] + v[l]);
+    let mut sum = old;
+    for (s, x) in sum.iter_mut().zip(v) {
+        *s += x;
+    }
     write_run::<VECTOR>(dst, s, m, first, &sum);
 }
 
