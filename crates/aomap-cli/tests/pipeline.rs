@@ -284,25 +284,23 @@ fn presets_hold_the_new_options() {
     assert!(text.contains("convention = \"directx\""), "{text}");
     assert!(text.contains("dds_format = \"r8\""), "{text}");
     let preset = t.path().join("p.toml");
-    fs::write(&preset, &text).unwrap();
-    let o = aomap()
-        .arg("preset")
-        .arg("--preset")
-        .arg(&preset)
-        .output()
-        .unwrap();
-    assert_eq!(String::from_utf8(o.stdout).unwrap(), text);
+    assert_preset_round_trips(&preset, &text);
     let defaults = String::from_utf8(aomap().arg("preset").output().unwrap().stdout).unwrap();
     assert!(defaults.contains("convention = \"auto\""), "{defaults}");
     assert!(defaults.contains("wrap = \"repeat\""), "{defaults}");
     let o = aomap().args(["preset", "--wrap", "auto"]).output().unwrap();
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(text.contains("wrap = \"auto\""), "{text}");
-    fs::write(&preset, &text).unwrap();
+    assert_preset_round_trips(&preset, &text);
+}
+
+/// `aomap preset --preset FILE` prints the preset `text` written to `file` unchanged.
+fn assert_preset_round_trips(file: &std::path::Path, text: &str) {
+    fs::write(file, text).unwrap();
     let o = aomap()
         .arg("preset")
         .arg("--preset")
-        .arg(&preset)
+        .arg(file)
         .output()
         .unwrap();
     assert_eq!(String::from_utf8(o.stdout).unwrap(), text);

@@ -18,6 +18,39 @@ pub struct Material {
     pub convention: Convention,
 }
 
+/// Reads the normal map of every material listed in `dir` (decoded as `convention`, or as the
+/// material's own measured convention when `None`) and hands it to `score`. Errors (the
+/// listing, a file) are printed, one line each; the result is false when any occurred or any
+/// `score` returned false.
+pub fn score_material_normals(
+    dir: &Path,
+    convention: Option<Convention>,
+    mut score: impl FnMut(&Material, &aomap::PackedNormals) -> bool,
+) -> bool {
+    let materials = match list_materials(dir) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("{}: {e}", dir.display());
+            return false;
+        }
+    };
+    let mut all_ok = true;
+    for m in &materials {
+        let opts = aomap_io::ReadOptions {
+            convention: convention.unwrap_or(m.convention),
+            ..Default::default()
+        };
+        match aomap_io::read_packed_normals(&m.normal_path, &opts) {
+            Ok(packed) => all_ok &= score(m, &packed),
+            Err(e) => {
+                eprintln!("{e}");
+                all_ok = false;
+            }
+        }
+    }
+    all_ok
+}
+
 /// Reads `index.tsv` and locates every material's files.
 pub fn list_materials(dir: &Path) -> Result<Vec<Material>, String> {
     let index = dir.join("index.tsv");

@@ -267,32 +267,14 @@ pub fn run(dir: &Path, n: usize, seeds: &[u64]) -> bool {
     }
     synth.print("synthetic");
 
-    match crate::real::list_materials(dir) {
-        Ok(materials) => {
-            let mut real = Confusion::default();
-            for m in materials {
-                let opts = aomap_io::ReadOptions {
-                    convention: m.convention,
-                    ..Default::default()
-                };
-                match aomap_io::read_packed_normals(&m.normal_path, &opts) {
-                    Ok(packed) => {
-                        for win in material_windows(packed.width(), packed.height()) {
-                            all_ok &= scored(&mut real, &m.name, &packed, win);
-                        }
-                    }
-                    Err(e) => {
-                        eprintln!("{e}");
-                        all_ok = false;
-                    }
-                }
-            }
-            real.print("materials");
+    let mut real = Confusion::default();
+    all_ok &= crate::real::score_material_normals(dir, None, |m, packed| {
+        let mut ok = true;
+        for win in material_windows(packed.width(), packed.height()) {
+            ok &= scored(&mut real, &m.name, packed, win);
         }
-        Err(e) => {
-            eprintln!("{}: {e}", dir.display());
-            all_ok = false;
-        }
-    }
+        ok
+    });
+    real.print("materials");
     all_ok
 }

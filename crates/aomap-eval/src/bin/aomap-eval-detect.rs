@@ -116,25 +116,11 @@ fn convention(dir: &std::path::Path) -> bool {
     }
     synth.print("synthetic");
 
-    match aomap_eval::real::list_materials(dir) {
-        Ok(materials) => {
-            let mut real = Confusion::default();
-            for m in materials {
-                let opts = aomap_io::ReadOptions::default();
-                match aomap_io::read_packed_normals(&m.normal_path, &opts) {
-                    Ok(packed) => all_ok &= real.add(&m.name, m.convention, &packed),
-                    Err(e) => {
-                        eprintln!("{e}");
-                        all_ok = false;
-                    }
-                }
-            }
-            real.print("materials");
-        }
-        Err(e) => {
-            eprintln!("{}: {e}", dir.display());
-            all_ok = false;
-        }
-    }
+    // Decoded as OpenGL: the detector tells the stored convention.
+    let mut real = Confusion::default();
+    all_ok &= aomap_eval::real::score_material_normals(dir, Some(Convention::OpenGl), |m, p| {
+        real.add(&m.name, m.convention, p)
+    });
+    real.print("materials");
     all_ok
 }

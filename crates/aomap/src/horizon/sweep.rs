@@ -227,7 +227,13 @@ mod avx512 {
         hz: &mut [f32],
         out: &mut [f32],
     ) {
-        sweep_chains::<1>([z], spec, [hor], [hz], [out]);
+        sweep_chains::<1>(
+            [z],
+            spec,
+            [hor.as_mut_ptr()],
+            [hz.as_mut_ptr()],
+            [out.as_mut_ptr()],
+        );
     }
 
     /// See [`super::sweep_many`]; the caller checked the sizes and that AVX-512F is available.
@@ -238,28 +244,14 @@ mod avx512 {
         let hor = groups.each_mut().map(|g| g.hor.as_mut_ptr());
         let hz = groups.each_mut().map(|g| g.hz.as_mut_ptr());
         let out = groups.each_mut().map(|g| g.out.as_mut_ptr());
-        sweep_chains_raw::<P>(z, spec, hor, hz, out);
+        sweep_chains::<P>(z, spec, hor, hz, out);
     }
 
     /// `P` independent groups of the same length swept in one loop: the walk of each sample
     /// waits on dependent loads, and the groups' walks overlap those waits.
+    /// The scratch and output pointers belong to buffers whose sizes the caller checked.
     #[inline(always)]
     unsafe fn sweep_chains<const P: usize>(
-        z: [&[f32]; P],
-        spec: SweepSpec,
-        hor: [&mut [i32]; P],
-        hz: [&mut [f32]; P],
-        out: [&mut [f32]; P],
-    ) {
-        let horp = hor.map(|h| h.as_mut_ptr());
-        let hzp = hz.map(|h| h.as_mut_ptr());
-        let outp = out.map(|o| o.as_mut_ptr());
-        sweep_chains_raw::<P>(z, spec, horp, hzp, outp);
-    }
-
-    /// [`sweep_chains`] on the scratch and output pointers (sizes checked by the caller).
-    #[inline(always)]
-    unsafe fn sweep_chains_raw<const P: usize>(
         z: [&[f32]; P],
         spec: SweepSpec,
         horp: [*mut i32; P],
