@@ -68,7 +68,7 @@ use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
-use layout::{add_from_strips, to_strips, Strips};
+use layout::{from_strips, to_strips, zeroed, Strips};
 use rayon::prelude::*;
 use std::f32::consts::FRAC_PI_2;
 use sweep::{SweepSpec, LANES, SENTINEL};
@@ -914,14 +914,43 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(heights: Vec<f32>, normals: [Vec<f32>; 3], bent: bool) -> Self {
-        let n = heights.len();
+    /// The heights and the unit normals (renormalised on the way, `(0, 0, 1)` where a normal
+    /// has no direction) in the layout of steep or `shallow` directions, and zeroed
+    /// accumulators.
+    fn new(height: &ScalarMap, normals: &NormalMap, shallow: bool, bent: bool) -> Self {
+        let (w, h) = (height.width(), height.height());
+        let ((heights, normals), (acc, bent)) = rayon::join(
+            || {
+                rayon::join(
+                    || layout::plane_to_strips(height.data(), w, h, shallow, 0.0),
+                    || {
+                        let planes = [normals.x(), normals.y(), normals.z()];
+                        to_strips(planes, w, h, shallow, [0.0, 0.0, 1.0], unit_normal)
+                    },
+                )
+            },
+            || {
+                let n = Strips::of_image(w, h, shallow).len();
+                (zeroed(n), bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]))
+            },
+        );
         Self {
             heights,
             normals,
-            acc: vec![0.0; n],
-            bent: bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]),
+            acc,
+            bent,
         }
+    }
+}
+
+/// `n / |n|`, or `(0, 0, 1)` where `n` has no direction (as [`NormalMap::normalized`]).
+#[inline(always)]
+fn unit_normal([x, y, z]: [f32; 3]) -> [f32; 3] {
+    let len = (x * x + y * y + z * z).sqrt();
+    if len > 1e-12 && len.is_finite() {
+        [x / len, y / len, z / len]
+    } else {
+        [0.0, 0.0, 1.0]
     }
 }
 
@@ -934,28 +963,21 @@ fn compute(
     params.validate()?;
     check_inputs(height, normals)?;
     let (w, h) = (height.width(), height.height());
-    let n = w * h;
-    let unit = normals.normalized();
     let dirs: Vec<Direction> = (0..params.directions)
         .map(|k| Direction::new(k, params.directions, w, h, params.wrap, params.radius))
         .collect();
     // Steep directions run in the image's layout, shallow ones in the transpose.
-    let layout = |t: bool| {
-        let planes: Vec<Vec<f32>> = [
-            (height.data(), 0.0),
-            (unit.x(), 0.0),
-            (unit.y(), 0.0),
-            (unit.z(), 1.0),
-        ]
-        .into_par_iter()
-        .map(|(p, pad)| to_strips(p, w, h, t, pad))
-        .collect();
-        let [hs, nx, ny, nz]: [Vec<f32>; 4] = planes.try_into().expect("four planes");
-        Layout::new(hs, [nx, ny, nz], bent)
-    };
     let (mut image, mut transposed) = rayon::join(
-        || dirs.iter().any(|d| d.steep).then(|| layout(false)),
-        || dirs.iter().any(|d| !d.steep).then(|| layout(true)),
+        || {
+            dirs.iter()
+                .any(|d| d.steep)
+                .then(|| Layout::new(height, normals, false, bent))
+        },
+        || {
+            dirs.iter()
+                .any(|d| !d.steep)
+                .then(|| Layout::new(height, normals, true, bent))
+        },
     );
     let pool = ScratchPool::default();
     for dir in &dirs {
@@ -980,40 +1002,40 @@ fn compute(
         };
         run_direction(heights, dir, sink, &pool);
     }
-    let mut acc = vec![0.0; n];
-    let mut b = bent.then(|| [vec![0.0; n], vec![0.0; n], vec![0.0; n]]);
-    for (l, t) in [(image, false), (transposed, true)] {
-        let Some(l) = l else { continue };
-        add_from_strips(&mut acc, &l.acc, w, h, t);
-        if let (Some(b), Some(lb)) = (b.as_mut(), l.bent.as_ref()) {
-            for (d, s) in b.iter_mut().zip(lb) {
-                add_from_strips(d, s, w, h, t);
-            }
-        }
-    }
-    let inv = 1.0 / params.directions as f32;
-    for a in &mut acc {
-        *a = (*a * inv).clamp(0.0, 1.0);
-    }
-    let ao = ScalarMap::from_vec(w, h, acc)?;
-    let bent = match b {
-        None => None,
-        Some([mut bx, mut by, mut bz]) => {
-            for i in 0..n {
-                let len = (bx[i] * bx[i] + by[i] * by[i] + bz[i] * bz[i]).sqrt();
-                if len > 1e-12 && len.is_finite() {
-                    bx[i] /= len;
-                    by[i] /= len;
-                    bz[i] /= len;
-                } else {
-                    let [x, y, z] = unit.get(i % w, i / w);
-                    (bx[i], by[i], bz[i]) = (x, y, z);
-                }
-            }
-            Some(NormalMap::from_planes(w, h, bx, by, bz)?)
-        }
+    drop(pool);
+    let layouts: Vec<(&Layout, bool)> = [(&image, false), (&transposed, true)]
+        .into_iter()
+        .filter_map(|(l, shallow)| l.as_ref().map(|l| (l, shallow)))
+        .collect();
+    let plane = |f: &dyn Fn(&Layout) -> &[f32]| -> Vec<(&[f32], bool)> {
+        layouts
+            .iter()
+            .map(|&(l, shallow)| (f(l), shallow))
+            .collect()
     };
-    Ok((ao, bent))
+    let inv = 1.0 / params.directions as f32;
+    let acc = plane(&|l| &l.acc);
+    let ao = from_strips(&acc, w, h, |a| (a * inv).clamp(0.0, 1.0));
+    let ao = ScalarMap::from_vec(w, h, ao)?;
+    if !bent {
+        return Ok((ao, None));
+    }
+    let [mut bx, mut by, mut bz] = [0, 1, 2].map(|c| {
+        let parts = plane(&|l| &l.bent.as_ref().expect("bent normals were requested")[c]);
+        from_strips(&parts, w, h, |v| v)
+    });
+    for i in 0..w * h {
+        let len = (bx[i] * bx[i] + by[i] * by[i] + bz[i] * bz[i]).sqrt();
+        if len > 1e-12 && len.is_finite() {
+            bx[i] /= len;
+            by[i] /= len;
+            bz[i] /= len;
+        } else {
+            let n = normals.get(i % w, i / w);
+            [bx[i], by[i], bz[i]] = unit_normal(n);
+        }
+    }
+    Ok((ao, Some(NormalMap::from_planes(w, h, bx, by, bz)?)))
 }
 
 /// `atan x` for `|x| ≤ 1`: Abramowitz & Stegun 4.4.49, `|error| ≤ 2·10⁻⁸` (plus f32 rounding).

@@ -63,57 +63,124 @@ impl Strips {
     }
 }
 
-/// The `w × h` row-major plane `src` in the strip layout of steep (`shallow = false`) or
-/// shallow directions, padding filled with `pad`.
-pub(crate) fn to_strips(src: &[f32], w: usize, h: usize, shallow: bool, pad: f32) -> Vec<f32> {
+/// A zero-filled plane of `n` values whose pages are first touched by writes, in parallel.
+///
+/// `vec![0.0; n]` maps the shared zero page lazily; a plane that is read before it is written
+/// (an accumulator) then takes a second, copy-on-write fault per page, each with a TLB
+/// shootdown across the cores. Writing the zeros up front costs one ordinary fault per page.
+pub(crate) fn zeroed(n: usize) -> Vec<f32> {
+    use rayon::prelude::*;
+    let mut v = Vec::with_capacity(n);
+    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
+    v
+}
+
+/// The `K` row-major `w × h` planes `src` in the strip layout of steep (`shallow = false`) or
+/// shallow directions, every texel's `K` values passed through `f`, the padding filled with
+/// `pad`. The strips are built in parallel.
+pub(crate) fn to_strips<const K: usize>(
+    src: [&[f32]; K],
+    w: usize,
+    h: usize,
+    shallow: bool,
+    pad: [f32; K],
+    f: impl Fn([f32; K]) -> [f32; K] + Sync,
+) -> [Vec<f32>; K] {
+    use rayon::prelude::*;
     let s = Strips::of_image(w, h, shallow);
-    let mut dst = vec![pad; s.len()];
-    if shallow {
-        // Strip a: rows a·LANES.., stored column after column.
-        for (a, strip) in dst.chunks_exact_mut(s.strip_len()).enumerate() {
-            let rows = (a * LANES..((a + 1) * LANES).min(h)).enumerate();
-            for (o, y) in rows {
-                let row = &src[y * w..(y + 1) * w];
-                for (x, &v) in row.iter().enumerate() {
-                    strip[x * LANES + o] = v;
+    assert!(src.iter().all(|p| p.len() == w * h));
+    // Every value is written once below, so the lazily zeroed pages are first touched there.
+    let mut dst: [Vec<f32>; K] = std::array::from_fn(|_| vec![0.0; s.len()]);
+    let mut chunks = dst.each_mut().map(|d| d.chunks_exact_mut(s.strip_len()));
+    let strips: Vec<[&mut [f32]; K]> = (0..s.len() / s.strip_len())
+        .map(|_| {
+            chunks
+                .each_mut()
+                .map(|c| c.next().expect("one chunk per strip"))
+        })
+        .collect();
+    let texel = |i: usize| {
+        let mut v = [0.0f32; K];
+        for k in 0..K {
+            v[k] = src[k][i];
+        }
+        f(v)
+    };
+    strips.into_par_iter().enumerate().for_each(|(a, strip)| {
+        if shallow {
+            // Strip a: rows a·LANES.., stored column after column.
+            for o in 0..LANES {
+                let y = a * LANES + o;
+                for x in 0..w {
+                    let v = if y < h { texel(y * w + x) } else { pad };
+                    for k in 0..K {
+                        strip[k][x * LANES + o] = v[k];
+                    }
+                }
+            }
+        } else {
+            // Strip a: columns a·LANES.., stored row after row.
+            for y in 0..h {
+                for o in 0..LANES {
+                    let x = a * LANES + o;
+                    let v = if x < w { texel(y * w + x) } else { pad };
+                    for k in 0..K {
+                        strip[k][y * LANES + o] = v[k];
+                    }
                 }
             }
         }
-    } else {
-        // Strip a: columns a·LANES.., stored row after row.
-        for (y, row) in src.chunks_exact(w).enumerate() {
-            for (a, run) in row.chunks(LANES).enumerate() {
-                let at = a * s.strip_len() + y * LANES;
-                dst[at..at + run.len()].copy_from_slice(run);
-            }
-        }
-    }
+    });
     dst
 }
 
-/// Adds the strip-layout plane `src` (see [`to_strips`]) onto the `w × h` row-major `dst`.
-pub(crate) fn add_from_strips(dst: &mut [f32], src: &[f32], w: usize, h: usize, shallow: bool) {
-    let s = Strips::of_image(w, h, shallow);
-    if shallow {
-        for (a, strip) in src.chunks_exact(s.strip_len()).enumerate() {
-            let rows = (a * LANES..((a + 1) * LANES).min(h)).enumerate();
-            for (o, y) in rows {
-                let row = &mut dst[y * w..(y + 1) * w];
+/// One plane in the strip layout, unchanged (see [`to_strips`]).
+pub(crate) fn plane_to_strips(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    shallow: bool,
+    pad: f32,
+) -> Vec<f32> {
+    let [p] = to_strips([src], w, h, shallow, [pad], |v| v);
+    p
+}
+
+/// The `w × h` row-major plane `f(Σ parts)`: the sum, texel by texel, of strip-layout planes
+/// (each with its `shallow` flag, see [`to_strips`]) mapped through `f`. Built in parallel.
+pub(crate) fn from_strips(
+    parts: &[(&[f32], bool)],
+    w: usize,
+    h: usize,
+    f: impl Fn(f32) -> f32 + Sync,
+) -> Vec<f32> {
+    use rayon::prelude::*;
+    let layouts: Vec<(&[f32], Strips, bool)> = parts
+        .iter()
+        .map(|&(p, shallow)| {
+            let s = Strips::of_image(w, h, shallow);
+            assert_eq!(p.len(), s.len());
+            (p, s, shallow)
+        })
+        .collect();
+    let mut out = zeroed(w * h);
+    // Bands of LANES rows: a shallow layout's strip is read once per band.
+    out.par_chunks_mut(w * LANES)
+        .enumerate()
+        .for_each(|(band, rows)| {
+            for (o, row) in rows.chunks_exact_mut(w).enumerate() {
+                let y = band * LANES + o;
                 for (x, d) in row.iter_mut().enumerate() {
-                    *d += strip[x * LANES + o];
+                    let mut sum = 0.0;
+                    for &(p, s, shallow) in &layouts {
+                        let (m, i) = if shallow { (x, y) } else { (y, x) };
+                        sum += p[s.index(m, i)];
+                    }
+                    *d = f(sum);
                 }
             }
-        }
-    } else {
-        for (y, row) in dst.chunks_exact_mut(w).enumerate() {
-            for (a, run) in row.chunks_mut(LANES).enumerate() {
-                let at = a * s.strip_len() + y * LANES;
-                for (d, v) in run.iter_mut().zip(&src[at..]) {
-                    *d += v;
-                }
-            }
-        }
-    }
+        });
+    out
 }
 
 /// `LANES` values linearly interpolated along the minor axis at major index `m`:
@@ -309,7 +376,7 @@ mod tests {
             let src: Vec<f32> = (0..w * h).map(|i| i as f32 + 1.0).collect();
             for shallow in [false, true] {
                 let s = Strips::of_image(w, h, shallow);
-                let l = to_strips(&src, w, h, shallow, 0.0);
+                let l = plane_to_strips(&src, w, h, shallow, 0.0);
                 assert_eq!(l.len(), s.len());
                 for y in 0..h {
                     for x in 0..w {
@@ -350,9 +417,8 @@ mod tests {
                         }
                     }
                 }
-                let mut back = vec![0.5; w * h];
-                add_from_strips(&mut back, &l, w, h, shallow);
-                assert!(back.iter().zip(&src).all(|(b, s)| *b == s + 0.5));
+                let back = from_strips(&[(&l, shallow), (&l, shallow)], w, h, |v| v + 0.5);
+                assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));
             }
         }
     }

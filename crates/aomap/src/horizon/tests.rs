@@ -1,3 +1,4 @@
+use super::layout::plane_to_strips;
 use super::sweep::NO_HORIZON;
 use super::*;
 
@@ -14,7 +15,7 @@ fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
 
 /// The height field in the direction's layout.
 fn layout_of(height: &ScalarMap, dir: &Direction) -> Vec<f32> {
-    to_strips(
+    plane_to_strips(
         height.data(),
         height.width(),
         height.height(),
@@ -159,8 +160,8 @@ fn every_texel_is_covered_once_per_direction() {
             for k in 0..10 {
                 for radius in [f32::INFINITY, 3.0] {
                     let dir = Direction::new(k, 10, w, h, wrap, radius);
-                    let heights = to_strips(&vec![0.0; w * h], w, h, !dir.steep, 0.0);
-                    let is_texel = to_strips(&vec![1.0; w * h], w, h, !dir.steep, 0.0);
+                    let heights = plane_to_strips(&vec![0.0; w * h], w, h, !dir.steep, 0.0);
+                    let is_texel = plane_to_strips(&vec![1.0; w * h], w, h, !dir.steep, 0.0);
                     let mut seen = vec![0u32; heights.len()];
                     let mut c0 = dir.c_lo;
                     while c0 < dir.c_lo + dir.count as isize {
