@@ -62,13 +62,15 @@
 //! ```
 
 mod layout;
+mod memory;
 mod sweep;
 
 use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
-use layout::{from_strips, to_strips, zeroed, Strips};
+use layout::{from_strips, to_strips, Strips};
+use memory::zeroed;
 use rayon::prelude::*;
 use std::f32::consts::FRAC_PI_2;
 use sweep::{SweepSpec, LANES, SENTINEL};
@@ -925,7 +927,7 @@ impl Layout {
                     || layout::plane_to_strips(height.data(), w, h, shallow, 0.0),
                     || {
                         let planes = [normals.x(), normals.y(), normals.z()];
-                        to_strips(planes, w, h, shallow, [0.0, 0.0, 1.0], unit_normal)
+                        to_strips(planes, w, h, shallow, [0.0, 0.0, 1.0], unit_normals)
                     },
                 )
             },
@@ -940,6 +942,15 @@ impl Layout {
             acc,
             bent,
         }
+    }
+}
+
+/// [`unit_normal`] of a run of `LANES` normals (`[x, y, z]` planes), in place.
+#[inline(always)]
+fn unit_normals([x, y, z]: &mut [[f32; LANES]; 3]) {
+    // A plain loop, so it vectorises.
+    for l in 0..LANES {
+        [x[l], y[l], z[l]] = unit_normal([x[l], y[l], z[l]]);
     }
 }
 

@@ -23,6 +23,7 @@
 //! columns. Per-texel work that does not care about order (the visibility integral) runs over
 //! the layout directly, padding included; the results are added back to the image at the end.
 
+use super::memory::zeroed;
 use super::sweep::LANES;
 
 /// Sizes of one strip layout.
@@ -63,34 +64,22 @@ impl Strips {
     }
 }
 
-/// A zero-filled plane of `n` values whose pages are first touched by writes, in parallel.
-///
-/// `vec![0.0; n]` maps the shared zero page lazily; a plane that is read before it is written
-/// (an accumulator) then takes a second, copy-on-write fault per page, each with a TLB
-/// shootdown across the cores. Writing the zeros up front costs one ordinary fault per page.
-pub(crate) fn zeroed(n: usize) -> Vec<f32> {
-    use rayon::prelude::*;
-    let mut v = Vec::with_capacity(n);
-    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
-    v
-}
-
 /// The `K` row-major `w × h` planes `src` in the strip layout of steep (`shallow = false`) or
-/// shallow directions, every texel's `K` values passed through `f`, the padding filled with
-/// `pad`. The strips are built in parallel.
+/// shallow directions, every run of `LANES` texels' values (`run[k][lane]`, plane `k`) passed
+/// through `f` on the way (which may change them in place), the padding filled with `pad`.
+/// The strips are built in parallel.
 pub(crate) fn to_strips<const K: usize>(
     src: [&[f32]; K],
     w: usize,
     h: usize,
     shallow: bool,
     pad: [f32; K],
-    f: impl Fn([f32; K]) -> [f32; K] + Sync,
+    f: impl Fn(&mut [[f32; LANES]; K]) + Sync,
 ) -> [Vec<f32>; K] {
     use rayon::prelude::*;
     let s = Strips::of_image(w, h, shallow);
     assert!(src.iter().all(|p| p.len() == w * h));
-    // Every value is written once below, so the lazily zeroed pages are first touched there.
-    let mut dst: [Vec<f32>; K] = std::array::from_fn(|_| vec![0.0; s.len()]);
+    let mut dst: [Vec<f32>; K] = std::array::from_fn(|_| zeroed(s.len()));
     let mut chunks = dst.each_mut().map(|d| d.chunks_exact_mut(s.strip_len()));
     let strips: Vec<[&mut [f32]; K]> = (0..s.len() / s.strip_len())
         .map(|_| {
@@ -99,35 +88,23 @@ pub(crate) fn to_strips<const K: usize>(
                 .map(|c| c.next().expect("one chunk per strip"))
         })
         .collect();
-    let texel = |i: usize| {
-        let mut v = [0.0f32; K];
-        for k in 0..K {
-            v[k] = src[k][i];
-        }
-        f(v)
-    };
+    // Row-major index of major index m, minor index i.
+    let (major_stride, minor_stride) = if shallow { (1, w) } else { (w, 1) };
     strips.into_par_iter().enumerate().for_each(|(a, strip)| {
-        if shallow {
-            // Strip a: rows a·LANES.., stored column after column.
-            for o in 0..LANES {
-                let y = a * LANES + o;
-                for x in 0..w {
-                    let v = if y < h { texel(y * w + x) } else { pad };
-                    for k in 0..K {
-                        strip[k][x * LANES + o] = v[k];
-                    }
+        let first = a * LANES;
+        let valid = (s.minor - first).min(LANES);
+        let mut run = [[0.0f32; LANES]; K];
+        for m in 0..s.major {
+            let base = m * major_stride + first * minor_stride;
+            for k in 0..K {
+                for o in 0..valid {
+                    run[k][o] = src[k][base + o * minor_stride];
                 }
             }
-        } else {
-            // Strip a: columns a·LANES.., stored row after row.
-            for y in 0..h {
-                for o in 0..LANES {
-                    let x = a * LANES + o;
-                    let v = if x < w { texel(y * w + x) } else { pad };
-                    for k in 0..K {
-                        strip[k][y * LANES + o] = v[k];
-                    }
-                }
+            f(&mut run);
+            for k in 0..K {
+                run[k][valid..].fill(pad[k]);
+                strip[k][m * LANES..(m + 1) * LANES].copy_from_slice(&run[k]);
             }
         }
     });
@@ -142,7 +119,7 @@ pub(crate) fn plane_to_strips(
     shallow: bool,
     pad: f32,
 ) -> Vec<f32> {
-    let [p] = to_strips([src], w, h, shallow, [pad], |v| v);
+    let [p] = to_strips([src], w, h, shallow, [pad], |_| {});
     p
 }
 
@@ -386,6 +363,18 @@ mod tests {
                 }
                 // Padding only where no texel is.
                 assert_eq!(l.iter().filter(|&&v| v == 0.0).count(), s.len() - w * h);
+                // Several planes through a per-run map; the padding is not mapped.
+                let neg: Vec<f32> = src.iter().map(|v| -v).collect();
+                let [p, q] = to_strips([&src, &neg], w, h, shallow, [0.0, 7.0], |[a, b]| {
+                    for l in 0..LANES {
+                        (a[l], b[l]) = (a[l] - b[l], 3.0 * b[l]);
+                    }
+                });
+                for i in 0..s.len() {
+                    let pad = l[i] == 0.0;
+                    assert_eq!(p[i], if pad { 0.0 } else { 2.0 * l[i] });
+                    assert_eq!(q[i], if pad { 7.0 } else { -3.0 * l[i] });
+                }
                 // Runs of LANES neighbours, read and written through both code paths.
                 for m in 0..s.major {
                     for i0 in 0..s.minor.saturating_sub(LANES) {

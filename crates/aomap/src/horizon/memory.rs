@@ -1,0 +1,59 @@
+//! The large planes of the horizon stage: allocated once per call, first touched by writes
+//! spread over the workers, and (on Linux) backed by transparent huge pages where the system
+//! allows them.
+//!
+//! A 2048² call holds about 150 MB of strip layouts and accumulators. With 4 KiB pages that is
+//! close to 40 000 page faults per call, and the sweeps, which stream several planes at once,
+//! miss the TLB on most new pages. Advising the kernel (`madvise(MADV_HUGEPAGE)`, honoured when
+//! `/sys/kernel/mm/transparent_hugepage/enabled` is `always` or `madvise`) maps them 2 MiB at a
+//! time. Where the advice is refused or unknown the planes are ordinary memory: results never
+//! depend on it.
+
+use rayon::prelude::*;
+
+/// A plane of `n` zeros, its pages advised to be huge and first touched by parallel writes.
+///
+/// (`vec![0.0; n]` maps the shared zero page lazily instead; a plane that is read before it is
+/// written, an accumulator, then takes a second, copy-on-write fault per page, each with a TLB
+/// shootdown across the cores.)
+pub(crate) fn zeroed(n: usize) -> Vec<f32> {
+    let mut v: Vec<f32> = Vec::with_capacity(n);
+    advise_huge_pages(v.spare_capacity_mut());
+    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
+    v
+}
+
+/// Asks the kernel to back the whole pages inside `region` with huge pages (advice only: the
+/// contents and the program's behaviour do not change, whatever the answer).
+fn advise_huge_pages<T>(region: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let start = region.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(region);
+        let (lo, hi) = (start.next_multiple_of(PAGE), end / PAGE * PAGE);
+        if hi > lo {
+            // SAFETY: `lo .. hi` lies inside memory this process owns (the vector's spare
+            // capacity); MADV_HUGEPAGE changes no contents and cannot invalidate it.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = region;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zeroed_planes_hold_zeros() {
+        for n in [0, 1, 1000, 5 << 20] {
+            let v = zeroed(n);
+            assert_eq!(v.len(), n);
+            assert!(v.iter().all(|&x| x == 0.0));
+        }
+    }
+}
