@@ -350,13 +350,6 @@ impl Direction {
         bwd[..LANES].fill(SENTINEL);
         let mut v = [0.0f32; LANES];
         for t in t_lo..t_hi {
-            if let Some(&ahead) = self.row.get(t + PREFETCH) {
-                // The strips stream from memory: ask for the runs a few samples ahead.
-                let i = (c0 + self.floor[t + PREFETCH]).clamp(0, n - 1) as usize;
-                let at = strips.index(ahead, i);
-                prefetch(heights.as_ptr().wrapping_add(at));
-                prefetch(heights.as_ptr().wrapping_add(at + strips.strip_len()));
-            }
             let mm = self.row[t];
             let (fl, fr, rd) = (self.floor[t], self.frac[t], self.round[t]);
             let fast_start = match self.wrap {
@@ -451,7 +444,7 @@ impl Direction {
 /// Line groups a task sweeps together (their dependent loads overlap).
 const TOGETHER: usize = 2;
 
-/// How many samples ahead [`Direction::fill`] and [`process_groups`] prefetch.
+/// How many samples ahead [`process_groups`] prefetches the normals and accumulators.
 const PREFETCH: usize = 16;
 
 /// Hints that the cache line at `p` will be used soon (no effect on results; any address).
@@ -1065,16 +1058,17 @@ fn atan_unit(x: f32) -> f32 {
     x * p
 }
 
-/// `atan x` for any `x` (branch-free, so loops over it vectorise): `atan x = π/2 − atan(1/x)`
-/// for `|x| > 1`.
+/// `atan2(y, x)` for `x ≥ 0` (0 when both are 0), with one division:
+/// `atan(min/max)`, reflected about `π/4` when `|y| > x`.
 #[inline(always)]
-pub(crate) fn fast_atan(x: f32) -> f32 {
-    let a = x.abs();
-    let big = a > 1.0;
-    let r = if big { 1.0 / a } else { a };
+fn fast_atan2_right(y: f32, x: f32) -> f32 {
+    let a = y.abs();
+    let big = a > x;
+    let (num, den) = if big { (x, a) } else { (a, x) };
+    let r = if den > 0.0 { num / den } else { 0.0 };
     let p = atan_unit(r);
     let p = if big { FRAC_PI_2 - p } else { p };
-    p.copysign(x)
+    p.copysign(y)
 }
 
 /// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`, `γ`.
@@ -1088,30 +1082,33 @@ fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32, f32) {
     let inv = if ok { 1.0 / np } else { 0.0 };
     let cg = if ok { nzc * inv } else { 1.0 };
     let sg = nd * inv;
-    let gamma = if ok {
-        let q = if nzc > 0.0 { nd / nzc } else { 0.0 };
-        let g = fast_atan(q);
-        if nzc > 0.0 {
-            g
-        } else {
-            FRAC_PI_2.copysign(nd)
-        }
-    } else {
-        0.0
-    };
+    let gamma = if ok { fast_atan2_right(nd, nzc) } else { 0.0 };
     (np, cg, sg, gamma)
 }
 
 /// One side of a slice: the horizon slope `t`, and `γ_s` with its cosine and sine. Returns
 /// `(â, sin h, cos h)` for the clamped horizon angle `h`.
+///
+/// One division serves both `1/(1 + t²)` and, for `|t| > 1`, the `1/|t|` of the arctangent.
 #[inline(always)]
 fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
     let hmax = g + FRAC_PI_2;
-    let h_free = FRAC_PI_2 - fast_atan(t);
+    let t2 = t * t;
+    let a = t.abs();
+    let big = a > 1.0;
+    let den = 1.0 + t2;
+    // big: r = 1/(|t|·(1 + t²)), q = r·|t|, 1/|t| = r·(1 + t²); else r = q = 1/(1 + t²).
+    let r = 1.0 / if big { a * den } else { den };
+    let q = if big { r * a } else { r };
+    let atan_t = if big {
+        FRAC_PI_2 - atan_unit(r * den)
+    } else {
+        atan_unit(a)
+    }
+    .copysign(t);
+    let h_free = FRAC_PI_2 - atan_t;
     let clamped = h_free > hmax;
     let h = if clamped { hmax } else { h_free };
-    let t2 = t * t;
-    let q = 1.0 / (1.0 + t2);
     // Zenith angle h: sin h = 1/√(1+t²), cos h = t/√(1+t²).
     let cos_2h_g = (t2 - 1.0) * q * cg + 2.0 * t * q * sg;
     let cos_2h_g = if clamped { -cg } else { cos_2h_g };

@@ -183,22 +183,35 @@ fn every_texel_is_covered_once_per_direction() {
 }
 
 #[test]
-fn fast_atan_is_accurate() {
+fn fast_arctangents_are_accurate() {
     let mut worst = 0.0f64;
     for i in -20000..=20000 {
         let x = i as f32 * 0.001;
         for v in [x, x * x * x, 1.0 / (x + 1e-3)] {
-            worst = worst.max((fast_atan(v) as f64 - (v as f64).atan()).abs());
+            worst = worst.max((fast_atan2_right(v, 1.0) as f64 - (v as f64).atan()).abs());
         }
     }
     assert!(worst < 3e-7, "max error {worst}");
+    let mut worst = 0.0f64;
+    for i in -300..=300 {
+        for j in 0..=300 {
+            let (y, x) = (i as f32 * 0.01, j as f32 * 0.004);
+            let exact = if x == 0.0 && y == 0.0 {
+                0.0
+            } else {
+                (y as f64).atan2(x as f64)
+            };
+            worst = worst.max((fast_atan2_right(y, x) as f64 - exact).abs());
+        }
+    }
+    assert!(worst < 3e-7, "atan2: max error {worst}");
 }
 
 #[test]
 fn slice_integral_matches_quadrature() {
     // â(h, γ) = ∫₀ʰ cos(θ − γ) sin θ dθ, including the clamp at γ + π/2.
     for &g in &[-1.2f32, -0.4, 0.0, 0.3, 1.1] {
-        for &t in &[-5.0f32, -0.7, 0.0, 0.4, 2.5] {
+        for &t in &[-1.0e4f32, -5.0, -1.0, -0.7, 0.0, 0.4, 1.0, 2.5, 60.0] {
             let (a, sh, ch) = side(t, g.cos(), g.sin(), g);
             let h = (FRAC_PI_2 - t.atan()).min(g + FRAC_PI_2) as f64;
             let n = 20000;
