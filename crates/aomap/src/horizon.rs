@@ -464,8 +464,8 @@ fn prefetch(p: *const f32) {
 struct Scratch {
     fwd: Vec<f32>,
     bwd: Vec<f32>,
-    hor: Vec<i32>,
-    hz: Vec<f32>,
+    /// The hull records ([`sweep`]).
+    hull: Vec<f32>,
     /// Outputs of the forward and the backward sweep.
     out_f: Vec<f32>,
     out_b: Vec<f32>,
@@ -477,8 +477,7 @@ impl Scratch {
         let mut s = Self {
             fwd: Vec::new(),
             bwd: Vec::new(),
-            hor: Vec::new(),
-            hz: Vec::new(),
+            hull: Vec::new(),
             out_f: Vec::new(),
             out_b: Vec::new(),
             first: Vec::new(),
@@ -495,16 +494,13 @@ impl Scratch {
         for (v, n) in [
             (&mut self.fwd, len),
             (&mut self.bwd, len),
-            (&mut self.hz, len),
+            (&mut self.hull, sweep::HULL * len),
             (&mut self.out_f, out),
             (&mut self.out_b, out),
         ] {
             if v.len() < n {
                 v.resize(n, 0.0);
             }
-        }
-        if self.hor.len() < len {
-            self.hor.resize(len, 0);
         }
         if self.first.len() < dir.major {
             self.first.resize(dir.major, 0);
@@ -521,8 +517,7 @@ impl Scratch {
         };
         sweep::SweepBuffers {
             z: &z[..len],
-            hor: &mut self.hor,
-            hz: &mut self.hz,
+            hull: &mut self.hull,
             out,
         }
     }
@@ -623,7 +618,7 @@ fn process_groups<const VECTOR: bool>(
         } else {
             for s in &mut s[..count] {
                 let b = s.sweep_buffers(forward, len);
-                sweep::sweep(b.z, spec, b.hor, b.hz, b.out);
+                sweep::sweep(b.z, spec, b.hull, b.out);
             }
         }
     }

@@ -24,24 +24,31 @@
 //! itself: the walk stops there (the comparison is an equality), and a sample whose horizon is
 //! the sentinel has nothing behind it.
 //!
+//! ## Hull records
+//! Every sample `i` leaves a record of [`HULL`] runs of `LANES` values: its horizon `hor[i]`
+//! (a sample index, stored as an exact `f32`), the height there, the horizon's own horizon
+//! `hor[hor[i]]`, and the height there. The chain never changes once written, so the
+//! grand-parent stored with a sample stays right.
+//!
 //! ## Kernels
 //! The sixteen lanes of a group are sixteen neighbouring lines, so the sixteen samples of one
-//! step are one contiguous run of memory (one cache line of heights, one of output). Three
-//! kernels perform exactly the same arithmetic in the same order and give bit-identical
-//! results:
+//! step are one contiguous run of memory (one cache line of heights, one of output). The
+//! kernels give bit-identical results (the same pop tests in the same arithmetic decide the
+//! same horizon):
 //!
-//! * AVX-512: the sixteen lanes in one register, comparisons into a mask register; several groups
-//!   can be swept in one loop ([`sweep_many`]) so that one's dependent loads overlap the
-//!   other's.
-//! * AVX2: two independent halves of eight lanes, interleaved in one loop so that the latency of
-//!   one half's dependent loads overlaps the other's work.
-//! * scalar: one lane after the other (the reference, and the fallback).
-//!
-//! In the vector kernels the two hull vertices the next walk starts from (`i − 1` and its
-//! horizon) are the previous step's sample and result, so they stay in registers; only walks
-//! that pop read the chain, with one gather of `hor` and one of the horizon height `hz` (stored
-//! next to `hor` so the two gathers do not depend on each other). The loop over pops runs until
-//! no lane pops.
+//! * AVX-512, two pops per dependent load: the walk of sample `i` starts with three chain
+//!   vertices in registers, `a = i − 1`, `b = hor[i − 1]` and `c = hor[b]` (the previous
+//!   step's result and its successor). It tests "pop `a`" (against `b`) and "pop `b`"
+//!   (against `c`) at once; only lanes that pop both need the next two vertices, which are one
+//!   record away (`hor[c]`, `hor[hor[c]]`): four gathers from one index. On measured fields
+//!   the most pops of any of sixteen lanes is about 2 per sample, which this walk mostly
+//!   settles without any gather (0.8 rounds on average against 2 for one pop per round). The
+//!   next round's index comes from the gathered grand-parent, not from the pop tests, so the
+//!   loads run ahead of the comparisons. Several groups can be swept in one loop
+//!   ([`sweep_many`]) so that one's dependent loads overlap the other's.
+//! * AVX2: one pop per round, two independent halves of eight lanes interleaved in one loop
+//!   so that the latency of one half's dependent loads overlaps the other's work.
+//! * scalar: one pop at a time, one lane after the other (the reference, and the fallback).
 //!
 //! ## Radius
 //! With a finite window of `W` samples the output of sample `i` is the largest slope over
@@ -56,6 +63,10 @@ pub(crate) const LANES: usize = 16;
 /// The height of the sentinel sample in front of every line, and of samples that must never
 /// occlude (outside a clamped image).
 pub(crate) const SENTINEL: f32 = -1.0e30;
+
+/// Runs of `LANES` values per sample in the hull records: horizon, its height, the horizon's
+/// horizon, its height.
+pub(crate) const HULL: usize = 4;
 
 /// The slope written where no sample occludes: a horizon 10⁻⁴ rad above the nadir, below every
 /// hemisphere the visibility integral clamps to.
@@ -99,30 +110,29 @@ pub(crate) fn inverse_distances(step: f32, window: usize) -> Vec<f32> {
 /// over the samples `i − W ≤ j < i` (all `j < i` for an unlimited window), clamped to
 /// `±|NO_HORIZON|`, at `out[(i − 1 − skip)·LANES + lane]`.
 ///
-/// `hor` and `hz` are scratch of at least `z.len()` entries.
-pub(crate) fn sweep(z: &[f32], spec: SweepSpec, hor: &mut [i32], hz: &mut [f32], out: &mut [f32]) {
-    check(z, &spec, hor, hz, out);
+/// `hull` is scratch of at least `HULL · z.len()` values (the records, see the module docs).
+pub(crate) fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
+    check(z, &spec, hull, out);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: AVX-512F is available; the sizes were checked above.
-            unsafe { avx512::sweep(z, spec, hor, hz, out) };
+            unsafe { avx512::sweep(z, spec, hull, out) };
             return;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is available; the sizes were checked above.
-            unsafe { avx2::sweep(z, spec, hor, hz, out) };
+            unsafe { avx2::sweep(z, spec, hull, out) };
             return;
         }
     }
-    sweep_scalar(z, spec, hor, hz, out);
+    sweep_scalar(z, spec, hull, out);
 }
 
 /// The buffers of one group's sweep (see [`sweep`]).
 pub(crate) struct SweepBuffers<'a> {
     pub z: &'a [f32],
-    pub hor: &'a mut [i32],
-    pub hz: &'a mut [f32],
+    pub hull: &'a mut [f32],
     pub out: &'a mut [f32],
 }
 
@@ -131,7 +141,7 @@ pub(crate) struct SweepBuffers<'a> {
 pub(crate) fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
     for g in &groups {
         assert_eq!(g.z.len(), groups[0].z.len());
-        check(g.z, &spec, g.hor, g.hz, g.out);
+        check(g.z, &spec, g.hull, g.out);
     }
     #[cfg(target_arch = "x86_64")]
     {
@@ -142,15 +152,15 @@ pub(crate) fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepS
         }
     }
     for g in groups {
-        sweep(g.z, spec, g.hor, g.hz, g.out);
+        sweep(g.z, spec, g.hull, g.out);
     }
 }
 
 /// The size checks every kernel relies on.
-fn check(z: &[f32], spec: &SweepSpec, hor: &[i32], hz: &[f32], out: &[f32]) {
+fn check(z: &[f32], spec: &SweepSpec, hull: &[f32], out: &[f32]) {
     let samples = z.len() / LANES - 1;
     assert!(z.len() == (samples + 1) * LANES && samples < (1 << 24));
-    assert!(hor.len() >= z.len() && hz.len() >= z.len());
+    assert!(hull.len() >= HULL * z.len());
     assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
     assert!(spec.window() == usize::MAX || spec.window() < (1 << 24));
 }
@@ -178,34 +188,31 @@ fn horizon_slope(
     t.clamp(NO_HORIZON, -NO_HORIZON)
 }
 
-/// The portable kernel, one lane after the other.
-pub(crate) fn sweep_scalar(
-    z: &[f32],
-    spec: SweepSpec,
-    hor: &mut [i32],
-    hz: &mut [f32],
-    out: &mut [f32],
-) {
-    check(z, &spec, hor, hz, out);
+/// The portable kernel, one lane after the other, one pop at a time.
+pub(crate) fn sweep_scalar(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
+    check(z, &spec, hull, out);
     let samples = z.len() / LANES - 1;
+    // Record slots of sample `i`, lane `l`: horizon and its height.
+    let hor = |i: usize, l: usize| i * HULL * LANES + l;
+    let hz = |i: usize, l: usize| i * HULL * LANES + LANES + l;
     for l in 0..LANES {
-        hor[l] = 0;
-        hz[l] = z[l];
+        hull[hor(0, l)] = 0.0;
+        hull[hz(0, l)] = z[l];
         for i in 1..=samples {
             let zi = z[i * LANES + l];
             let fi = i as f32;
             let mut j = i - 1;
             let mut zj = z[j * LANES + l];
-            let mut k = hor[j * LANES + l] as usize;
-            let mut zk = hz[j * LANES + l];
+            let mut k = hull[hor(j, l)] as usize;
+            let mut zk = hull[hz(j, l)];
             while (zk - zi) * (fi - j as f32) > (zj - zi) * (fi - k as f32) {
                 j = k;
                 zj = zk;
-                k = hor[j * LANES + l] as usize;
-                zk = hz[j * LANES + l];
+                k = hull[hor(j, l)] as usize;
+                zk = hull[hz(j, l)];
             }
-            hor[i * LANES + l] = j as i32;
-            hz[i * LANES + l] = zj;
+            hull[hor(i, l)] = j as f32;
+            hull[hz(i, l)] = zj;
             if i > spec.skip {
                 out[(i - 1 - spec.skip) * LANES + l] = horizon_slope(z, l, i, zi, j, zj, spec);
             }
@@ -215,25 +222,13 @@ pub(crate) fn sweep_scalar(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{SweepBuffers, SweepSpec, LANES, NO_HORIZON};
+    use super::{SweepBuffers, SweepSpec, HULL, LANES, NO_HORIZON};
     use std::arch::x86_64::*;
 
     /// See [`super::sweep`]; the caller checked the sizes and that AVX-512F is available.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn sweep(
-        z: &[f32],
-        spec: SweepSpec,
-        hor: &mut [i32],
-        hz: &mut [f32],
-        out: &mut [f32],
-    ) {
-        sweep_chains::<1>(
-            [z],
-            spec,
-            [hor.as_mut_ptr()],
-            [hz.as_mut_ptr()],
-            [out.as_mut_ptr()],
-        );
+    pub(super) unsafe fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
+        sweep_chains::<1>([z], spec, [hull.as_mut_ptr()], [out.as_mut_ptr()]);
     }
 
     /// See [`super::sweep_many`]; the caller checked the sizes and that AVX-512F is available.
@@ -241,10 +236,41 @@ mod avx512 {
     pub(super) unsafe fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
         let z = groups.each_ref().map(|g| g.z);
         let mut groups = groups;
-        let hor = groups.each_mut().map(|g| g.hor.as_mut_ptr());
-        let hz = groups.each_mut().map(|g| g.hz.as_mut_ptr());
+        let hull = groups.each_mut().map(|g| g.hull.as_mut_ptr());
         let out = groups.each_mut().map(|g| g.out.as_mut_ptr());
-        sweep_chains::<P>(z, spec, hor, hz, out);
+        sweep_chains::<P>(z, spec, hull, out);
+    }
+
+    /// A chain vertex of every lane: sample index (exact `f32`) and height.
+    #[derive(Clone, Copy)]
+    struct Vertex {
+        f: __m512,
+        z: __m512,
+    }
+
+    impl Vertex {
+        #[inline(always)]
+        unsafe fn select(m: __mmask16, a: Self, b: Self) -> Self {
+            Self {
+                f: _mm512_mask_blend_ps(m, a.f, b.f),
+                z: _mm512_mask_blend_ps(m, a.z, b.z),
+            }
+        }
+    }
+
+    /// "Pop `j`": from sample `i` (index `fi`, height `zi`), `k` (after `j` on the chain) is
+    /// seen at a strictly larger slope than `j`, the comparison of [`super::sweep_scalar`].
+    #[inline(always)]
+    unsafe fn pops(fi: __m512, zi: __m512, j: Vertex, k: Vertex) -> __mmask16 {
+        let lhs = _mm512_mul_ps(_mm512_sub_ps(k.z, zi), _mm512_sub_ps(fi, j.f));
+        let rhs = _mm512_mul_ps(_mm512_sub_ps(j.z, zi), _mm512_sub_ps(fi, k.f));
+        _mm512_cmp_ps_mask::<_CMP_GT_OQ>(lhs, rhs)
+    }
+
+    /// The gather index of every lane's record slot 0 at sample `f`.
+    #[inline(always)]
+    unsafe fn record(f: __m512, lane: __m512i) -> __m512i {
+        _mm512_add_epi32(_mm512_slli_epi32::<6>(_mm512_cvttps_epi32(f)), lane)
     }
 
     /// `P` independent groups of the same length swept in one loop: the walk of each sample
@@ -254,73 +280,91 @@ mod avx512 {
     unsafe fn sweep_chains<const P: usize>(
         z: [&[f32]; P],
         spec: SweepSpec,
-        horp: [*mut i32; P],
-        hzp: [*mut f32; P],
+        hull: [*mut f32; P],
         outp: [*mut f32; P],
     ) {
+        const REC: usize = HULL * LANES;
         let samples = z[0].len() / LANES - 1;
         let window = spec.window();
         let zp = z.map(|z| z.as_ptr());
         let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let step = _mm512_set1_ps(spec.step);
-        let window_v = _mm512_set1_epi32(window.min(1 << 24) as i32);
+        let window_f = _mm512_set1_ps(window.min(1 << 24) as f32);
         let lo = _mm512_set1_ps(NO_HORIZON);
         let hi = _mm512_set1_ps(-NO_HORIZON);
 
-        // Sample 0: the sentinel, its own horizon.
+        // Sample 0: the sentinel, its own horizon and grand-parent.
         let mut prev_z = zp.map(|zp| _mm512_loadu_ps(zp));
-        let mut prev_hor = [_mm512_setzero_si512(); P];
-        let mut prev_hz = prev_z;
+        let zero = _mm512_setzero_ps();
+        let mut b0 = [Vertex { f: zero, z: zero }; P];
         for p in 0..P {
-            _mm512_storeu_si512(horp[p] as *mut _, prev_hor[p]);
-            _mm512_storeu_ps(hzp[p], prev_hz[p]);
+            b0[p].z = prev_z[p];
+            for slot in 0..HULL {
+                let v = if slot % 2 == 0 { zero } else { prev_z[p] };
+                _mm512_storeu_ps(hull[p].add(slot * LANES), v);
+            }
         }
+        // The previous sample's horizon (b) and its successor (c).
+        let mut b = b0;
+        let mut c = b0;
 
         for i in 1..=samples {
             let zi = zp.map(|zp| _mm512_loadu_ps(zp.add(i * LANES)));
             let fi = _mm512_set1_ps(i as f32);
-            let mut j = [_mm512_set1_epi32((i - 1) as i32); P];
-            let mut fj = [_mm512_set1_ps((i - 1) as f32); P];
-            let mut zj = prev_z;
-            let mut k = prev_hor;
-            let mut zk = prev_hz;
+            let mut a = [Vertex { f: zero, z: zero }; P];
+            let mut idx = [_mm512_setzero_si512(); P];
+            for p in 0..P {
+                a[p] = Vertex {
+                    f: _mm512_set1_ps((i - 1) as f32),
+                    z: prev_z[p],
+                };
+                idx[p] = record(c[p].f, lane);
+            }
+            let mut pop_a = [0 as __mmask16; P];
             loop {
-                let mut pop = [0 as __mmask16; P];
-                let mut fk = [_mm512_setzero_ps(); P];
+                let mut more = [0 as __mmask16; P];
                 for p in 0..P {
-                    fk[p] = _mm512_cvtepi32_ps(k[p]);
-                    let lhs = _mm512_mul_ps(_mm512_sub_ps(zk[p], zi[p]), _mm512_sub_ps(fi, fj[p]));
-                    let rhs = _mm512_mul_ps(_mm512_sub_ps(zj[p], zi[p]), _mm512_sub_ps(fi, fk[p]));
-                    pop[p] = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(lhs, rhs);
+                    pop_a[p] = pops(fi, zi[p], a[p], b[p]);
+                    more[p] = pop_a[p] & pops(fi, zi[p], b[p], c[p]);
                 }
-                if pop.iter().all(|&m| m == 0) {
+                if more.iter().all(|&m| m == 0) {
                     break;
                 }
                 for p in 0..P {
-                    j[p] = _mm512_mask_blend_epi32(pop[p], j[p], k[p]);
-                    fj[p] = _mm512_mask_blend_ps(pop[p], fj[p], fk[p]);
-                    zj[p] = _mm512_mask_blend_ps(pop[p], zj[p], zk[p]);
-                    let idx = _mm512_add_epi32(_mm512_slli_epi32::<4>(j[p]), lane);
-                    k[p] = _mm512_mask_i32gather_epi32::<4>(k[p], pop[p], idx, horp[p] as *const _);
-                    zk[p] = _mm512_mask_i32gather_ps::<4>(zk[p], pop[p], idx, hzp[p] as *const _);
+                    // The record of c: its horizon and grand-parent (unmasked: every lane's
+                    // c is a written sample, and the lanes that stay ignore the values).
+                    let h = hull[p] as *const f32;
+                    let g = |slot: usize| _mm512_i32gather_ps::<4>(idx[p], h.add(slot * LANES));
+                    let (nb, nc) = (Vertex { f: g(0), z: g(1) }, Vertex { f: g(2), z: g(3) });
+                    idx[p] = record(nc.f, lane);
+                    a[p] = Vertex::select(more[p], a[p], c[p]);
+                    b[p] = Vertex::select(more[p], b[p], nb);
+                    c[p] = Vertex::select(more[p], c[p], nc);
                 }
             }
             for p in 0..P {
-                _mm512_storeu_si512(horp[p].add(i * LANES) as *mut _, j[p]);
-                _mm512_storeu_ps(hzp[p].add(i * LANES), zj[p]);
+                // The horizon is a unless a pops (then b, since b stays), and the vertex after
+                // it is b or c.
+                let j = Vertex::select(pop_a[p], a[p], b[p]);
+                let k = Vertex::select(pop_a[p], b[p], c[p]);
+                let r = hull[p].add(i * REC);
+                _mm512_storeu_ps(r, j.f);
+                _mm512_storeu_ps(r.add(LANES), j.z);
+                _mm512_storeu_ps(r.add(2 * LANES), k.f);
+                _mm512_storeu_ps(r.add(3 * LANES), k.z);
+                b[p] = j;
+                c[p] = k;
             }
             prev_z = zi;
-            prev_hor = j;
-            prev_hz = zj;
             if i <= spec.skip {
                 continue;
             }
             for p in 0..P {
-                let dz = _mm512_sub_ps(zj[p], zi[p]);
-                let d = _mm512_mul_ps(_mm512_sub_ps(fi, fj[p]), step);
-                let mut t = _mm512_div_ps(dz, d);
-                let offset = _mm512_sub_epi32(_mm512_set1_epi32(i as i32), j[p]);
-                let far = _mm512_cmpgt_epi32_mask(offset, window_v);
+                let j = b[p];
+                let dz = _mm512_sub_ps(j.z, zi[p]);
+                let offset = _mm512_sub_ps(fi, j.f);
+                let mut t = _mm512_div_ps(dz, _mm512_mul_ps(offset, step));
+                let far = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(offset, window_f);
                 if far != 0 {
                     let mut best = _mm512_set1_ps(f32::NEG_INFINITY);
                     for o in 1..=window.min(i) {
@@ -339,100 +383,89 @@ mod avx512 {
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{SweepSpec, LANES, NO_HORIZON};
+    use super::{SweepSpec, HULL, LANES, NO_HORIZON};
     use std::arch::x86_64::*;
 
-    /// Eight lanes of the walk state.
+    /// Eight lanes of the walk state: the candidate `j` and its successor `k` (sample index as
+    /// an exact `f32`, and height).
     #[derive(Clone, Copy)]
     struct Half {
-        j: __m256i,
         fj: __m256,
         zj: __m256,
-        k: __m256i,
+        fk: __m256,
         zk: __m256,
     }
 
     /// See [`super::sweep`]; the caller checked the sizes and that AVX2 is available.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn sweep(
-        z: &[f32],
-        spec: SweepSpec,
-        hor: &mut [i32],
-        hz: &mut [f32],
-        out: &mut [f32],
-    ) {
+    pub(super) unsafe fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
+        const REC: usize = HULL * LANES;
         let samples = z.len() / LANES - 1;
         let window = spec.window();
         let zp = z.as_ptr();
-        let horp = hor.as_mut_ptr();
-        let hzp = hz.as_mut_ptr();
+        let hp = hull.as_mut_ptr();
         let outp = out.as_mut_ptr();
         let lanes = [
             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
             _mm256_setr_epi32(8, 9, 10, 11, 12, 13, 14, 15),
         ];
         let step = _mm256_set1_ps(spec.step);
-        let window_v = _mm256_set1_epi32(window.min(1 << 24) as i32);
+        let window_f = _mm256_set1_ps(window.min(1 << 24) as f32);
         let lo = _mm256_set1_ps(NO_HORIZON);
         let hi = _mm256_set1_ps(-NO_HORIZON);
 
         // Sample 0: the sentinel, its own horizon.
+        let zero = _mm256_setzero_ps();
         let mut prev = [0, 8].map(|h| {
             let z0 = _mm256_loadu_ps(zp.add(h));
-            let hor0 = _mm256_setzero_si256();
-            _mm256_storeu_si256(horp.add(h) as *mut __m256i, hor0);
-            _mm256_storeu_ps(hzp.add(h), z0);
-            (z0, hor0, z0)
+            _mm256_storeu_ps(hp.add(h), zero);
+            _mm256_storeu_ps(hp.add(LANES + h), z0);
+            (z0, zero, z0)
         });
 
         for i in 1..=samples {
             let zi = [0, 8].map(|h| _mm256_loadu_ps(zp.add(i * LANES + h)));
             let fi = _mm256_set1_ps(i as f32);
-            let j0 = _mm256_set1_epi32((i - 1) as i32);
             let fj0 = _mm256_set1_ps((i - 1) as f32);
             let mut s = [0, 1].map(|h| Half {
-                j: j0,
                 fj: fj0,
                 zj: prev[h].0,
-                k: prev[h].1,
+                fk: prev[h].1,
                 zk: prev[h].2,
             });
             loop {
                 let pops = [0, 1].map(|h| {
-                    let Half { fj, zj, k, zk, .. } = s[h];
-                    let fk = _mm256_cvtepi32_ps(k);
+                    let Half { fj, zj, fk, zk } = s[h];
                     let lhs = _mm256_mul_ps(_mm256_sub_ps(zk, zi[h]), _mm256_sub_ps(fi, fj));
                     let rhs = _mm256_mul_ps(_mm256_sub_ps(zj, zi[h]), _mm256_sub_ps(fi, fk));
-                    (_mm256_cmp_ps::<_CMP_GT_OQ>(lhs, rhs), fk)
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(lhs, rhs)
                 });
-                if _mm256_movemask_ps(_mm256_or_ps(pops[0].0, pops[1].0)) == 0 {
+                if _mm256_movemask_ps(_mm256_or_ps(pops[0], pops[1])) == 0 {
                     break;
                 }
                 for h in 0..2 {
-                    let (pop, fk) = pops[h];
-                    let popi = _mm256_castps_si256(pop);
+                    let pop = pops[h];
                     let st = &mut s[h];
-                    st.j = _mm256_blendv_epi8(st.j, st.k, popi);
-                    st.fj = _mm256_blendv_ps(st.fj, fk, pop);
+                    st.fj = _mm256_blendv_ps(st.fj, st.fk, pop);
                     st.zj = _mm256_blendv_ps(st.zj, st.zk, pop);
-                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<4>(st.j), lanes[h]);
-                    st.k = _mm256_mask_i32gather_epi32::<4>(st.k, horp as *const i32, idx, popi);
-                    st.zk = _mm256_mask_i32gather_ps::<4>(st.zk, hzp as *const f32, idx, pop);
+                    let j = _mm256_cvttps_epi32(st.fj);
+                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<6>(j), lanes[h]);
+                    st.fk = _mm256_mask_i32gather_ps::<4>(st.fk, hp, idx, pop);
+                    st.zk = _mm256_mask_i32gather_ps::<4>(st.zk, hp.add(LANES), idx, pop);
                 }
             }
             for h in 0..2 {
-                let Half { j, fj, zj, .. } = s[h];
-                let at = i * LANES + 8 * h;
-                _mm256_storeu_si256(horp.add(at) as *mut __m256i, j);
-                _mm256_storeu_ps(hzp.add(at), zj);
-                prev[h] = (zi[h], j, zj);
+                let Half { fj, zj, .. } = s[h];
+                let at = i * REC + 8 * h;
+                _mm256_storeu_ps(hp.add(at), fj);
+                _mm256_storeu_ps(hp.add(at + LANES), zj);
+                prev[h] = (zi[h], fj, zj);
                 if i > spec.skip {
                     let dz = _mm256_sub_ps(zj, zi[h]);
-                    let d = _mm256_mul_ps(_mm256_sub_ps(fi, fj), step);
-                    let mut t = _mm256_div_ps(dz, d);
-                    let offset = _mm256_sub_epi32(_mm256_set1_epi32(i as i32), j);
-                    let far = _mm256_cmpgt_epi32(offset, window_v);
-                    if _mm256_movemask_epi8(far) != 0 {
+                    let offset = _mm256_sub_ps(fi, fj);
+                    let mut t = _mm256_div_ps(dz, _mm256_mul_ps(offset, step));
+                    let far = _mm256_cmp_ps::<_CMP_GT_OQ>(offset, window_f);
+                    if _mm256_movemask_ps(far) != 0 {
                         let mut best = _mm256_set1_ps(f32::NEG_INFINITY);
                         for o in 1..=window.min(i) {
                             let zo = _mm256_loadu_ps(zp.add((i - o) * LANES + 8 * h));
@@ -440,7 +473,7 @@ mod avx2 {
                             best =
                                 _mm256_max_ps(best, _mm256_mul_ps(_mm256_sub_ps(zo, zi[h]), inv));
                         }
-                        t = _mm256_blendv_ps(t, best, _mm256_castsi256_ps(far));
+                        t = _mm256_blendv_ps(t, best, far);
                     }
                     let t = _mm256_min_ps(_mm256_max_ps(t, lo), hi);
                     _mm256_storeu_ps(outp.add((i - 1 - spec.skip) * LANES + 8 * h), t);
@@ -484,32 +517,29 @@ mod tests {
                 inv_dist: &inv,
                 skip,
             };
-            let mut hor = vec![0; z.len()];
-            let mut hz = vec![0.0; z.len()];
+            let mut hull = vec![0.0; HULL * z.len()];
             let mut expected = vec![0.0; (n - skip.min(n)) * LANES];
-            sweep_scalar(&z, spec, &mut hor, &mut hz, &mut expected);
+            sweep_scalar(&z, spec, &mut hull, &mut expected);
             let mut got = expected.clone();
-            sweep(&z, spec, &mut hor, &mut hz, &mut got);
+            sweep(&z, spec, &mut hull, &mut got);
             assert_eq!(bits(&got), bits(&expected));
             // Paired with another line group (reversed samples), both come out the same.
             let mut z2 = z.clone();
             z2[LANES..].reverse();
             let mut expected2 = vec![0.0; expected.len()];
-            sweep_scalar(&z2, spec, &mut hor, &mut hz, &mut expected2);
-            let (mut hor2, mut hz2) = (hor.clone(), hz.clone());
+            sweep_scalar(&z2, spec, &mut hull, &mut expected2);
+            let mut hull2 = hull.clone();
             let (mut a, mut b) = (vec![0.0; expected.len()], vec![0.0; expected.len()]);
             sweep_many(
                 [
                     SweepBuffers {
                         z: &z,
-                        hor: &mut hor,
-                        hz: &mut hz,
+                        hull: &mut hull,
                         out: &mut a,
                     },
                     SweepBuffers {
                         z: &z2,
-                        hor: &mut hor2,
-                        hz: &mut hz2,
+                        hull: &mut hull2,
                         out: &mut b,
                     },
                 ],
@@ -521,7 +551,7 @@ mod tests {
             if std::arch::is_x86_feature_detected!("avx2") {
                 let mut got = vec![0.0; expected.len()];
                 // SAFETY: AVX2 is available; `check` holds for these sizes.
-                unsafe { avx2::sweep(&z, spec, &mut hor, &mut hz, &mut got) };
+                unsafe { avx2::sweep(&z, spec, &mut hull, &mut got) };
                 assert_eq!(bits(&got), bits(&expected), "AVX2 kernel");
             }
         }
