@@ -1041,15 +1041,17 @@ fn compute(
 #[inline(always)]
 #[allow(clippy::excessive_precision)] // the coefficients as published
 fn atan_unit(x: f32) -> f32 {
+    // Horner's rule with fused multiply-adds (one rounding per step; native on x86-64 with
+    // FMA, i.e. every CPU the vector paths run on, and on ARMv8).
     let x2 = x * x;
-    let p = -0.0161657367 + x2 * 0.0028662257;
-    let p = 0.0429096138 + x2 * p;
-    let p = -0.0752896400 + x2 * p;
-    let p = 0.1065626393 + x2 * p;
-    let p = -0.1420889944 + x2 * p;
-    let p = 0.1999355085 + x2 * p;
-    let p = -0.3333314528 + x2 * p;
-    let p = 1.0 + x2 * p;
+    let p = 0.0028662257f32.mul_add(x2, -0.0161657367);
+    let p = p.mul_add(x2, 0.0429096138);
+    let p = p.mul_add(x2, -0.0752896400);
+    let p = p.mul_add(x2, 0.1065626393);
+    let p = p.mul_add(x2, -0.1420889944);
+    let p = p.mul_add(x2, 0.1999355085);
+    let p = p.mul_add(x2, -0.3333314528);
+    let p = p.mul_add(x2, 1.0);
     x * p
 }
 
@@ -1095,12 +1097,8 @@ fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
     // big: r = 1/(|t|·(1 + t²)), q = r·|t|, 1/|t| = r·(1 + t²); else r = q = 1/(1 + t²).
     let r = 1.0 / if big { a * den } else { den };
     let q = if big { r * a } else { r };
-    let atan_t = if big {
-        FRAC_PI_2 - atan_unit(r * den)
-    } else {
-        atan_unit(a)
-    }
-    .copysign(t);
+    let p = atan_unit(if big { r * den } else { a });
+    let atan_t = if big { FRAC_PI_2 - p } else { p }.copysign(t);
     let h_free = FRAC_PI_2 - atan_t;
     let clamped = h_free > hmax;
     let h = if clamped { hmax } else { h_free };
