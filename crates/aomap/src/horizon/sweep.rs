@@ -46,8 +46,7 @@
 //!   next round's index comes from the gathered grand-parent, not from the pop tests, so the
 //!   loads run ahead of the comparisons. Several groups can be swept in one loop
 //!   ([`sweep_many`]) so that one's dependent loads overlap the other's.
-//! * AVX2: one pop per round, two independent halves of eight lanes interleaved in one loop
-//!   so that the latency of one half's dependent loads overlaps the other's work.
+//! * AVX2: the same walk on two halves of eight lanes, one after the other.
 //! * scalar: one pop at a time, one lane after the other (the reference, and the fallback).
 //!
 //! ## Radius
@@ -386,16 +385,33 @@ mod avx2 {
     use super::{SweepSpec, HULL, LANES, NO_HORIZON};
     use std::arch::x86_64::*;
 
-    /// Eight lanes of the walk state: the candidate `j` and its successor `k` (sample index as
-    /// an exact `f32`, and height).
+    /// A chain vertex of eight lanes: sample index (exact `f32`) and height.
     #[derive(Clone, Copy)]
-    struct Half {
-        fj: __m256,
-        zj: __m256,
-        fk: __m256,
-        zk: __m256,
+    struct Vertex {
+        f: __m256,
+        z: __m256,
     }
 
+    impl Vertex {
+        #[inline(always)]
+        unsafe fn select(m: __m256, a: Self, b: Self) -> Self {
+            Self {
+                f: _mm256_blendv_ps(a.f, b.f, m),
+                z: _mm256_blendv_ps(a.z, b.z, m),
+            }
+        }
+    }
+
+    /// "Pop `j`" against `k`, as in [`super::sweep_scalar`] (all-ones lanes where it pops).
+    #[inline(always)]
+    unsafe fn pops(fi: __m256, zi: __m256, j: Vertex, k: Vertex) -> __m256 {
+        let lhs = _mm256_mul_ps(_mm256_sub_ps(k.z, zi), _mm256_sub_ps(fi, j.f));
+        let rhs = _mm256_mul_ps(_mm256_sub_ps(j.z, zi), _mm256_sub_ps(fi, k.f));
+        _mm256_cmp_ps::<_CMP_GT_OQ>(lhs, rhs)
+    }
+
+    /// The walk of the AVX-512 kernel (two pops per gather round, see the module docs), on
+    /// two halves of eight lanes one after the other (sixteen registers hold one half's walk).
     /// See [`super::sweep`]; the caller checked the sizes and that AVX2 is available.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
@@ -413,70 +429,71 @@ mod avx2 {
         let window_f = _mm256_set1_ps(window.min(1 << 24) as f32);
         let lo = _mm256_set1_ps(NO_HORIZON);
         let hi = _mm256_set1_ps(-NO_HORIZON);
-
-        // Sample 0: the sentinel, its own horizon.
         let zero = _mm256_setzero_ps();
-        let mut prev = [0, 8].map(|h| {
+        let record = |f: __m256, h: usize| {
+            _mm256_add_epi32(_mm256_slli_epi32::<6>(_mm256_cvttps_epi32(f)), lanes[h])
+        };
+
+        // Sample 0: the sentinel, its own horizon and grand-parent.
+        let mut state = [0, 8].map(|h| {
             let z0 = _mm256_loadu_ps(zp.add(h));
-            _mm256_storeu_ps(hp.add(h), zero);
-            _mm256_storeu_ps(hp.add(LANES + h), z0);
-            (z0, zero, z0)
+            for slot in 0..HULL {
+                let v = if slot % 2 == 0 { zero } else { z0 };
+                _mm256_storeu_ps(hp.add(slot * LANES + h), v);
+            }
+            // The previous sample's height, its horizon (b) and the successor (c).
+            let v = Vertex { f: zero, z: z0 };
+            (z0, v, v)
         });
 
         for i in 1..=samples {
-            let zi = [0, 8].map(|h| _mm256_loadu_ps(zp.add(i * LANES + h)));
             let fi = _mm256_set1_ps(i as f32);
-            let fj0 = _mm256_set1_ps((i - 1) as f32);
-            let mut s = [0, 1].map(|h| Half {
-                fj: fj0,
-                zj: prev[h].0,
-                fk: prev[h].1,
-                zk: prev[h].2,
-            });
-            loop {
-                let pops = [0, 1].map(|h| {
-                    let Half { fj, zj, fk, zk } = s[h];
-                    let lhs = _mm256_mul_ps(_mm256_sub_ps(zk, zi[h]), _mm256_sub_ps(fi, fj));
-                    let rhs = _mm256_mul_ps(_mm256_sub_ps(zj, zi[h]), _mm256_sub_ps(fi, fk));
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(lhs, rhs)
-                });
-                if _mm256_movemask_ps(_mm256_or_ps(pops[0], pops[1])) == 0 {
-                    break;
+            for (h, (prev_z, b, c)) in state.iter_mut().enumerate() {
+                let off = 8 * h;
+                let zi = _mm256_loadu_ps(zp.add(i * LANES + off));
+                let mut a = Vertex {
+                    f: _mm256_set1_ps((i - 1) as f32),
+                    z: *prev_z,
+                };
+                let mut idx = record(c.f, h);
+                let mut pop_a;
+                loop {
+                    pop_a = pops(fi, zi, a, *b);
+                    let more = _mm256_and_ps(pop_a, pops(fi, zi, *b, *c));
+                    if _mm256_movemask_ps(more) == 0 {
+                        break;
+                    }
+                    let g = |slot: usize| _mm256_i32gather_ps::<4>(hp.add(slot * LANES), idx);
+                    let (nb, nc) = (Vertex { f: g(0), z: g(1) }, Vertex { f: g(2), z: g(3) });
+                    idx = record(nc.f, h);
+                    a = Vertex::select(more, a, *c);
+                    *b = Vertex::select(more, *b, nb);
+                    *c = Vertex::select(more, *c, nc);
                 }
-                for h in 0..2 {
-                    let pop = pops[h];
-                    let st = &mut s[h];
-                    st.fj = _mm256_blendv_ps(st.fj, st.fk, pop);
-                    st.zj = _mm256_blendv_ps(st.zj, st.zk, pop);
-                    let j = _mm256_cvttps_epi32(st.fj);
-                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<6>(j), lanes[h]);
-                    st.fk = _mm256_mask_i32gather_ps::<4>(st.fk, hp, idx, pop);
-                    st.zk = _mm256_mask_i32gather_ps::<4>(st.zk, hp.add(LANES), idx, pop);
-                }
-            }
-            for h in 0..2 {
-                let Half { fj, zj, .. } = s[h];
-                let at = i * REC + 8 * h;
-                _mm256_storeu_ps(hp.add(at), fj);
-                _mm256_storeu_ps(hp.add(at + LANES), zj);
-                prev[h] = (zi[h], fj, zj);
+                let j = Vertex::select(pop_a, a, *b);
+                let k = Vertex::select(pop_a, *b, *c);
+                let r = hp.add(i * REC + off);
+                _mm256_storeu_ps(r, j.f);
+                _mm256_storeu_ps(r.add(LANES), j.z);
+                _mm256_storeu_ps(r.add(2 * LANES), k.f);
+                _mm256_storeu_ps(r.add(3 * LANES), k.z);
+                (*prev_z, *b, *c) = (zi, j, k);
                 if i > spec.skip {
-                    let dz = _mm256_sub_ps(zj, zi[h]);
-                    let offset = _mm256_sub_ps(fi, fj);
+                    let dz = _mm256_sub_ps(j.z, zi);
+                    let offset = _mm256_sub_ps(fi, j.f);
                     let mut t = _mm256_div_ps(dz, _mm256_mul_ps(offset, step));
                     let far = _mm256_cmp_ps::<_CMP_GT_OQ>(offset, window_f);
                     if _mm256_movemask_ps(far) != 0 {
                         let mut best = _mm256_set1_ps(f32::NEG_INFINITY);
                         for o in 1..=window.min(i) {
-                            let zo = _mm256_loadu_ps(zp.add((i - o) * LANES + 8 * h));
+                            let zo = _mm256_loadu_ps(zp.add((i - o) * LANES + off));
                             let inv = _mm256_set1_ps(*spec.inv_dist.get_unchecked(o));
-                            best =
-                                _mm256_max_ps(best, _mm256_mul_ps(_mm256_sub_ps(zo, zi[h]), inv));
+                            best = _mm256_max_ps(best, _mm256_mul_ps(_mm256_sub_ps(zo, zi), inv));
                         }
                         t = _mm256_blendv_ps(t, best, far);
                     }
                     let t = _mm256_min_ps(_mm256_max_ps(t, lo), hi);
-                    _mm256_storeu_ps(outp.add((i - 1 - spec.skip) * LANES + 8 * h), t);
+                    _mm256_storeu_ps(outp.add((i - 1 - spec.skip) * LANES + off), t);
                 }
             }
         }
