@@ -1,7 +1,8 @@
-//! Horizon AO on a 1024² height field, 16 directions, next to a copy of the height field.
+//! Horizon AO on a 1024² height field, 16 slice directions, next to a copy of the height field.
 //!
 //! `cargo bench -p aomap --bench horizon`; divide the median by `1024² · 16` for ns per texel
-//! per direction.
+//! per slice, by `1024² · 32` for ns per texel per sweep azimuth (each slice is swept both
+//! ways).
 
 use aomap::horizon::{horizon_ao, HorizonParams};
 use aomap::{NormalMap, ScalarMap, Wrap};
