@@ -66,7 +66,7 @@ mod memory;
 mod sweep;
 
 use crate::error::{Error, Result};
-use crate::normal_map::NormalMap;
+use crate::normal_map::{unit_or, NormalMap};
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 use layout::{from_strips, to_strips, Strips};
@@ -933,25 +933,18 @@ impl Layout {
     }
 }
 
-/// [`unit_normal`] of a run of `LANES` normals (`[x, y, z]` planes), in place.
+/// A run of `LANES` normals (`[x, y, z]` planes) scaled to unit length in place, `(0, 0, 1)`
+/// where one has no direction (as [`NormalMap::normalized`]).
 #[inline(always)]
 fn unit_normals([x, y, z]: &mut [[f32; LANES]; 3]) {
     // A plain loop, so it vectorises.
     for l in 0..LANES {
-        [x[l], y[l], z[l]] = unit_normal([x[l], y[l], z[l]]);
+        [x[l], y[l], z[l]] = unit_or([x[l], y[l], z[l]], UP);
     }
 }
 
-/// `n / |n|`, or `(0, 0, 1)` where `n` has no direction (as [`NormalMap::normalized`]).
-#[inline(always)]
-fn unit_normal([x, y, z]: [f32; 3]) -> [f32; 3] {
-    let len = (x * x + y * y + z * z).sqrt();
-    if len > 1e-12 && len.is_finite() {
-        [x / len, y / len, z / len]
-    } else {
-        [0.0, 0.0, 1.0]
-    }
-}
+/// The normal of a flat surface.
+const UP: [f32; 3] = [0.0, 0.0, 1.0];
 
 fn compute(
     height: &ScalarMap,
@@ -1023,16 +1016,14 @@ fn compute(
         let parts = plane(&|l| &l.bent.as_ref().expect("bent normals were requested")[c]);
         from_strips(&parts, w, h, |v| v)
     });
+    // Where no direction is visible at all, the bent normal is the texel's own normal.
     for i in 0..w * h {
-        let len = (bx[i] * bx[i] + by[i] * by[i] + bz[i] * bz[i]).sqrt();
-        if len > 1e-12 && len.is_finite() {
-            bx[i] /= len;
-            by[i] /= len;
-            bz[i] /= len;
+        let b = unit_or([bx[i], by[i], bz[i]], [0.0; 3]);
+        [bx[i], by[i], bz[i]] = if b == [0.0; 3] {
+            unit_or(normals.get(i % w, i / w), UP)
         } else {
-            let n = normals.get(i % w, i / w);
-            [bx[i], by[i], bz[i]] = unit_normal(n);
-        }
+            b
+        };
     }
     Ok((ao, Some(NormalMap::from_planes(w, h, bx, by, bz)?)))
 }

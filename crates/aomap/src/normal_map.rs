@@ -208,14 +208,7 @@ impl NormalMap {
         let mut out = self.clone();
         let (xs, ys, zs) = out.planes_mut();
         for ((x, y), z) in xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()) {
-            let len = (*x * *x + *y * *y + *z * *z).sqrt();
-            if len > 1e-12 && len.is_finite() {
-                *x /= len;
-                *y /= len;
-                *z /= len;
-            } else {
-                (*x, *y, *z) = (0.0, 0.0, 1.0);
-            }
+            [*x, *y, *z] = unit_or([*x, *y, *z], [0.0, 0.0, 1.0]);
         }
         out
     }
@@ -240,6 +233,17 @@ impl NormalMap {
             [self.x[i], self.y[i] * ys, self.z[i]]
                 .map(|n| (((n + 1.0) * 0.5).clamp(0.0, 1.0) * max).round())
         })
+    }
+}
+
+/// `n / |n|`, or `fallback` where `n` has no direction (zero length, or not finite).
+#[inline(always)]
+pub(crate) fn unit_or([x, y, z]: [f32; 3], fallback: [f32; 3]) -> [f32; 3] {
+    let len = (x * x + y * y + z * z).sqrt();
+    if len > 1e-12 && len.is_finite() {
+        [x / len, y / len, z / len]
+    } else {
+        fallback
     }
 }
 
