@@ -128,6 +128,19 @@ fn expected_file(png: &[u8], settings: &Settings, format: OutputFormat) -> Vec<u
     aomap_io::encode_scalar_map(&ao, format, &settings.write_options(false)).unwrap()
 }
 
+/// Downloads the AO of image `id` with the JSON settings `body` and checks that it is the file
+/// the CLI writes for them (PNG).
+async fn assert_download_is_the_cli_file(app: &Router, id: &str, png: &[u8], body: &Value) {
+    let settings: Settings = serde_json::from_value(body.clone()).unwrap();
+    let reply = post_json(app, &format!("/api/images/{id}/download"), body).await;
+    assert_eq!(reply.status, StatusCode::OK, "{body}");
+    assert_eq!(
+        reply.body,
+        expected_file(png, &settings, OutputFormat::Png),
+        "{body}"
+    );
+}
+
 /// A window cut out of a tileable synthetic rock map (`crop = None`: the whole map), as PNG.
 fn rock_png(crop: Option<(usize, usize)>) -> Vec<u8> {
     use aomap::synth::{generate, normals_from_height, Kind};
@@ -161,13 +174,7 @@ async fn auto_wrap_is_decided_once_on_the_full_map() {
             .unwrap()
             .to_owned();
         let body = json!({ "wrap": "auto", "method": "horizon", "radius": 6.0, "directions": 4 });
-        let settings: Settings = serde_json::from_value(body.clone()).unwrap();
-        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
-        assert_eq!(reply.status, StatusCode::OK);
-        assert_eq!(
-            reply.body,
-            expected_file(&png, &settings, OutputFormat::Png)
-        );
+        assert_download_is_the_cli_file(&app, &id, &png, &body).await;
         for query in ["", "?proxy=32"] {
             let shown = post_json(&app, &format!("/api/images/{id}/ao{query}"), &body).await;
             assert_eq!(shown.status, StatusCode::OK);
@@ -301,36 +308,15 @@ async fn settings_are_applied_like_the_cli() {
         "convention": "directx",
         "post": { "gamma": 2.2, "invert": true }
     });
-    let settings: Settings = serde_json::from_value(body.clone()).unwrap();
-    let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
-    assert_eq!(reply.status, StatusCode::OK);
-    assert_eq!(
-        reply.body,
-        expected_file(&png, &settings, OutputFormat::Png)
-    );
+    assert_download_is_the_cli_file(&app, &id, &png, &body).await;
     // Back to OpenGL: the normals are decoded again with that convention.
-    let gl = Settings {
-        convention: aomap::Convention::OpenGl.into(),
-        ..settings.clone()
-    };
-    let reply = post_json(
-        &app,
-        &format!("/api/images/{id}/download"),
-        &serde_json::to_value(&gl).unwrap(),
-    )
-    .await;
-    assert_eq!(reply.body, expected_file(&png, &gl, OutputFormat::Png));
+    let mut gl = body.clone();
+    gl["convention"] = json!("opengl");
+    assert_download_is_the_cli_file(&app, &id, &png, &gl).await;
     // A method that depends on the convention: fixed and detected.
     for convention in ["auto", "directx", "opengl"] {
         let body = json!({ "method": "horizon", "radius": 6.0, "directions": 4, "convention": convention });
-        let s: Settings = serde_json::from_value(body.clone()).unwrap();
-        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
-        assert_eq!(reply.status, StatusCode::OK, "{convention}");
-        assert_eq!(
-            reply.body,
-            expected_file(&png, &s, OutputFormat::Png),
-            "{convention}"
-        );
+        assert_download_is_the_cli_file(&app, &id, &png, &body).await;
         let shown = post_json(&app, &format!("/api/images/{id}/ao"), &body).await;
         let used = shown.headers["x-aomap-convention"].to_str().unwrap();
         assert!(
