@@ -103,6 +103,48 @@ pub enum Method {
     Combined,
 }
 
+/// `Display` as the setting's `name()`, and `FromStr` that finds the name (any case) in
+/// `ALL`; the error lists the names.
+macro_rules! named_setting {
+    ($t:ty, $what:literal) => {
+        impl fmt::Display for $t {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                parse_named(s, Self::ALL, Self::name, $what)
+            }
+        }
+    };
+}
+
+/// The value of `all` named `s` (any case), or an error that lists the names:
+/// "unknown `what` 's' (expected a, b or c)".
+fn parse_named<T: Copy>(
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    what: &str,
+) -> Result<T, String> {
+    all.iter()
+        .copied()
+        .find(|&v| name(v).eq_ignore_ascii_case(s))
+        .ok_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|&v| name(v)).collect();
+            let (last, rest) = names.split_last().expect("a setting has values");
+            let expected = if rest.is_empty() {
+                last.to_string()
+            } else {
+                format!("{} or {last}", rest.join(", "))
+            };
+            format!("unknown {what} '{s}' (expected {expected})")
+        })
+}
+
 impl Method {
     /// Every method, in the order they are listed to users.
     pub const ALL: &'static [Method] = &[
@@ -123,25 +165,7 @@ impl Method {
     }
 }
 
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL
-            .iter()
-            .copied()
-            .find(|m| m.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!("unknown method '{s}' (expected {})", names.join(", "))
-            })
-    }
-}
+named_setting!(Method, "method");
 
 /// Bits per channel of integer outputs (8 or 16; EXR outputs are always 32-bit float).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -215,22 +239,7 @@ impl Compression {
     }
 }
 
-impl fmt::Display for Compression {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Compression {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Compression::ALL
-            .iter()
-            .copied()
-            .find(|c| c.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown compression '{s}' (expected fast, default or best)"))
-    }
-}
+named_setting!(Compression, "compression");
 
 impl From<Compression> for aomap_io::Compression {
     fn from(c: Compression) -> Self {
@@ -409,22 +418,7 @@ impl From<Wrap> for WrapSetting {
     }
 }
 
-impl fmt::Display for WrapSetting {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for WrapSetting {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        WrapSetting::ALL
-            .iter()
-            .copied()
-            .find(|w| w.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown wrap '{s}' (expected repeat, clamp or auto)"))
-    }
-}
+named_setting!(WrapSetting, "wrap");
 
 /// The tiling evidence of one axis, as reported.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -555,22 +549,7 @@ impl DdsFormatSetting {
     }
 }
 
-impl fmt::Display for DdsFormatSetting {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for DdsFormatSetting {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        DdsFormatSetting::ALL
-            .iter()
-            .copied()
-            .find(|c| c.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown DDS format '{s}' (expected auto, bc4, r8 or r16)"))
-    }
-}
+named_setting!(DdsFormatSetting, "DDS format");
 
 /// How outputs are encoded and named.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -1141,6 +1120,23 @@ mod by_name {
 mod tests {
     use super::*;
     use aomap::PackedData;
+
+    #[test]
+    fn setting_names_parse_in_any_case_and_errors_list_them() {
+        assert_eq!("Horizon".parse::<Method>(), Ok(Method::Horizon));
+        assert_eq!("BC4".parse::<DdsFormatSetting>(), Ok(DdsFormatSetting::Bc4));
+        for w in WrapSetting::ALL {
+            assert_eq!(w.to_string().parse::<WrapSetting>(), Ok(*w));
+        }
+        assert_eq!(
+            "voodoo".parse::<Method>().unwrap_err(),
+            "unknown method 'voodoo' (expected differential, horizon, raytrace or combined)"
+        );
+        assert_eq!(
+            "zip".parse::<Compression>().unwrap_err(),
+            "unknown compression 'zip' (expected fast, default or best)"
+        );
+    }
 
     #[test]
     fn defaults_match_the_documented_values() {
