@@ -34,6 +34,7 @@
 //! should treat `|s|` below [`WEAK_CONFIDENCE`] as weak and keep their default.
 
 use crate::convention::Convention;
+use crate::detect::{cell, slopes};
 use crate::rows::NormalRows;
 
 /// Lower bound of `nz` when forming slopes.
@@ -83,8 +84,12 @@ impl Sums {
 fn add_cells(sums: &mut Sums, p0: &[f32], p1: &[f32], t0: &[f32], t1: &[f32]) {
     let (mut ab, mut energy) = (0.0f64, 0.0f64);
     for c in 0..p0.len().saturating_sub(1) {
-        let a = 0.5 * ((p1[c] - p0[c]) + (p1[c + 1] - p0[c + 1]));
-        let b = 0.5 * ((t0[c + 1] - t0[c]) + (t1[c + 1] - t1[c]));
+        let (a, b) = cell(
+            (p0[c], t0[c]),
+            (p0[c + 1], t0[c + 1]),
+            (p1[c], t1[c]),
+            (p1[c + 1], t1[c + 1]),
+        );
         ab += f64::from(a * b);
         energy += f64::from(a * a + b * b);
     }
@@ -110,14 +115,7 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
     for r in 0..h {
         rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
         for c in 0..w {
-            let nz = if zs[c].is_finite() {
-                zs[c].max(MIN_NZ)
-            } else {
-                1.0
-            };
-            let clean = |v: f32| if v.is_finite() { v } else { 0.0 };
-            p_cur[c] = -clean(xs[c]) / nz;
-            t_cur[c] = clean(ys[c]) / nz;
+            (p_cur[c], t_cur[c]) = slopes(xs[c], ys[c], zs[c]);
         }
         if r > 0 {
             add_cells(&mut sums[0], &p_prev, &p_cur, &t_prev, &t_cur);

@@ -65,7 +65,7 @@
 //! it tiles almost without a visible seam). See `docs/detection.md` for the measured confusion
 //! tables.
 
-use crate::detect::convention::MIN_NZ;
+use crate::detect::{cell, slopes};
 use crate::rows::NormalRows;
 use crate::wrap::Wrap;
 
@@ -201,23 +201,6 @@ fn seam_ratio(pairs: &[Pair], plus: bool) -> f32 {
     } else {
         f32::NAN
     }
-}
-
-/// The slopes of a normal, with `nz` clamped to [`MIN_NZ`] and non-finite components as 0.
-#[inline]
-fn slopes(x: f32, y: f32, z: f32) -> (f32, f32) {
-    let clean = |v: f32| if v.is_finite() { v } else { 0.0 };
-    let nz = if z.is_finite() { z.max(MIN_NZ) } else { 1.0 };
-    (-clean(x) / nz, clean(y) / nz)
-}
-
-/// The circulation terms `(A, B)` of the cell with corners `(p, t)` at
-/// (r, c) = `a00`, (r, c+1) = `a01`, (r+1, c) = `a10`, (r+1, c+1) = `a11`.
-#[inline]
-fn cell(a00: (f32, f32), a01: (f32, f32), a10: (f32, f32), a11: (f32, f32)) -> (f32, f32) {
-    let a = 0.5 * ((a10.0 - a00.0) + (a11.0 - a01.0));
-    let b = 0.5 * ((a01.1 - a00.1) + (a11.1 - a10.1));
-    (a, b)
 }
 
 /// Per-pair energies of one scale: column pairs (horizontal axis) and row pairs (vertical).
