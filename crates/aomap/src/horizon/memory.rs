@@ -2,12 +2,13 @@
 //! spread over the workers, and (on Linux) backed by transparent huge pages where the system
 //! allows them.
 //!
-//! A 2048² call holds about 150 MB of strip layouts and accumulators. With 4 KiB pages that is
-//! close to 40 000 page faults per call, and the sweeps, which stream several planes at once,
-//! miss the TLB on most new pages. Advising the kernel (`madvise(MADV_HUGEPAGE)`, honoured when
-//! `/sys/kernel/mm/transparent_hugepage/enabled` is `always` or `madvise`) maps them 2 MiB at a
-//! time. Where the advice is refused or unknown the planes are ordinary memory: results never
-//! depend on it.
+//! A 2048² call holds about 170 MB of strip layouts and accumulators (ten planes of 16 MiB),
+//! some 43 000 pages of 4 KiB, each a fault on first touch. Advising the kernel
+//! (`madvise(MADV_HUGEPAGE)`, honoured when `/sys/kernel/mm/transparent_hugepage/enabled` is
+//! `always` or `madvise`) maps them 2 MiB at a time: `perf stat -e page-faults` on
+//! `aomap-eval horizon-time` (2048², three calls, whole process) went from 140 000 to 38 000
+//! faults, the time change within the noise. Where the advice is refused or unknown the planes
+//! are ordinary memory: results never depend on it.
 
 use rayon::prelude::*;
 
