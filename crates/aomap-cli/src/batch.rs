@@ -43,7 +43,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
         recursive: args.recursive,
         output_suffix: &settings.output.suffix,
     };
-    let inputs = match expand.expand_with_subdirs(&args.inputs) {
+    let inputs = match expand.expand(&args.inputs) {
         Ok(v) => v,
         Err(e) => return usage_error(e),
     };

@@ -42,23 +42,12 @@ impl Expand<'_> {
     /// * an argument with `*`, `?` or `[` that is not an existing path is a glob pattern whose
     ///   matching image files (and directories, scanned as above) are taken;
     /// * anything else is kept as is, so reading it reports the missing file.
-    #[cfg(test)]
-    pub fn expand(&self, args: &[PathBuf]) -> Result<Vec<PathBuf>, InputError> {
-        Ok(self
-            .expand_with_subdirs(args)?
-            .into_iter()
-            .map(|f| f.0)
-            .collect())
-    }
-
-    /// [`Expand::expand`], each file with the folder it was found in relative to the directory
-    /// argument (or the directory a pattern matched) that was scanned: empty for files given
-    /// directly, for pattern matches and for the scanned directory's own files; `b/c` for
-    /// `dir/b/c/x.png` found with `-r` under `dir`. `--out-dir` mirrors it.
-    pub fn expand_with_subdirs(
-        &self,
-        args: &[PathBuf],
-    ) -> Result<Vec<(PathBuf, PathBuf)>, InputError> {
+    ///
+    /// Each file comes with the folder it was found in relative to the directory argument (or
+    /// the directory a pattern matched) that was scanned: empty for files given directly, for
+    /// pattern matches and for the scanned directory's own files; `b/c` for `dir/b/c/x.png`
+    /// found with `-r` under `dir`. `--out-dir` mirrors it.
+    pub fn expand(&self, args: &[PathBuf]) -> Result<Vec<(PathBuf, PathBuf)>, InputError> {
         let mut seen = HashSet::new();
         let mut out = Vec::new();
         let mut push = |p: PathBuf, root: Option<&Path>, out: &mut Vec<(PathBuf, PathBuf)>| {
@@ -170,15 +159,24 @@ mod tests {
             output_suffix: "_ao",
         };
         let found = deep
-            .expand_with_subdirs(&[d.to_path_buf(), d.join("x/b_n.png")])
+            .expand(&[d.to_path_buf(), d.join("x/b_n.png")])
             .unwrap();
         let subs: Vec<_> = found.iter().map(|(_, s)| s.clone()).collect();
         assert_eq!(
             subs,
             vec![PathBuf::new(), PathBuf::from("x"), PathBuf::from("x/y")]
         );
-        let direct = deep.expand_with_subdirs(&[d.join("x/y/c_n.png")]).unwrap();
+        let direct = deep.expand(&[d.join("x/y/c_n.png")]).unwrap();
         assert_eq!(direct[0].1, PathBuf::new());
+    }
+
+    /// The files [`Expand::expand`] finds, without their subfolders.
+    fn files(e: &Expand, args: &[PathBuf]) -> Vec<PathBuf> {
+        e.expand(args)
+            .unwrap()
+            .into_iter()
+            .map(|(f, _)| f)
+            .collect()
     }
 
     #[test]
@@ -197,15 +195,15 @@ mod tests {
             output_suffix: "_ao",
         };
         assert_eq!(
-            flat.expand(&[d.to_path_buf()]).unwrap(),
+            files(&flat, &[d.to_path_buf()]),
             vec![d.join("a_n.jpg"), d.join("b_n.png")]
         );
         assert_eq!(
-            deep.expand(&[d.to_path_buf()]).unwrap(),
+            files(&deep, &[d.to_path_buf()]),
             vec![d.join("a_n.jpg"), d.join("b_n.png"), d.join("sub/c_n.tga")]
         );
         let pattern = d.join("*.png");
-        assert_eq!(flat.expand(&[pattern]).unwrap(), vec![d.join("b_n.png")]);
+        assert_eq!(files(&flat, &[pattern]), vec![d.join("b_n.png")]);
         // Explicit files are taken whatever they are; repeats are dropped.
         let explicit = vec![
             d.join("notes.txt"),
@@ -213,12 +211,12 @@ mod tests {
             d.join("./notes.txt"),
         ];
         assert_eq!(
-            flat.expand(&explicit).unwrap(),
+            files(&flat, &explicit),
             vec![d.join("notes.txt"), d.join("a_ao.png")]
         );
         // Missing files are passed through for the reader to report.
         assert_eq!(
-            flat.expand(&[d.join("missing.png")]).unwrap(),
+            files(&flat, &[d.join("missing.png")]),
             vec![d.join("missing.png")]
         );
         assert!(matches!(
