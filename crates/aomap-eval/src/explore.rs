@@ -176,7 +176,7 @@ impl Fusion {
                     .collect()
             }
             Fusion::Product => {
-                let (sd, sh) = (std_dev(d.data()), std_dev(h.data()));
+                let (sd, sh) = (d.std_dev() as f32, h.std_dev() as f32);
                 let k = if sd > 0.0 { sh / sd } else { 0.0 };
                 d.data()
                     .iter()
@@ -212,12 +212,6 @@ fn ranks(v: &[f32]) -> Vec<f32> {
         out[i] = r as f32 / n;
     }
     out
-}
-
-fn std_dev(v: &[f32]) -> f32 {
-    let n = v.len() as f64;
-    let m = v.iter().map(|&x| x as f64).sum::<f64>() / n;
-    (v.iter().map(|&x| (x as f64 - m).powi(2)).sum::<f64>() / n).sqrt() as f32
 }
 
 /// The horizon variants tried.

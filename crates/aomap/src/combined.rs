@@ -236,9 +236,7 @@ pub fn fuse_weighted(
     c: f32,
 ) -> ScalarMap {
     let (mix, c) = (mix as f64, c as f64);
-    let sd = std_dev(differential.data());
-    let sh = std_dev(horizon.data());
-    let sc = std_dev(cavity.data());
+    let (sd, sh, sc) = (differential.std_dev(), horizon.std_dev(), cavity.std_dev());
     // Weights of the terms that vary, renormalised to sum to 1.
     let mut w = [(1.0 - c) * mix, (1.0 - c) * (1.0 - mix), c];
     for (wi, s) in w.iter_mut().zip([sd, sh, sc]) {
@@ -266,12 +264,6 @@ pub fn fuse_weighted(
         .collect();
     ScalarMap::from_vec(differential.width(), differential.height(), data)
         .expect("same size as the inputs")
-}
-
-fn std_dev(v: &[f32]) -> f64 {
-    let n = v.len() as f64;
-    let mean = v.iter().map(|&x| x as f64).sum::<f64>() / n;
-    (v.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 #[cfg(test)]

@@ -128,6 +128,18 @@ impl ScalarMap {
         self.data.iter().map(|&v| v as f64).sum::<f64>() / self.data.len() as f64
     }
 
+    /// Standard deviation over the map, `√(mean((v − mean)²))` (population form).
+    pub fn std_dev(&self) -> f64 {
+        let m = self.mean();
+        let var = self
+            .data
+            .iter()
+            .map(|&v| (v as f64 - m).powi(2))
+            .sum::<f64>()
+            / self.data.len() as f64;
+        var.sqrt()
+    }
+
     /// Quantises to 8 bits: `round(clamp(v, 0, 1) · 255)`.
     pub fn to_u8(&self) -> Vec<u8> {
         self.data
