@@ -853,7 +853,15 @@ pub fn compute(
         differential_ao(normals, &settings.differential_params()).map_err(err)?
     } else {
         let planes = normals.to_normal_map();
-        let height = integrate_normals(&planes, &settings.height_params()).map_err(err)?;
+        // The plain integration: what horizon and raytrace sweep and `--height-out` writes
+        // (the combined method integrates its own smoothed, deepened height).
+        let height =
+            if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
+                Some(integrate_normals(&planes, &settings.height_params()).map_err(err)?)
+            } else {
+                None
+            };
+        let plain = || height.as_ref().expect("integrated for this method");
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
          -> Result<(ScalarMap, Option<NormalMap>), JobError> {
@@ -874,12 +882,12 @@ pub fn compute(
                 differential_ao(&planes, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
-                let (ao, bent) = horizon(&height, extras.bent_normals)?;
+                let (ao, bent) = horizon(plain(), extras.bent_normals)?;
                 bent_out = bent;
                 ao
             }
             Method::Raytrace => {
-                raytrace_ao(&height, &planes, &settings.raytrace_params()).map_err(err)?
+                raytrace_ao(plain(), &planes, &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
                 // The horizon and cavity terms see the deepened height of the smoothed
@@ -893,7 +901,7 @@ pub fn compute(
             }
         };
         if extras.height {
-            height_out = Some(height);
+            height_out = height;
         }
         ao
     };
