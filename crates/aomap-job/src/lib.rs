@@ -484,10 +484,20 @@ pub fn resolve_convention(
     setting: ConventionSetting,
     normals: PackedNormals,
 ) -> (PackedNormals, Option<ConventionDecision>) {
+    let (used, decision) = decide_convention(setting, &normals);
+    (normals.with_convention(used), decision)
+}
+
+/// The convention [`resolve_convention`] would apply to `normals`, and its decision for
+/// `auto`, without touching the map.
+pub fn decide_convention(
+    setting: ConventionSetting,
+    normals: &PackedNormals,
+) -> (Convention, Option<ConventionDecision>) {
     if let Some(c) = setting.fixed() {
-        return (normals.with_convention(c), None);
+        return (c, None);
     }
-    let e = aomap::detect::detect_convention(&normals, normals.convention());
+    let e = aomap::detect::detect_convention(normals, normals.convention());
     let fallback = e.is_weak();
     let used = if fallback {
         Convention::OpenGl
@@ -501,7 +511,7 @@ pub fn resolve_convention(
         confidence: e.confidence,
         fallback,
     };
-    (normals.with_convention(used), Some(decision))
+    (used, Some(decision))
 }
 
 /// Encoding of DDS outputs: `auto` is BC4 for 8-bit output and R16 for `bits = 16`.

@@ -497,16 +497,11 @@ fn convention_for(
     if let Some(c) = settings.convention.fixed() {
         return (c, None);
     }
-    let decision = *entry.auto_convention.get_or_init(|| {
-        let normals = (*entry.normals(Convention::OpenGl)).clone();
-        let (_, decision) = aomap_job::resolve_convention(settings.convention, normals);
-        decision.expect("auto always decides")
+    let (used, decision) = *entry.auto_convention.get_or_init(|| {
+        let normals = entry.normals(Convention::OpenGl);
+        let (used, decision) = aomap_job::decide_convention(settings.convention, &normals);
+        (used, decision.expect("auto always decides"))
     });
-    let used = if decision.convention == Convention::DirectX.name() {
-        Convention::DirectX
-    } else {
-        Convention::OpenGl
-    };
     (used, Some(decision))
 }
 
