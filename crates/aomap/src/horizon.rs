@@ -327,10 +327,10 @@ impl Direction {
     ///
     /// `heights` is in the direction's strip layout ([`layout`]). `VECTOR`: AVX-512F is
     /// enabled in the caller.
-    #[inline(always)]
     ///
     /// Only the samples `samples.start .. samples.end` are taken: all of them for `Repeat`,
     /// for `Clamp` those where some lane stands for a texel ([`Direction::clamp_samples`]).
+    #[inline(always)]
     fn fill<const VECTOR: bool>(
         &self,
         heights: &[f32],
