@@ -45,6 +45,10 @@ enum Command {
         rays: u32,
         #[arg(long, default_value_t = 16)]
         directions: u32,
+        /// How the normal maps are made: `supersampled` (normals at 4× resolution averaged
+        /// down, as a baker makes them) or `central` (central differences of the heights).
+        #[arg(long, default_value = "supersampled", value_parser = ["supersampled", "central"])]
+        bake: String,
     },
     /// Put images side by side (grey ones expanded to RGB) into one PNG, e.g. a normal map and
     /// its AO maps for the documentation.
@@ -115,7 +119,8 @@ fn main() -> ExitCode {
             radius,
             rays,
             directions,
-        } => synth_table(size, radius, rays, directions),
+            bake,
+        } => synth_table(size, radius, rays, directions, &bake),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -163,8 +168,19 @@ fn real(dir: &std::path::Path, explore: bool, cache: &std::path::Path) -> Result
     explore::final_table(&materials, &cache)
 }
 
-fn synth_table(size: usize, radius: f32, rays: u32, directions: u32) -> Result<(), String> {
-    use aomap_eval::synthetic::{run_case, Case};
+fn synth_table(
+    size: usize,
+    radius: f32,
+    rays: u32,
+    directions: u32,
+    bake: &str,
+) -> Result<(), String> {
+    use aomap_eval::synthetic::{run_case, Bake, Case};
+    let bake = if bake == "central" {
+        Bake::Central
+    } else {
+        Bake::Supersampled
+    };
     println!("| field | method | Pearson r | MAE | SSIM | bias |");
     println!("| --- | --- | ---: | ---: | ---: | ---: |");
     let mut sums: Vec<(&str, [f64; 4], usize)> = Vec::new();
@@ -173,6 +189,7 @@ fn synth_table(size: usize, radius: f32, rays: u32, directions: u32) -> Result<(
             kind,
             size,
             seed: 1,
+            bake,
             radius,
             truth_rays: rays,
             directions,

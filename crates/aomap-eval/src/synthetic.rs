@@ -1,9 +1,20 @@
 //! Scores against exact ground truth on synthetic height fields.
 //!
 //! For each kind of [`aomap::synth`] field: the TRUE height field gives the ground truth by ray
-//! tracing (many cosine-weighted rays per texel, the exact normals of the true field); each
-//! method then runs on the field's **8-bit normal map alone** (quantised as a texture would be),
-//! so height integration, quantisation and the method's own approximations all count.
+//! tracing (many cosine-weighted rays per texel); each method then runs on the field's **8-bit
+//! normal map alone** (quantised as a texture would be), so height integration, quantisation and
+//! the method's own approximations all count.
+//!
+//! The normal map is made one of two ways ([`Bake`]):
+//!
+//! * [`Bake::Central`] — central differences of the heights at the map's own resolution. This is
+//!   the exact inverse of a central-difference integrator, so it cannot show that integrator's
+//!   errors; it is kept as the idealised case.
+//! * [`Bake::Supersampled`] — the way a baker makes a normal map: the field is generated at
+//!   [`SUPERSAMPLE`]× the resolution, its normals are taken there and averaged over each output
+//!   texel's 4 × 4 footprint, then renormalised. The true heights are the same footprint's mean
+//!   height (in output texels). Real normal maps are surface normals averaged over a texel, not
+//!   differences of texel heights; this is the case that decides how well a method works on them.
 
 use aomap::combined::{combined_ao, CombinedParams};
 use aomap::differential::{differential_ao, DifferentialParams};
@@ -15,12 +26,36 @@ use aomap::{Convention, NormalMap, ScalarMap, Wrap};
 
 use crate::metrics::{score, Scores};
 
+/// Resolution factor of the supersampled bake.
+pub const SUPERSAMPLE: usize = 4;
+
+/// How a synthetic case's normal map is made from its heights (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bake {
+    /// Central differences at the map's resolution (the integrator's exact inverse).
+    Central,
+    /// Normals at [`SUPERSAMPLE`]× resolution, box-averaged down, like a baker.
+    Supersampled,
+}
+
+impl Bake {
+    /// The name used in tables and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Bake::Central => "central",
+            Bake::Supersampled => "supersampled",
+        }
+    }
+}
+
 /// One synthetic case and the settings it is scored with.
 #[derive(Debug, Clone, Copy)]
 pub struct Case {
     pub kind: Kind,
     pub size: usize,
     pub seed: u64,
+    /// How the normal map is made.
+    pub bake: Bake,
     /// Occluder distance of the truth and of the height-based methods, texels.
     pub radius: f32,
     /// Rays per texel of the ground truth.
@@ -36,24 +71,112 @@ pub struct CaseScores {
     pub methods: Vec<(&'static str, Scores)>,
 }
 
+/// A synthetic surface: its true heights (texel units) and its exact (unquantised) normals.
+#[derive(Debug, Clone)]
+pub struct Surface {
+    pub height: ScalarMap,
+    pub normals: NormalMap,
+}
+
+/// The true surface of a case, its normals made as [`Case::bake`] says.
+pub fn surface(case: &Case) -> Surface {
+    let n = case.size;
+    match case.bake {
+        Bake::Central => {
+            let height = synth::generate(case.kind, n, n, case.seed);
+            let normals = synth::normals_from_height(&height, Wrap::Repeat);
+            Surface { height, normals }
+        }
+        Bake::Supersampled => {
+            let s = SUPERSAMPLE;
+            let fine = synth::generate(case.kind, n * s, n * s, case.seed);
+            let fine_normals = synth::normals_from_height(&fine, Wrap::Repeat);
+            supersampled(&fine, &fine_normals, s)
+        }
+    }
+}
+
+/// Box-averages a fine surface down by `s`: mean heights (divided by `s`, into coarse texels)
+/// and the renormalised sum of the unit normals of each `s × s` footprint.
+fn supersampled(fine: &ScalarMap, normals: &NormalMap, s: usize) -> Surface {
+    let (w, h) = (fine.width() / s, fine.height() / s);
+    let fw = fine.width();
+    let mut heights = vec![0.0f32; w * h];
+    let (mut xs, mut ys, mut zs) = (vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]);
+    for row in 0..h {
+        for col in 0..w {
+            let (mut hs, mut nx, mut ny, mut nz) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for dy in 0..s {
+                for dx in 0..s {
+                    let i = (row * s + dy) * fw + col * s + dx;
+                    hs += fine.data()[i] as f64;
+                    nx += normals.x()[i] as f64;
+                    ny += normals.y()[i] as f64;
+                    nz += normals.z()[i] as f64;
+                }
+            }
+            let o = row * w + col;
+            heights[o] = (hs / (s * s) as f64 / s as f64) as f32;
+            let len = (nx * nx + ny * ny + nz * nz).sqrt();
+            (xs[o], ys[o], zs[o]) = ((nx / len) as f32, (ny / len) as f32, (nz / len) as f32);
+        }
+    }
+    Surface {
+        height: ScalarMap::from_vec(w, h, heights).expect("sizes match"),
+        normals: NormalMap::from_planes(w, h, xs, ys, zs).expect("sizes match"),
+    }
+}
+
 /// The normal map a texture would store: 8-bit quantised, decoded back.
+pub fn quantised(normals: &NormalMap) -> NormalMap {
+    let rgb = normals.to_rgb8(Convention::OpenGl);
+    NormalMap::from_interleaved_u8(
+        normals.width(),
+        normals.height(),
+        3,
+        &rgb,
+        Convention::OpenGl,
+    )
+    .expect("sizes match")
+}
+
+/// `normals` stored at 8 bits with every code value moved by up to `amplitude` (a hash of the
+/// texel, the channel and `seed` picks the offset in `−amplitude..=amplitude`), then decoded: the
+/// texel-scale noise that JPEG compression or another decoder adds to a real normal map.
+pub fn with_code_noise(normals: &NormalMap, amplitude: u8, seed: u64) -> NormalMap {
+    let mut rgb = normals.to_rgb8(Convention::OpenGl);
+    let span = 2 * amplitude as u64 + 1;
+    for (i, v) in rgb.iter_mut().enumerate() {
+        let mut z = (i as u64 ^ seed.rotate_left(32)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        let offset = ((z ^ (z >> 31)) % span) as i32 - amplitude as i32;
+        *v = (*v as i32 + offset).clamp(0, 255) as u8;
+    }
+    NormalMap::from_interleaved_u8(
+        normals.width(),
+        normals.height(),
+        3,
+        &rgb,
+        Convention::OpenGl,
+    )
+    .expect("sizes match")
+}
+
+/// The 8-bit normal map of a height field made by central differences ([`Bake::Central`]).
 pub fn quantised_normals(height: &ScalarMap) -> NormalMap {
-    let exact = synth::normals_from_height(height, Wrap::Repeat);
-    let rgb = exact.to_rgb8(Convention::OpenGl);
-    NormalMap::from_interleaved_u8(height.width(), height.height(), 3, &rgb, Convention::OpenGl)
-        .expect("sizes match")
+    quantised(&synth::normals_from_height(height, Wrap::Repeat))
 }
 
 /// The ray-traced ground truth on the true heights and their exact normals.
-pub fn ground_truth(height: &ScalarMap, case: &Case) -> aomap::Result<ScalarMap> {
-    let exact = synth::normals_from_height(height, Wrap::Repeat);
+pub fn ground_truth(surface: &Surface, case: &Case) -> aomap::Result<ScalarMap> {
     let p = RaytraceParams {
         rays: case.truth_rays,
         radius: case.radius,
         wrap: Wrap::Repeat,
         seed: 12345,
     };
-    raytrace_ao(height, &exact, &p)
+    raytrace_ao(&surface.height, &surface.normals, &p)
 }
 
 /// The horizon method as the tool runs it: integrate the 8-bit normals, then the sweep.
@@ -69,9 +192,9 @@ pub fn horizon_from_normals(normals: &NormalMap, case: &Case) -> aomap::Result<S
 
 /// Scores differential, horizon and combined against the truth on one case.
 pub fn run_case(case: &Case) -> aomap::Result<CaseScores> {
-    let height = synth::generate(case.kind, case.size, case.size, case.seed);
-    let truth = ground_truth(&height, case)?;
-    let normals = quantised_normals(&height);
+    let surface = surface(case);
+    let truth = ground_truth(&surface, case)?;
+    let normals = quantised(&surface.normals);
     let (w, h) = (case.size, case.size);
     let diff = differential_ao(&normals, &DifferentialParams::default())?;
     let hor = horizon_from_normals(&normals, case)?;

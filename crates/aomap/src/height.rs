@@ -13,21 +13,29 @@
 //!
 //! * [`Wrap::Repeat`] (tiling textures): a Fourier solution of the Frankot–Chellappa family
 //!   (Frankot & Chellappa, "A method for enforcing integrability in shape from shading
-//!   algorithms", IEEE PAMI 10(4), 1988). `D` is the **same** central difference that
-//!   [`normals_from_height`](crate::synth::normals_from_height) uses,
-//!   `(Dh)(x) = (h(x + 1) − h(x − 1)) / 2`, whose DFT eigenvalue is `i·sin(2πk/N)`:
+//!   algorithms", IEEE PAMI 10(4), 1988). `D` is the **half-sample** difference
+//!   `(Dh)(x) = h(x + ½) − h(x − ½)`: the surface's slope averaged over the texel, which is what
+//!   a baked normal measures (the baker averages the surface's normals over each texel's
+//!   footprint). Its DFT eigenvalue is `i·s(k)` with `s(k) = 2·sin(πk/N)`, `k` taken signed in
+//!   `(−N/2, N/2]`, and `|D|² = 4·sin²(πk/N) = 2 − 2·cos(2πk/N)`, the 5-point Laplacian's:
 //!
 //!   ```text
-//!   Dx = i·sin(2π kx / W),  Dy = i·sin(2π ky / H)
-//!   Ĥ = (conj(Dx)·P̂ + conj(Dy)·Q̂) / (|Dx|² + |Dy|²)
+//!   Ĥ = (−i·sx·P̂ − i·sy·Q̂) / (4 sin²(π kx / W) + 4 sin²(π ky / H))
 //!   ```
 //!
-//!   with `Ĥ = 0` where the denominator vanishes: the mean (`k = 0`) and, on even sizes, the
-//!   Nyquist frequencies `k = N/2` of *both* axes, which a central difference cannot see. The 2π
-//!   matters: the widespread listing that divides by `kx² + ky²` with `k` in cycles per image
-//!   returns heights too small by a factor of 2π·(size); here heights come out in texels. The
-//!   normals of any periodic field made with that central difference integrate back to the field
-//!   exactly, up to its mean and those Nyquist modes.
+//!   with `Ĥ = 0` at the mean (`k = 0`). On even sizes the Nyquist frequency `k = N/2` has no
+//!   half-sample phase that real samples can express, so its gradient term is dropped (`s = 0`)
+//!   while its `|D|² = 4` stays in the denominator. The gain from gradient to height is
+//!   `1 / (2·sin(π|k|/N))`: `≈ N/(2π|k|)` for smooth relief, and at most `½` at the highest
+//!   frequencies, so texel-scale noise (JPEG blocks, 8-bit steps, a bake's texel averages) is
+//!   never amplified. A central difference `(h(x + 1) − h(x − 1)) / 2`, whose eigenvalue
+//!   `i·sin(2πk/N)` vanishes at Nyquist, would amplify that noise up to `~N/2π` times into a
+//!   one-texel checkerboard; `docs/height.md` has the measurements. The 2π matters: the
+//!   widespread listing that divides by `kx² + ky²` with `k` in cycles per image returns heights
+//!   too small by a factor of 2π·(size); here heights come out in texels. Normals made by
+//!   central differences ([`normals_from_height`](crate::synth::normals_from_height)) integrate
+//!   back with their frequency `k` scaled by `cos(πk/N)`: exact for smooth relief, softened
+//!   near the texel scale.
 //!
 //! * [`Wrap::Clamp`] (non-tiling images): the Neumann-boundary least squares of Simchony,
 //!   Chellappa & Shao ("Direct analytical methods for solving Poisson equations in computer
@@ -258,15 +266,32 @@ fn transpose<T: Copy + Send + Sync>(src: &[T], rows: usize, cols: usize, dst: &m
 // ---------------------------------------------------------------------------------------------
 // Periodic solver (FFT).
 
-/// `sin(2πk/n)` for `k` in `0..n`, exactly 0 at `k = 0` and `k = n/2`.
-fn central_eigen(n: usize) -> Vec<f32> {
+/// `s(k) = 2·sin(πk̃/n)` for `k` in `0..n`, with `k̃` the signed frequency (`k − n` above `n/2`):
+/// the half-sample difference's eigenvalue is `i·s(k)`. Exactly 0 at `k = 0` and, on even sizes,
+/// at the Nyquist frequency `k = n/2`, where the half-sample shift has no defined sign.
+fn half_sample_eigen(n: usize) -> Vec<f32> {
     (0..n)
         .map(|k| {
             if k == 0 || 2 * k == n {
                 0.0
             } else {
-                (2.0 * PI * k as f64 / n as f64).sin() as f32
+                let signed = if 2 * k > n {
+                    k as f64 - n as f64
+                } else {
+                    k as f64
+                };
+                (2.0 * (PI * signed / n as f64).sin()) as f32
             }
+        })
+        .collect()
+}
+
+/// `|D(k)|² = 4·sin²(πk/n) = 2 − 2·cos(2πk/n)` for `k` in `0..n`: 0 only at `k = 0`, 4 at Nyquist.
+fn half_sample_power(n: usize) -> Vec<f32> {
+    (0..n)
+        .map(|k| {
+            let s = (PI * k as f64 / n as f64).sin();
+            (4.0 * s * s) as f32
         })
         .collect()
 }
@@ -320,13 +345,16 @@ fn solve_periodic(
     let mut b: Vec<C32> = zeroed(n);
     transpose(&a, h, w, &mut b);
     // With Z = P + iQ and Z̄m = conj(Z(−k)): P = (Z + Z̄m)/2, Q = (Z − Z̄m)/2i and
-    // conj(D)·X = −i·s·X, so Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (sx² + sy²)).
-    let (sx, sy) = (central_eigen(w), central_eigen(h));
+    // conj(D)·X = −i·s·X, so Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (ex + ey)),
+    // ex = |Dx|², ey = |Dy|².
+    let (sx, sy) = (half_sample_eigen(w), half_sample_eigen(h));
+    let (ex, ey) = (half_sample_power(w), half_sample_power(h));
     let gain = 0.5 * scale / n as f32; // the unnormalised inverse FFTs multiply by w·h
-    let filter = |sxk: f32, z: &[C32], zm: &[C32], out: &mut [C32]| {
+    let filter = |kx: usize, z: &[C32], zm: &[C32], out: &mut [C32]| {
+        let sxk = sx[kx];
         for (ky, o) in out.iter_mut().enumerate() {
             let syk = sy[ky];
-            let den = sxk * sxk + syk * syk;
+            let den = ex[kx] + ey[ky];
             if den <= 0.0 {
                 *o = C32::default();
                 continue;
@@ -356,15 +384,15 @@ fn solve_periodic(
                 match mirror {
                     Some(m) => {
                         fwd_h.process_with_scratch(m, scratch);
-                        filter(sx[kx], row, m, ta);
-                        filter(sx[(w - kx) % w], m, row, tb);
+                        filter(kx, row, m, ta);
+                        filter((w - kx) % w, m, row, tb);
                         inv_h.process_with_scratch(ta, scratch);
                         inv_h.process_with_scratch(tb, scratch);
                         row.copy_from_slice(ta);
                         m.copy_from_slice(tb);
                     }
                     None => {
-                        filter(sx[kx], row, row, ta);
+                        filter(kx, row, row, ta);
                         inv_h.process_with_scratch(ta, scratch);
                         row.copy_from_slice(ta);
                     }
@@ -678,15 +706,65 @@ mod tests {
         ScalarMap::from_fn(w, h, |x, y| f(x as f64, y as f64) as f32).unwrap()
     }
 
+    /// Unit normals whose slopes are the half-sample differences of `f`:
+    /// `p = f(x + ½, y) − f(x − ½, y)`, `q = f(x, y + ½) − f(x, y − ½)`.
+    fn texel_averaged_normals(w: usize, h: usize, f: impl Fn(f64, f64) -> f64) -> NormalMap {
+        NormalMap::from_fn(w, h, |x, y| {
+            let (x, y) = (x as f64, y as f64);
+            let p = f(x + 0.5, y) - f(x - 0.5, y);
+            let q = f(x, y + 0.5) - f(x, y - 0.5);
+            let l = (p * p + q * q + 1.0).sqrt();
+            [(-p / l) as f32, (q / l) as f32, (1.0 / l) as f32]
+        })
+        .unwrap()
+    }
+
     #[test]
-    fn periodic_field_from_its_central_difference_normals() {
+    fn periodic_field_from_its_texel_averaged_slopes() {
         for (w, h) in [(256, 256), (200, 120), (97, 64)] {
             let truth = sample(w, h, sines(w, h));
-            let normals = normals_from_height(&truth, Wrap::Repeat);
+            let normals = texel_averaged_normals(w, h, sines(w, h));
             let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
             let (rms, range) = rms_error(&got, &truth);
             assert!(rms <= 1e-4 * range, "{w}x{h}: rms {rms} of range {range}");
             assert!(got.mean().abs() < 1e-4);
+        }
+    }
+
+    /// Texel-scale noise in the slopes (what JPEG blocks and 8-bit steps add) stays texel-scale
+    /// noise in the height: the 5-point Laplacian of the height is bounded by the slopes'
+    /// size, `|4 sin²(ω/2)| · |Ĝ| / |2 sin(ω/2)| ≤ 2 |Ĝ|` per axis. An integrator whose
+    /// difference vanishes at Nyquist amplifies it into a checkerboard instead.
+    #[test]
+    fn texel_noise_in_the_slopes_is_not_amplified() {
+        for (w, h) in [(256, 256), (190, 128)] {
+            let noise = |i: usize, salt: u64| {
+                let z = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ salt;
+                let z = (z ^ (z >> 31)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                ((z >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.02
+            };
+            let p: Vec<f32> = (0..w * h).map(|i| noise(i, 1)).collect();
+            let q: Vec<f32> = (0..w * h).map(|i| noise(i, 2)).collect();
+            let rms_g = (p.iter().chain(&q).map(|v| v * v).sum::<f32>() / (w * h) as f32).sqrt();
+            let (p, q) = (
+                ScalarMap::from_vec(w, h, p).unwrap(),
+                ScalarMap::from_vec(w, h, q).unwrap(),
+            );
+            let got = integrate_gradients(&p, &q, Wrap::Repeat).unwrap();
+            let at = |x: usize, y: usize| got.data()[(y % h) * w + x % w];
+            let mut sum = 0.0f32;
+            for y in 0..h {
+                for x in 0..w {
+                    let lap = at(x + 1, y) + at(x + w - 1, y) + at(x, y + 1) + at(x, y + h - 1)
+                        - 4.0 * at(x, y);
+                    sum += lap * lap;
+                }
+            }
+            let rms_lap = (sum / (w * h) as f32).sqrt();
+            assert!(
+                rms_lap <= 2.0 * rms_g,
+                "{w}x{h}: Laplacian rms {rms_lap} against slopes' rms {rms_g}"
+            );
         }
     }
 
@@ -777,14 +855,19 @@ mod tests {
         }
     }
 
+    /// Central-difference normals are not what the solver models (it models texel-averaged
+    /// slopes): they come back with frequency `k` scaled by a mean of `cos(πk/N)` over the two
+    /// axes, exact for smooth relief and softened at the texel scale, so the sharp-edged kinds
+    /// (bricks, scratches, weave) round-trip within about 2% of their range, the smooth ones
+    /// within about 0.5%.
     #[test]
-    fn every_synthetic_kind_round_trips() {
+    fn every_synthetic_kind_round_trips_up_to_texel_scale_softening() {
         for kind in synth::Kind::ALL {
             let truth = synth::generate(kind, 256, 192, 11);
             let normals = normals_from_height(&truth, Wrap::Repeat);
             let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
             let (rms, range) = rms_error(&got, &truth);
-            assert!(rms <= 2e-3 * range, "{kind}: rms {rms} of range {range}");
+            assert!(rms <= 2.5e-2 * range, "{kind}: rms {rms} of range {range}");
         }
     }
 
