@@ -45,6 +45,7 @@ use aomap::Convention;
 pub mod dds;
 mod detect;
 mod exr_read;
+mod jpeg;
 mod pack;
 mod read;
 mod write;

@@ -125,6 +125,8 @@ fn decode_from<R: BufRead + Seek>(
             crate::exr_read::decode_exr(reader, path, opts.max_pixels)
         } else if format == ImageFormat::Dds {
             crate::dds::decode_dds(reader, path, opts.max_pixels)
+        } else if format == ImageFormat::Jpeg {
+            decode_jpeg(reader, path, opts.max_pixels)
         } else {
             decode_with_image(reader, format, path, opts.max_pixels)
         }
@@ -222,6 +224,32 @@ fn decode_limits(max_pixels: u64) -> Limits {
             .saturating_add(ALLOC_HEADROOM),
     );
     limits
+}
+
+/// Decodes a JPEG with the `image` crate after checking that the file is complete.
+///
+/// The decoder fills a truncated image with grey and succeeds, so the structure is checked
+/// first ([`crate::jpeg`]). The decoder reads the whole file into memory anyway; reading it here
+/// first costs one more copy of the compressed data.
+fn decode_jpeg<R: BufRead>(
+    mut reader: R,
+    path: &Path,
+    max_pixels: u64,
+) -> Result<RawImage, IoError> {
+    let mut bytes = Vec::new();
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(|e| read_io_error(path, e))?;
+    crate::jpeg::check_complete(&bytes).map_err(|reason| IoError::Corrupt {
+        path: path.to_path_buf(),
+        detail: reason.to_string(),
+    })?;
+    decode_with_image(
+        Cursor::new(bytes.as_slice()),
+        ImageFormat::Jpeg,
+        path,
+        max_pixels,
+    )
 }
 
 /// Decodes PNG, JPEG, TGA, TIFF, BMP and WebP with the `image` crate.

@@ -339,3 +339,75 @@ fn a_directory_in_the_way_is_not_writable() {
     let err = write_scalar_map(&ao(), &path, &WriteOptions::default()).unwrap_err();
     assert!(matches!(err, IoError::OutputExists { .. }), "{err:?}");
 }
+
+/// A 96×64 JPEG of a textured normal map (large enough that most of the file is scan data).
+fn jpeg_bytes() -> Vec<u8> {
+    let img: image::RgbImage = image::ImageBuffer::from_fn(96, 64, |x, y| {
+        image::Rgb([
+            (x * 2 + (y * 7) % 13) as u8,
+            (255 - y * 3 - (x * 5) % 11) as u8,
+            (200 + (x ^ y) % 50) as u8,
+        ])
+    });
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 90)
+        .encode_image(&img)
+        .unwrap();
+    bytes
+}
+
+#[test]
+fn truncated_jpeg_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let jpeg = jpeg_bytes();
+    assert_eq!(&jpeg[jpeg.len() - 2..], b"\xff\xd9", "ends with EOI");
+    let mut cuts: Vec<usize> = [30, 60, 90].iter().map(|p| jpeg.len() * p / 100).collect();
+    // The last byte of the EOI marker, and the whole marker (the borderline case: the scan data
+    // may be complete, but nothing tells it from a file cut at the end of its scan data).
+    cuts.extend([jpeg.len() - 1, jpeg.len() - 2]);
+    for cut in cuts {
+        let path = put(dir.path(), "cut.jpg", &jpeg[..cut]);
+        let err = read(&path).unwrap_err();
+        assert!(
+            matches!(err, IoError::Corrupt { .. }),
+            "cut at {cut}: {err:?}"
+        );
+        let msg = err.to_string();
+        assert!(msg.contains("cut.jpg"), "{msg}");
+        assert!(
+            msg.contains("the JPEG data ends before the image is complete"),
+            "cut at {cut}: {msg}"
+        );
+        // In-memory decoding applies the same check.
+        assert!(matches!(
+            decode_normal_map(&jpeg[..cut], Path::new("cut.jpg"), &ReadOptions::default()),
+            Err(IoError::Corrupt { .. })
+        ));
+    }
+}
+
+#[test]
+fn every_truncation_of_a_jpeg_is_an_error() {
+    let jpeg = jpeg_bytes();
+    for cut in 0..jpeg.len() {
+        let result = decode_normal_map(&jpeg[..cut], Path::new("cut.jpg"), &ReadOptions::default());
+        assert!(result.is_err(), "cut at {cut} of {} decoded", jpeg.len());
+    }
+}
+
+#[test]
+fn complete_jpeg_with_trailing_bytes_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let jpeg = jpeg_bytes();
+    let whole = read(&put(dir.path(), "whole.jpg", &jpeg)).unwrap();
+    for (name, tail) in [
+        ("junk.jpg", &b"\x00\x11 some trailing junk \xff\xd8\xff"[..]),
+        ("zeros.jpg", &[0u8; 300][..]),
+        ("ff.jpg", &[0xffu8; 7][..]),
+    ] {
+        let mut bytes = jpeg.clone();
+        bytes.extend_from_slice(tail);
+        let map = read(&put(dir.path(), name, &bytes)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(map, whole, "{name}");
+    }
+}
