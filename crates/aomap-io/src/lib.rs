@@ -31,6 +31,10 @@
 //!   like integer data (`n = 2c − 1`).
 //! * The header's dimensions are checked against [`ReadOptions::max_pixels`] before the pixel
 //!   buffer is allocated, and decoder allocations are capped in proportion to that budget.
+//! * A truncated file is refused with [`IoError::Corrupt`]. For JPEG, whose decoder fills a cut
+//!   image with grey and succeeds, this means the data must reach the end-of-image marker
+//!   (bytes after it are ignored; a file lacking only that marker is refused too, see the
+//!   `jpeg` module).
 //!
 //! ## Writing
 //!
@@ -48,6 +52,7 @@ mod exr_read;
 mod jpeg;
 mod pack;
 mod read;
+mod tga;
 mod write;
 
 pub use dds::{encode_bc4_block, DdsFormat};

@@ -3,7 +3,9 @@
 //!
 //! * **Existing file**: PNG, TGA, TIFF (8 or 16 bits a channel, RGB or RGBA) and uncompressed 8-bit
 //!   DDS (RGBA8, BGRA8, BGRX8, RGB8). The format, bit depth, layout and every other channel are
-//!   kept; the AO is quantised to the file's depth. It must have the AO's dimensions and the
+//!   kept; the AO is quantised to the file's depth. A TGA (24- or 32-bit true colour) keeps its
+//!   header as it was: image type (uncompressed or RLE), origin and direction, pixel depth, alpha
+//!   bits, image ID; see [`crate::tga::pack`]. It must have the AO's dimensions and the
 //!   requested channel (asking for `a` in an RGB file is refused rather than adding a channel).
 //!   For DDS only mip 0 of the first layer is rewritten; any smaller mips and layers keep their
 //!   old bytes. The file is replaced atomically: packing into an existing file is the point, so
@@ -99,7 +101,8 @@ pub fn pack_into(
     };
     let out = match detect(&bytes[..bytes.len().min(32)]) {
         Detected::Supported(ImageFormat::Dds) => pack_dds(ao, bytes, path, channel)?,
-        Detected::Supported(f @ (ImageFormat::Png | ImageFormat::Tga | ImageFormat::Tiff)) => {
+        Detected::Supported(ImageFormat::Tga) => crate::tga::pack(ao, &bytes, path, channel)?,
+        Detected::Supported(f @ (ImageFormat::Png | ImageFormat::Tiff)) => {
             pack_image(ao, &bytes, f, path, channel)?
         }
         Detected::Supported(f @ (ImageFormat::Jpeg | ImageFormat::WebP)) => {
@@ -125,7 +128,7 @@ pub fn pack_into(
     Ok(false)
 }
 
-fn size_mismatch(path: &Path, w: usize, h: usize, ao: &ScalarMap) -> IoError {
+pub(crate) fn size_mismatch(path: &Path, w: usize, h: usize, ao: &ScalarMap) -> IoError {
     IoError::UnsupportedOutput {
         path: path.to_path_buf(),
         detail: format!(
@@ -136,7 +139,7 @@ fn size_mismatch(path: &Path, w: usize, h: usize, ao: &ScalarMap) -> IoError {
     }
 }
 
-fn no_channel(path: &Path, channel: Channel, channels: usize) -> IoError {
+pub(crate) fn no_channel(path: &Path, channel: Channel, channels: usize) -> IoError {
     IoError::UnsupportedOutput {
         path: path.to_path_buf(),
         detail: format!("has {channels} channels, no '{channel}' channel to pack into"),
@@ -253,9 +256,17 @@ fn new_file(
     };
     let image_format = match format {
         OutputFormat::Dds => return Ok(crate::dds::encode_rgba8_dds(w, h, &eight())),
+        OutputFormat::Tga => {
+            let too_large = || IoError::UnsupportedOutput {
+                path: path.to_path_buf(),
+                detail: format!("{w}x{h} is too large for TGA (at most 65535 texels a side)"),
+            };
+            let tw = u16::try_from(w).map_err(|_| too_large())?;
+            let th = u16::try_from(h).map_err(|_| too_large())?;
+            return Ok(crate::tga::encode(&eight(), tw, th, 4));
+        }
         OutputFormat::Png => ImageFormat::Png,
         OutputFormat::Tiff => ImageFormat::Tiff,
-        OutputFormat::Tga => ImageFormat::Tga,
         OutputFormat::Exr => {
             return Err(IoError::UnsupportedOutput {
                 path: path.to_path_buf(),
@@ -263,7 +274,7 @@ fn new_file(
             })
         }
     };
-    let img = if bits == BitDepth::Sixteen && format != OutputFormat::Tga {
+    let img = if bits == BitDepth::Sixteen {
         let defaults = NEW_FILE_DEFAULTS.map(|v| (v * 65535.0) as u16);
         let raw: Vec<u16> = ao
             .to_u16()

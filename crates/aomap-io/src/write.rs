@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use aomap::{Convention, NormalMap, ScalarMap};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use image::codecs::tga::TgaEncoder;
 use image::codecs::tiff::TiffEncoder;
 use image::{ExtendedColorType, ImageBuffer, ImageEncoder, ImageError, Luma, Rgb};
 
@@ -67,7 +66,8 @@ impl OutputFormat {
 ///
 /// Integer formats are grey: 8-bit is `round(clamp(v, 0, 1) · 255)`, 16-bit the same with
 /// 65535 (PNG and TIFF; TGA has no 16-bit grey and is refused). TIFF is written uncompressed,
-/// the one layout every TIFF reader accepts; TGA is run-length encoded. OpenEXR stores the `f32`
+/// the one layout every TIFF reader accepts; TGA is run-length encoded, top-down, with no packet
+/// crossing a row (see [`crate::tga`]). OpenEXR stores the `f32`
 /// values unchanged in one channel named [`EXR_SCALAR_CHANNEL`], ZIP-compressed (lossless).
 pub fn encode_scalar_map(
     map: &ScalarMap,
@@ -224,7 +224,12 @@ fn encode_integer(
     match format {
         OutputFormat::Png => png_encoder(out, compression).write_image(data, w, h, colour),
         OutputFormat::Tiff => TiffEncoder::new(Cursor::new(out)).write_image(data, w, h, colour),
-        OutputFormat::Tga => TgaEncoder::new(out).write_image(data, w, h, colour),
+        OutputFormat::Tga => {
+            // `dimensions` has checked that TGA sizes fit 16 bits.
+            let channels = usize::from(colour.channel_count());
+            out.extend(crate::tga::encode(data, w as u16, h as u16, channels));
+            Ok(())
+        }
         OutputFormat::Exr | OutputFormat::Dds => unreachable!("encoded separately"),
     }
 }

@@ -8,6 +8,7 @@ use aomap_io::{
     encode_normal_map, encode_scalar_map, read_normal_map, write_normal_map, write_scalar_map,
     BitDepth, Compression, OutputFormat, ReadOptions, WriteOptions, EXR_SCALAR_CHANNEL,
 };
+use common::strict_tga::read_strict_tga;
 use common::*;
 use image::DynamicImage;
 
@@ -242,4 +243,70 @@ fn written_files_have_ordinary_permissions() {
         assert_eq!(mode(&path), mode(&reference));
         assert_eq!(entries(dir.path()), vec!["ao.png", "reference"]);
     }
+}
+
+#[test]
+fn the_strict_reference_reader_refuses_a_packet_crossing_a_row() {
+    // 2x2 grey, RLE: one run packet of 4 texels covers both rows.
+    let mut crossing = vec![0u8; 18];
+    crossing[2] = 11;
+    crossing[12] = 2;
+    crossing[14] = 2;
+    crossing[16] = 8;
+    crossing[17] = 0x20;
+    let mut ok = crossing.clone();
+    crossing.extend_from_slice(&[0x83, 9]);
+    assert!(read_strict_tga(&crossing).unwrap_err().contains("crosses"));
+    ok.extend_from_slice(&[0x81, 9, 0x01, 1, 2]);
+    let t = read_strict_tga(&ok).unwrap();
+    assert_eq!(t.pixels, [9, 9, 1, 2]);
+}
+
+/// A map whose rows are long runs of one value (white, black, a middle grey), with a few
+/// isolated texels: the runs of an encoder that ignores rows would span several rows.
+fn runs_map(w: usize, h: usize) -> ScalarMap {
+    ScalarMap::from_fn(w, h, |x, y| match (y / 3) % 3 {
+        _ if x == 7 && y % 4 == 1 => 0.3,
+        0 => 1.0,
+        1 => 0.0,
+        _ => 0.5,
+    })
+    .unwrap()
+}
+
+#[test]
+fn tga_packets_never_cross_a_row() {
+    let eight = opts(BitDepth::Eight);
+    for (what, map) in [
+        ("ramp", ao_map()),
+        ("runs 300x10", runs_map(300, 10)),
+        ("runs 5x40", runs_map(5, 40)),
+        ("runs 1x9", runs_map(1, 9)),
+        ("white", ScalarMap::from_fn(1000, 4, |_, _| 1.0).unwrap()),
+    ] {
+        let bytes = encode_scalar_map(&map, OutputFormat::Tga, &eight).unwrap();
+        let tga = read_strict_tga(&bytes).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert_eq!(
+            (tga.width, tga.height),
+            (map.width(), map.height()),
+            "{what}"
+        );
+        assert_eq!(
+            (tga.image_type, tga.depth, tga.channels),
+            (11, 8, 1),
+            "{what}"
+        );
+        assert_eq!(tga.pixels, map.to_u8(), "{what}");
+        assert_eq!(
+            tga.data_end,
+            bytes.len(),
+            "{what}: nothing after the pixels"
+        );
+    }
+    // Normal maps: RGB, RLE, a flat map being one long run.
+    let flat = NormalMap::from_fn(300, 3, |_, _| [0.0, 0.0, 1.0]).unwrap();
+    let bytes = encode_normal_map(&flat, Convention::OpenGl, OutputFormat::Tga, &eight).unwrap();
+    let tga = read_strict_tga(&bytes).unwrap();
+    assert_eq!((tga.image_type, tga.depth, tga.channels), (10, 24, 3));
+    assert_eq!(tga.pixels, flat.to_rgb8(Convention::OpenGl));
 }

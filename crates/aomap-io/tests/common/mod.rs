@@ -1,6 +1,8 @@
 //! Test images generated in memory: nothing is read from outside the test's temporary dirs.
 #![allow(dead_code)]
 
+pub mod strict_tga;
+
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
