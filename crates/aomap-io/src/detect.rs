@@ -34,11 +34,14 @@ const SUPPORTED: &[ImageFormat] = &[
     ImageFormat::Dds,
 ];
 
-/// A short upper-case name for messages ("GIF", "ICO").
+/// The conventional name of a format, for messages: "PNG", "JPEG", "TGA", "TIFF", "BMP",
+/// "WebP", "OpenEXR", "DDS", and for the others the upper-cased first extension ("GIF", "ICO").
 pub(crate) fn format_name(format: ImageFormat) -> String {
     match format {
         ImageFormat::OpenExr => "OpenEXR".to_string(),
         ImageFormat::WebP => "WebP".to_string(),
+        // Its first extension is "jpg".
+        ImageFormat::Jpeg => "JPEG".to_string(),
         other => other
             .extensions_str()
             .first()
@@ -172,6 +175,10 @@ mod tests {
     #[test]
     fn names() {
         assert_eq!(format_name(ImageFormat::Gif), "GIF");
-        assert_eq!(format_name(ImageFormat::OpenExr), "OpenEXR");
+        let supported: Vec<String> = SUPPORTED.iter().map(|&f| format_name(f)).collect();
+        assert_eq!(
+            supported,
+            ["PNG", "JPEG", "TGA", "TIFF", "BMP", "WebP", "OpenEXR", "DDS"]
+        );
     }
 }

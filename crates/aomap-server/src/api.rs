@@ -194,6 +194,7 @@ fn display_name(raw: Option<&str>) -> String {
     }
 }
 
+/// The conventional name of the uploaded file's format, as `format` in the image information.
 fn format_name(bytes: &[u8]) -> String {
     use image::ImageFormat as F;
     match image::guess_format(bytes) {
@@ -203,6 +204,7 @@ fn format_name(bytes: &[u8]) -> String {
         Ok(F::Bmp) => "BMP",
         Ok(F::WebP) => "WebP",
         Ok(F::OpenExr) => "OpenEXR",
+        Ok(F::Dds) => "DDS",
         Ok(F::Tga) | Err(_) => "TGA",
         Ok(other) => return format!("{other:?}"),
     }
@@ -779,6 +781,22 @@ async fn import_preset(body: Bytes) -> ApiResult<Json<Value>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn format_names_are_the_conventional_ones() {
+        for (head, name) in [
+            (&b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR"[..], "PNG"),
+            (b"\xff\xd8\xff\xe0\0\x10JFIF", "JPEG"),
+            (b"II*\0\x08\0\0\0", "TIFF"),
+            (b"BM\0\0\0\0\0\0\0\0", "BMP"),
+            (b"RIFF\0\0\0\0WEBPVP8L", "WebP"),
+            (b"v/1\x01\x02\0\0\0", "OpenEXR"),
+            (b"DDS |\0\0\0\x07\x10\0\0", "DDS"),
+            (b"\0\0\x02\0\0\0\0\0\0\0\0\0\x04\0\x03\0\x18\x20", "TGA"),
+        ] {
+            assert_eq!(format_name(head), name);
+        }
+    }
 
     #[test]
     fn output_names_follow_the_cli_convention() {
