@@ -1,59 +1,80 @@
-//! The AO run over a batch of inputs: planning the outputs, processing in parallel, reporting.
+//! The runs over a batch of inputs (the AO bake and `aomap height`): planning the outputs,
+//! processing in parallel, reporting.
 
 use std::collections::{HashMap, HashSet};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use aomap_io::{IoError, OutputFormat};
-use aomap_job::{JobError, Method, OutputPaths, RunReport, Settings};
+use aomap_job::{JobError, Method, OutputKind, OutputPaths, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::cli::RunArgs;
-use crate::inputs::Expand;
+use crate::cli::{BatchArgs, HeightArgs, RunArgs};
+use crate::inputs::{patterns, Expand, Input};
 use crate::naming::{default_output, identity};
 use crate::{usage_error, EXIT_FAILED};
 
-/// One input and where its AO goes, or why it cannot be processed.
+/// The suffix of `aomap height`'s default output names.
+pub const HEIGHT_SUFFIX: &str = "_height";
+
+/// What a batch produces.
+#[derive(Clone, Copy)]
+enum Mode<'a> {
+    /// AO maps, with the extra outputs the arguments ask for.
+    Ao(&'a RunArgs),
+    /// Height fields (`aomap height`).
+    Height,
+}
+
+/// One input and where its result goes, or why it cannot be processed.
 struct Task {
     input: PathBuf,
     output: PathBuf,
+    /// Found by a scan with a name that says nothing: skipped unless its texels look like a
+    /// normal map.
+    check_content: bool,
     /// A reason, found while planning, that the file must fail without being read.
     refused: Option<String>,
 }
 
+/// How one task ended.
+enum Outcome {
+    Written,
+    /// Skipped, with the reason (not a failure).
+    Skipped(String),
+    /// Failed, with the one line to print (it names the file).
+    Failed(String),
+}
+
 /// Runs the AO bake described by `args`.
 pub fn run(args: &RunArgs) -> ExitCode {
-    let settings = match args.settings.resolve() {
-        Ok(s) => s,
-        Err(e) => return usage_error(e),
-    };
-    if let Some(dir) = &args.out_dir {
-        if !dir.is_dir() {
-            return usage_error(format_args!(
-                "{}: output directory does not exist",
-                dir.display()
-            ));
-        }
+    match args.settings.resolve() {
+        Ok(settings) => run_batch(&args.batch, &settings, Mode::Ao(args)),
+        Err(e) => usage_error(e),
     }
-    let expand = Expand {
-        recursive: args.recursive,
-        output_suffix: &settings.output.suffix,
-    };
-    let inputs = match expand.expand(&args.inputs) {
-        Ok(v) => v,
-        Err(e) => return usage_error(e),
-    };
+}
+
+/// Runs `aomap height`.
+pub fn run_height(args: &HeightArgs) -> ExitCode {
+    match args.settings.resolve() {
+        Ok(settings) => run_batch(&args.batch, &settings, Mode::Height),
+        Err(e) => usage_error(e),
+    }
+}
+
+/// Checks the arguments of an AO run that only make sense for one input, and every output
+/// format the arguments name. The error is the usage error to print.
+fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> Result<(), String> {
     for (flag, given) in [
         ("--height-out", args.height_out.is_some()),
         ("--bent-normals-out", args.bent_normals_out.is_some()),
         ("--pack-into", args.pack_into.is_some()),
     ] {
         if given && inputs.len() != 1 {
-            return usage_error(format_args!(
+            return Err(format!(
                 "{flag} takes exactly one input, but {} were given",
                 inputs.len()
             ));
@@ -62,30 +83,84 @@ pub fn run(args: &RunArgs) -> ExitCode {
     if args.bent_normals_out.is_some()
         && !matches!(settings.method, Method::Horizon | Method::Combined)
     {
-        return usage_error("--bent-normals-out needs --method horizon or combined");
+        return Err("--bent-normals-out needs --method horizon or combined".to_owned());
     }
-    for path in [&args.height_out, &args.bent_normals_out]
-        .into_iter()
-        .flatten()
-    {
-        if let Err(e) = OutputFormat::from_path(path) {
-            return usage_error(e);
+    let formats = [
+        (OutputKind::Ao, &args.batch.output),
+        (OutputKind::Height, &args.height_out),
+        (OutputKind::BentNormals, &args.bent_normals_out),
+    ];
+    for (kind, path) in formats {
+        if let Some(path) = path {
+            aomap_job::check_output_format(settings, kind, path).map_err(|e| e.to_string())?;
         }
     }
-    if let Some(output) = &args.output {
-        if inputs.len() != 1 {
+    if let Some(target) = &args.pack_into {
+        let paths = OutputPaths {
+            pack_into: Some(target.clone()),
+            ..Default::default()
+        };
+        aomap_job::check_output_formats(settings, &paths).map_err(|e| e.to_string())?;
+    }
+    distinct_outputs(inputs, args)
+}
+
+fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
+    let suffix = match mode {
+        Mode::Ao(_) => settings.output.suffix.as_str(),
+        Mode::Height => HEIGHT_SUFFIX,
+    };
+    let (include, exclude) = match (patterns(&batch.include), patterns(&batch.exclude)) {
+        (Ok(i), Ok(e)) => (i, e),
+        (Err(e), _) | (_, Err(e)) => return usage_error(e),
+    };
+    let expand = Expand {
+        recursive: batch.recursive,
+        output_suffix: suffix,
+        include,
+        exclude,
+    };
+    let expanded = match expand.expand(&batch.inputs) {
+        Ok(v) => v,
+        Err(e) => return usage_error(e),
+    };
+    let inputs = expanded.inputs;
+    if batch.output.is_some() && inputs.len() != 1 {
+        return usage_error(format_args!(
+            "--output takes exactly one input, but {} were given (use --out-dir for several)",
+            inputs.len()
+        ));
+    }
+    let checked = match mode {
+        Mode::Ao(args) => check_ao_arguments(args, settings, &inputs),
+        Mode::Height => match &batch.output {
+            Some(output) => aomap_job::check_output_format(settings, OutputKind::Height, output)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+            None => Ok(()),
+        },
+    };
+    if let Err(e) = checked {
+        return usage_error(e);
+    }
+    if let Some(dir) = &batch.out_dir {
+        if dir.exists() && !dir.is_dir() {
             return usage_error(format_args!(
-                "--output takes exactly one input, but {} were given (use --out-dir for several)",
-                inputs.len()
+                "{}: the output directory is not a directory",
+                dir.display()
             ));
         }
-        if let Err(e) = OutputFormat::from_path(output) {
-            return usage_error(e);
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!(
+                "error: {}: cannot create the output directory: {e}",
+                dir.display()
+            );
+            return ExitCode::from(EXIT_FAILED);
         }
     }
-    let tasks = plan(&inputs, args, &settings);
+    let tasks = plan(&inputs, batch, suffix);
 
-    let threads = args.jobs.map(|j| j as usize).unwrap_or_else(|| {
+    let threads = batch.jobs.map(|j| j as usize).unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
@@ -98,7 +173,13 @@ pub fn run(args: &RunArgs) -> ExitCode {
         }
     };
 
-    let bar = if args.quiet || !std::io::stderr().is_terminal() {
+    if batch.verbose {
+        for (path, reason) in &expanded.skipped {
+            eprintln!("{}: skipped: {reason}", path.display());
+        }
+    }
+
+    let bar = if batch.quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {
         let bar = ProgressBar::new(tasks.len() as u64);
@@ -114,7 +195,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
 
     silence_panic_messages();
     let start = Instant::now();
-    let failed: usize = pool.install(|| {
+    let (failed, skipped): (usize, usize) = pool.install(|| {
         tasks
             .par_iter()
             .with_max_len(1)
@@ -122,24 +203,38 @@ pub fn run(args: &RunArgs) -> ExitCode {
                 if let Some(name) = task.input.file_name() {
                     bar.set_message(name.to_string_lossy().into_owned());
                 }
-                let result = process(task, args, &settings);
+                let outcome = process(task, batch, settings, mode);
                 bar.inc(1);
-                match result {
-                    Ok(()) => 0,
-                    Err(line) => {
+                match outcome {
+                    Outcome::Written => (0, 0),
+                    Outcome::Skipped(reason) => {
+                        if batch.verbose {
+                            bar.suspend(|| {
+                                eprintln!("{}: skipped: {reason}", task.input.display())
+                            });
+                        }
+                        (0, 1)
+                    }
+                    Outcome::Failed(line) => {
                         bar.suspend(|| eprintln!("error: {line}"));
-                        1
+                        (1, 0)
                     }
                 }
             })
-            .sum()
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
     });
     bar.finish_and_clear();
 
-    if !args.quiet {
+    if !batch.quiet {
+        let skipped_total = skipped + expanded.skipped.len();
+        let skipped_text = if skipped_total > 0 {
+            format!(", {skipped_total} skipped")
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} written, {} failed in {:.2} s",
-            tasks.len() - failed,
+            "{} written, {} failed{skipped_text} in {:.2} s",
+            tasks.len() - failed - skipped,
             failed,
             start.elapsed().as_secs_f64()
         );
@@ -151,78 +246,114 @@ pub fn run(args: &RunArgs) -> ExitCode {
     }
 }
 
+/// Checks that the extra outputs (`--height-out`, `--bent-normals-out`, `--pack-into`) are
+/// distinct files, none of them an input or the AO output.
+fn distinct_outputs(inputs: &[Input], args: &RunArgs) -> Result<(), String> {
+    let mut taken: Vec<(PathBuf, String)> = inputs
+        .iter()
+        .map(|i| (identity(&i.path), format!("the input {}", i.path.display())))
+        .collect();
+    if let Some(o) = &args.batch.output {
+        taken.push((identity(o), format!("the output {}", o.display())));
+    }
+    for (flag, path) in [
+        ("--height-out", &args.height_out),
+        ("--bent-normals-out", &args.bent_normals_out),
+        ("--pack-into", &args.pack_into),
+    ] {
+        let Some(path) = path else { continue };
+        let id = identity(path);
+        if let Some((_, what)) = taken.iter().find(|(t, _)| *t == id) {
+            return Err(format!("{flag} {} is also {what}", path.display()));
+        }
+        taken.push((id, format!("{flag} {}", path.display())));
+    }
+    Ok(())
+}
+
 /// Assigns each input its output, refusing outputs that would replace an input or that an
 /// earlier input already claimed.
-fn plan(inputs: &[(PathBuf, PathBuf)], args: &RunArgs, settings: &Settings) -> Vec<Task> {
-    let input_ids: HashSet<PathBuf> = inputs.iter().map(|(p, _)| identity(p)).collect();
+fn plan(inputs: &[Input], batch: &BatchArgs, suffix: &str) -> Vec<Task> {
+    let input_ids: HashSet<PathBuf> = inputs.iter().map(|i| identity(&i.path)).collect();
     let mut claimed: HashMap<PathBuf, &Path> = HashMap::new();
     inputs
         .iter()
-        .map(|(input, subdir)| {
-            let output = match &args.output {
+        .map(|input| {
+            let output = match &batch.output {
                 Some(o) => o.clone(),
-                None => default_output(
-                    input,
-                    args.out_dir.as_deref(),
-                    subdir,
-                    &settings.output.suffix,
-                ),
+                None => {
+                    default_output(&input.path, batch.out_dir.as_deref(), &input.subdir, suffix)
+                }
             };
             let id = identity(&output);
             let refused = if input_ids.contains(&id) {
                 Some(format!(
                     "{}: the output {} would replace an input",
-                    input.display(),
+                    input.path.display(),
                     output.display()
                 ))
             } else if let Some(first) = claimed.get(&id) {
                 Some(format!(
                     "{}: the output {} is already the output of {}",
-                    input.display(),
+                    input.path.display(),
                     output.display(),
                     first.display()
                 ))
             } else {
-                claimed.insert(id, input);
+                claimed.insert(id, &input.path);
                 None
             };
             Task {
-                input: input.clone(),
+                input: input.path.clone(),
                 output,
+                check_content: input.check_content,
                 refused,
             }
         })
         .collect()
 }
 
+/// An automatic decision's score for messages: "no evidence" rather than NaN.
+fn score(v: f32, precision: usize, signed: bool) -> String {
+    match (v.is_finite(), signed) {
+        (false, _) => "no evidence".to_owned(),
+        (true, true) => format!("{v:+.precision$}"),
+        (true, false) => format!("{v:.precision$}"),
+    }
+}
+
 /// Processes one task and reports it: `--json` object on stdout, decisions on stderr with
 /// `--verbose`, a warning when an automatic decision fell back for lack of evidence.
-fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), String> {
+fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Outcome {
     let mut report = RunReport::default();
-    let result = process_task(task, args, settings, &mut report);
+    let outcome = process_task(task, batch, settings, mode, &mut report);
     if let Some(d) = &report.convention {
         let line = format!(
-            "{}: convention {} (detected {}, score {:+.3}, confidence {:.3})",
+            "{}: convention {} (detected {}, score {}, confidence {})",
             task.input.display(),
             d.convention,
             d.detected,
-            d.score,
-            d.confidence
+            score(d.score, 3, true),
+            score(d.confidence, 3, false)
         );
         if d.fallback {
             eprintln!("warning: {line}: weak evidence, using opengl");
-        } else if args.verbose {
+        } else if batch.verbose {
             eprintln!("{line}");
         }
     }
     if let Some(d) = &report.wrap {
         let axis = |a: &aomap_job::AxisDecision| {
-            format!(
-                "{} {:.2}{}",
-                if a.tiles { "tiles" } else { "does not tile" },
-                a.score,
-                if a.weak { " weak" } else { "" }
-            )
+            if a.score.is_finite() {
+                format!(
+                    "{} {:.2}{}",
+                    if a.tiles { "tiles" } else { "does not tile" },
+                    a.score,
+                    if a.weak { " weak" } else { "" }
+                )
+            } else {
+                "no evidence".to_owned()
+            }
         };
         let line = format!(
             "{}: wrap {} (detected {}; horizontal {}, vertical {})",
@@ -234,68 +365,116 @@ fn process(task: &Task, args: &RunArgs, settings: &Settings) -> Result<(), Strin
         );
         if d.fallback {
             eprintln!("warning: {line}: weak evidence, using repeat");
-        } else if args.verbose {
+        } else if batch.verbose {
             eprintln!("{line}");
         }
     }
-    if args.json {
+    if batch.json {
+        let (error, skipped) = match &outcome {
+            Outcome::Written => (None, None),
+            Outcome::Skipped(reason) => (None, Some(reason)),
+            Outcome::Failed(line) => (Some(line), None),
+        };
+        let output = match mode {
+            Mode::Ao(args) => args.pack_into.as_ref().unwrap_or(&task.output),
+            Mode::Height => &task.output,
+        };
+        let method = match mode {
+            Mode::Ao(_) => settings.method.name(),
+            Mode::Height => "height",
+        };
         let object = serde_json::json!({
             "input": task.input.display().to_string(),
-            "output": args.pack_into.as_ref().unwrap_or(&task.output).display().to_string(),
-            "ok": result.is_ok(),
-            "error": result.as_ref().err(),
-            "method": settings.method.name(),
+            "output": output.display().to_string(),
+            "ok": error.is_none(),
+            "error": error,
+            "skipped": skipped,
+            "method": method,
             "settings": settings,
             "decisions": { "convention": report.convention, "wrap": report.wrap },
             "width": report.width,
             "height": report.height,
             "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },
         });
-        println!("{object}");
+        // A closed stdout (`| head`) must not stop the batch.
+        let _ = writeln!(std::io::stdout().lock(), "{object}");
     }
-    result
+    outcome
 }
 
-/// Runs one task; the error is the one line to print (it names the file).
+/// Runs one task.
 fn process_task(
     task: &Task,
-    args: &RunArgs,
+    batch: &BatchArgs,
     settings: &Settings,
+    mode: Mode,
     report: &mut RunReport,
-) -> Result<(), String> {
-    let overwrite = args.overwrite;
+) -> Outcome {
+    let overwrite = batch.overwrite;
     if let Some(reason) = &task.refused {
-        return Err(reason.clone());
+        return Outcome::Failed(reason.clone());
     }
-    // Fail before the work when the write would be refused anyway (packing modifies its
-    // target in place by design).
-    if !overwrite && args.pack_into.is_none() && task.output.exists() {
-        return Err(IoError::OutputExists {
-            path: task.output.clone(),
-        }
-        .to_string());
-    }
-    if args.out_dir.is_some() {
-        // Subfolders of --out-dir mirror those the inputs were found in.
-        if let Some(dir) = task.output.parent() {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
-        }
-    }
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        let paths = OutputPaths {
+    let paths = match mode {
+        Mode::Ao(args) => OutputPaths {
             ao: task.output.clone(),
             height: args.height_out.clone(),
             bent_normals: args.bent_normals_out.clone(),
             pack_into: args.pack_into.clone(),
-        };
-        aomap_job::process_file_report(settings, &task.input, &paths, overwrite, report)
+        },
+        Mode::Height => OutputPaths {
+            ao: task.output.clone(),
+            ..Default::default()
+        },
+    };
+    if batch.skip_existing {
+        let mut outputs = [
+            Some(&paths.ao),
+            paths.height.as_ref(),
+            paths.bent_normals.as_ref(),
+        ]
+        .into_iter()
+        .flatten();
+        if outputs.all(|p| p.exists()) {
+            return Outcome::Skipped("the output exists (--skip-existing)".to_owned());
+        }
+    }
+    if batch.out_dir.is_some() {
+        // Subfolders of --out-dir mirror those the inputs were found in.
+        if let Some(dir) = task.output.parent() {
+            if let Err(e) = std::fs::create_dir_all(dir) {
+                return Outcome::Failed(format!(
+                    "{}: cannot create the folder: {e}",
+                    dir.display()
+                ));
+            }
+        }
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| match mode {
+        Mode::Ao(_) => aomap_job::process_file_checked(
+            settings,
+            &task.input,
+            &paths,
+            overwrite,
+            task.check_content,
+            report,
+        ),
+        Mode::Height => aomap_job::process_height_report(
+            settings,
+            &task.input,
+            &task.output,
+            overwrite,
+            task.check_content,
+            report,
+        ),
     }));
     match result {
-        Ok(Ok(())) => Ok(()),
+        Ok(Ok(())) => Outcome::Written,
+        Ok(Err(JobError::NotANormalMap { reason, .. })) => {
+            Outcome::Skipped(format!("not a normal map: {reason}"))
+        }
         // I/O errors name their file already; the others get the input's name.
-        Ok(Err(JobError::Io(e))) => Err(e.to_string()),
-        Ok(Err(e)) => Err(format!("{}: {e}", task.input.display())),
+        Ok(Err(JobError::Io(e))) => Outcome::Failed(e.to_string()),
+        Ok(Err(e)) => Outcome::Failed(format!("{}: {e}", task.input.display())),
         Err(payload) => {
             let what = payload
                 .downcast_ref::<&str>()
@@ -303,7 +482,7 @@ fn process_task(
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".to_owned());
             let what = what.lines().next().unwrap_or_default().to_owned();
-            Err(format!("{}: internal error: {what}", task.input.display()))
+            Outcome::Failed(format!("{}: internal error: {what}", task.input.display()))
         }
     }
 }

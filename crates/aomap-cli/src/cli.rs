@@ -25,8 +25,20 @@ Examples:
 
 Outputs are named after the input, with a normal-map suffix (_normal, _nrm, _nor, _n,
 _NormalGL, _NormalDX, _nor_gl, _nor_dx, any case) replaced by --suffix, as PNG. Existing
-files are never replaced without --overwrite. Directory and pattern scans skip images whose
-name already ends with the suffix (outputs of an earlier run).
+files are never replaced without --overwrite; --skip-existing skips them instead (to resume
+a batch). A run writes all of a file's outputs or none of them.
+
+Directory and pattern scans take only the normal maps: a name with a normal-map suffix is one;
+a name ending with another map's suffix (_ao, _height, _disp, _rough, _metal, _orm, _arm,
+_albedo, _basecolor, _color, _diff, _spec, _gloss, _opacity, _mask, _emission, _cavity,
+_curvature, _bump..., or --suffix) is skipped; any other image is read and taken when its
+texels look like a normal map (unit vectors, mean z above 0.5). Skipped files are counted in
+the summary and listed with -v. A file named on the command line is always processed.
+
+Which methods read which setting: --step and --strength: differential, combined;
+--radius: horizon, raytrace, combined; --directions: horizon, combined; --rays: raytrace;
+--height-scale and --min-nz: horizon, raytrace, combined (and `aomap height`); --mix:
+combined. Every value is checked whatever the method.
 
 Exit status: 0 when every file was written, 1 when any failed (the others are still
 written), 2 for usage errors.";
@@ -55,8 +67,9 @@ pub enum Command {
     /// Print the default settings as a TOML preset, or, with flags or --preset, the resolved
     /// settings.
     Preset(PresetArgs),
-    /// Reconstruct the height field from a normal map (least-squares integration): EXR keeps
-    /// heights in texels, PNG/TIFF store them normalised to [0, 1] at 16 bits (white = high).
+    /// Reconstruct the height field from normal maps (least-squares integration): EXR keeps
+    /// heights in texels, PNG/TIFF/DDS store them normalised to [0, 1] at 16 bits (TGA at 8),
+    /// white = high. Inputs, outputs and reports work as for the AO.
     Height(HeightArgs),
     /// Start the local web page: drop a normal map, tune the AO by eye with a lit 3D preview,
     /// download the AO and the settings as a preset for batches.
@@ -94,37 +107,28 @@ pub struct ServeArgs {
 /// Arguments of `aomap height`.
 #[derive(Debug, Args)]
 pub struct HeightArgs {
-    /// The normal map.
-    #[arg(value_name = "INPUT")]
-    pub input: PathBuf,
-
-    /// Output file; its extension picks the format: exr, png, tif/tiff, tga
-    /// [default: <stem>_height.png next to the input].
-    #[arg(short, long, value_name = "PATH")]
-    pub output: Option<PathBuf>,
-
-    /// Replace an existing output file.
-    #[arg(long)]
-    pub overwrite: bool,
+    #[command(flatten)]
+    pub batch: BatchArgs,
 
     #[command(flatten)]
-    pub settings: SettingsArgs,
+    pub settings: HeightSettingsArgs,
 }
 
-/// Arguments of the AO run.
+/// Inputs, outputs and reporting: what the AO run and `aomap height` share.
 #[derive(Debug, Args)]
-pub struct RunArgs {
-    /// Normal maps: files, directories (their image files) or quoted glob patterns.
+pub struct BatchArgs {
+    /// Normal maps: files, directories (their normal maps) or quoted glob patterns.
     #[arg(value_name = "INPUT", required = true)]
     pub inputs: Vec<PathBuf>,
 
     /// Output file (one input only); its extension picks the format: png, tif/tiff, tga, exr,
-    /// dds.
+    /// dds [default: next to the input, <stem>_ao.png (--suffix) for the AO, <stem>_height.png
+    /// for `aomap height`].
     #[arg(short, long, value_name = "PATH", conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
 
-    /// Write the outputs in DIR (which must exist) instead of next to each input; inputs found
-    /// in subfolders of a scanned directory go to the same subfolders of DIR.
+    /// Write the outputs in DIR (created when missing) instead of next to each input; inputs
+    /// found in subfolders of a scanned directory go to the same subfolders of DIR.
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
 
@@ -132,26 +136,41 @@ pub struct RunArgs {
     #[arg(long)]
     pub overwrite: bool,
 
+    /// Skip the inputs whose outputs all exist already (counted in the summary, not failures):
+    /// the way to resume an interrupted batch.
+    #[arg(long, conflicts_with = "overwrite")]
+    pub skip_existing: bool,
+
     /// Descend into subdirectories of directory inputs.
     #[arg(short, long)]
     pub recursive: bool,
 
+    /// In directory and pattern scans, take only the files whose name matches GLOB (any case;
+    /// matched against the file name, or the whole path when GLOB has a '/'). Repeatable.
+    #[arg(long, value_name = "GLOB")]
+    pub include: Vec<String>,
+
+    /// In directory and pattern scans, leave out the files whose name matches GLOB (as for
+    /// --include). Repeatable.
+    #[arg(long, value_name = "GLOB")]
+    pub exclude: Vec<String>,
+
     /// Files processed at once [default: number of cores].
-    #[arg(short, long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(
+        short,
+        long,
+        value_name = "N",
+        allow_negative_numbers = true,
+        value_parser = clap::value_parser!(u32).range(1..)
+    )]
     pub jobs: Option<u32>,
 
     /// No progress bar and no summary line; errors are still printed.
     #[arg(short, long)]
     pub quiet: bool,
 
-    /// Write the AO into one channel (--channel) of this texture instead of a file of its own
-    /// (one input only). An existing PNG, TGA, TIFF or uncompressed DDS is modified in place,
-    /// atomically, keeping its other channels bit-exact (no --overwrite needed); a missing one is
-    /// created as RGBA with glTF ORM defaults (R = 1, G = 1, B = 0, A = 1). JPEG is refused.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["output", "out_dir"], help_heading = "Extra outputs")]
-    pub pack_into: Option<PathBuf>,
-
-    /// Print the decisions made automatically (convention, wrap) for each file on stderr.
+    /// Print the decisions made automatically (convention, wrap) for each file and the files
+    /// a scan skipped, on stderr.
     #[arg(short, long)]
     pub verbose: bool,
 
@@ -159,6 +178,20 @@ pub struct RunArgs {
     /// milliseconds per stage, error); see docs/pipeline.md.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of the AO run.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub batch: BatchArgs,
+
+    /// Write the AO into one channel (--channel) of this texture instead of a file of its own
+    /// (one input only). An existing PNG, TGA, TIFF or uncompressed DDS is modified in place,
+    /// atomically, keeping its other channels bit-exact (no --overwrite needed); a missing one is
+    /// created as RGBA with glTF ORM defaults (R = 1, G = 1, B = 0, A = 1). JPEG is refused.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["output", "out_dir", "skip_existing"], help_heading = "Extra outputs")]
+    pub pack_into: Option<PathBuf>,
 
     /// Also write the height field integrated from the normals (one input only; EXR in texels,
     /// PNG/TIFF normalised at 16 bits).
@@ -172,6 +205,89 @@ pub struct RunArgs {
 
     #[command(flatten)]
     pub settings: SettingsArgs,
+}
+
+/// The settings `aomap height` reads: the integration's, and how files are read and written.
+#[derive(Debug, Clone, Default, Args)]
+pub struct HeightSettingsArgs {
+    /// Read settings from a TOML preset (see `aomap preset`; only the keys below are used);
+    /// flags given here win over it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub preset: Option<PathBuf>,
+
+    /// Samples beyond the borders: `repeat` for tiling textures, `clamp` for the others,
+    /// `auto` to detect per map whether it tiles [default: repeat].
+    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "Height")]
+    pub wrap: Option<WrapSetting>,
+
+    /// Green channel of the inputs: `auto` (detected per map), `opengl` (green up) or
+    /// `directx` (green down); the wrong one turns bumps into dents [default: auto].
+    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "Height")]
+    pub convention: Option<ConventionSetting>,
+
+    /// Multiplier of the integrated heights, zero or more [default: 1].
+    #[arg(
+        long,
+        value_name = "F",
+        allow_negative_numbers = true,
+        help_heading = "Height"
+    )]
+    pub height_scale: Option<f64>,
+
+    /// Lower bound of the normals' z, in (0, 1]; caps the slope of steep or broken texels
+    /// [default: 0.05].
+    #[arg(
+        long,
+        value_name = "Z",
+        allow_negative_numbers = true,
+        help_heading = "Height"
+    )]
+    pub min_nz: Option<f64>,
+
+    /// PNG compression effort [default: fast].
+    #[arg(long, value_name = "LEVEL", value_parser = compression_parser(), help_heading = "Output")]
+    pub compression: Option<Compression>,
+
+    /// Encoding of .dds outputs: `r16` (auto), `r8` or `bc4` [default: auto].
+    #[arg(long, value_name = "F", value_parser = dds_format_parser(), help_heading = "Output")]
+    pub dds_format: Option<DdsFormatSetting>,
+
+    /// Refuse inputs with more texels than N, before decoding them [default: 1073741824].
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
+    pub max_pixels: Option<u64>,
+}
+
+impl HeightSettingsArgs {
+    /// The settings: the defaults, overridden by the preset, overridden by the flags.
+    pub fn resolve(&self) -> Result<Settings, JobError> {
+        let mut s = match &self.preset {
+            Some(path) => Settings::from_toml_file(path)?,
+            None => Settings::default(),
+        };
+        if let Some(w) = self.wrap {
+            s.wrap = w;
+        }
+        if let Some(c) = self.convention {
+            s.convention = c;
+        }
+        if let Some(v) = self.height_scale {
+            s.height_scale = v;
+        }
+        if let Some(v) = self.min_nz {
+            s.min_nz = v;
+        }
+        if let Some(c) = self.compression {
+            s.output.compression = c;
+        }
+        if let Some(f) = self.dds_format {
+            s.output.dds_format = f;
+        }
+        if let Some(n) = self.max_pixels {
+            s.output.max_pixels = n;
+        }
+        s.validate()?;
+        Ok(s)
+    }
 }
 
 /// Arguments of `aomap preset`.
@@ -218,6 +334,18 @@ fn channel_parser() -> impl TypedValueParser<Value = aomap_io::Channel> {
         .map(|s| s.parse::<aomap_io::Channel>().expect("listed"))
 }
 
+/// A count of at least 1; negative numbers get the range message, not a parse error.
+fn count(s: &str) -> Result<u32, String> {
+    let v: i64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    if v < 1 {
+        return Err("must be at least 1".to_owned());
+    }
+    u32::try_from(v).map_err(|_| format!("{v} is too large"))
+}
+
 fn compression_parser() -> impl TypedValueParser<Value = Compression> {
     PossibleValuesParser::new(Compression::ALL.iter().map(|c| c.name()))
         .map(|s| s.parse::<Compression>().expect("listed"))
@@ -230,53 +358,76 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub preset: Option<PathBuf>,
 
-    /// AO method [default: differential].
-    #[arg(long, value_name = "M", value_parser = method_parser(), help_heading = "AO")]
+    /// AO method: differential, horizon, raytrace or combined [default: differential].
+    #[arg(long, value_name = "M", value_parser = method_parser(), help_heading = "AO (every method)")]
     pub method: Option<Method>,
-
-    /// Sampling distance in texels (> 0): larger steps catch broader shapes, smaller ones
-    /// fine detail [default: 1.0].
-    #[arg(long, value_name = "S", help_heading = "AO")]
-    pub step: Option<f64>,
-
-    /// Depth of the occlusion: higher gives darker, more contrasted AO [default: 1.0].
-    #[arg(
-        long,
-        value_name = "K",
-        allow_negative_numbers = true,
-        help_heading = "AO"
-    )]
-    pub strength: Option<f64>,
 
     /// Samples beyond the borders: `repeat` for tiling textures (seamless AO), `clamp` for
     /// the others, `auto` to detect per map whether it tiles (repeat with a warning when
     /// unclear; it misses some crops, see docs/detection.md) [default: repeat].
-    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO")]
+    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO (every method)")]
     pub wrap: Option<WrapSetting>,
 
     /// Green channel of the inputs: `auto` (detected per map from the normals' integrability;
     /// OpenGL with a warning when unclear), `opengl` (green up: Blender, Unity) or `directx`
-    /// (green down: Unreal, Substance DX); the wrong one turns bumps into dents
-    /// [default: auto].
-    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO")]
+    /// (green down: Unreal, Substance DX); the wrong one turns bumps into dents. The
+    /// differential AO alone is the same either way [default: auto].
+    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO (every method)")]
     pub convention: Option<ConventionSetting>,
 
-    /// Largest distance in texels at which an occluder counts (horizon, raytrace, combined);
-    /// `inf` for no limit [default: 32].
-    #[arg(long, value_name = "TEXELS", help_heading = "Height-based methods")]
+    /// Differential, combined: sampling distance in texels (> 0); larger steps catch broader
+    /// shapes, smaller ones fine detail [default: 1.0].
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        help_heading = "Differential and combined"
+    )]
+    pub step: Option<f64>,
+
+    /// Differential, combined: depth of the occlusion (≥ 0); higher gives darker, more
+    /// contrasted AO [default: 1.0].
+    #[arg(
+        long,
+        value_name = "K",
+        allow_negative_numbers = true,
+        help_heading = "Differential and combined"
+    )]
+    pub strength: Option<f64>,
+
+    /// Horizon, raytrace, combined: largest distance in texels at which an occluder counts
+    /// (> 0); `inf` for no limit [default: 32].
+    #[arg(
+        long,
+        value_name = "TEXELS",
+        allow_negative_numbers = true,
+        help_heading = "Height-based methods"
+    )]
     pub radius: Option<f64>,
 
-    /// Slice directions over a half turn (horizon, combined): more is smoother and slower
-    /// [default: 16].
-    #[arg(long, value_name = "N", help_heading = "Height-based methods")]
+    /// Horizon, combined: slice directions over a half turn (1 to 4096); more is smoother and
+    /// slower [default: 16].
+    #[arg(
+        long,
+        value_name = "N",
+        allow_negative_numbers = true,
+        value_parser = count,
+        help_heading = "Height-based methods"
+    )]
     pub directions: Option<u32>,
 
-    /// Rays per texel (raytrace) [default: 256].
-    #[arg(long, value_name = "N", help_heading = "Height-based methods")]
+    /// Raytrace: rays per texel (≥ 1) [default: 256].
+    #[arg(
+        long,
+        value_name = "N",
+        allow_negative_numbers = true,
+        value_parser = count,
+        help_heading = "Height-based methods"
+    )]
     pub rays: Option<u32>,
 
-    /// Multiplier of the heights integrated from the normals: above 1 deepens the relief
-    /// [default: 1].
+    /// Horizon, raytrace, combined: multiplier of the heights integrated from the normals
+    /// (≥ 0); above 1 deepens the relief [default: 1].
     #[arg(
         long,
         value_name = "F",
@@ -285,13 +436,24 @@ pub struct SettingsArgs {
     )]
     pub height_scale: Option<f64>,
 
-    /// Lower bound of the normals' z when integrating heights; caps the slope of steep or
-    /// broken texels [default: 0.05].
-    #[arg(long, value_name = "Z", help_heading = "Height-based methods")]
+    /// Horizon, raytrace, combined: lower bound of the normals' z when integrating heights, in
+    /// (0, 1]; caps the slope of steep or broken texels [default: 0.05].
+    #[arg(
+        long,
+        value_name = "Z",
+        allow_negative_numbers = true,
+        help_heading = "Height-based methods"
+    )]
     pub min_nz: Option<f64>,
 
-    /// Weight of the differential term in the combined method, 0 to 1 [default: 0.5].
-    #[arg(long, value_name = "W", help_heading = "Height-based methods")]
+    /// Combined: weight of the differential term against the horizon term, 0 to 1
+    /// [default: 0.5].
+    #[arg(
+        long,
+        value_name = "W",
+        allow_negative_numbers = true,
+        help_heading = "Height-based methods"
+    )]
     pub mix: Option<f64>,
 
     /// AO value mapped to black; raising it deepens the shadows [default: 0].
@@ -312,8 +474,13 @@ pub struct SettingsArgs {
     )]
     pub white: Option<f64>,
 
-    /// Mid-tone gamma; above 1 brightens, below 1 darkens [default: 1].
-    #[arg(long, value_name = "G", help_heading = "Levels")]
+    /// Mid-tone gamma (> 0); above 1 brightens, below 1 darkens [default: 1].
+    #[arg(
+        long,
+        value_name = "G",
+        allow_negative_numbers = true,
+        help_heading = "Levels"
+    )]
     pub gamma: Option<f64>,
 
     /// Output 1 − AO: white where occluded (a cavity mask). `--invert=false` turns off a
@@ -328,8 +495,8 @@ pub struct SettingsArgs {
     )]
     pub invert: Option<bool>,
 
-    /// Bits per channel of PNG/TIFF/TGA outputs; 16 avoids banding under later editing
-    /// [default: 8].
+    /// Bits per channel of PNG/TIFF outputs (TGA is 8-bit only; DDS picks R16); 16 avoids
+    /// banding under later editing [default: 8].
     #[arg(long, value_name = "8|16", value_parser = bits_parser(), help_heading = "Output")]
     pub bits: Option<Bits>,
 
@@ -358,7 +525,7 @@ pub struct SettingsArgs {
     pub suffix: Option<String>,
 
     /// Refuse inputs with more texels than N, before decoding them [default: 1073741824].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
     pub max_pixels: Option<u64>,
 }
 
@@ -468,7 +635,7 @@ mod tests {
     fn a_file_input_is_not_a_subcommand_and_preset_is() {
         let cli = Cli::try_parse_from(["aomap", "a.png", "b.png"]).unwrap();
         assert!(cli.command.is_none());
-        assert_eq!(cli.run.inputs.len(), 2);
+        assert_eq!(cli.run.batch.inputs.len(), 2);
         let cli = Cli::try_parse_from(["aomap", "preset", "--strength", "3"]).unwrap();
         match cli.command {
             Some(Command::Preset(p)) => assert_eq!(p.settings.strength, Some(3.0)),

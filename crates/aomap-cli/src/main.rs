@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cli::{Cli, Command, HeightArgs, PresetArgs, ServeArgs};
+use cli::{Cli, Command, PresetArgs, ServeArgs};
 
 /// Exit status of a run in which some file failed.
 const EXIT_FAILED: u8 = 1;
@@ -30,7 +30,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Some(Command::Preset(args)) => print_preset(&args),
-        Some(Command::Height(args)) => height(&args),
+        Some(Command::Height(args)) => batch::run_height(&args),
         Some(Command::Serve(args)) => serve(&args),
         None => batch::run(&cli.run),
     }
@@ -48,45 +48,6 @@ fn print_preset(args: &PresetArgs) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => usage_error(e),
-    }
-}
-
-/// `aomap height`: the height field integrated from one normal map.
-fn height(args: &HeightArgs) -> ExitCode {
-    let settings = match args.settings.resolve() {
-        Ok(s) => s,
-        Err(e) => return usage_error(e),
-    };
-    let output = args.output.clone().unwrap_or_else(|| {
-        naming::default_output(&args.input, None, std::path::Path::new(""), "_height")
-    });
-    if let Err(e) = aomap_io::OutputFormat::from_path(&output) {
-        return usage_error(e);
-    }
-    let result = aomap_io::read_packed_normals(&args.input, &settings.read_options())
-        .map_err(aomap_job::JobError::from)
-        .map(|normals| aomap_job::resolve_convention(settings.convention, normals).0)
-        .and_then(|normals| aomap_job::compute_height_report(&settings, &normals))
-        .and_then(|(h, wrap)| {
-            if let Some(d) = wrap.filter(|d| d.fallback) {
-                eprintln!(
-                    "warning: {}: wrap {}: weak evidence, using repeat",
-                    args.input.display(),
-                    d.detected
-                );
-            }
-            aomap_job::write_height(&settings, &h, &output, args.overwrite)
-        });
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(aomap_job::JobError::Io(e)) => {
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_FAILED)
-        }
-        Err(e) => {
-            eprintln!("error: {}: {e}", args.input.display());
-            ExitCode::from(EXIT_FAILED)
-        }
     }
 }
 

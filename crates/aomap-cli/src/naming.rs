@@ -2,32 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-/// Name endings that mark a file as a normal map, longest first so `_nor_gl` wins over `_n`.
-/// Matched case-insensitively.
-pub const NORMAL_SUFFIXES: &[&str] = &[
-    "_normaldx",
-    "_normalgl",
-    "_normal",
-    "_nor_dx",
-    "_nor_gl",
-    "_nrm",
-    "_nor",
-    "_n",
-];
-
-/// `stem` without its normal-map suffix (see [`NORMAL_SUFFIXES`]); unchanged when it has none
-/// or when nothing would be left.
-pub fn strip_normal_suffix(stem: &str) -> &str {
-    for suffix in NORMAL_SUFFIXES {
-        if stem.len() > suffix.len() {
-            let cut = stem.len() - suffix.len();
-            if stem.is_char_boundary(cut) && stem[cut..].eq_ignore_ascii_case(suffix) {
-                return &stem[..cut];
-            }
-        }
-    }
-    stem
-}
+pub use aomap_job::naming::strip_normal_suffix;
 
 /// The default output file name for `input`: its stem without the normal-map suffix, then
 /// `suffix`, then `.png`.
@@ -74,68 +49,6 @@ pub fn identity(path: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn strips_each_normal_suffix_in_any_case() {
-        for (stem, expected) in [
-            ("Bricks_normal", "Bricks"),
-            ("Bricks_Normal", "Bricks"),
-            ("Bricks_NORMAL", "Bricks"),
-            ("Bricks_nrm", "Bricks"),
-            ("Bricks_nor", "Bricks"),
-            ("Bricks_n", "Bricks"),
-            ("Bricks_N", "Bricks"),
-            ("Bricks_NormalGL", "Bricks"),
-            ("Bricks_NormalDX", "Bricks"),
-            ("Bricks_nor_gl", "Bricks"),
-            ("Bricks_nor_dx", "Bricks"),
-            ("Bricks_NOR_GL", "Bricks"),
-        ] {
-            assert_eq!(strip_normal_suffix(stem), expected, "{stem}");
-        }
-    }
-
-    #[test]
-    fn suffixes_are_listed_longest_first() {
-        assert!(NORMAL_SUFFIXES
-            .windows(2)
-            .all(|pair| pair[0].len() >= pair[1].len()));
-        assert!(NORMAL_SUFFIXES.iter().all(|s| *s == s.to_ascii_lowercase()));
-    }
-
-    #[test]
-    fn longest_suffix_wins() {
-        // `_nor_gl` must not be read as `..._nor` + `_gl`, nor `_normalgl` as `_normal`.
-        assert_eq!(strip_normal_suffix("rock_nor_gl"), "rock");
-        assert_eq!(strip_normal_suffix("rock_normalgl"), "rock");
-        // Only one suffix is removed.
-        assert_eq!(strip_normal_suffix("rock_n_normal"), "rock_n");
-    }
-
-    #[test]
-    fn other_stems_are_kept() {
-        for stem in [
-            "Bricks",
-            "Bricks_albedo",
-            "normal",
-            "Bricks-normal",
-            "Bricks_normals",
-            "Bricks_gl",
-            "_normal",
-            "_n",
-            "brickn",
-            "",
-        ] {
-            assert_eq!(strip_normal_suffix(stem), stem, "{stem}");
-        }
-    }
-
-    #[test]
-    fn non_ascii_stems_are_safe() {
-        assert_eq!(strip_normal_suffix("mur_é"), "mur_é");
-        assert_eq!(strip_normal_suffix("é_n"), "é");
-        assert_eq!(strip_normal_suffix("ééé"), "ééé");
-    }
 
     #[test]
     fn output_names() {

@@ -255,20 +255,6 @@ fn output_format_follows_the_extension() {
     assert_eq!(img.color(), image::ColorType::L8);
 }
 
-#[test]
-fn tga_16_bit_is_refused_with_one_line() {
-    let t = tempfile::tempdir().unwrap();
-    let input = normal_map(t.path(), "x_n.png", 4, 4);
-    let out = aomap()
-        .arg(&input)
-        .args(["--bits", "16", "-o"])
-        .arg(t.path().join("x.tga"))
-        .output()
-        .unwrap();
-    assert_one_error(&out, 1, &["x.tga"]);
-    assert!(!t.path().join("x.tga").exists());
-}
-
 // ---------------------------------------------------------------------------------------------
 // Overwriting
 
@@ -323,13 +309,16 @@ fn directory_inputs_take_image_files_and_r_descends() {
     );
     assert_eq!(entries(&d.join("sub")), vec!["c_n.tga"]);
 
-    // A second, recursive run: the earlier outputs are neither inputs nor replaced.
+    // A second, recursive run: the earlier outputs are neither inputs nor replaced (they are
+    // skipped and counted).
     aomap()
         .arg(&d)
         .arg("-r")
         .assert()
         .code(1)
-        .stderr(predicate::str::contains("1 written, 2 failed in "));
+        .stderr(predicate::str::contains(
+            "1 written, 2 failed, 2 skipped in ",
+        ));
     assert_eq!(entries(&d.join("sub")), vec!["c_ao.png", "c_n.tga"]);
     assert!(!d.join("a_ao_ao.png").exists());
 }
@@ -458,14 +447,23 @@ fn output_directory_missing() {
     let target = t.path().join("no/such/dir/a.png");
     let out = aomap().arg(&input).arg("-o").arg(&target).output().unwrap();
     assert_one_error(&out, 1, &["a.png", "does not exist"]);
-    // --out-dir is checked before any work: a usage error.
+    // A missing --out-dir is created (with its parents).
+    aomap()
+        .arg(&input)
+        .arg("--out-dir")
+        .arg(t.path().join("new/out"))
+        .assert()
+        .success();
+    assert!(t.path().join("new/out/a_ao.png").is_file());
+    // A file in the way of --out-dir is a usage error.
+    put(t.path(), "file", b"x");
     let out = aomap()
         .arg(&input)
         .arg("--out-dir")
-        .arg(t.path().join("nowhere"))
+        .arg(t.path().join("file"))
         .output()
         .unwrap();
-    assert_one_error(&out, 2, &["nowhere", "does not exist"]);
+    assert_one_error(&out, 2, &["file", "not a directory"]);
 }
 
 #[test]

@@ -13,7 +13,8 @@
 //! * [`OutputFormat`], [`BitDepth`], [`Compression`], [`WriteOptions`]
 //! * [`encode_scalar_map`], [`write_scalar_map`], [`encode_normal_map`], [`write_normal_map`]
 //! * [`is_supported_input`], [`INPUT_EXTENSIONS`]
-//! * [`pack_into`], [`Channel`]: the AO into one channel of an RGB(A) texture
+//! * [`pack_into`], [`encode_pack`], [`check_pack_target`], [`Channel`]: the AO into one channel
+//!   of an RGB(A) texture
 //! * [`IoError`]: every failure names the file and the reason.
 //!
 //! ## Reading
@@ -50,7 +51,7 @@ mod read;
 mod write;
 
 pub use dds::{encode_bc4_block, DdsFormat};
-pub use pack::{pack_into, Channel, NEW_FILE_DEFAULTS};
+pub use pack::{check_pack_target, encode_pack, pack_into, Channel, NEW_FILE_DEFAULTS};
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
 pub use write::{
     encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map, EXR_SCALAR_CHANNEL,
@@ -130,7 +131,7 @@ impl IoError {
     }
 
     /// The same error about another file (encoders report errors before a path is known).
-    pub(crate) fn with_path(mut self, new: &Path) -> Self {
+    pub fn with_path(mut self, new: &Path) -> Self {
         match &mut self {
             IoError::NotFound { path }
             | IoError::Unreadable { path, .. }

@@ -79,50 +79,131 @@ pub fn pack_into(
     channel: Channel,
     new_bits: BitDepth,
 ) -> Result<bool, IoError> {
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            let out = new_file(ao, path, channel, new_bits)?;
-            write_atomic(path, &out, false)?;
-            return Ok(true);
-        }
-        Err(e) => {
-            return Err(IoError::Unreadable {
-                path: path.to_path_buf(),
-                source: e,
-            })
-        }
+    let (out, created) = encode_pack(ao, path, channel, new_bits)?;
+    // A new file must not replace one that appeared meanwhile; an existing one is replaced.
+    write_atomic(path, &out, !created)?;
+    Ok(created)
+}
+
+/// The bytes [`pack_into`] would write to `path`, and whether they make a new file (the path
+/// does not exist); nothing is written.
+pub fn encode_pack(
+    ao: &ScalarMap,
+    path: &Path,
+    channel: Channel,
+    new_bits: BitDepth,
+) -> Result<(Vec<u8>, bool), IoError> {
+    let bytes = match read_target(path)? {
+        Some(b) => b,
+        None => return Ok((new_file(ao, path, channel, new_bits)?, true)),
     };
+    let out = match target_format(&bytes, path)? {
+        ImageFormat::Dds => pack_dds(ao, bytes, path, channel)?,
+        f => pack_image(ao, &bytes, f, path, channel)?,
+    };
+    Ok((out, false))
+}
+
+/// Checks, from the headers only, that [`pack_into`] would accept `path` for an AO map of
+/// `width` × `height`: an existing file's format, size and channels, or a missing one's
+/// extension. Directory and permission problems are left to the write.
+pub fn check_pack_target(
+    path: &Path,
+    channel: Channel,
+    width: usize,
+    height: usize,
+) -> Result<(), IoError> {
+    let bytes = match read_target(path)? {
+        Some(b) => b,
+        None => return new_file_format(path).map(|_| ()),
+    };
+    let mismatch = |w: usize, h: usize| IoError::UnsupportedOutput {
+        path: path.to_path_buf(),
+        detail: format!("is {w}x{h} but the AO map is {width}x{height}: packing needs equal sizes"),
+    };
+    match target_format(&bytes, path)? {
+        ImageFormat::Dds => {
+            let layout = crate::dds::raw_layout(&bytes, path)?;
+            if (layout.width, layout.height) != (width, height) {
+                return Err(mismatch(layout.width, layout.height));
+            }
+            let present = layout.channels.iter().filter(|c| c.is_some()).count();
+            if layout.channels[channel.index()].is_none() {
+                return Err(no_channel(path, channel, present));
+            }
+        }
+        format => {
+            use image::ImageDecoder;
+            let decoder = image::ImageReader::with_format(Cursor::new(&bytes[..]), format)
+                .into_decoder()
+                .map_err(|e| IoError::Corrupt {
+                    path: path.to_path_buf(),
+                    detail: e.to_string(),
+                })?;
+            let (w, h) = decoder.dimensions();
+            if (w as usize, h as usize) != (width, height) {
+                return Err(mismatch(w as usize, h as usize));
+            }
+            let colour = decoder.color_type();
+            let fits = match colour {
+                image::ColorType::Rgb8 | image::ColorType::Rgb16 => channel.index() < 3,
+                image::ColorType::Rgba8 | image::ColorType::Rgba16 => true,
+                _ => false,
+            };
+            if !fits {
+                return Err(no_channel(path, channel, colour.channel_count().into()));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The packing target's bytes, `None` when it does not exist.
+fn read_target(path: &Path) -> Result<Option<Vec<u8>>, IoError> {
+    match std::fs::read(path) {
+        Ok(b) => Ok(Some(b)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(IoError::Unreadable {
+            path: path.to_path_buf(),
+            source: e,
+        }),
+    }
+}
+
+/// The format of an existing packing target: DDS, PNG, TGA or TIFF; the others are refused.
+fn target_format(bytes: &[u8], path: &Path) -> Result<ImageFormat, IoError> {
     let refuse = |detail: String| IoError::UnsupportedOutput {
         path: path.to_path_buf(),
         detail,
     };
-    let out = match detect(&bytes[..bytes.len().min(32)]) {
-        Detected::Supported(ImageFormat::Dds) => pack_dds(ao, bytes, path, channel)?,
-        Detected::Supported(f @ (ImageFormat::Png | ImageFormat::Tga | ImageFormat::Tiff)) => {
-            pack_image(ao, &bytes, f, path, channel)?
-        }
-        Detected::Supported(f @ (ImageFormat::Jpeg | ImageFormat::WebP)) => {
-            return Err(refuse(format!(
-                "cannot pack into a {} file: lossy re-encoding would change the other channels \
-                 (use PNG, TGA, TIFF or uncompressed DDS)",
-                format_name(f)
-            )))
-        }
-        Detected::Supported(f) | Detected::Unsupported(f) => {
-            return Err(refuse(format!(
-                "cannot pack into a {} file (use PNG, TGA, TIFF or uncompressed DDS)",
-                format_name(f)
-            )))
-        }
-        Detected::Unknown => {
-            return Err(IoError::NotAnImage {
-                path: path.to_path_buf(),
-            })
-        }
-    };
-    write_atomic(path, &out, true)?;
-    Ok(false)
+    match detect(&bytes[..bytes.len().min(32)]) {
+        Detected::Supported(
+            f @ (ImageFormat::Dds | ImageFormat::Png | ImageFormat::Tga | ImageFormat::Tiff),
+        ) => Ok(f),
+        Detected::Supported(f @ (ImageFormat::Jpeg | ImageFormat::WebP)) => Err(refuse(format!(
+            "cannot pack into a {} file: lossy re-encoding would change the other channels \
+             (use PNG, TGA, TIFF or uncompressed DDS)",
+            format_name(f)
+        ))),
+        Detected::Supported(f) | Detected::Unsupported(f) => Err(refuse(format!(
+            "cannot pack into a {} file (use PNG, TGA, TIFF or uncompressed DDS)",
+            format_name(f)
+        ))),
+        Detected::Unknown => Err(IoError::NotAnImage {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// The format of a new packing target, from its extension (OpenEXR is refused).
+fn new_file_format(path: &Path) -> Result<OutputFormat, IoError> {
+    match OutputFormat::from_path(path)? {
+        OutputFormat::Exr => Err(IoError::UnsupportedOutput {
+            path: path.to_path_buf(),
+            detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR".to_string(),
+        }),
+        f => Ok(f),
+    }
 }
 
 fn size_mismatch(path: &Path, w: usize, h: usize, ao: &ScalarMap) -> IoError {
@@ -237,7 +318,7 @@ fn new_file(
     channel: Channel,
     bits: BitDepth,
 ) -> Result<Vec<u8>, IoError> {
-    let format = OutputFormat::from_path(path)?;
+    let format = new_file_format(path)?;
     let (w, h) = (ao.width() as u32, ao.height() as u32);
     let c = channel.index();
     let eight = || -> Vec<u8> {
@@ -256,12 +337,7 @@ fn new_file(
         OutputFormat::Png => ImageFormat::Png,
         OutputFormat::Tiff => ImageFormat::Tiff,
         OutputFormat::Tga => ImageFormat::Tga,
-        OutputFormat::Exr => {
-            return Err(IoError::UnsupportedOutput {
-                path: path.to_path_buf(),
-                detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR".to_string(),
-            })
-        }
+        OutputFormat::Exr => unreachable!("refused by new_file_format"),
     };
     let img = if bits == BitDepth::Sixteen && format != OutputFormat::Tga {
         let defaults = NEW_FILE_DEFAULTS.map(|v| (v * 65535.0) as u16);

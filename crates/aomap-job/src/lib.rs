@@ -63,6 +63,10 @@ use aomap::{Convention, NormalMap, PackedNormals, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, ReadOptions, WriteOptions};
 use serde::{Deserialize, Serialize};
 
+pub mod evidence;
+pub mod files;
+pub mod naming;
+
 /// Everything that can go wrong while reading settings or computing an AO map.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
@@ -79,6 +83,14 @@ pub enum JobError {
     /// The AO method refused its input.
     #[error("{0}")]
     Compute(#[source] aomap::Error),
+    /// A file found by a scan (not named by the user) is not a normal map by its contents:
+    /// a single-channel image, or texels that are not unit vectors facing out of the surface
+    /// (see [`evidence`]).
+    #[error("{}: not a normal map: {reason}", path.display())]
+    NotANormalMap {
+        path: std::path::PathBuf,
+        reason: String,
+    },
 }
 
 /// The AO method.
@@ -687,21 +699,103 @@ impl Settings {
         toml::to_string(self).expect("settings always serialise to TOML")
     }
 
-    /// Checks every value: `step > 0`, finite `strength`, `white > black`, `gamma > 0`,
-    /// `max_pixels > 0`, and a suffix that is a plain file-name fragment.
+    /// Checks every value, whichever method is chosen (a preset or a command line must not hold
+    /// a value that only fails once the method changes): `step > 0`, `strength ≥ 0`,
+    /// `radius > 0` (`inf` allowed, except by raytrace), `directions` in 1..=4096, `rays ≥ 1`, `height_scale ≥ 0`,
+    /// `min_nz` in (0, 1], `mix` in [0, 1], finite `black < white`, `gamma > 0`,
+    /// `max_pixels > 0`, and a suffix that is a plain file-name fragment. Messages show the
+    /// values as given (`invalid mix = 1.5: must be between 0 and 1`).
     pub fn validate(&self) -> Result<(), JobError> {
+        fn check(ok: bool, name: &str, value: f64, reason: &str) -> Result<(), JobError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(JobError::InvalidSetting(format!(
+                    "invalid {name} = {value}: {reason}"
+                )))
+            }
+        }
+        let finite = |name: &str, v: f64| check(v.is_finite(), name, v, "must be a finite number");
+        finite("step", self.step)?;
+        check(
+            self.step > 0.0,
+            "step",
+            self.step,
+            "must be greater than zero",
+        )?;
+        finite("strength", self.strength)?;
+        check(
+            self.strength >= 0.0,
+            "strength",
+            self.strength,
+            "must be zero or more",
+        )?;
+        check(
+            self.radius > 0.0,
+            "radius",
+            self.radius,
+            "must be greater than zero (inf for no limit)",
+        )?;
+        check(
+            (1..=4096).contains(&self.directions),
+            "directions",
+            self.directions.into(),
+            "must be between 1 and 4096",
+        )?;
+        check(
+            self.rays >= 1,
+            "rays",
+            self.rays.into(),
+            "must be at least 1",
+        )?;
+        finite("height_scale", self.height_scale)?;
+        check(
+            self.height_scale >= 0.0,
+            "height_scale",
+            self.height_scale,
+            "must be zero or more",
+        )?;
+        check(
+            self.min_nz > 0.0 && self.min_nz <= 1.0,
+            "min_nz",
+            self.min_nz,
+            "must be in (0, 1]",
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.mix),
+            "mix",
+            self.mix,
+            "must be between 0 and 1",
+        )?;
+        let post = &self.post;
+        finite("black point", post.black)?;
+        finite("white point", post.white)?;
+        check(
+            post.white > post.black,
+            "white point",
+            post.white,
+            "must be greater than the black point",
+        )?;
+        finite("gamma", post.gamma)?;
+        check(
+            post.gamma > 0.0,
+            "gamma",
+            post.gamma,
+            "must be greater than zero",
+        )?;
+        // Rays are marched step by step: an unlimited radius is the one value that depends on
+        // the method.
+        check(
+            self.method != Method::Raytrace || self.radius.is_finite(),
+            "radius",
+            self.radius,
+            "the raytrace method needs a finite radius",
+        )?;
+        // The core's own checks, on the values converted to f32, as a backstop.
         let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
-        match self.method {
-            Method::Differential => self.differential_params().validate().map_err(invalid)?,
-            Method::Horizon => {
-                self.height_params().validate().map_err(invalid)?;
-                self.horizon_params().validate().map_err(invalid)?;
-            }
-            Method::Raytrace => {
-                self.height_params().validate().map_err(invalid)?;
-                self.raytrace_params().validate().map_err(invalid)?;
-            }
-            Method::Combined => self.combined_params().validate().map_err(invalid)?,
+        self.combined_params().validate().map_err(invalid)?;
+        if self.method == Method::Raytrace {
+            self.raytrace_params().validate().map_err(invalid)?;
         }
         self.post.post_process().validate().map_err(invalid)?;
         if self.output.max_pixels == 0 {
@@ -1035,6 +1129,10 @@ pub fn process_file_with_extras(
 
 /// [`process_file_with_extras`], filling `report` as it goes (so a failure still reports the
 /// stages that ran).
+///
+/// Every output is checked before the input is read (formats, folders, existing files) and the
+/// packing target's header against the input's size before any computation; the outputs are
+/// then encoded in memory and written all or none ([`files::write_all_or_none`]).
 pub fn process_file_report(
     settings: &Settings,
     input: &Path,
@@ -1042,13 +1140,31 @@ pub fn process_file_report(
     overwrite: bool,
     report: &mut RunReport,
 ) -> Result<(), JobError> {
+    process_file_checked(settings, input, paths, overwrite, false, report)
+}
+
+/// [`process_file_report`]; with `check_content`, an input that does not look like a normal
+/// map (a single-channel image, or texels failing [`evidence::NormalMapEvidence::is_normal_map`])
+/// is refused with [`JobError::NotANormalMap`] before any computation. For files a directory
+/// scan found, whose name said nothing.
+pub fn process_file_checked(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+    check_content: bool,
+    report: &mut RunReport,
+) -> Result<(), JobError> {
     let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
     settings.validate()?;
+    check_output_formats(settings, paths)?;
+    check_output_files(paths, overwrite)?;
     let t = std::time::Instant::now();
-    let normals = aomap_io::read_packed_normals(input, &settings.read_options())?;
+    let normals = read_input(settings, input, check_content)?;
     report.read_ms = ms(t);
     report.width = normals.width();
     report.height = normals.height();
+    check_output_sizes(settings, paths, normals.width(), normals.height())?;
     let t = std::time::Instant::now();
     let extras = Extras {
         height: paths.height.is_some(),
@@ -1068,50 +1184,290 @@ pub fn process_file_report(
     drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
+    let mut pending = Vec::with_capacity(3);
     match &paths.pack_into {
         Some(target) => {
-            aomap_io::pack_into(
+            let (bytes, created) = aomap_io::encode_pack(
                 &out.ao,
                 target,
                 settings.output.pack_channel,
                 settings.output.bits.into(),
             )?;
+            pending.push(files::PendingFile {
+                path: target.clone(),
+                bytes,
+                replace: !created,
+            });
         }
-        None => write_ao(settings, &out.ao, &paths.ao, overwrite)?,
+        None => pending.push(files::PendingFile {
+            path: paths.ao.clone(),
+            bytes: encode_ao_for(settings, &out.ao, &paths.ao)?,
+            replace: overwrite,
+        }),
     }
     if let (Some(path), Some(height)) = (&paths.height, &out.height) {
-        write_height(settings, height, path, overwrite)?;
+        pending.push(files::PendingFile {
+            path: path.clone(),
+            bytes: encode_height(settings, height, path)?,
+            replace: overwrite,
+        });
     }
     if let (Some(path), Some(bent)) = (&paths.bent_normals, &out.bent_normals) {
-        aomap_io::write_normal_map(bent, convention, path, &settings.write_options(overwrite))?;
+        let format = OutputFormat::from_path(path)?;
+        let bytes = aomap_io::encode_normal_map(
+            bent,
+            convention,
+            format,
+            &settings.write_options(overwrite),
+        )
+        .map_err(|e| e.with_path(path))?;
+        pending.push(files::PendingFile {
+            path: path.clone(),
+            bytes,
+            replace: overwrite,
+        });
     }
+    files::write_all_or_none(&pending)?;
     report.write_ms = ms(t);
     Ok(())
 }
 
-/// Writes a height field: raw texels to EXR, `(h − min)/(max − min)` at 16 bits to the
-/// integer formats (8 bits for TGA, which has no 16-bit grey).
+/// Reads the normal map at `input`; with `check_content`, refuses what does not look like one.
+fn read_input(
+    settings: &Settings,
+    input: &Path,
+    check_content: bool,
+) -> Result<PackedNormals, JobError> {
+    let not_normal = |reason: String| JobError::NotANormalMap {
+        path: input.to_path_buf(),
+        reason,
+    };
+    match aomap_io::read_packed_normals(input, &settings.read_options()) {
+        Err(aomap_io::IoError::SingleChannel { .. }) if check_content => Err(not_normal(
+            "single-channel image (a height or grey map)".to_owned(),
+        )),
+        Err(e) => Err(e.into()),
+        Ok(normals) => {
+            if check_content {
+                let e = evidence::normal_map_evidence(&normals);
+                if !e.is_normal_map() {
+                    return Err(not_normal(e.describe()));
+                }
+            }
+            Ok(normals)
+        }
+    }
+}
+
+/// `aomap height` for one file: reads the normal map at `input` (refusing what does not look
+/// like one with `check_content`), integrates its height field with the settings' convention
+/// (`auto` detected), wrap, `min_nz` and `height_scale`, and writes it to `output`
+/// ([`encode_height`]). The output is checked before the input is read.
+pub fn process_height_report(
+    settings: &Settings,
+    input: &Path,
+    output: &Path,
+    overwrite: bool,
+    check_content: bool,
+    report: &mut RunReport,
+) -> Result<(), JobError> {
+    let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
+    settings.validate()?;
+    check_output_format(settings, OutputKind::Height, output)?;
+    files::check_destination(output, overwrite)?;
+    let t = std::time::Instant::now();
+    let normals = read_input(settings, input, check_content)?;
+    report.read_ms = ms(t);
+    report.width = normals.width();
+    report.height = normals.height();
+    let paths = OutputPaths {
+        ao: output.to_path_buf(),
+        ..Default::default()
+    };
+    check_output_sizes(settings, &paths, normals.width(), normals.height())?;
+    let t = std::time::Instant::now();
+    let (normals, decision) = resolve_convention(settings.convention, normals);
+    report.convention = decision;
+    let (height, wrap) = compute_height_report(settings, &normals)?;
+    report.wrap = wrap;
+    drop(normals);
+    report.compute_ms = ms(t);
+    let t = std::time::Instant::now();
+    files::write_all_or_none(&[files::PendingFile {
+        path: output.to_path_buf(),
+        bytes: encode_height(settings, &height, output)?,
+        replace: overwrite,
+    }])?;
+    report.write_ms = ms(t);
+    Ok(())
+}
+
+/// The kind of file an output path receives, for [`check_output_format`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputKind {
+    /// The AO map.
+    Ao,
+    /// The integrated height field.
+    Height,
+    /// The bent normals.
+    BentNormals,
+}
+
+/// The format of an output path, refusing what its encoder would refuse with these settings:
+/// an unknown extension, 16-bit TGA for the AO and the bent normals, DDS bent normals. Only the
+/// path and the settings are looked at.
+pub fn check_output_format(
+    settings: &Settings,
+    kind: OutputKind,
+    path: &Path,
+) -> Result<OutputFormat, JobError> {
+    let format = OutputFormat::from_path(path)?;
+    let refuse = |detail: &str| {
+        Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+            path: path.to_path_buf(),
+            detail: detail.to_owned(),
+        }))
+    };
+    let sixteen = settings.output.bits == Bits::Sixteen;
+    match (kind, format) {
+        (OutputKind::Ao, OutputFormat::Tga) if sixteen => {
+            refuse("TGA has no 16-bit greyscale; use PNG or TIFF for 16-bit output")
+        }
+        (OutputKind::BentNormals, OutputFormat::Dds) => {
+            refuse("normal maps are not written as DDS; use PNG, TIFF, TGA or EXR")
+        }
+        (OutputKind::BentNormals, OutputFormat::Tga) if sixteen => {
+            refuse("TGA is written 8-bit only; use PNG or TIFF for 16-bit output")
+        }
+        _ => Ok(format),
+    }
+}
+
+/// Checks everything about `paths` that the arguments alone tell: every output's format
+/// ([`check_output_format`]), the extension of a packing target that does not exist yet, and
+/// that bent normals come from a method that computes them.
+pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<(), JobError> {
+    match &paths.pack_into {
+        Some(target) => {
+            if std::fs::symlink_metadata(target).is_err() {
+                let format = OutputFormat::from_path(target)?;
+                if format == OutputFormat::Exr {
+                    return Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+                        path: target.clone(),
+                        detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR"
+                            .to_owned(),
+                    }));
+                }
+            }
+        }
+        None => {
+            check_output_format(settings, OutputKind::Ao, &paths.ao)?;
+        }
+    }
+    if let Some(path) = &paths.height {
+        check_output_format(settings, OutputKind::Height, path)?;
+    }
+    if let Some(path) = &paths.bent_normals {
+        if !matches!(settings.method, Method::Horizon | Method::Combined) {
+            return Err(JobError::InvalidSetting(format!(
+                "bent normals come from the horizon sweep: use --method horizon or combined, \
+                 not {}",
+                settings.method
+            )));
+        }
+        check_output_format(settings, OutputKind::BentNormals, path)?;
+    }
+    Ok(())
+}
+
+/// Checks that every output of `paths` can be written: its folder exists and, without
+/// `overwrite`, it does not exist yet (a packing target is modified in place by design).
+pub fn check_output_files(paths: &OutputPaths, overwrite: bool) -> Result<(), JobError> {
+    if paths.pack_into.is_none() {
+        files::check_destination(&paths.ao, overwrite)?;
+    }
+    for path in [&paths.height, &paths.bent_normals].into_iter().flatten() {
+        files::check_destination(path, overwrite)?;
+    }
+    if let Some(target) = &paths.pack_into {
+        let exists = std::fs::symlink_metadata(target).is_ok();
+        files::check_destination(target, exists)?;
+    }
+    Ok(())
+}
+
+/// Checks the outputs against the input's size, before any computation: the packing target's
+/// header (format, size, channel) and the formats' size limits.
+pub fn check_output_sizes(
+    settings: &Settings,
+    paths: &OutputPaths,
+    width: usize,
+    height: usize,
+) -> Result<(), JobError> {
+    if let Some(target) = &paths.pack_into {
+        aomap_io::check_pack_target(target, settings.output.pack_channel, width, height)?;
+    }
+    let ao = paths.pack_into.is_none().then_some(&paths.ao);
+    for path in [ao, paths.height.as_ref(), paths.bent_normals.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        if OutputFormat::from_path(path)? == OutputFormat::Tga && width.max(height) > 65535 {
+            return Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+                path: path.clone(),
+                detail: format!(
+                    "{width}x{height} is too large for TGA (at most 65535 texels a side)"
+                ),
+            }));
+        }
+    }
+    Ok(())
+}
+
+/// Encodes an AO map for `path` (format from the extension); errors name `path`.
+fn encode_ao_for(settings: &Settings, ao: &ScalarMap, path: &Path) -> Result<Vec<u8>, JobError> {
+    let format = OutputFormat::from_path(path)?;
+    aomap_io::encode_scalar_map(ao, format, &settings.write_options(false))
+        .map_err(|e| JobError::Io(e.with_path(path)))
+}
+
+/// Encodes a height field for `path`: raw texels to EXR, `(h − min)/(max − min)` at 16 bits to
+/// the integer formats (8 bits for TGA, which has no 16-bit grey). Errors name `path`.
+pub fn encode_height(
+    settings: &Settings,
+    height: &ScalarMap,
+    path: &Path,
+) -> Result<Vec<u8>, JobError> {
+    let format = OutputFormat::from_path(path)?;
+    let mut opts = settings.write_options(false);
+    let bytes = if format == OutputFormat::Exr {
+        aomap_io::encode_scalar_map(height, format, &opts)
+    } else {
+        opts.bits = if format == OutputFormat::Tga {
+            aomap_io::BitDepth::Eight
+        } else {
+            aomap_io::BitDepth::Sixteen
+        };
+        aomap_io::encode_scalar_map(&height.normalized(), format, &opts)
+    };
+    bytes.map_err(|e| JobError::Io(e.with_path(path)))
+}
+
+/// Writes a height field (see [`encode_height`]) atomically; an existing file is replaced only
+/// when `overwrite` is set.
 pub fn write_height(
     settings: &Settings,
     height: &ScalarMap,
     path: &Path,
     overwrite: bool,
 ) -> Result<(), JobError> {
-    let format = OutputFormat::from_path(path)?;
-    let mut opts = settings.write_options(overwrite);
-    if format == OutputFormat::Exr {
-        return Ok(aomap_io::write_scalar_map(height, path, &opts)?);
-    }
-    opts.bits = if format == OutputFormat::Tga {
-        aomap_io::BitDepth::Eight
-    } else {
-        aomap_io::BitDepth::Sixteen
-    };
-    Ok(aomap_io::write_scalar_map(
-        &height.normalized(),
-        path,
-        &opts,
-    )?)
+    files::check_destination(path, overwrite)?;
+    let bytes = encode_height(settings, height, path)?;
+    Ok(files::write_all_or_none(&[files::PendingFile {
+        path: path.to_path_buf(),
+        bytes,
+        replace: overwrite,
+    }])?)
 }
 
 /// Serde through the types' `name()`/`FromStr`: `"r"`, `"g"`...
@@ -1403,6 +1759,50 @@ mod tests {
                 "{text}"
             );
         }
+    }
+
+    #[test]
+    fn every_setting_is_checked_whatever_the_method() {
+        for text in [
+            "mix = 1.5",
+            "strength = -1.0",
+            "radius = -3.0",
+            "directions = 0",
+            "rays = 0",
+            "min_nz = 0.0",
+            "height_scale = -1.0",
+            "method = \"horizon\"\nstep = -1.0",
+            "method = \"raytrace\"\nmix = -0.5",
+        ] {
+            assert!(
+                matches!(Settings::from_toml(text), Err(JobError::InvalidSetting(_))),
+                "{text}"
+            );
+        }
+        for text in [
+            "strength = 0.0",
+            "height_scale = 0.0",
+            "radius = inf",
+            "mix = 1.0",
+        ] {
+            Settings::from_toml(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        }
+    }
+
+    #[test]
+    fn messages_show_the_values_as_given() {
+        let e = Settings::from_toml("[post]\nblack = 0.3\nwhite = 0.2").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid white point = 0.2: must be greater than the black point"
+        );
+        let e = Settings::from_toml("mix = 1.1").unwrap_err();
+        assert_eq!(e.to_string(), "invalid mix = 1.1: must be between 0 and 1");
+        let e = Settings::from_toml("step = -0.1").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid step = -0.1: must be greater than zero"
+        );
     }
 
     #[test]

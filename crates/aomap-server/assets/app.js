@@ -103,7 +103,8 @@
     const id = controlId(spec.key);
     const wrap = document.createElement("div");
     wrap.className = "param " + spec.kind;
-    if (spec.description) wrap.title = spec.description;
+    const usedBy = spec.methods && spec.methods.length ? " Used by: " + spec.methods.join(", ") + "." : "";
+    if (spec.description || usedBy) wrap.title = (spec.description + usedBy).trim();
     const value = () => getPath(state.settings, spec.key);
 
     if (spec.kind === "bool") {
@@ -239,13 +240,23 @@
     syncControls();
   }
 
+  /**
+   * The download menu's choices: [format of the download API, bit depth it sets or null].
+   * TGA has no 16-bit grey, so choosing it sets 8 bits.
+   */
+  const OUT_FORMATS = {
+    png8: ["png", 8], png16: ["png", 16], tif8: ["tif", 8], tif16: ["tif", 16],
+    tga: ["tga", 8], exr: ["exr", null], dds: ["dds", null],
+  };
+
   /** Shows state.settings in every control. */
   function syncControls() {
     $("method").value = state.settings.method;
     buildMethodParams();
     for (const c of state.controls.values()) c.set();
     const bits = getPath(state.settings, "output.bits");
-    if (["png8", "png16"].includes($("out-format").value)) $("out-format").value = bits === 16 ? "png16" : "png8";
+    const shown = OUT_FORMATS[$("out-format").value];
+    if (shown && (shown[0] === "png" || shown[0] === "tif")) $("out-format").value = shown[0] + (bits === 16 ? "16" : "8");
     if (viewer) viewer.setOptions({ directx: state.settings.convention === "directx" });
   }
 
@@ -405,11 +416,16 @@
     return m ? m[1] : fallback;
   }
 
+  /** Applies the bit depth of the chosen download format to the settings; returns the format. */
+  function applyOutFormat() {
+    const [format, bits] = OUT_FORMATS[$("out-format").value] || ["png", null];
+    if (bits !== null) setPath(state.settings, "output.bits", bits);
+    return format;
+  }
+
   async function downloadAo() {
     if (!state.image) return;
-    const choice = $("out-format").value;
-    const format = choice === "exr" || choice === "dds" ? choice : "png";
-    if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
+    const format = applyOutFormat();
     setStatus("Preparing the full-resolution AO…", true);
     try {
       const response = await api("/api/images/" + state.image.id + "/download?format=" + format, {
@@ -426,8 +442,7 @@
   }
 
   async function savePreset() {
-    const choice = $("out-format").value;
-    if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
+    applyOutFormat();
     try {
       const response = await api("/api/presets/export", {
         method: "POST",
@@ -694,10 +709,7 @@
       syncControls();
       requestAo("full");
     });
-    $("out-format").addEventListener("change", () => {
-      const choice = $("out-format").value;
-      if (choice === "png8" || choice === "png16") setPath(state.settings, "output.bits", choice === "png16" ? 16 : 8);
-    });
+    $("out-format").addEventListener("change", applyOutFormat);
     $("proxy-size").addEventListener("change", () => requestAo("proxy"));
     for (const b of document.querySelectorAll(".tabs button")) {
       b.addEventListener("click", () => {

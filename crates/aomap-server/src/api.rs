@@ -653,21 +653,7 @@ fn output_name(input: &str, suffix: &str, ext: &str) -> String {
         Some(i) if i > 0 => &input[..i],
         _ => input,
     };
-    let lower = stem.to_ascii_lowercase();
-    let base = [
-        "_normalgl",
-        "_normaldx",
-        "_nor_gl",
-        "_nor_dx",
-        "_normal",
-        "_nrm",
-        "_nor",
-        "_n",
-    ]
-    .iter()
-    .find(|s| lower.ends_with(*s) && lower.len() > s.len())
-    .map(|s| &stem[..stem.len() - s.len()])
-    .unwrap_or(stem);
+    let base = aomap_job::naming::strip_normal_suffix(stem);
     let name: String = format!("{base}{suffix}.{ext}")
         .chars()
         .map(|c| {

@@ -124,9 +124,10 @@ impl From<JobError> for ApiError {
     fn from(e: JobError) -> Self {
         match e {
             JobError::Io(io) => io.into(),
-            JobError::Preset(_) | JobError::InvalidSetting(_) | JobError::Compute(_) => {
-                Self::unprocessable(e.to_string())
-            }
+            JobError::Preset(_)
+            | JobError::InvalidSetting(_)
+            | JobError::Compute(_)
+            | JobError::NotANormalMap { .. } => Self::unprocessable(e.to_string()),
         }
     }
 }

@@ -53,6 +53,9 @@ pub struct ParamSpec {
     /// A distance in texels: on a downscaled preview proxy it is divided by the downscale
     /// factor so the preview matches the full-resolution result.
     pub texels: bool,
+    /// The methods that read this setting (every method for the shared ones); the page shows
+    /// them in the control's tooltip.
+    pub methods: Vec<String>,
 }
 
 /// One AO method and the parameters it uses.
@@ -194,6 +197,7 @@ fn describe(key: &str, default: &Value) -> Option<ParamSpec> {
             choices: Vec::new(),
             default: default.clone(),
             texels: k.texels,
+            methods: methods_reading(key),
         });
     }
     let (kind, min, max, inc) = match default {
@@ -229,6 +233,7 @@ fn describe(key: &str, default: &Value) -> Option<ParamSpec> {
         choices: Vec::new(),
         default: default.clone(),
         texels: matches!(leaf, "distance" | "length" | "blur" | "spread"),
+        methods: methods_reading(key),
     })
 }
 
@@ -254,6 +259,26 @@ const USES: &[(&str, &[&str])] = &[
         ],
     ),
 ];
+
+/// The methods whose [`USES`] entry lists `key`, in [`Method::ALL`] order; a key of a settings
+/// table named after a method belongs to that method.
+fn methods_reading(key: &str) -> Vec<String> {
+    Method::ALL
+        .iter()
+        .map(|m| m.name())
+        .filter(|name| {
+            USES.iter()
+                .any(|(m, keys)| m == name && keys.contains(&key))
+                || key.split('.').next() == Some(*name)
+        })
+        .map(str::to_owned)
+        .collect()
+}
+
+/// Every method's name, for the shared settings.
+fn every_method() -> Vec<String> {
+    Method::ALL.iter().map(|m| m.name().to_owned()).collect()
+}
 
 /// Top-level settings that are not a method's parameters.
 const SHARED_KEYS: &[&str] = &["method", "wrap", "convention", "post", "output"];
@@ -326,6 +351,7 @@ fn common_params(defaults: &Value) -> Vec<ParamSpec> {
         choices: choices.iter().map(|c| c.to_string()).collect(),
         default: lookup(defaults, key).cloned().unwrap_or(Value::Null),
         texels: false,
+        methods: every_method(),
     };
     let number = |key: &str, label: &str, description: &str, range: (f64, f64, f64)| ParamSpec {
         key: key.into(),
@@ -338,6 +364,7 @@ fn common_params(defaults: &Value) -> Vec<ParamSpec> {
         choices: Vec::new(),
         default: lookup(defaults, key).cloned().unwrap_or(Value::Null),
         texels: false,
+        methods: every_method(),
     };
     vec![
         choice(
@@ -383,6 +410,7 @@ fn common_params(defaults: &Value) -> Vec<ParamSpec> {
                 .cloned()
                 .unwrap_or(Value::Bool(false)),
             texels: false,
+            methods: every_method(),
         },
     ]
 }
@@ -455,6 +483,47 @@ mod tests {
             for p in &params {
                 assert!(lookup(&defaults, &p.key).is_some(), "{m}: {}", p.key);
                 assert!(!p.description.is_empty(), "{m}: {}", p.key);
+            }
+        }
+    }
+
+    #[test]
+    fn every_parameter_names_the_methods_that_read_it() {
+        let catalog = method_catalog();
+        let params = |method: &str| -> Vec<Value> {
+            catalog["methods"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|m| m["name"] == method)
+                .unwrap()["params"]
+                .as_array()
+                .unwrap()
+                .clone()
+        };
+        let step = params("differential")
+            .into_iter()
+            .find(|p| p["key"] == "step")
+            .unwrap();
+        assert_eq!(step["methods"], json!(["differential", "combined"]));
+        let radius = params("horizon")
+            .into_iter()
+            .find(|p| p["key"] == "radius")
+            .unwrap();
+        assert_eq!(
+            radius["methods"],
+            json!(["horizon", "raytrace", "combined"])
+        );
+        for p in catalog["common"].as_array().unwrap() {
+            assert_eq!(p["methods"].as_array().unwrap().len(), Method::ALL.len());
+        }
+        // Every method's parameters list that method.
+        for &m in Method::ALL {
+            for p in params(m.name()) {
+                assert!(
+                    p["methods"].as_array().unwrap().contains(&json!(m.name())),
+                    "{m}: {p}"
+                );
             }
         }
     }
