@@ -122,8 +122,8 @@ pub struct BatchArgs {
     pub inputs: Vec<PathBuf>,
 
     /// Output file (one input only); its extension picks the format: png, tif/tiff, tga, exr,
-    /// dds [default: next to the input, <stem>_ao.png (--suffix) for the AO, <stem>_height.png
-    /// for `aomap height`].
+    /// dds [default: next to the input, named after it: <stem>_ao.png, or <stem>_height.png for
+    /// `aomap height`].
     #[arg(short, long, value_name = "PATH", conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
 

@@ -64,3 +64,27 @@ pub(crate) async fn asset(Path(name): Path<String>) -> Response {
         None => ApiError::new(StatusCode::NOT_FOUND, "no such page asset").into_response(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::INDEX;
+
+    #[test]
+    fn the_page_offers_every_output_format_and_reads_dds() {
+        for value in ["png8", "png16", "tif8", "tif16", "tga", "exr", "dds"] {
+            assert!(
+                INDEX.contains(&format!("<option value=\"{value}\">")),
+                "{value}"
+            );
+        }
+        let accept = INDEX
+            .split("id=\"file-input\"")
+            .nth(1)
+            .and_then(|rest| rest.split("accept=\"").nth(1))
+            .and_then(|rest| rest.split('"').next())
+            .unwrap();
+        for ext in aomap_io::INPUT_EXTENSIONS {
+            assert!(accept.contains(&format!(".{ext},")), "{ext}: {accept}");
+        }
+    }
+}
