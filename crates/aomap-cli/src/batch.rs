@@ -369,6 +369,15 @@ fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> O
             eprintln!("{line}");
         }
     }
+    if batch.verbose && report.no_data > 0 {
+        eprintln!(
+            "{}: {} texels without data ({:.1}%), AO {} there",
+            task.input.display(),
+            report.no_data,
+            100.0 * report.no_data as f64 / (report.width * report.height).max(1) as f64,
+            settings.post.fill
+        );
+    }
     if batch.json {
         let (error, skipped) = match &outcome {
             Outcome::Written => (None, None),
@@ -394,6 +403,7 @@ fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> O
             "decisions": { "convention": report.convention, "wrap": report.wrap },
             "width": report.width,
             "height": report.height,
+            "no_data": report.no_data,
             "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },
         });
         // A closed stdout (`| head`) must not stop the batch.
@@ -420,6 +430,7 @@ fn process_task(
             height: args.height_out.clone(),
             bent_normals: args.bent_normals_out.clone(),
             pack_into: args.pack_into.clone(),
+            mask: args.mask.clone(),
         },
         Mode::Height => OutputPaths {
             ao: task.output.clone(),

@@ -193,6 +193,12 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["output", "out_dir", "skip_existing"], help_heading = "Extra outputs")]
     pub pack_into: Option<PathBuf>,
 
+    /// Validity mask, the normal map's size (white = valid): texels outside it are treated as
+    /// having no data, like pure-black texels (computed as flat, given --fill). Used for every
+    /// input of a batch.
+    #[arg(long, value_name = "FILE", help_heading = "Inputs")]
+    pub mask: Option<PathBuf>,
+
     /// Also write the height field integrated from the normals (one input only; EXR in texels,
     /// PNG/TIFF normalised at 16 bits).
     #[arg(long, value_name = "PATH", help_heading = "Extra outputs")]
@@ -483,6 +489,16 @@ pub struct SettingsArgs {
     )]
     pub gamma: Option<f64>,
 
+    /// AO written where the normal map has no data (pure black, zero or non-finite vectors, or
+    /// outside --mask), in [0, 1], after levels and invert; all methods [default: 1].
+    #[arg(
+        long,
+        value_name = "V",
+        allow_negative_numbers = true,
+        help_heading = "Levels"
+    )]
+    pub fill: Option<f64>,
+
     /// Output 1 − AO: white where occluded (a cavity mask). `--invert=false` turns off a
     /// preset's invert.
     #[arg(
@@ -566,6 +582,7 @@ impl SettingsArgs {
         set(&mut s.post.black, self.black);
         set(&mut s.post.white, self.white);
         set(&mut s.post.gamma, self.gamma);
+        set(&mut s.post.fill, self.fill);
         if let Some(invert) = self.invert {
             s.post.invert = invert;
         }

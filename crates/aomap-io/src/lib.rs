@@ -51,12 +51,14 @@ pub mod dds;
 mod detect;
 mod exr_read;
 mod jpeg;
+mod mask;
 mod pack;
 mod read;
 mod tga;
 mod write;
 
 pub use dds::{encode_bc4_block, DdsFormat};
+pub use mask::read_mask;
 pub use pack::{check_pack_target, encode_pack, pack_into, Channel, NEW_FILE_DEFAULTS};
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
 pub use write::{

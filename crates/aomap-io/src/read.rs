@@ -66,7 +66,7 @@ pub fn decode_normal_map(
 }
 
 /// Opens an input file, telling a missing file from one that cannot be read.
-fn open_input(path: &Path) -> Result<File, IoError> {
+pub(crate) fn open_input(path: &Path) -> Result<File, IoError> {
     let file = File::open(path).map_err(|e| {
         if e.kind() == io::ErrorKind::NotFound {
             IoError::NotFound {
@@ -216,7 +216,7 @@ pub(crate) fn check_pixels(path: &Path, width: u64, height: u64, max: u64) -> Re
 /// a 16384² RGB8 PNG (768 MiB decoded); no limit at all would let a malformed file make a
 /// decoder allocate without bound. The dimensions themselves are checked separately, against
 /// the header, before anything is allocated.
-fn decode_limits(max_pixels: u64) -> Limits {
+pub(crate) fn decode_limits(max_pixels: u64) -> Limits {
     let mut limits = Limits::no_limits();
     limits.max_alloc = Some(
         max_pixels
@@ -311,7 +311,7 @@ fn decode_with_image<R: BufRead + Seek>(
 }
 
 /// Maps an `image` decoding error to the variant that says what went wrong.
-fn image_error(path: &Path, error: ImageError) -> IoError {
+pub(crate) fn image_error(path: &Path, error: ImageError) -> IoError {
     let path_buf = path.to_path_buf();
     match error {
         ImageError::IoError(e) => read_io_error(path, e),

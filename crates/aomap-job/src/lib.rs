@@ -54,6 +54,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use aomap::combined::{combined_from_parts, combined_height, CombinedParams};
+use aomap::coverage::Coverage;
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::height::{integrate_normals, HeightParams};
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
@@ -275,6 +276,9 @@ pub struct PostSettings {
     pub gamma: f64,
     /// Output `1 − AO` (a cavity mask, white where occluded).
     pub invert: bool,
+    /// Value written where the normal map has no data (pure black, zero or non-finite
+    /// vectors, or outside `--mask`), in [0, 1], after the levels and invert.
+    pub fill: f64,
 }
 
 impl Default for PostSettings {
@@ -284,6 +288,7 @@ impl Default for PostSettings {
             white: 1.0,
             gamma: 1.0,
             invert: false,
+            fill: 1.0,
         }
     }
 }
@@ -702,7 +707,7 @@ impl Settings {
     /// Checks every value, whichever method is chosen (a preset or a command line must not hold
     /// a value that only fails once the method changes): `step > 0`, `strength ≥ 0`,
     /// `radius > 0` (`inf` allowed, except by raytrace), `directions` in 1..=4096, `rays ≥ 1`, `height_scale ≥ 0`,
-    /// `min_nz` in (0, 1], `mix` in [0, 1], finite `black < white`, `gamma > 0`,
+    /// `min_nz` in (0, 1], `mix` in [0, 1], finite `black < white`, `gamma > 0`, `fill` in [0, 1],
     /// `max_pixels > 0`, and a suffix that is a plain file-name fragment. Messages show the
     /// values as given (`invalid mix = 1.5: must be between 0 and 1`).
     pub fn validate(&self) -> Result<(), JobError> {
@@ -782,6 +787,12 @@ impl Settings {
             "gamma",
             post.gamma,
             "must be greater than zero",
+        )?;
+        check(
+            (0.0..=1.0).contains(&post.fill),
+            "fill",
+            post.fill,
+            "must be between 0 and 1",
         )?;
         // Rays are marched step by step: an unlimited radius is the one value that depends on
         // the method.
@@ -926,6 +937,8 @@ pub struct Outputs {
     pub bent_normals: Option<NormalMap>,
     /// The wrap decision, when `wrap = "auto"`.
     pub wrap: Option<WrapDecision>,
+    /// Texels without data (see [`compute_covered`]), given the fill value.
+    pub no_data: usize,
 }
 
 /// Computes the AO map of `normals`: the chosen method, then the post-processing.
@@ -935,13 +948,81 @@ pub fn compute_ao(settings: &Settings, normals: &PackedNormals) -> Result<Scalar
 }
 
 /// Computes the AO map and the requested extra maps; `wrap = "auto"` is resolved on `normals`
-/// first ([`resolve_wrap`]) and its decision returned.
-pub fn compute(
+/// first ([`resolve_wrap`]) and its decision returned. Texels without data are handled as
+/// [`compute_covered`] says.
+pub fn compute<N: NormalSource>(
     settings: &Settings,
-    normals: &PackedNormals,
+    normals: &N,
+    extras: Extras,
+) -> Result<Outputs, JobError> {
+    compute_covered(settings, normals, None, extras)
+}
+
+/// [`compute`] with an optional validity `mask` (white = valid, the normal map's size).
+///
+/// Texels without data ([`aomap::coverage`]: pure black, zero-length or non-finite vectors,
+/// and those the mask marks) are computed as flat normals, so the valid region's AO is what it
+/// would be with flat texels there, and get the settings' `post.fill` value in the AO after the
+/// post-processing. A map with no such texel runs unchanged.
+pub fn compute_covered<N: NormalSource>(
+    settings: &Settings,
+    normals: &N,
+    mask: Option<&ScalarMap>,
     extras: Extras,
 ) -> Result<Outputs, JobError> {
     settings.validate()?;
+    let mut coverage = Coverage::of_normals(normals);
+    if let Some(mask) = mask {
+        if (mask.width(), mask.height()) != (normals.width(), normals.height()) {
+            return Err(JobError::InvalidSetting(format!(
+                "the mask is {}x{} but the normal map is {}x{}: they must have the same size",
+                mask.width(),
+                mask.height(),
+                normals.width(),
+                normals.height()
+            )));
+        }
+        coverage = coverage
+            .intersect(&Coverage::from_mask(mask))
+            .map_err(JobError::Compute)?;
+    }
+    if coverage.is_complete() {
+        return compute_complete(settings, normals, extras);
+    }
+    let mut planes = normals.planes().into_owned();
+    coverage.flatten(&mut planes).map_err(JobError::Compute)?;
+    let mut out = compute_complete(settings, &planes, extras)?;
+    coverage
+        .fill(&mut out.ao, settings.post.fill as f32)
+        .map_err(JobError::Compute)?;
+    out.no_data = coverage.missing();
+    Ok(out)
+}
+
+/// A normal map the pipeline takes: packed texels as read from a file, or decoded planes.
+pub trait NormalSource: aomap::NormalRows {
+    /// The normals as planes: a copy for packed data, a borrow for planes.
+    fn planes(&self) -> std::borrow::Cow<'_, NormalMap>;
+}
+
+impl NormalSource for PackedNormals {
+    fn planes(&self) -> std::borrow::Cow<'_, NormalMap> {
+        std::borrow::Cow::Owned(self.to_normal_map())
+    }
+}
+
+impl NormalSource for NormalMap {
+    fn planes(&self) -> std::borrow::Cow<'_, NormalMap> {
+        std::borrow::Cow::Borrowed(self)
+    }
+}
+
+/// The method and post-processing on a map whose every texel holds data.
+fn compute_complete<N: NormalSource>(
+    settings: &Settings,
+    normals: &N,
+    extras: Extras,
+) -> Result<Outputs, JobError> {
     let (wrap, wrap_decision) = resolve_wrap(settings.wrap, normals);
     let settings = &settings.with_wrap(wrap);
     let err = JobError::Compute;
@@ -956,12 +1037,13 @@ pub fn compute(
     let mut ao = if settings.method == Method::Differential && !extras.height {
         differential_ao(normals, &settings.differential_params()).map_err(err)?
     } else {
-        let planes = normals.to_normal_map();
+        let planes = normals.planes();
+        let planes: &NormalMap = planes.as_ref();
         // The plain integration: what horizon and raytrace sweep and `--height-out` writes
         // (the combined method integrates its own smoothed, deepened height).
         let height =
             if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
-                Some(integrate_normals(&planes, &settings.height_params()).map_err(err)?)
+                Some(integrate_normals(planes, &settings.height_params()).map_err(err)?)
             } else {
                 None
             };
@@ -971,19 +1053,19 @@ pub fn compute(
          -> Result<(ScalarMap, Option<NormalMap>), JobError> {
             if want_bent {
                 let (ao, bent) =
-                    horizon_ao_with_bent_normals(height, &planes, &settings.horizon_params())
+                    horizon_ao_with_bent_normals(height, planes, &settings.horizon_params())
                         .map_err(err)?;
                 Ok((ao, Some(bent)))
             } else {
                 Ok((
-                    horizon_ao(height, &planes, &settings.horizon_params()).map_err(err)?,
+                    horizon_ao(height, planes, &settings.horizon_params()).map_err(err)?,
                     None,
                 ))
             }
         };
         let ao = match settings.method {
             Method::Differential => {
-                differential_ao(&planes, &settings.differential_params()).map_err(err)?
+                differential_ao(planes, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
                 let (ao, bent) = horizon(plain(), extras.bent_normals)?;
@@ -991,17 +1073,17 @@ pub fn compute(
                 ao
             }
             Method::Raytrace => {
-                raytrace_ao(plain(), &planes, &settings.raytrace_params()).map_err(err)?
+                raytrace_ao(plain(), planes, &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
                 // The horizon and cavity terms see the deepened height of the smoothed
                 // normals (see `aomap::combined`); `--height-out` still gets the plain
                 // integration.
                 let params = settings.combined_params();
-                let smooth_height = combined_height(&planes, &params).map_err(err)?;
+                let smooth_height = combined_height(planes, &params).map_err(err)?;
                 let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
-                combined_from_parts(&planes, &smooth_height, &hor, &params).map_err(err)?
+                combined_from_parts(planes, &smooth_height, &hor, &params).map_err(err)?
             }
         };
         if extras.height {
@@ -1015,6 +1097,7 @@ pub fn compute(
         height: height_out,
         bent_normals: bent_out,
         wrap: wrap_decision,
+        no_data: 0,
     })
 }
 
@@ -1080,6 +1163,9 @@ pub struct OutputPaths {
     /// Pack the AO into `output.pack_channel` of this texture (created when missing) instead of
     /// writing `ao`; see [`aomap_io::pack_into`].
     pub pack_into: Option<std::path::PathBuf>,
+    /// A validity mask read with the input (white = valid, same size): texels outside it are
+    /// treated as having no data ([`compute_covered`]).
+    pub mask: Option<std::path::PathBuf>,
 }
 
 /// Reads the normal map at `input`, computes its AO and writes it to `output`.
@@ -1107,6 +1193,8 @@ pub struct RunReport {
     pub convention: Option<ConventionDecision>,
     /// The wrap decision, when `wrap = "auto"`.
     pub wrap: Option<WrapDecision>,
+    /// Texels without data, given `post.fill` instead of an AO ([`compute_covered`]).
+    pub no_data: usize,
     /// Milliseconds spent reading and decoding the input.
     pub read_ms: f64,
     /// Milliseconds spent computing (detection, method, post-processing).
@@ -1165,6 +1253,23 @@ pub fn process_file_checked(
     report.width = normals.width();
     report.height = normals.height();
     check_output_sizes(settings, paths, normals.width(), normals.height())?;
+    let mask = match &paths.mask {
+        Some(path) => {
+            let mask = aomap_io::read_mask(path, &settings.read_options())?;
+            if (mask.width(), mask.height()) != (normals.width(), normals.height()) {
+                return Err(JobError::InvalidSetting(format!(
+                    "{}: the mask is {}x{} but the normal map is {}x{}: they must have the same size",
+                    path.display(),
+                    mask.width(),
+                    mask.height(),
+                    normals.width(),
+                    normals.height()
+                )));
+            }
+            Some(mask)
+        }
+        None => None,
+    };
     let t = std::time::Instant::now();
     let extras = Extras {
         height: paths.height.is_some(),
@@ -1179,8 +1284,9 @@ pub fn process_file_checked(
         normals
     };
     let convention = normals.convention();
-    let out = compute(settings, &normals, extras)?;
+    let out = compute_covered(settings, &normals, mask.as_ref(), extras)?;
     report.wrap = out.wrap;
+    report.no_data = out.no_data;
     drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
@@ -1544,6 +1650,7 @@ mod tests {
                 white: 0.9,
                 gamma: 2.2,
                 invert: true,
+                fill: 0.5,
             },
             output: OutputSettings {
                 bits: Bits::Sixteen,

@@ -6,6 +6,7 @@
 //!
 //! * [`NormalMap`] — decoded tangent-space normals, stored as three `f32` planes.
 //! * [`ScalarMap`] — a single-channel `f32` image: AO, height, masks.
+//! * [`coverage`] — which texels carry a surface: the gaps of atlas bakes and masks.
 //! * [`Wrap`] — how samples outside the image are addressed (tiling or clamped).
 //! * [`sample`] — bilinear sampling at texel-centre coordinates.
 //! * [`differential`] — the differential AO method of Li (see `docs/differential.md`).
@@ -29,6 +30,7 @@
 
 pub mod combined;
 pub mod convention;
+pub mod coverage;
 pub mod detect;
 pub mod differential;
 pub mod error;

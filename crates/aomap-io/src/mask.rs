@@ -1,0 +1,89 @@
+//! Validity masks: a grey image (white = the surface is there) read as a [`ScalarMap`] in [0, 1].
+
+use std::io::BufReader;
+use std::path::Path;
+
+use aomap::ScalarMap;
+use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
+
+use crate::detect::{detect_reader, format_name, Detected};
+use crate::read::{check_pixels, decode_limits, image_error, open_input, read_io_error};
+use crate::{IoError, ReadOptions};
+
+/// Reads the mask image at `path` (PNG, TGA, TIFF, BMP, WebP or JPEG, any bit depth; colour
+/// images by their luminance, alpha ignored) as values in [0, 1]. The header's size is checked
+/// against the pixel budget before decoding.
+pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> {
+    let mut reader = BufReader::new(open_input(path)?);
+    let format = match detect_reader(&mut reader).map_err(|e| read_io_error(path, e))? {
+        Detected::Supported(
+            f @ (ImageFormat::Png
+            | ImageFormat::Tga
+            | ImageFormat::Tiff
+            | ImageFormat::Bmp
+            | ImageFormat::WebP
+            | ImageFormat::Jpeg),
+        ) => f,
+        Detected::Supported(f) | Detected::Unsupported(f) => {
+            return Err(IoError::UnsupportedFormat {
+                path: path.to_path_buf(),
+                detail: format!(
+                    "{} masks are not read (use PNG, TGA, TIFF, BMP, WebP or JPEG)",
+                    format_name(f)
+                ),
+            })
+        }
+        Detected::Unknown => {
+            return Err(IoError::NotAnImage {
+                path: path.to_path_buf(),
+            })
+        }
+    };
+    let mut image_reader = ImageReader::with_format(reader, format);
+    image_reader.limits(decode_limits(opts.max_pixels));
+    let decoder = image_reader
+        .into_decoder()
+        .map_err(|e| image_error(path, e))?;
+    let (w, h) = decoder.dimensions();
+    check_pixels(path, w.into(), h.into(), opts.max_pixels)?;
+    let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        DynamicImage::from_decoder(decoder)
+    }))
+    .map_err(|_| IoError::Corrupt {
+        path: path.to_path_buf(),
+        detail: "the decoder failed on malformed data".to_string(),
+    })?
+    .map_err(|e| image_error(path, e))?;
+    let luma = decoded.to_luma32f().into_raw();
+    ScalarMap::from_vec(w as usize, h as usize, luma).map_err(|e| IoError::Corrupt {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grey_and_colour_masks_read_as_luminance() {
+        let dir = tempfile::tempdir().unwrap();
+        let grey = dir.path().join("m.png");
+        image::GrayImage::from_fn(4, 2, |x, _| image::Luma([if x < 2 { 255 } else { 0 }]))
+            .save(&grey)
+            .unwrap();
+        let m = read_mask(&grey, &ReadOptions::default()).unwrap();
+        assert_eq!((m.width(), m.height()), (4, 2));
+        assert_eq!(m.row(0), [1.0, 1.0, 0.0, 0.0]);
+        let rgb = dir.path().join("m.tga");
+        image::RgbImage::from_pixel(3, 3, image::Rgb([255, 255, 255]))
+            .save(&rgb)
+            .unwrap();
+        let m = read_mask(&rgb, &ReadOptions::default()).unwrap();
+        assert!(m.data().iter().all(|&v| (v - 1.0).abs() < 1e-6));
+        assert!(matches!(
+            read_mask(&dir.path().join("missing.png"), &ReadOptions::default()),
+            Err(IoError::NotFound { .. })
+        ));
+    }
+}

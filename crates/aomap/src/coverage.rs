@@ -1,0 +1,209 @@
+//! Which texels of a normal map carry a surface ("no data" handling).
+//!
+//! Atlas bakes and unwrapped UV layouts leave regions with no surface behind them: the baker
+//! writes pure black there (bytes `0, 0, 0`, which decode to `(−1, −1, −1)`), and float maps can
+//! hold zero-length or non-finite vectors. Taken as normals, such texels are wildly steep and drag
+//! the AO of the real surface next to them down.
+//!
+//! A [`Coverage`] marks them. The rules of a run with coverage are:
+//!
+//! * a texel has **no data** when its decoded vector is non-finite, has a length below `10⁻³`, or
+//!   is pure black (`x ≤ −0.99`, `y ≤ −0.99` and `z ≤ 0`: what bytes `0, 0, 0`, or `0, 0` in a
+//!   two-channel map, decode to); or when a user's mask says so;
+//! * the methods see a flat normal `(0, 0, 1)` there ([`Coverage::flatten`]), so the valid
+//!   region's AO is what it would be with flat texels in the gaps;
+//! * the AO of a no-data texel is a fill value, 1 (unoccluded) by default ([`Coverage::fill`]),
+//!   written after the post-processing so it is exactly that value in the file.
+
+use crate::error::{Error, Result};
+use crate::normal_map::NormalMap;
+use crate::rows::NormalRows;
+use crate::scalar_map::ScalarMap;
+use rayon::prelude::*;
+
+/// Per-texel validity of a map: `true` where a surface is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Coverage {
+    width: usize,
+    height: usize,
+    valid: Vec<bool>,
+    missing: usize,
+}
+
+/// True when a decoded normal has no surface behind it (see the module documentation).
+#[inline]
+pub fn is_no_data(x: f32, y: f32, z: f32) -> bool {
+    let len2 = x * x + y * y + z * z;
+    !len2.is_finite() || len2 < 1e-6 || (x <= -0.99 && y <= -0.99 && z <= 0.0)
+}
+
+impl Coverage {
+    /// The texels of `map` that hold a surface: every texel but the non-finite, zero-length and
+    /// pure-black ones.
+    pub fn of_normals<R: NormalRows + ?Sized>(map: &R) -> Coverage {
+        let (w, h) = (map.width(), map.height());
+        let mut valid = vec![true; w * h];
+        valid.par_chunks_mut(w.max(1)).enumerate().for_each_init(
+            || (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]),
+            |(xs, ys, zs), (row, out)| {
+                let [x, y, z] = match map.borrowed_row(row) {
+                    Some(planes) => planes,
+                    None => {
+                        map.decode_row_into(row, xs, ys, zs);
+                        [&xs[..], &ys[..], &zs[..]]
+                    }
+                };
+                for (i, v) in out.iter_mut().enumerate() {
+                    *v = !is_no_data(x[i], y[i], z[i]);
+                }
+            },
+        );
+        Self::from_valid(w, h, valid)
+    }
+
+    /// Coverage from a mask image (white = valid): texels above one half are valid; non-finite
+    /// values are not.
+    pub fn from_mask(mask: &ScalarMap) -> Coverage {
+        let valid = mask.data().iter().map(|&v| v > 0.5).collect();
+        Self::from_valid(mask.width(), mask.height(), valid)
+    }
+
+    fn from_valid(width: usize, height: usize, valid: Vec<bool>) -> Coverage {
+        let missing = valid.iter().filter(|v| !**v).count();
+        Coverage {
+            width,
+            height,
+            valid,
+            missing,
+        }
+    }
+
+    /// Width in texels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in texels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Whether texel `i` (row-major) holds a surface.
+    pub fn is_valid(&self, i: usize) -> bool {
+        self.valid[i]
+    }
+
+    /// Number of texels without data.
+    pub fn missing(&self) -> usize {
+        self.missing
+    }
+
+    /// True when every texel holds a surface.
+    pub fn is_complete(&self) -> bool {
+        self.missing == 0
+    }
+
+    /// The texels valid in both `self` and `other`; [`Error::BufferSize`] when their sizes differ.
+    pub fn intersect(&self, other: &Coverage) -> Result<Coverage> {
+        self.check_size(other.width, other.height)?;
+        let valid = self
+            .valid
+            .iter()
+            .zip(&other.valid)
+            .map(|(a, b)| *a && *b)
+            .collect();
+        Ok(Self::from_valid(self.width, self.height, valid))
+    }
+
+    /// Replaces the normals of the no-data texels by the flat `(0, 0, 1)`.
+    pub fn flatten(&self, map: &mut NormalMap) -> Result<()> {
+        self.check_size(map.width(), map.height())?;
+        let (xs, ys, zs) = map.planes_mut();
+        for (i, _) in self.valid.iter().enumerate().filter(|(_, v)| !**v) {
+            (xs[i], ys[i], zs[i]) = (0.0, 0.0, 1.0);
+        }
+        Ok(())
+    }
+
+    /// Sets the no-data texels of `ao` to `value`.
+    pub fn fill(&self, ao: &mut ScalarMap, value: f32) -> Result<()> {
+        self.check_size(ao.width(), ao.height())?;
+        for (v, _) in ao
+            .data_mut()
+            .iter_mut()
+            .zip(&self.valid)
+            .filter(|(_, ok)| !**ok)
+        {
+            *v = value;
+        }
+        Ok(())
+    }
+
+    fn check_size(&self, width: usize, height: usize) -> Result<()> {
+        if (width, height) != (self.width, self.height) {
+            return Err(Error::BufferSize {
+                expected: self.width * self.height,
+                actual: width * height,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Convention;
+
+    #[test]
+    fn black_zero_and_non_finite_texels_have_no_data() {
+        let rgb: Vec<u8> = [[0u8, 0, 0], [128, 128, 255], [200, 90, 230], [0, 0, 0]].concat();
+        let map = NormalMap::from_interleaved_u8(2, 2, 3, &rgb, Convention::OpenGl).unwrap();
+        let c = Coverage::of_normals(&map);
+        assert_eq!(
+            (0..4).map(|i| c.is_valid(i)).collect::<Vec<_>>(),
+            [false, true, true, false]
+        );
+        assert_eq!(c.missing(), 2);
+        let planes = NormalMap::from_fn(4, 1, |x, _| {
+            [
+                [0.0, 0.0, 0.0],
+                [f32::NAN, 0.0, 1.0],
+                [0.0, f32::INFINITY, 1.0],
+                [0.1, -0.2, 0.97],
+            ][x]
+        })
+        .unwrap();
+        let c = Coverage::of_normals(&planes);
+        assert_eq!(c.missing(), 3);
+        assert!(c.is_valid(3));
+    }
+
+    #[test]
+    fn steep_but_real_normals_are_valid() {
+        // A texel facing sideways or slightly down is a broken normal, not a gap.
+        for n in [
+            [-1.0, 0.0, 0.0],
+            [-0.7, -0.7, 0.1],
+            [0.0, -1.0, -0.2],
+            [-0.98, -0.98, -0.1],
+        ] {
+            assert!(!is_no_data(n[0], n[1], n[2]), "{n:?}");
+        }
+    }
+
+    #[test]
+    fn flatten_and_fill_touch_only_the_gaps() {
+        let mask = ScalarMap::from_fn(3, 2, |x, _| if x == 1 { 0.0 } else { 1.0 }).unwrap();
+        let c = Coverage::from_mask(&mask);
+        let mut map = NormalMap::from_fn(3, 2, |_, _| [0.6, 0.0, 0.8]).unwrap();
+        c.flatten(&mut map).unwrap();
+        assert_eq!(map.get(1, 0), [0.0, 0.0, 1.0]);
+        assert_eq!(map.get(0, 1), [0.6, 0.0, 0.8]);
+        let mut ao = ScalarMap::filled(3, 2, 0.25).unwrap();
+        c.fill(&mut ao, 0.9).unwrap();
+        assert_eq!(ao.data(), [0.25, 0.9, 0.25, 0.25, 0.9, 0.25]);
+        let other = Coverage::from_mask(&ScalarMap::filled(2, 2, 1.0).unwrap());
+        assert!(c.intersect(&other).is_err());
+    }
+}
