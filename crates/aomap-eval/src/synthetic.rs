@@ -127,17 +127,10 @@ fn supersampled(fine: &ScalarMap, normals: &NormalMap, s: usize) -> Surface {
     }
 }
 
-/// The normal map a texture would store: 8-bit quantised, decoded back.
+/// The normal map a texture would store: 8-bit quantised, decoded back ([`with_code_noise`]
+/// without noise).
 pub fn quantised(normals: &NormalMap) -> NormalMap {
-    let rgb = normals.to_rgb8(Convention::OpenGl);
-    NormalMap::from_interleaved_u8(
-        normals.width(),
-        normals.height(),
-        3,
-        &rgb,
-        Convention::OpenGl,
-    )
-    .expect("sizes match")
+    with_code_noise(normals, 0, 0)
 }
 
 /// `normals` stored at 8 bits with every code value moved by up to `amplitude` (a hash of the

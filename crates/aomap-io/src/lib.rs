@@ -62,7 +62,8 @@ pub use mask::read_mask;
 pub use pack::{check_pack_target, encode_pack, pack_into, Channel, NEW_FILE_DEFAULTS};
 pub use read::{decode_normal_map, decode_packed_normals, read_normal_map, read_packed_normals};
 pub use write::{
-    encode_normal_map, encode_scalar_map, write_normal_map, write_scalar_map, EXR_SCALAR_CHANNEL,
+    check_destination, encode_normal_map, encode_scalar_map, stage_file, write_normal_map,
+    write_scalar_map, EXR_SCALAR_CHANNEL,
 };
 
 /// Default pixel budget: inputs whose header claims more texels are refused before decoding.

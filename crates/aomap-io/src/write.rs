@@ -303,21 +303,22 @@ fn encode_exr_normals(map: &NormalMap, convention: Convention) -> Result<Vec<u8>
     Ok(out)
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory, renamed into place.
-///
-/// Readers of `path` see either the old file or the complete new one, never a partial write.
-/// Without `overwrite` an existing file is never touched: it is checked up front, and the final
-/// rename refuses to replace a file that appeared in the meantime. On any failure the temporary
-/// file is removed.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<(), IoError> {
+/// The folder a file at `path` goes into (`.` for a bare file name).
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Checks that a file can be written at `path`: its folder exists, and the path is free (or,
+/// with `replace`, holds a file rather than a folder). Nothing is written.
+pub fn check_destination(path: &Path, replace: bool) -> Result<(), IoError> {
     let not_writable = |source: io::Error| IoError::OutputNotWritable {
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let dir = parent_dir(path);
     match fs::metadata(dir) {
         Ok(meta) if meta.is_dir() => {}
         Ok(_) => {
@@ -334,27 +335,32 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result
         Err(e) => return Err(not_writable(e)),
     }
     match fs::symlink_metadata(path) {
-        Ok(_) if !overwrite => {
-            return Err(IoError::OutputExists {
-                path: path.to_path_buf(),
-            })
-        }
+        Ok(_) if !replace => Err(IoError::OutputExists {
+            path: path.to_path_buf(),
+        }),
         Ok(meta) if meta.is_dir() => {
-            return Err(not_writable(io::Error::other("a directory is in the way")))
+            Err(not_writable(io::Error::other("a directory is in the way")))
         }
-        _ => {}
+        _ => Ok(()),
     }
+}
 
+/// Writes `bytes` to a new temporary file in `path`'s folder, synced to disk, to be renamed onto
+/// `path` (dropping it deletes it). It gets the mode an ordinary new file gets (0666 less the
+/// umask) rather than the owner-only mode of temporary files.
+pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> {
+    let not_writable = |source: io::Error| IoError::OutputNotWritable {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut builder = tempfile::Builder::new();
     builder.prefix(".aomap-").suffix(".tmp");
-    // Temporary files are created owner-only; ask for the mode an ordinary new file gets
-    // (0666 less the umask) so the output is as readable as any other file the user writes.
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(fs::Permissions::from_mode(0o666));
     }
-    let mut tmp = builder.tempfile_in(dir).map_err(|e| {
+    let mut tmp = builder.tempfile_in(parent_dir(path)).map_err(|e| {
         if e.kind() == io::ErrorKind::NotFound {
             IoError::OutputDirMissing {
                 path: path.to_path_buf(),
@@ -366,6 +372,18 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result
     // On error `tmp` is dropped here, which deletes the temporary file.
     tmp.write_all(bytes).map_err(not_writable)?;
     tmp.as_file().sync_all().map_err(not_writable)?;
+    Ok(tmp)
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory, renamed into place.
+///
+/// Readers of `path` see either the old file or the complete new one, never a partial write.
+/// Without `overwrite` an existing file is never touched: it is checked up front, and the final
+/// rename refuses to replace a file that appeared in the meantime. On any failure the temporary
+/// file is removed.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<(), IoError> {
+    check_destination(path, overwrite)?;
+    let tmp = stage_file(path, bytes)?;
     let persisted = if overwrite {
         tmp.persist(path)
     } else {
@@ -378,7 +396,10 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result
                 path: path.to_path_buf(),
             }
         } else {
-            not_writable(e.error)
+            IoError::OutputNotWritable {
+                path: path.to_path_buf(),
+                source: e.error,
+            }
         }
     })
 }

@@ -8,10 +8,10 @@
 //! cannot be restored and stays).
 
 use std::fs;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::io;
+use std::path::PathBuf;
 
-use aomap_io::IoError;
+use aomap_io::{check_destination, stage_file, IoError};
 
 /// One encoded output and where it goes.
 #[derive(Debug, Clone)]
@@ -22,48 +22,6 @@ pub struct PendingFile {
     pub bytes: Vec<u8>,
     /// Replace the destination when it exists (otherwise an existing file is an error).
     pub replace: bool,
-}
-
-/// The folder a file at `path` goes into (`.` for a bare file name).
-fn parent_dir(path: &Path) -> &Path {
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    }
-}
-
-/// Checks that a file can be written at `path`: its folder exists, and the path is free (or,
-/// with `replace`, holds a file rather than a folder).
-pub fn check_destination(path: &Path, replace: bool) -> Result<(), IoError> {
-    let not_writable = |source: io::Error| IoError::OutputNotWritable {
-        path: path.to_path_buf(),
-        source,
-    };
-    let dir = parent_dir(path);
-    match fs::metadata(dir) {
-        Ok(meta) if meta.is_dir() => {}
-        Ok(_) => {
-            return Err(not_writable(io::Error::other(format!(
-                "{} is not a directory",
-                dir.display()
-            ))))
-        }
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Err(IoError::OutputDirMissing {
-                path: path.to_path_buf(),
-            })
-        }
-        Err(e) => return Err(not_writable(e)),
-    }
-    match fs::symlink_metadata(path) {
-        Ok(_) if !replace => Err(IoError::OutputExists {
-            path: path.to_path_buf(),
-        }),
-        Ok(meta) if meta.is_dir() => {
-            Err(not_writable(io::Error::other("a directory is in the way")))
-        }
-        _ => Ok(()),
-    }
 }
 
 /// Files written to temporary files next to their destinations, not yet in place.
@@ -79,32 +37,8 @@ pub fn stage(files: &[PendingFile]) -> Result<Staged, IoError> {
     }
     let mut staged = Vec::with_capacity(files.len());
     for f in files {
-        let not_writable = |source: io::Error| IoError::OutputNotWritable {
-            path: f.path.clone(),
-            source,
-        };
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".aomap-").suffix(".tmp");
-        // Temporary files are created owner-only; ask for the mode an ordinary new file gets
-        // (0666 less the umask) so the output is as readable as any other file the user writes.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(fs::Permissions::from_mode(0o666));
-        }
-        let mut tmp = builder.tempfile_in(parent_dir(&f.path)).map_err(|e| {
-            if e.kind() == io::ErrorKind::NotFound {
-                IoError::OutputDirMissing {
-                    path: f.path.clone(),
-                }
-            } else {
-                not_writable(e)
-            }
-        })?;
-        // On error `tmp` and the files staged so far are dropped, which deletes them.
-        tmp.write_all(&f.bytes).map_err(not_writable)?;
-        tmp.as_file().sync_all().map_err(not_writable)?;
-        staged.push((tmp, f.path.clone(), f.replace));
+        // On error the files staged so far are dropped, which deletes them.
+        staged.push((stage_file(&f.path, &f.bytes)?, f.path.clone(), f.replace));
     }
     Ok(Staged { files: staged })
 }
@@ -155,6 +89,7 @@ pub fn write_all_or_none(files: &[PendingFile]) -> Result<(), IoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn pending(path: PathBuf, bytes: &[u8], replace: bool) -> PendingFile {
         PendingFile {

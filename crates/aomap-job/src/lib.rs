@@ -973,15 +973,7 @@ pub fn compute_covered<N: NormalSource>(
     settings.validate()?;
     let mut coverage = Coverage::of_normals(normals);
     if let Some(mask) = mask {
-        if (mask.width(), mask.height()) != (normals.width(), normals.height()) {
-            return Err(JobError::InvalidSetting(format!(
-                "the mask is {}x{} but the normal map is {}x{}: they must have the same size",
-                mask.width(),
-                mask.height(),
-                normals.width(),
-                normals.height()
-            )));
-        }
+        mask_fits(mask, normals.width(), normals.height()).map_err(JobError::InvalidSetting)?;
         coverage = coverage
             .intersect(&Coverage::from_mask(mask))
             .map_err(JobError::Compute)?;
@@ -997,6 +989,18 @@ pub fn compute_covered<N: NormalSource>(
         .map_err(JobError::Compute)?;
     out.no_data = coverage.missing();
     Ok(out)
+}
+
+/// Checks that a validity mask has the normal map's size; the error is the sentence to report.
+fn mask_fits(mask: &ScalarMap, width: usize, height: usize) -> Result<(), String> {
+    if (mask.width(), mask.height()) == (width, height) {
+        return Ok(());
+    }
+    Err(format!(
+        "the mask is {}x{} but the normal map is {width}x{height}: they must have the same size",
+        mask.width(),
+        mask.height()
+    ))
 }
 
 /// A normal map the pipeline takes: packed texels as read from a file, or decoded planes.
@@ -1115,11 +1119,13 @@ pub fn compute_height_report(
     let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
     settings.height_params().validate().map_err(invalid)?;
     let (wrap, decision) = resolve_wrap(settings.wrap, normals);
-    let height = integrate_normals(
-        &normals.to_normal_map(),
-        &settings.with_wrap(wrap).height_params(),
-    )
-    .map_err(JobError::Compute)?;
+    // Texels without data integrate as flat, as in every AO method (see [`compute_covered`]).
+    let mut planes = normals.to_normal_map();
+    Coverage::of_normals(normals)
+        .flatten(&mut planes)
+        .map_err(JobError::Compute)?;
+    let height = integrate_normals(&planes, &settings.with_wrap(wrap).height_params())
+        .map_err(JobError::Compute)?;
     Ok((height, decision))
 }
 
@@ -1256,16 +1262,8 @@ pub fn process_file_checked(
     let mask = match &paths.mask {
         Some(path) => {
             let mask = aomap_io::read_mask(path, &settings.read_options())?;
-            if (mask.width(), mask.height()) != (normals.width(), normals.height()) {
-                return Err(JobError::InvalidSetting(format!(
-                    "{}: the mask is {}x{} but the normal map is {}x{}: they must have the same size",
-                    path.display(),
-                    mask.width(),
-                    mask.height(),
-                    normals.width(),
-                    normals.height()
-                )));
-            }
+            mask_fits(&mask, normals.width(), normals.height())
+                .map_err(|m| JobError::InvalidSetting(format!("{}: {m}", path.display())))?;
             Some(mask)
         }
         None => None,
@@ -1380,7 +1378,7 @@ pub fn process_height_report(
     let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
     settings.validate()?;
     check_output_format(settings, OutputKind::Height, output)?;
-    files::check_destination(output, overwrite)?;
+    aomap_io::check_destination(output, overwrite)?;
     let t = std::time::Instant::now();
     let normals = read_input(settings, input, check_content)?;
     report.read_ms = ms(t);
@@ -1490,14 +1488,14 @@ pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<
 /// `overwrite`, it does not exist yet (a packing target is modified in place by design).
 pub fn check_output_files(paths: &OutputPaths, overwrite: bool) -> Result<(), JobError> {
     if paths.pack_into.is_none() {
-        files::check_destination(&paths.ao, overwrite)?;
+        aomap_io::check_destination(&paths.ao, overwrite)?;
     }
     for path in [&paths.height, &paths.bent_normals].into_iter().flatten() {
-        files::check_destination(path, overwrite)?;
+        aomap_io::check_destination(path, overwrite)?;
     }
     if let Some(target) = &paths.pack_into {
         let exists = std::fs::symlink_metadata(target).is_ok();
-        files::check_destination(target, exists)?;
+        aomap_io::check_destination(target, exists)?;
     }
     Ok(())
 }
@@ -1567,7 +1565,7 @@ pub fn write_height(
     path: &Path,
     overwrite: bool,
 ) -> Result<(), JobError> {
-    files::check_destination(path, overwrite)?;
+    aomap_io::check_destination(path, overwrite)?;
     let bytes = encode_height(settings, height, path)?;
     Ok(files::write_all_or_none(&[files::PendingFile {
         path: path.to_path_buf(),

@@ -112,3 +112,25 @@ fn a_complete_map_is_unchanged() {
     assert_eq!(a.no_data, 0);
     assert_eq!(a.ao.data(), b.ao.data());
 }
+
+#[test]
+fn aomap_height_integrates_the_gaps_as_flat() {
+    let s = settings(Method::Horizon);
+    let black = aomap_job::compute_height(&s, &half_map(Some([0, 0, 0]))).unwrap();
+    let mut planes = half_map(None).to_normal_map();
+    let (xs, ys, zs) = planes.planes_mut();
+    for y in 0..H {
+        for x in W / 2..W {
+            let i = y * W + x;
+            (xs[i], ys[i], zs[i]) = (0.0, 0.0, 1.0);
+        }
+    }
+    let flat = aomap::height::integrate_normals(&planes, &s.height_params()).unwrap();
+    let d = black
+        .data()
+        .iter()
+        .zip(flat.data())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(d <= 1e-4, "heights differ by {d}");
+}
