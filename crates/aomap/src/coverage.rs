@@ -8,8 +8,9 @@
 //! A [`Coverage`] marks them. The rules of a run with coverage are:
 //!
 //! * a texel has **no data** when its decoded vector is non-finite, has a length below `10⁻³`, or
-//!   is pure black (`x ≤ −0.99`, `y ≤ −0.99` and `z ≤ 0`: what bytes `0, 0, 0`, or `0, 0` in a
-//!   two-channel map, decode to); or when a user's mask says so;
+//!   is pure black (`x ≤ −0.99`, `|y| ≥ 0.99` and `z ≤ 0`: what bytes `0, 0, 0`, or `0, 0` in a
+//!   two-channel map, decode to in either green convention, DirectX flipping `y` to `+1`); or
+//!   when a user's mask says so;
 //! * the methods see a flat normal `(0, 0, 1)` there ([`Coverage::flatten`]), so the valid
 //!   region's AO is what it would be with flat texels in the gaps;
 //! * the AO of a no-data texel is a fill value, 1 (unoccluded) by default ([`Coverage::fill`]),
@@ -34,7 +35,7 @@ pub struct Coverage {
 #[inline]
 pub fn is_no_data(x: f32, y: f32, z: f32) -> bool {
     let len2 = x * x + y * y + z * z;
-    !len2.is_finite() || len2 < 1e-6 || (x <= -0.99 && y <= -0.99 && z <= 0.0)
+    !len2.is_finite() || len2 < 1e-6 || (x <= -0.99 && y.abs() >= 0.99 && z <= 0.0)
 }
 
 impl Coverage {
@@ -165,6 +166,12 @@ mod tests {
             [false, true, true, false]
         );
         assert_eq!(c.missing(), 2);
+        let dx = NormalMap::from_interleaved_u8(2, 2, 3, &rgb, Convention::DirectX).unwrap();
+        assert_eq!(
+            Coverage::of_normals(&dx),
+            c,
+            "DirectX flips black's y to +1"
+        );
         let planes = NormalMap::from_fn(4, 1, |x, _| {
             [
                 [0.0, 0.0, 0.0],
