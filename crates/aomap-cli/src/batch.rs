@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use aomap_job::{JobError, Method, OutputKind, OutputPaths, RunReport, Settings};
+use aomap_pipeline::{Method, OutputKind, OutputPaths, PipelineError, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -92,7 +92,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
     ];
     for (kind, path) in formats {
         if let Some(path) = path {
-            aomap_job::check_output_format(settings, kind, path).map_err(|e| e.to_string())?;
+            aomap_pipeline::check_output_format(settings, kind, path).map_err(|e| e.to_string())?;
         }
     }
     if let Some(target) = &args.pack_into {
@@ -100,7 +100,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
             pack_into: Some(target.clone()),
             ..Default::default()
         };
-        aomap_job::check_output_formats(settings, &paths).map_err(|e| e.to_string())?;
+        aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| e.to_string())?;
     }
     distinct_outputs(inputs, args)
 }
@@ -134,9 +134,11 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
     let checked = match mode {
         Mode::Ao(args) => check_ao_arguments(args, settings, &inputs),
         Mode::Height => match &batch.output {
-            Some(output) => aomap_job::check_output_format(settings, OutputKind::Height, output)
-                .map(|_| ())
-                .map_err(|e| e.to_string()),
+            Some(output) => {
+                aomap_pipeline::check_output_format(settings, OutputKind::Height, output)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }
             None => Ok(()),
         },
     };
@@ -343,7 +345,7 @@ fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> O
         }
     }
     if let Some(d) = &report.wrap {
-        let axis = |a: &aomap_job::AxisDecision| {
+        let axis = |a: &aomap_pipeline::AxisDecision| {
             if a.score.is_finite() {
                 format!(
                     "{} {:.2}{}",
@@ -461,7 +463,7 @@ fn process_task(
         }
     }
     let result = catch_unwind(AssertUnwindSafe(|| match mode {
-        Mode::Ao(_) => aomap_job::process_file_checked(
+        Mode::Ao(_) => aomap_pipeline::process_file_checked(
             settings,
             &task.input,
             &paths,
@@ -469,7 +471,7 @@ fn process_task(
             task.check_content,
             report,
         ),
-        Mode::Height => aomap_job::process_height_report(
+        Mode::Height => aomap_pipeline::process_height_report(
             settings,
             &task.input,
             &task.output,
@@ -480,11 +482,11 @@ fn process_task(
     }));
     match result {
         Ok(Ok(())) => Outcome::Written,
-        Ok(Err(JobError::NotANormalMap { reason, .. })) => {
+        Ok(Err(PipelineError::NotANormalMap { reason, .. })) => {
             Outcome::Skipped(format!("not a normal map: {reason}"))
         }
         // I/O errors name their file already; the others get the input's name.
-        Ok(Err(JobError::Io(e))) => Outcome::Failed(e.to_string()),
+        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(e.to_string()),
         Ok(Err(e)) => Outcome::Failed(format!("{}: {e}", task.input.display())),
         Err(payload) => {
             let what = payload

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
-use aomap_job::{
-    Bits, Compression, ConventionSetting, DdsFormatSetting, JobError, Method, Settings, WrapSetting,
+use aomap_pipeline::{
+    Bits, Compression, ConventionSetting, DdsFormatSetting, Method, PipelineError, Settings,
+    WrapSetting,
 };
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
@@ -265,7 +266,7 @@ pub struct HeightSettingsArgs {
 
 impl HeightSettingsArgs {
     /// The settings: the defaults, overridden by the preset, overridden by the flags.
-    pub fn resolve(&self) -> Result<Settings, JobError> {
+    pub fn resolve(&self) -> Result<Settings, PipelineError> {
         let mut s = match &self.preset {
             Some(path) => Settings::from_toml_file(path)?,
             None => Settings::default(),
@@ -548,7 +549,7 @@ pub struct SettingsArgs {
 impl SettingsArgs {
     /// The settings: the defaults, overridden by the preset file, overridden by the flags
     /// given on the command line. The result is validated.
-    pub fn resolve(&self) -> Result<Settings, JobError> {
+    pub fn resolve(&self) -> Result<Settings, PipelineError> {
         let mut s = match &self.preset {
             Some(path) => Settings::from_toml_file(path)?,
             None => Settings::default(),

@@ -3,7 +3,7 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use aomap_job::naming::NameHint;
+use aomap_pipeline::naming::NameHint;
 
 /// An input argument that cannot be expanded: a usage error.
 #[derive(Debug, thiserror::Error)]
@@ -96,7 +96,7 @@ impl Expand<'_> {
     /// * anything else is kept as is, so reading it reports the missing file.
     ///
     /// Files found by a scan (directories and patterns) then go through `--include` and
-    /// `--exclude` and their names ([`aomap_job::naming::name_hint`]): earlier outputs and
+    /// `--exclude` and their names ([`aomap_pipeline::naming::name_hint`]): earlier outputs and
     /// other maps of a material set are skipped, normal maps taken, and the others taken with
     /// [`Input::check_content`].
     ///
@@ -198,7 +198,7 @@ impl Expand<'_> {
                 self.output_suffix
             ));
         }
-        match aomap_job::naming::name_hint(&stem) {
+        match aomap_pipeline::naming::name_hint(&stem) {
             NameHint::NormalMap => Ok(false),
             NameHint::OtherMap(word) => Err(format!("not a normal map (the name says '{word}')")),
             NameHint::Unknown => Ok(true),

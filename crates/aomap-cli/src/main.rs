@@ -1,6 +1,6 @@
 //! `aomap`: bakes ambient-occlusion maps from tangent-space normal maps.
 //!
-//! A thin front end: [`aomap_job`] holds the settings and the pipeline (so the server produces
+//! A thin front end: [`aomap_pipeline`] holds the settings and the pipeline (so the server produces
 //! the same bytes from the same preset), [`aomap_io`] the formats. This binary expands the
 //! inputs, names the outputs, runs the files in parallel and reports.
 

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-pub use aomap_job::naming::strip_normal_suffix;
+pub use aomap_pipeline::naming::strip_normal_suffix;
 
 /// The default output file name for `input`: its stem without the normal-map suffix, then
 /// `suffix`, then `.png`.

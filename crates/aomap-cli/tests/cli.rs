@@ -6,7 +6,7 @@ mod common;
 use std::fs;
 
 use aomap::Convention;
-use aomap_job::{compute_ao, Bits, Settings};
+use aomap_pipeline::{compute_ao, Bits, Settings};
 use common::*;
 use image::DynamicImage;
 use predicates::prelude::*;
@@ -63,8 +63,8 @@ fn written_ao_equals_compute_ao_quantised() {
     let settings = Settings {
         strength: 3.0,
         step: 1.5,
-        wrap: aomap_job::WrapSetting::Clamp,
-        post: aomap_job::PostSettings {
+        wrap: aomap_pipeline::WrapSetting::Clamp,
+        post: aomap_pipeline::PostSettings {
             gamma: 1.3,
             black: 0.05,
             ..Default::default()
@@ -645,7 +645,7 @@ fn preset_values_are_used_and_flags_win() {
         .success();
     let mixed = Settings {
         strength: 2.0,
-        output: aomap_job::OutputSettings {
+        output: aomap_pipeline::OutputSettings {
             bits: Bits::Eight,
             suffix: "_flag".into(),
             ..from_preset.output.clone()
@@ -666,11 +666,11 @@ fn preset_values_are_used_and_flags_win() {
         .assert()
         .success();
     let plain = Settings {
-        post: aomap_job::PostSettings {
+        post: aomap_pipeline::PostSettings {
             invert: false,
             ..from_preset.post.clone()
         },
-        output: aomap_job::OutputSettings {
+        output: aomap_pipeline::OutputSettings {
             suffix: "_plain".into(),
             ..from_preset.output.clone()
         },
@@ -737,11 +737,11 @@ fn preset_subcommand_prints_resolved_settings() {
     let s = Settings::from_toml(&text).unwrap();
     assert_eq!(s.step, 3.0);
     assert_eq!(s.strength, 0.1);
-    assert_eq!(s.wrap, aomap_job::WrapSetting::Clamp);
+    assert_eq!(s.wrap, aomap_pipeline::WrapSetting::Clamp);
     assert_eq!(s.convention, Convention::DirectX.into());
     assert_eq!(s.post.gamma, 2.2);
     assert!(s.post.invert);
-    assert_eq!(s.output.compression, aomap_job::Compression::Best);
+    assert_eq!(s.output.compression, aomap_pipeline::Compression::Best);
     assert_eq!(s.output.max_pixels, 1000);
     assert!(text.contains("strength = 0.1\n"), "{text}");
 }

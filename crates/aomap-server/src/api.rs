@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use aomap::{Convention, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, ReadOptions};
-use aomap_job::{compute_ao, ConventionDecision, Extras, Method, Settings, WrapDecision};
+use aomap_pipeline::{compute_ao, ConventionDecision, Extras, Method, Settings, WrapDecision};
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Path, Query, Request, State};
@@ -501,7 +501,7 @@ fn convention_for(
     }
     let (used, decision) = *entry.auto_convention.get_or_init(|| {
         let normals = entry.normals(Convention::OpenGl);
-        let (used, decision) = aomap_job::decide_convention(settings.convention, &normals);
+        let (used, decision) = aomap_pipeline::decide_convention(settings.convention, &normals);
         (used, decision.expect("auto always decides"))
     });
     (used, Some(decision))
@@ -516,7 +516,7 @@ fn wrap_for(entry: &ImageEntry, settings: &Settings) -> (Wrap, Option<WrapDecisi
     }
     let (wrap, decision) = *entry.auto_wrap.get_or_init(|| {
         let normals = entry.normals(Convention::OpenGl);
-        let (wrap, decision) = aomap_job::resolve_wrap(settings.wrap, &*normals);
+        let (wrap, decision) = aomap_pipeline::resolve_wrap(settings.wrap, &*normals);
         (wrap, decision.expect("auto always decides"))
     });
     (wrap, Some(decision))
@@ -655,7 +655,7 @@ fn output_name(input: &str, suffix: &str, ext: &str) -> String {
         Some(i) if i > 0 => &input[..i],
         _ => input,
     };
-    let base = aomap_job::naming::strip_normal_suffix(stem);
+    let base = aomap_pipeline::naming::strip_normal_suffix(stem);
     let name: String = format!("{base}{suffix}.{ext}")
         .chars()
         .map(|c| {
@@ -711,7 +711,7 @@ async fn download_ao(
     );
     let bytes = compute(&state.inner, move || {
         let ao = full_ao(&entry, &settings, compute_key(&complete))?;
-        Ok(aomap_job::encode_ao(&settings, &ao, format)?)
+        Ok(aomap_pipeline::encode_ao(&settings, &ao, format)?)
     })
     .await?;
     let mime = match format {

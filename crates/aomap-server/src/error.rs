@@ -1,7 +1,7 @@
 //! API errors: an HTTP status and one readable sentence, sent as `{ "error": "..." }`.
 
 use aomap_io::IoError;
-use aomap_job::JobError;
+use aomap_pipeline::PipelineError;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -120,14 +120,14 @@ impl From<IoError> for ApiError {
     }
 }
 
-impl From<JobError> for ApiError {
-    fn from(e: JobError) -> Self {
+impl From<PipelineError> for ApiError {
+    fn from(e: PipelineError) -> Self {
         match e {
-            JobError::Io(io) => io.into(),
-            JobError::Preset(_)
-            | JobError::InvalidSetting(_)
-            | JobError::Compute(_)
-            | JobError::NotANormalMap { .. } => Self::unprocessable(e.to_string()),
+            PipelineError::Io(io) => io.into(),
+            PipelineError::Preset(_)
+            | PipelineError::InvalidSetting(_)
+            | PipelineError::Compute(_)
+            | PipelineError::NotANormalMap { .. } => Self::unprocessable(e.to_string()),
         }
     }
 }

@@ -11,7 +11,7 @@
 //!   the `aomap serve` subcommand.
 //! * [`router`] and [`AppState`] — the application without a socket, for tests and embedding.
 //!
-//! Every AO map is computed by [`aomap_job::compute_ao`] and every file download is encoded by
+//! Every AO map is computed by [`aomap_pipeline::compute_ao`] and every file download is encoded by
 //! [`aomap_io::encode_scalar_map`] with the settings' bit depth and compression, so a download
 //! is byte-identical to what `aomap --preset` writes from the same preset. Uploaded images are
 //! kept in memory only (a small cache bounded in bytes); nothing is written to disk and no path

@@ -1,5 +1,5 @@
 //! The description of every method's parameters that the page builds its controls from
-//! (`GET /api/methods`), so a method added to [`aomap_job::Method`] shows up without page
+//! (`GET /api/methods`), so a method added to [`aomap_pipeline::Method`] shows up without page
 //! changes.
 //!
 //! Parameters are addressed by their dotted path in the settings JSON (`step`,
@@ -9,7 +9,7 @@
 //! know yet is shown with every numeric setting (and a preset table named after it, if any),
 //! with generic ranges for unknown ones.
 
-use aomap_job::{Method, Settings};
+use aomap_pipeline::{Method, Settings};
 use serde::Serialize;
 use serde_json::{json, Value};
 
@@ -237,7 +237,7 @@ fn describe(key: &str, default: &Value) -> Option<ParamSpec> {
     })
 }
 
-/// Which settings each known method reads (the fields its `aomap_job::Settings::*_params`
+/// Which settings each known method reads (the fields its `aomap_pipeline::Settings::*_params`
 /// take), in the order they are shown.
 const USES: &[(&str, &[&str])] = &[
     ("differential", &["step", "strength"]),

@@ -114,10 +114,10 @@ pub(crate) struct ImageEntry {
     /// computed with, so a download right after the page's refresh is not computed twice.
     pub last_full: Mutex<Option<(String, Arc<ScalarMap>)>>,
     /// The `auto` convention decision for this image, made on first use.
-    pub auto_convention: std::sync::OnceLock<(Convention, aomap_job::ConventionDecision)>,
+    pub auto_convention: std::sync::OnceLock<(Convention, aomap_pipeline::ConventionDecision)>,
     /// The `auto` wrap decision for this image (made on the full-resolution normals on first
     /// use, so that proxies and downloads address borders alike).
-    pub auto_wrap: std::sync::OnceLock<(aomap::Wrap, aomap_job::WrapDecision)>,
+    pub auto_wrap: std::sync::OnceLock<(aomap::Wrap, aomap_pipeline::WrapDecision)>,
     /// Per-lane request counters: a newer request in the same lane supersedes older ones.
     lanes: Mutex<HashMap<String, u64>>,
 }

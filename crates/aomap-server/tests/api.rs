@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use aomap_io::OutputFormat;
-use aomap_job::{compute_ao, Extras, Method, Settings};
+use aomap_pipeline::{compute_ao, Extras, Method, Settings};
 use aomap_server::{router, AppState, ServeConfig};
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
@@ -120,7 +120,7 @@ fn expected_file(png: &[u8], settings: &Settings, format: OutputFormat) -> Vec<u
         aomap_io::decode_packed_normals(png, Path::new("x.png"), &settings.read_options()).unwrap();
     // As `aomap` does: the convention is resolved (detected for `auto`) when it matters.
     let normals = if settings.convention_matters(Extras::default()) {
-        aomap_job::resolve_convention(settings.convention, normals).0
+        aomap_pipeline::resolve_convention(settings.convention, normals).0
     } else {
         normals
     };

@@ -1,4 +1,4 @@
-//! # aomap-job — settings and the AO pipeline
+//! # aomap-pipeline — the settings and the AO pipeline
 //!
 //! One place that turns a [`Settings`] value (a preset) and a decoded normal map into the AO
 //! map, so every front end — the `aomap` command, the web server — produces byte-identical
@@ -7,7 +7,7 @@
 //! * [`Settings`] — every knob of a run, with defaults; read and written as TOML presets.
 //! * [`compute_ao`] — runs the chosen [`Method`], then the post-processing.
 //! * [`encode_ao`], [`write_ao`] — the output encoding the settings ask for.
-//! * [`JobError`] — everything that can go wrong, one line each.
+//! * [`PipelineError`] — everything that can go wrong, one line each.
 //!
 //! A preset lists any subset of the settings; the rest keep their defaults:
 //!
@@ -40,7 +40,7 @@
 //! ```
 //!
 //! ```
-//! use aomap_job::{Settings, Method};
+//! use aomap_pipeline::{Settings, Method};
 //! let s = Settings::from_toml("strength = 4.0\n[post]\ngamma = 2.2").unwrap();
 //! assert_eq!(s.method, Method::Differential);
 //! assert_eq!(s.strength, 4.0);
@@ -70,7 +70,7 @@ pub mod naming;
 
 /// Everything that can go wrong while reading settings or computing an AO map.
 #[derive(Debug, thiserror::Error)]
-pub enum JobError {
+pub enum PipelineError {
     /// The preset text is not valid TOML or does not describe [`Settings`] (unknown key, wrong
     /// type, unknown method...). The message names the line.
     #[error("invalid preset: {0}")]
@@ -671,15 +671,15 @@ impl Default for Settings {
 impl Settings {
     /// Parses a TOML preset. Missing keys keep their defaults; unknown keys are errors (a typo
     /// must not silently fall back to a default). The result is validated.
-    pub fn from_toml(text: &str) -> Result<Settings, JobError> {
+    pub fn from_toml(text: &str) -> Result<Settings, PipelineError> {
         let settings: Settings = toml::from_str(text).map_err(|e| {
             let message = e.message().trim_end().to_owned();
             match e.span() {
                 Some(span) => {
                     let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-                    JobError::Preset(format!("line {line}: {message}"))
+                    PipelineError::Preset(format!("line {line}: {message}"))
                 }
-                None => JobError::Preset(message),
+                None => PipelineError::Preset(message),
             }
         })?;
         settings.validate()?;
@@ -687,13 +687,13 @@ impl Settings {
     }
 
     /// Reads and parses the TOML preset at `path`; errors name the file.
-    pub fn from_toml_file(path: &Path) -> Result<Settings, JobError> {
+    pub fn from_toml_file(path: &Path) -> Result<Settings, PipelineError> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| JobError::Preset(format!("{}: cannot read: {e}", path.display())))?;
+            .map_err(|e| PipelineError::Preset(format!("{}: cannot read: {e}", path.display())))?;
         Settings::from_toml(&text).map_err(|e| match e {
-            JobError::Preset(m) => JobError::Preset(format!("{}: {m}", path.display())),
-            JobError::InvalidSetting(m) => {
-                JobError::InvalidSetting(format!("{}: {m}", path.display()))
+            PipelineError::Preset(m) => PipelineError::Preset(format!("{}: {m}", path.display())),
+            PipelineError::InvalidSetting(m) => {
+                PipelineError::InvalidSetting(format!("{}: {m}", path.display()))
             }
             other => other,
         })
@@ -710,12 +710,12 @@ impl Settings {
     /// `min_nz` in (0, 1], `mix` in [0, 1], finite `black < white`, `gamma > 0`, `fill` in [0, 1],
     /// `max_pixels > 0`, and a suffix that is a plain file-name fragment. Messages show the
     /// values as given (`invalid mix = 1.5: must be between 0 and 1`).
-    pub fn validate(&self) -> Result<(), JobError> {
-        fn check(ok: bool, name: &str, value: f64, reason: &str) -> Result<(), JobError> {
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        fn check(ok: bool, name: &str, value: f64, reason: &str) -> Result<(), PipelineError> {
             if ok {
                 Ok(())
             } else {
-                Err(JobError::InvalidSetting(format!(
+                Err(PipelineError::InvalidSetting(format!(
                     "invalid {name} = {value}: {reason}"
                 )))
             }
@@ -803,20 +803,20 @@ impl Settings {
             "the raytrace method needs a finite radius",
         )?;
         // The core's own checks, on the values converted to f32, as a backstop.
-        let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
+        let invalid = |e: aomap::Error| PipelineError::InvalidSetting(e.to_string());
         self.combined_params().validate().map_err(invalid)?;
         if self.method == Method::Raytrace {
             self.raytrace_params().validate().map_err(invalid)?;
         }
         self.post.post_process().validate().map_err(invalid)?;
         if self.output.max_pixels == 0 {
-            return Err(JobError::InvalidSetting(
+            return Err(PipelineError::InvalidSetting(
                 "invalid max_pixels = 0: must be greater than zero".to_owned(),
             ));
         }
         let suffix = &self.output.suffix;
         if suffix.contains(['/', '\\', '\0']) {
-            return Err(JobError::InvalidSetting(format!(
+            return Err(PipelineError::InvalidSetting(format!(
                 "invalid suffix '{suffix}': must not contain path separators"
             )));
         }
@@ -943,7 +943,10 @@ pub struct Outputs {
 
 /// Computes the AO map of `normals`: the chosen method, then the post-processing.
 /// The settings are validated first; `wrap = "auto"` is resolved on `normals`.
-pub fn compute_ao(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+pub fn compute_ao(
+    settings: &Settings,
+    normals: &PackedNormals,
+) -> Result<ScalarMap, PipelineError> {
     Ok(compute(settings, normals, Extras::default())?.ao)
 }
 
@@ -954,7 +957,7 @@ pub fn compute<N: NormalSource>(
     settings: &Settings,
     normals: &N,
     extras: Extras,
-) -> Result<Outputs, JobError> {
+) -> Result<Outputs, PipelineError> {
     compute_covered(settings, normals, None, extras)
 }
 
@@ -969,24 +972,27 @@ pub fn compute_covered<N: NormalSource>(
     normals: &N,
     mask: Option<&ScalarMap>,
     extras: Extras,
-) -> Result<Outputs, JobError> {
+) -> Result<Outputs, PipelineError> {
     settings.validate()?;
     let mut coverage = Coverage::of_normals(normals);
     if let Some(mask) = mask {
-        mask_fits(mask, normals.width(), normals.height()).map_err(JobError::InvalidSetting)?;
+        mask_fits(mask, normals.width(), normals.height())
+            .map_err(PipelineError::InvalidSetting)?;
         coverage = coverage
             .intersect(&Coverage::from_mask(mask))
-            .map_err(JobError::Compute)?;
+            .map_err(PipelineError::Compute)?;
     }
     if coverage.is_complete() {
         return compute_complete(settings, normals, extras);
     }
     let mut planes = normals.planes().into_owned();
-    coverage.flatten(&mut planes).map_err(JobError::Compute)?;
+    coverage
+        .flatten(&mut planes)
+        .map_err(PipelineError::Compute)?;
     let mut out = compute_complete(settings, &planes, extras)?;
     coverage
         .fill(&mut out.ao, settings.post.fill as f32)
-        .map_err(JobError::Compute)?;
+        .map_err(PipelineError::Compute)?;
     out.no_data = coverage.missing();
     Ok(out)
 }
@@ -1026,12 +1032,12 @@ fn compute_complete<N: NormalSource>(
     settings: &Settings,
     normals: &N,
     extras: Extras,
-) -> Result<Outputs, JobError> {
+) -> Result<Outputs, PipelineError> {
     let (wrap, wrap_decision) = resolve_wrap(settings.wrap, normals);
     let settings = &settings.with_wrap(wrap);
-    let err = JobError::Compute;
+    let err = PipelineError::Compute;
     if extras.bent_normals && !matches!(settings.method, Method::Horizon | Method::Combined) {
-        return Err(JobError::InvalidSetting(format!(
+        return Err(PipelineError::InvalidSetting(format!(
             "bent normals come from the horizon sweep: use --method horizon or combined, not {}",
             settings.method
         )));
@@ -1054,7 +1060,7 @@ fn compute_complete<N: NormalSource>(
         let plain = || height.as_ref().expect("integrated for this method");
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
-         -> Result<(ScalarMap, Option<NormalMap>), JobError> {
+         -> Result<(ScalarMap, Option<NormalMap>), PipelineError> {
             if want_bent {
                 let (ao, bent) =
                     horizon_ao_with_bent_normals(height, planes, &settings.horizon_params())
@@ -1107,7 +1113,10 @@ fn compute_complete<N: NormalSource>(
 
 /// Integrates the height field of `normals` with the settings' wrap (`auto` resolved on
 /// `normals`), `min_nz` and `height_scale` (texel units, mean zero).
-pub fn compute_height(settings: &Settings, normals: &PackedNormals) -> Result<ScalarMap, JobError> {
+pub fn compute_height(
+    settings: &Settings,
+    normals: &PackedNormals,
+) -> Result<ScalarMap, PipelineError> {
     Ok(compute_height_report(settings, normals)?.0)
 }
 
@@ -1115,17 +1124,17 @@ pub fn compute_height(settings: &Settings, normals: &PackedNormals) -> Result<Sc
 pub fn compute_height_report(
     settings: &Settings,
     normals: &PackedNormals,
-) -> Result<(ScalarMap, Option<WrapDecision>), JobError> {
-    let invalid = |e: aomap::Error| JobError::InvalidSetting(e.to_string());
+) -> Result<(ScalarMap, Option<WrapDecision>), PipelineError> {
+    let invalid = |e: aomap::Error| PipelineError::InvalidSetting(e.to_string());
     settings.height_params().validate().map_err(invalid)?;
     let (wrap, decision) = resolve_wrap(settings.wrap, normals);
     // Texels without data integrate as flat, as in every AO method (see [`compute_covered`]).
     let mut planes = normals.to_normal_map();
     Coverage::of_normals(normals)
         .flatten(&mut planes)
-        .map_err(JobError::Compute)?;
+        .map_err(PipelineError::Compute)?;
     let height = integrate_normals(&planes, &settings.with_wrap(wrap).height_params())
-        .map_err(JobError::Compute)?;
+        .map_err(PipelineError::Compute)?;
     Ok((height, decision))
 }
 
@@ -1134,7 +1143,7 @@ pub fn encode_ao(
     settings: &Settings,
     ao: &ScalarMap,
     format: OutputFormat,
-) -> Result<Vec<u8>, JobError> {
+) -> Result<Vec<u8>, PipelineError> {
     Ok(aomap_io::encode_scalar_map(
         ao,
         format,
@@ -1149,7 +1158,7 @@ pub fn write_ao(
     ao: &ScalarMap,
     path: &Path,
     overwrite: bool,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     Ok(aomap_io::write_scalar_map(
         ao,
         path,
@@ -1180,7 +1189,7 @@ pub fn process_file(
     input: &Path,
     output: &Path,
     overwrite: bool,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     let paths = OutputPaths {
         ao: output.to_path_buf(),
         ..Default::default()
@@ -1216,7 +1225,7 @@ pub fn process_file_with_extras(
     input: &Path,
     paths: &OutputPaths,
     overwrite: bool,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     let mut report = RunReport::default();
     process_file_report(settings, input, paths, overwrite, &mut report)
 }
@@ -1233,13 +1242,13 @@ pub fn process_file_report(
     paths: &OutputPaths,
     overwrite: bool,
     report: &mut RunReport,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     process_file_checked(settings, input, paths, overwrite, false, report)
 }
 
 /// [`process_file_report`]; with `check_content`, an input that does not look like a normal
 /// map (a single-channel image, or texels failing [`evidence::NormalMapEvidence::is_normal_map`])
-/// is refused with [`JobError::NotANormalMap`] before any computation. For files a directory
+/// is refused with [`PipelineError::NotANormalMap`] before any computation. For files a directory
 /// scan found, whose name said nothing.
 pub fn process_file_checked(
     settings: &Settings,
@@ -1248,7 +1257,7 @@ pub fn process_file_checked(
     overwrite: bool,
     check_content: bool,
     report: &mut RunReport,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
     settings.validate()?;
     check_output_formats(settings, paths)?;
@@ -1263,7 +1272,7 @@ pub fn process_file_checked(
         Some(path) => {
             let mask = aomap_io::read_mask(path, &settings.read_options())?;
             mask_fits(&mask, normals.width(), normals.height())
-                .map_err(|m| JobError::InvalidSetting(format!("{}: {m}", path.display())))?;
+                .map_err(|m| PipelineError::InvalidSetting(format!("{}: {m}", path.display())))?;
             Some(mask)
         }
         None => None,
@@ -1341,8 +1350,8 @@ fn read_input(
     settings: &Settings,
     input: &Path,
     check_content: bool,
-) -> Result<PackedNormals, JobError> {
-    let not_normal = |reason: String| JobError::NotANormalMap {
+) -> Result<PackedNormals, PipelineError> {
+    let not_normal = |reason: String| PipelineError::NotANormalMap {
         path: input.to_path_buf(),
         reason,
     };
@@ -1374,7 +1383,7 @@ pub fn process_height_report(
     overwrite: bool,
     check_content: bool,
     report: &mut RunReport,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
     settings.validate()?;
     check_output_format(settings, OutputKind::Height, output)?;
@@ -1424,10 +1433,10 @@ pub fn check_output_format(
     settings: &Settings,
     kind: OutputKind,
     path: &Path,
-) -> Result<OutputFormat, JobError> {
+) -> Result<OutputFormat, PipelineError> {
     let format = OutputFormat::from_path(path)?;
     let refuse = |detail: &str| {
-        Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+        Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
             path: path.to_path_buf(),
             detail: detail.to_owned(),
         }))
@@ -1450,13 +1459,13 @@ pub fn check_output_format(
 /// Checks everything about `paths` that the arguments alone tell: every output's format
 /// ([`check_output_format`]), the extension of a packing target that does not exist yet, and
 /// that bent normals come from a method that computes them.
-pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<(), JobError> {
+pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<(), PipelineError> {
     match &paths.pack_into {
         Some(target) => {
             if std::fs::symlink_metadata(target).is_err() {
                 let format = OutputFormat::from_path(target)?;
                 if format == OutputFormat::Exr {
-                    return Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+                    return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
                         path: target.clone(),
                         detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR"
                             .to_owned(),
@@ -1473,7 +1482,7 @@ pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<
     }
     if let Some(path) = &paths.bent_normals {
         if !matches!(settings.method, Method::Horizon | Method::Combined) {
-            return Err(JobError::InvalidSetting(format!(
+            return Err(PipelineError::InvalidSetting(format!(
                 "bent normals come from the horizon sweep: use --method horizon or combined, \
                  not {}",
                 settings.method
@@ -1486,7 +1495,7 @@ pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<
 
 /// Checks that every output of `paths` can be written: its folder exists and, without
 /// `overwrite`, it does not exist yet (a packing target is modified in place by design).
-pub fn check_output_files(paths: &OutputPaths, overwrite: bool) -> Result<(), JobError> {
+pub fn check_output_files(paths: &OutputPaths, overwrite: bool) -> Result<(), PipelineError> {
     if paths.pack_into.is_none() {
         aomap_io::check_destination(&paths.ao, overwrite)?;
     }
@@ -1507,7 +1516,7 @@ pub fn check_output_sizes(
     paths: &OutputPaths,
     width: usize,
     height: usize,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     if let Some(target) = &paths.pack_into {
         aomap_io::check_pack_target(target, settings.output.pack_channel, width, height)?;
     }
@@ -1517,7 +1526,7 @@ pub fn check_output_sizes(
         .flatten()
     {
         if OutputFormat::from_path(path)? == OutputFormat::Tga && width.max(height) > 65535 {
-            return Err(JobError::Io(aomap_io::IoError::UnsupportedOutput {
+            return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
                 path: path.clone(),
                 detail: format!(
                     "{width}x{height} is too large for TGA (at most 65535 texels a side)"
@@ -1529,10 +1538,14 @@ pub fn check_output_sizes(
 }
 
 /// Encodes an AO map for `path` (format from the extension); errors name `path`.
-fn encode_ao_for(settings: &Settings, ao: &ScalarMap, path: &Path) -> Result<Vec<u8>, JobError> {
+fn encode_ao_for(
+    settings: &Settings,
+    ao: &ScalarMap,
+    path: &Path,
+) -> Result<Vec<u8>, PipelineError> {
     let format = OutputFormat::from_path(path)?;
     aomap_io::encode_scalar_map(ao, format, &settings.write_options(false))
-        .map_err(|e| JobError::Io(e.with_path(path)))
+        .map_err(|e| PipelineError::Io(e.with_path(path)))
 }
 
 /// Encodes a height field for `path`: raw texels to EXR, `(h − min)/(max − min)` at 16 bits to
@@ -1541,7 +1554,7 @@ pub fn encode_height(
     settings: &Settings,
     height: &ScalarMap,
     path: &Path,
-) -> Result<Vec<u8>, JobError> {
+) -> Result<Vec<u8>, PipelineError> {
     let format = OutputFormat::from_path(path)?;
     let mut opts = settings.write_options(false);
     let bytes = if format == OutputFormat::Exr {
@@ -1554,7 +1567,7 @@ pub fn encode_height(
         };
         aomap_io::encode_scalar_map(&height.normalized(), format, &opts)
     };
-    bytes.map_err(|e| JobError::Io(e.with_path(path)))
+    bytes.map_err(|e| PipelineError::Io(e.with_path(path)))
 }
 
 /// Writes a height field (see [`encode_height`]) atomically; an existing file is replaced only
@@ -1564,7 +1577,7 @@ pub fn write_height(
     height: &ScalarMap,
     path: &Path,
     overwrite: bool,
-) -> Result<(), JobError> {
+) -> Result<(), PipelineError> {
     aomap_io::check_destination(path, overwrite)?;
     let bytes = encode_height(settings, height, path)?;
     Ok(files::write_all_or_none(&[files::PendingFile {
@@ -1828,7 +1841,7 @@ mod tests {
     fn unknown_keys_are_rejected_with_the_line() {
         let e = Settings::from_toml("step = 2.0\nstrenght = 3.0\n").unwrap_err();
         let msg = e.to_string();
-        assert!(matches!(e, JobError::Preset(_)));
+        assert!(matches!(e, PipelineError::Preset(_)));
         assert!(msg.contains("line 2"), "{msg}");
         assert!(msg.contains("strenght"), "{msg}");
         assert!(!msg.contains('\n'), "{msg}");
@@ -1847,7 +1860,7 @@ mod tests {
             "step = \"one\"",
         ] {
             assert!(
-                matches!(Settings::from_toml(text), Err(JobError::Preset(_))),
+                matches!(Settings::from_toml(text), Err(PipelineError::Preset(_))),
                 "{text}"
             );
         }
@@ -1860,7 +1873,10 @@ mod tests {
             "[output]\nsuffix = \"a/b\"",
         ] {
             assert!(
-                matches!(Settings::from_toml(text), Err(JobError::InvalidSetting(_))),
+                matches!(
+                    Settings::from_toml(text),
+                    Err(PipelineError::InvalidSetting(_))
+                ),
                 "{text}"
             );
         }
@@ -1880,7 +1896,10 @@ mod tests {
             "method = \"raytrace\"\nmix = -0.5",
         ] {
             assert!(
-                matches!(Settings::from_toml(text), Err(JobError::InvalidSetting(_))),
+                matches!(
+                    Settings::from_toml(text),
+                    Err(PipelineError::InvalidSetting(_))
+                ),
                 "{text}"
             );
         }
@@ -1960,7 +1979,7 @@ mod tests {
         };
         assert!(matches!(
             compute_ao(&s, &bumpy(2, 2)),
-            Err(JobError::InvalidSetting(_))
+            Err(PipelineError::InvalidSetting(_))
         ));
     }
 }

@@ -5,7 +5,7 @@
 use aomap::packed::PackedData;
 use aomap::synth::{self, Kind};
 use aomap::{Convention, PackedNormals, ScalarMap, Wrap};
-use aomap_job::{compute, compute_covered, Extras, Method, Settings, WrapSetting};
+use aomap_pipeline::{compute, compute_covered, Extras, Method, Settings, WrapSetting};
 
 const W: usize = 96;
 const H: usize = 64;
@@ -116,7 +116,7 @@ fn a_complete_map_is_unchanged() {
 #[test]
 fn aomap_height_integrates_the_gaps_as_flat() {
     let s = settings(Method::Horizon);
-    let black = aomap_job::compute_height(&s, &half_map(Some([0, 0, 0]))).unwrap();
+    let black = aomap_pipeline::compute_height(&s, &half_map(Some([0, 0, 0]))).unwrap();
     let mut planes = half_map(None).to_normal_map();
     let (xs, ys, zs) = planes.planes_mut();
     for y in 0..H {

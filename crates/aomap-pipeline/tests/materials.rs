@@ -2,7 +2,7 @@
 //! other map (AO, height, packed ARM) fail it. The materials are not part of the repository, so
 //! the test is ignored by default:
 //!
-//!     MATERIALS_DIR=../shared/testdata/materials cargo test -p aomap-job --test materials -- --ignored --nocapture
+//!     MATERIALS_DIR=../shared/testdata/materials cargo test -p aomap-pipeline --test materials -- --ignored --nocapture
 //!
 //! (`MATERIALS_DIR` defaults to `../shared/testdata/materials` next to the repository.) It
 //! prints one line per file with the measured statistics; docs/pipeline.md quotes them.
@@ -10,7 +10,7 @@
 use std::path::PathBuf;
 
 use aomap_io::{IoError, ReadOptions};
-use aomap_job::evidence::normal_map_evidence;
+use aomap_pipeline::evidence::normal_map_evidence;
 
 fn materials_dir() -> PathBuf {
     std::env::var_os("MATERIALS_DIR")
