@@ -2,12 +2,11 @@
 
 use std::path::PathBuf;
 
-use aomap_pipeline::{
-    Bits, Compression, ConventionSetting, DdsFormatSetting, Method, PipelineError, Settings,
-    WrapSetting,
-};
+use aomap_pipeline::settings::{Kind, Uses};
+use aomap_pipeline::{PipelineError, Settings, Spec, Value};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand};
+use clap::Args;
+use clap::{Arg, ArgAction, ArgMatches, FromArgMatches, Parser, Subcommand};
 
 const ABOUT: &str = "Bake ambient-occlusion (AO) maps from tangent-space normal maps.";
 
@@ -36,10 +35,7 @@ _curvature, _bump..., or --suffix) is skipped; any other image is read and taken
 texels look like a normal map (unit vectors, mean z above 0.5). Skipped files are counted in
 the summary and listed with -v. A file named on the command line is always processed.
 
-Which methods read which setting: --step and --strength: differential, combined;
---radius: horizon, raytrace, combined; --directions: horizon, combined; --rays: raytrace;
---height-scale and --min-nz: horizon, raytrace, combined (and `aomap height`); --mix:
-combined. Every value is checked whatever the method.
+Each setting's help says which methods read it; every value is checked whatever the method.
 
 Exit status: 0 when every file was written, 1 when any failed (the others are still
 written), 2 for usage errors.";
@@ -214,89 +210,6 @@ pub struct RunArgs {
     pub settings: SettingsArgs,
 }
 
-/// The settings `aomap height` reads: the integration's, and how files are read and written.
-#[derive(Debug, Clone, Default, Args)]
-pub struct HeightSettingsArgs {
-    /// Read settings from a TOML preset (see `aomap preset`; only the keys below are used);
-    /// flags given here win over it.
-    #[arg(long, value_name = "FILE.toml")]
-    pub preset: Option<PathBuf>,
-
-    /// Samples beyond the borders: `repeat` for tiling textures, `clamp` for the others,
-    /// `auto` to detect per map whether it tiles [default: repeat].
-    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "Height")]
-    pub wrap: Option<WrapSetting>,
-
-    /// Green channel of the inputs: `auto` (detected per map), `opengl` (green up) or
-    /// `directx` (green down); the wrong one turns bumps into dents [default: auto].
-    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "Height")]
-    pub convention: Option<ConventionSetting>,
-
-    /// Multiplier of the integrated heights, zero or more [default: 1].
-    #[arg(
-        long,
-        value_name = "F",
-        allow_negative_numbers = true,
-        help_heading = "Height"
-    )]
-    pub height_scale: Option<f64>,
-
-    /// Lower bound of the normals' z, in (0, 1]; caps the slope of steep or broken texels
-    /// [default: 0.05].
-    #[arg(
-        long,
-        value_name = "Z",
-        allow_negative_numbers = true,
-        help_heading = "Height"
-    )]
-    pub min_nz: Option<f64>,
-
-    /// PNG compression effort [default: fast].
-    #[arg(long, value_name = "LEVEL", value_parser = compression_parser(), help_heading = "Output")]
-    pub compression: Option<Compression>,
-
-    /// Encoding of .dds outputs: `r16` (auto), `r8` or `bc4` [default: auto].
-    #[arg(long, value_name = "F", value_parser = dds_format_parser(), help_heading = "Output")]
-    pub dds_format: Option<DdsFormatSetting>,
-
-    /// Refuse inputs with more texels than N, before decoding them [default: 1073741824].
-    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
-    pub max_pixels: Option<u64>,
-}
-
-impl HeightSettingsArgs {
-    /// The settings: the defaults, overridden by the preset, overridden by the flags.
-    pub fn resolve(&self) -> Result<Settings, PipelineError> {
-        let mut s = match &self.preset {
-            Some(path) => Settings::from_toml_file(path)?,
-            None => Settings::default(),
-        };
-        if let Some(w) = self.wrap {
-            s.wrap = w;
-        }
-        if let Some(c) = self.convention {
-            s.convention = c;
-        }
-        if let Some(v) = self.height_scale {
-            s.height_scale = v;
-        }
-        if let Some(v) = self.min_nz {
-            s.min_nz = v;
-        }
-        if let Some(c) = self.compression {
-            s.output.compression = c;
-        }
-        if let Some(f) = self.dds_format {
-            s.output.dds_format = f;
-        }
-        if let Some(n) = self.max_pixels {
-            s.output.max_pixels = n;
-        }
-        s.validate()?;
-        Ok(s)
-    }
-}
-
 /// Arguments of `aomap preset`.
 #[derive(Debug, Args)]
 pub struct PresetArgs {
@@ -304,246 +217,26 @@ pub struct PresetArgs {
     pub settings: SettingsArgs,
 }
 
-fn method_parser() -> impl TypedValueParser<Value = Method> {
-    PossibleValuesParser::new(Method::ALL.iter().map(|m| m.name()))
-        .map(|s| s.parse::<Method>().expect("listed names parse"))
-}
+/// The settings `aomap height` reads: the integration's, and how files are read and written
+/// (the settings whose declaration says `height_command`).
+#[derive(Debug, Clone, Default)]
+pub struct HeightSettingsArgs(SettingsArgs);
 
-fn wrap_parser() -> impl TypedValueParser<Value = WrapSetting> {
-    PossibleValuesParser::new(WrapSetting::ALL.iter().map(|w| w.name()))
-        .map(|s| s.parse::<WrapSetting>().expect("listed"))
-}
-
-fn convention_parser() -> impl TypedValueParser<Value = ConventionSetting> {
-    PossibleValuesParser::new(["auto", "opengl", "directx"])
-        .map(|s| s.parse::<ConventionSetting>().expect("listed"))
-}
-
-fn bits_parser() -> impl TypedValueParser<Value = Bits> {
-    PossibleValuesParser::new(["8", "16"]).map(
-        |s| {
-            if s == "8" {
-                Bits::Eight
-            } else {
-                Bits::Sixteen
-            }
-        },
-    )
-}
-
-fn dds_format_parser() -> impl TypedValueParser<Value = DdsFormatSetting> {
-    PossibleValuesParser::new(DdsFormatSetting::ALL.iter().map(|c| c.name()))
-        .map(|s| s.parse::<DdsFormatSetting>().expect("listed"))
-}
-
-fn channel_parser() -> impl TypedValueParser<Value = aomap_io::Channel> {
-    PossibleValuesParser::new(["r", "g", "b", "a"])
-        .map(|s| s.parse::<aomap_io::Channel>().expect("listed"))
-}
-
-/// A count of at least 1; negative numbers get the range message, not a parse error.
-fn count(s: &str) -> Result<u32, String> {
-    let v: i64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}' is not a whole number"))?;
-    if v < 1 {
-        return Err("must be at least 1".to_owned());
+impl HeightSettingsArgs {
+    /// The settings: the defaults, overridden by the preset, overridden by the flags.
+    pub fn resolve(&self) -> Result<Settings, PipelineError> {
+        self.0.resolve()
     }
-    u32::try_from(v).map_err(|_| format!("{v} is too large"))
 }
 
-fn compression_parser() -> impl TypedValueParser<Value = Compression> {
-    PossibleValuesParser::new(Compression::ALL.iter().map(|c| c.name()))
-        .map(|s| s.parse::<Compression>().expect("listed"))
-}
-
-/// Every setting, each optional: given ones override the preset, which overrides the defaults.
-#[derive(Debug, Clone, Default, Args)]
+/// Every setting of the schema ([`Settings::specs`]) as an optional flag: given ones override
+/// the preset, which overrides the defaults.
+#[derive(Debug, Clone, Default)]
 pub struct SettingsArgs {
-    /// Read settings from a TOML preset (see `aomap preset`); flags given here win over it.
-    #[arg(long, value_name = "FILE.toml")]
+    /// The `--preset` file.
     pub preset: Option<PathBuf>,
-
-    /// AO method: differential, horizon, raytrace or combined [default: differential].
-    #[arg(long, value_name = "M", value_parser = method_parser(), help_heading = "AO (every method)")]
-    pub method: Option<Method>,
-
-    /// Samples beyond the borders: `repeat` for tiling textures (seamless AO), `clamp` for
-    /// the others, `auto` to detect per map whether it tiles (repeat with a warning when
-    /// unclear; it misses some crops, see docs/detection.md) [default: repeat].
-    #[arg(long, value_name = "MODE", value_parser = wrap_parser(), help_heading = "AO (every method)")]
-    pub wrap: Option<WrapSetting>,
-
-    /// Green channel of the inputs: `auto` (detected per map from the normals' integrability;
-    /// OpenGL with a warning when unclear), `opengl` (green up: Blender, Unity) or `directx`
-    /// (green down: Unreal, Substance DX); the wrong one turns bumps into dents. The
-    /// differential AO alone is the same either way [default: auto].
-    #[arg(long, value_name = "C", value_parser = convention_parser(), help_heading = "AO (every method)")]
-    pub convention: Option<ConventionSetting>,
-
-    /// Differential, combined: sampling distance in texels (> 0); larger steps catch broader
-    /// shapes, smaller ones fine detail [default: 1.0].
-    #[arg(
-        long,
-        value_name = "S",
-        allow_negative_numbers = true,
-        help_heading = "Differential and combined"
-    )]
-    pub step: Option<f64>,
-
-    /// Differential, combined: depth of the occlusion (≥ 0); higher gives darker, more
-    /// contrasted AO [default: 1.0].
-    #[arg(
-        long,
-        value_name = "K",
-        allow_negative_numbers = true,
-        help_heading = "Differential and combined"
-    )]
-    pub strength: Option<f64>,
-
-    /// Horizon, raytrace, combined: largest distance in texels at which an occluder counts
-    /// (> 0); `inf` for no limit [default: 32].
-    #[arg(
-        long,
-        value_name = "TEXELS",
-        allow_negative_numbers = true,
-        help_heading = "Height-based methods"
-    )]
-    pub radius: Option<f64>,
-
-    /// Horizon, combined: slice directions over a half turn (1 to 4096); more is smoother and
-    /// slower [default: 16].
-    #[arg(
-        long,
-        value_name = "N",
-        allow_negative_numbers = true,
-        value_parser = count,
-        help_heading = "Height-based methods"
-    )]
-    pub directions: Option<u32>,
-
-    /// Raytrace: rays per texel (≥ 1) [default: 256].
-    #[arg(
-        long,
-        value_name = "N",
-        allow_negative_numbers = true,
-        value_parser = count,
-        help_heading = "Height-based methods"
-    )]
-    pub rays: Option<u32>,
-
-    /// Horizon, raytrace, combined: multiplier of the heights integrated from the normals
-    /// (≥ 0); above 1 deepens the relief [default: 1].
-    #[arg(
-        long,
-        value_name = "F",
-        allow_negative_numbers = true,
-        help_heading = "Height-based methods"
-    )]
-    pub height_scale: Option<f64>,
-
-    /// Horizon, raytrace, combined: lower bound of the normals' z when integrating heights, in
-    /// (0, 1]; caps the slope of steep or broken texels [default: 0.05].
-    #[arg(
-        long,
-        value_name = "Z",
-        allow_negative_numbers = true,
-        help_heading = "Height-based methods"
-    )]
-    pub min_nz: Option<f64>,
-
-    /// Combined: weight of the differential term against the horizon term, 0 to 1
-    /// [default: 0.5].
-    #[arg(
-        long,
-        value_name = "W",
-        allow_negative_numbers = true,
-        help_heading = "Height-based methods"
-    )]
-    pub mix: Option<f64>,
-
-    /// AO value mapped to black; raising it deepens the shadows [default: 0].
-    #[arg(
-        long,
-        value_name = "V",
-        allow_negative_numbers = true,
-        help_heading = "Levels"
-    )]
-    pub black: Option<f64>,
-
-    /// AO value mapped to white; lowering it opens up the light areas [default: 1].
-    #[arg(
-        long,
-        value_name = "V",
-        allow_negative_numbers = true,
-        help_heading = "Levels"
-    )]
-    pub white: Option<f64>,
-
-    /// Mid-tone gamma (> 0); above 1 brightens, below 1 darkens [default: 1].
-    #[arg(
-        long,
-        value_name = "G",
-        allow_negative_numbers = true,
-        help_heading = "Levels"
-    )]
-    pub gamma: Option<f64>,
-
-    /// AO written where the normal map has no data (pure black, zero or non-finite vectors, or
-    /// outside --mask), in [0, 1], after levels and invert; all methods [default: 1].
-    #[arg(
-        long,
-        value_name = "V",
-        allow_negative_numbers = true,
-        help_heading = "Levels"
-    )]
-    pub fill: Option<f64>,
-
-    /// Output 1 − AO: white where occluded (a cavity mask). `--invert=false` turns off a
-    /// preset's invert.
-    #[arg(
-        long,
-        value_name = "BOOL",
-        num_args = 0..=1,
-        require_equals = true,
-        default_missing_value = "true",
-        help_heading = "Levels"
-    )]
-    pub invert: Option<bool>,
-
-    /// Bits per channel of PNG/TIFF outputs (TGA is 8-bit only; DDS picks R16); 16 avoids
-    /// banding under later editing [default: 8].
-    #[arg(long, value_name = "8|16", value_parser = bits_parser(), help_heading = "Output")]
-    pub bits: Option<Bits>,
-
-    /// PNG compression effort: `fast` is far quicker for slightly larger files
-    /// [default: fast].
-    #[arg(long, value_name = "LEVEL", value_parser = compression_parser(), help_heading = "Output")]
-    pub compression: Option<Compression>,
-
-    /// Encoding of .dds outputs (all with a full mip chain): `bc4` (block-compressed), `r8` or
-    /// `r16` (uncompressed); `auto` is bc4 at 8 bits and r16 with --bits 16 [default: auto].
-    #[arg(long, value_name = "F", value_parser = dds_format_parser(), help_heading = "Output")]
-    pub dds_format: Option<DdsFormatSetting>,
-
-    /// The channel --pack-into writes: r (glTF ORM occlusion), g, b or a [default: r].
-    #[arg(long, value_name = "r|g|b|a", value_parser = channel_parser(), help_heading = "Output")]
-    pub channel: Option<aomap_io::Channel>,
-
-    /// Appended to the input's name (after removing _normal, _nrm...) to name the output
-    /// [default: _ao].
-    #[arg(
-        long,
-        value_name = "TEXT",
-        allow_hyphen_values = true,
-        help_heading = "Output"
-    )]
-    pub suffix: Option<String>,
-
-    /// Refuse inputs with more texels than N, before decoding them [default: 1073741824].
-    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..), help_heading = "Output")]
-    pub max_pixels: Option<u64>,
+    /// The settings given on the command line, in schema order, as parsed (checked on resolve).
+    pub given: Vec<(&'static Spec, Value)>,
 }
 
 impl SettingsArgs {
@@ -554,61 +247,142 @@ impl SettingsArgs {
             Some(path) => Settings::from_toml_file(path)?,
             None => Settings::default(),
         };
-        let set = |dst: &mut f64, v: Option<f64>| {
-            if let Some(v) = v {
-                *dst = v;
-            }
-        };
-        if let Some(m) = self.method {
-            s.method = m;
-        }
-        set(&mut s.step, self.step);
-        set(&mut s.strength, self.strength);
-        if let Some(w) = self.wrap {
-            s.wrap = w;
-        }
-        if let Some(c) = self.convention {
-            s.convention = c;
-        }
-        set(&mut s.radius, self.radius);
-        if let Some(n) = self.directions {
-            s.directions = n;
-        }
-        if let Some(n) = self.rays {
-            s.rays = n;
-        }
-        set(&mut s.height_scale, self.height_scale);
-        set(&mut s.min_nz, self.min_nz);
-        set(&mut s.mix, self.mix);
-        set(&mut s.post.black, self.black);
-        set(&mut s.post.white, self.white);
-        set(&mut s.post.gamma, self.gamma);
-        set(&mut s.post.fill, self.fill);
-        if let Some(invert) = self.invert {
-            s.post.invert = invert;
-        }
-        if let Some(b) = self.bits {
-            s.output.bits = b;
-        }
-        if let Some(c) = self.compression {
-            s.output.compression = c;
-        }
-        if let Some(f) = self.dds_format {
-            s.output.dds_format = f;
-        }
-        if let Some(c) = self.channel {
-            s.output.pack_channel = c;
-        }
-        if let Some(suffix) = &self.suffix {
-            s.output.suffix.clone_from(suffix);
-        }
-        if let Some(n) = self.max_pixels {
-            s.output.max_pixels = n;
+        for (spec, value) in &self.given {
+            s.apply(spec.key, value)?;
         }
         s.validate()?;
         Ok(s)
     }
+
+    /// The value given for `key`, if any.
+    #[cfg(test)]
+    pub fn get(&self, key: &str) -> Option<&Value> {
+        self.given
+            .iter()
+            .find(|(spec, _)| spec.key == key)
+            .map(|(_, v)| v)
+    }
 }
+
+const PRESET_HELP: &str =
+    "Read settings from a TOML preset (see `aomap preset`); flags given here win over it.";
+
+/// The flag of one setting, from its declaration: help with the default and the methods that
+/// read it, the value's parser, its help section.
+fn setting_arg(spec: &'static Spec) -> Arg {
+    let default = match spec.default_value() {
+        Value::Text(t) if t.is_empty() => "none".to_owned(),
+        v => v.to_string(),
+    };
+    let mut help = spec.meta.help.to_owned();
+    if let Uses::Only(methods) = spec.meta.uses {
+        let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+        help = format!("{}: {help}", capitalised(&names.join(", ")));
+    }
+    let range = spec.meta.check.describe();
+    if !range.is_empty() {
+        help = format!("{help} ({range})");
+    }
+    if !spec.meta.details.is_empty() {
+        help = format!("{help} {}", spec.meta.details);
+    }
+    help = format!("{help} [default: {default}]");
+    let parse = move |text: &str| spec.parse(text);
+    let mut arg = Arg::new(spec.key)
+        .long(spec.flag())
+        .value_name(spec.meta.value_name)
+        .help(help)
+        .help_heading(spec.meta.group.heading())
+        .action(ArgAction::Set)
+        .allow_negative_numbers(true);
+    arg = match spec.kind {
+        Kind::Choice => {
+            let choices = spec.choices();
+            arg.value_parser(
+                PossibleValuesParser::new(choices)
+                    .map(move |t| spec.parse(&t).expect("choices parse as text")),
+            )
+        }
+        Kind::Bool => arg
+            .value_parser(parse)
+            .num_args(0..=1)
+            .require_equals(true)
+            .default_missing_value("true"),
+        Kind::Text => arg.value_parser(parse).allow_hyphen_values(true),
+        Kind::Float | Kind::Int => arg.value_parser(parse),
+    };
+    arg
+}
+
+fn capitalised(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(first) => first.to_uppercase().chain(c).collect(),
+        None => String::new(),
+    }
+}
+
+/// Adds `--preset` and the flags of the settings `keep` selects.
+fn augment(cmd: clap::Command, keep: fn(&Spec) -> bool) -> clap::Command {
+    let preset = Arg::new("preset")
+        .long("preset")
+        .value_name("FILE.toml")
+        .help(PRESET_HELP)
+        .value_parser(clap::value_parser!(PathBuf));
+    cmd.arg(preset)
+        .args(Settings::specs().filter(|s| keep(s)).map(setting_arg))
+}
+
+/// The preset and the settings given, of those `keep` selects.
+fn collect(m: &ArgMatches, keep: fn(&Spec) -> bool) -> SettingsArgs {
+    SettingsArgs {
+        preset: m.get_one::<PathBuf>("preset").cloned(),
+        given: Settings::specs()
+            .filter(|s| keep(s))
+            .filter_map(|spec| m.get_one::<Value>(spec.key).map(|v| (spec, v.clone())))
+            .collect(),
+    }
+}
+
+fn every(_: &Spec) -> bool {
+    true
+}
+
+fn height_command(spec: &Spec) -> bool {
+    spec.meta.height_command
+}
+
+/// `clap::Args` for a settings-args type whose flags are the specs `keep` selects.
+macro_rules! schema_args {
+    ($t:ty, $keep:expr, $wrap:expr, $inner:ident) => {
+        impl FromArgMatches for $t {
+            fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
+                Ok($wrap(collect(m, $keep)))
+            }
+            fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
+                *self = Self::from_arg_matches(m)?;
+                Ok(())
+            }
+        }
+
+        impl clap::Args for $t {
+            fn augment_args(cmd: clap::Command) -> clap::Command {
+                augment(cmd, $keep)
+            }
+            fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+                augment(cmd, $keep)
+            }
+        }
+    };
+}
+
+schema_args!(SettingsArgs, every, std::convert::identity, plain);
+schema_args!(
+    HeightSettingsArgs,
+    height_command,
+    HeightSettingsArgs,
+    height
+);
 
 #[cfg(test)]
 mod tests {
@@ -629,8 +403,8 @@ mod tests {
         .unwrap();
         let s = cli.run.settings.resolve().unwrap();
         assert_eq!(s.step, 2.0);
-        assert_eq!(s.wrap, WrapSetting::Clamp);
-        assert_eq!(s.output.bits, Bits::Sixteen);
+        assert_eq!(s.wrap, aomap_pipeline::OrAuto::Fixed(aomap::Wrap::Clamp));
+        assert_eq!(s.output.bits, aomap_io::BitDepth::Sixteen);
         assert!(s.post.invert);
         assert_eq!(s.output.suffix, "-occ");
         assert_eq!(s.strength, 1.0);
@@ -656,7 +430,9 @@ mod tests {
         assert_eq!(cli.run.batch.inputs.len(), 2);
         let cli = Cli::try_parse_from(["aomap", "preset", "--strength", "3"]).unwrap();
         match cli.command {
-            Some(Command::Preset(p)) => assert_eq!(p.settings.strength, Some(3.0)),
+            Some(Command::Preset(p)) => {
+                assert_eq!(p.settings.get("strength"), Some(&Value::Float(3.0)))
+            }
             other => panic!("{other:?}"),
         }
     }

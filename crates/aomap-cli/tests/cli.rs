@@ -6,7 +6,8 @@ mod common;
 use std::fs;
 
 use aomap::Convention;
-use aomap_pipeline::{compute_ao, Bits, Settings};
+use aomap_io::BitDepth as Bits;
+use aomap_pipeline::{compute_ao, Settings};
 use common::*;
 use image::DynamicImage;
 use predicates::prelude::*;
@@ -63,7 +64,7 @@ fn written_ao_equals_compute_ao_quantised() {
     let settings = Settings {
         strength: 3.0,
         step: 1.5,
-        wrap: aomap_pipeline::WrapSetting::Clamp,
+        wrap: aomap_pipeline::OrAuto::Fixed(aomap::Wrap::Clamp),
         post: aomap_pipeline::PostSettings {
             gamma: 1.3,
             black: 0.05,
@@ -737,11 +738,11 @@ fn preset_subcommand_prints_resolved_settings() {
     let s = Settings::from_toml(&text).unwrap();
     assert_eq!(s.step, 3.0);
     assert_eq!(s.strength, 0.1);
-    assert_eq!(s.wrap, aomap_pipeline::WrapSetting::Clamp);
+    assert_eq!(s.wrap, aomap_pipeline::OrAuto::Fixed(aomap::Wrap::Clamp));
     assert_eq!(s.convention, Convention::DirectX.into());
     assert_eq!(s.post.gamma, 2.2);
     assert!(s.post.invert);
-    assert_eq!(s.output.compression, aomap_pipeline::Compression::Best);
+    assert_eq!(s.output.compression, aomap_io::Compression::Best);
     assert_eq!(s.output.max_pixels, 1000);
     assert!(text.contains("strength = 0.1\n"), "{text}");
 }

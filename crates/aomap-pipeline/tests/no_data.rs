@@ -5,7 +5,7 @@
 use aomap::packed::PackedData;
 use aomap::synth::{self, Kind};
 use aomap::{Convention, PackedNormals, ScalarMap, Wrap};
-use aomap_pipeline::{compute, compute_covered, Extras, Method, Settings, WrapSetting};
+use aomap_pipeline::{compute, compute_covered, Extras, Method, Settings};
 
 const W: usize = 96;
 const H: usize = 64;
@@ -30,7 +30,7 @@ fn half_map(gap: Option<[u8; 3]>) -> PackedNormals {
 fn settings(method: Method) -> Settings {
     Settings {
         method,
-        wrap: WrapSetting::Clamp,
+        wrap: aomap_pipeline::OrAuto::Fixed(Wrap::Clamp),
         radius: 16.0,
         rays: 32,
         ..Settings::default()

@@ -19,7 +19,7 @@ use serde::Deserialize;
 use serde_json::{json, Value};
 
 use crate::error::{human_bytes, ApiError};
-use crate::methods::{lookup_mut, method_catalog, texel_keys};
+use crate::methods::method_catalog;
 use crate::state::{AppState, ImageEntry, ImageInfo, Inner};
 
 /// Largest preset or settings body accepted (they are a few hundred bytes).
@@ -459,22 +459,26 @@ pub(crate) fn parse_settings(body: &[u8]) -> ApiResult<(Settings, Value)> {
     Ok((settings, complete))
 }
 
-/// The settings for a proxy downscaled by `f`: texel distances divided by `f`.
-fn proxy_settings(settings: &Settings, complete: &Value, f: usize) -> ApiResult<Settings> {
-    let mut v = complete.clone();
-    for key in texel_keys(settings.method) {
-        if let Some(slot) = lookup_mut(&mut v, &key) {
-            if let Value::Number(n) = slot {
-                *slot = if n.is_f64() {
-                    json!(n.as_f64().unwrap_or(0.0) / f as f64)
-                } else {
-                    json!(((n.as_f64().unwrap_or(1.0) / f as f64).round() as i64).max(1))
-                };
-            }
+/// The settings for a proxy downscaled by `f`: the method's texel distances (the settings
+/// whose declaration says `texels`) divided by `f`, whole numbers rounded and kept ≥ 1.
+fn proxy_settings(settings: &Settings, f: usize) -> ApiResult<Settings> {
+    let mut out = settings.clone();
+    for spec in Settings::specs() {
+        if !spec.meta.texels || !spec.meta.uses.includes(settings.method) {
+            continue;
         }
+        let scaled = match spec.get(settings) {
+            aomap_pipeline::Value::Float(v) => aomap_pipeline::Value::Float(v / f as f64),
+            aomap_pipeline::Value::Int(v) => {
+                aomap_pipeline::Value::Int(((v as f64 / f as f64).round() as i64).max(1))
+            }
+            _ => continue,
+        };
+        spec.set(&mut out, &scaled).map_err(|e| {
+            ApiError::internal(format!("cannot scale settings for the preview: {e}"))
+        })?;
     }
-    serde_json::from_value(v)
-        .map_err(|e| ApiError::internal(format!("cannot scale settings for the preview: {e}")))
+    Ok(out)
 }
 
 /// The key under which a full-resolution AO is cached: the settings without the output table.
@@ -602,7 +606,7 @@ async fn preview_ao(
             .map(|p| crate::proxy::factor(entry.info.width, entry.info.height, p))
             .unwrap_or(1);
         let ao = if f > 1 {
-            let scaled = proxy_settings(&settings, &complete, f)?.with_wrap(wrap);
+            let scaled = proxy_settings(&settings, f)?.with_wrap(wrap);
             let normals = entry.proxy(convention, f);
             Arc::new(compute_ao(&scaled, &normals)?)
         } else {
@@ -849,8 +853,8 @@ mod tests {
 
     #[test]
     fn proxies_scale_texel_distances() {
-        let (s, v) = parse_settings(b"{\"step\": 4.0, \"strength\": 2.0}").unwrap();
-        let p = proxy_settings(&s, &v, 2).unwrap();
+        let (s, _) = parse_settings(b"{\"step\": 4.0, \"strength\": 2.0}").unwrap();
+        let p = proxy_settings(&s, 2).unwrap();
         assert_eq!(p.step, 2.0);
         assert_eq!(p.strength, 1.0);
         assert_eq!(p.post, s.post);

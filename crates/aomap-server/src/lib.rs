@@ -29,7 +29,7 @@ mod proxy;
 mod state;
 
 pub use error::ApiError;
-pub use methods::{method_catalog, MethodSpec, ParamKind, ParamSpec};
+pub use methods::{method_catalog, MethodSpec, ParamSpec};
 pub use state::AppState;
 
 /// Everything `aomap serve` can be told. [`Default`] gives the documented defaults.

@@ -270,7 +270,11 @@ async fn every_method_computes_and_downloads_match_the_cli_bytes() {
             (OutputFormat::Dds, 8, "dds"),
         ] {
             let mut s = settings.clone();
-            s.output.bits = bits.try_into().unwrap();
+            s.output.bits = if bits == 16 {
+                aomap_io::BitDepth::Sixteen
+            } else {
+                aomap_io::BitDepth::Eight
+            };
             let body = serde_json::to_value(&s).unwrap();
             let reply = post_json(
                 &app,
@@ -371,7 +375,7 @@ async fn presets_round_trip() {
     let toml = String::from_utf8(reply.body).unwrap();
     let parsed = Settings::from_toml(&toml).unwrap();
     assert_eq!(parsed.step, 1.75);
-    assert_eq!(parsed.output.bits.count(), 16);
+    assert_eq!(parsed.output.bits, aomap_io::BitDepth::Sixteen);
     assert_eq!(toml, parsed.to_toml());
 
     let reply = post(&app, "/api/presets/import", toml.clone()).await;

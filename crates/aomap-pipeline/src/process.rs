@@ -1,0 +1,248 @@
+//! One file through every phase: read, decide, run, write, with a report of what was decided
+//! and how long each stage took.
+
+use std::path::Path;
+
+use aomap::PackedNormals;
+use aomap_io::OutputFormat;
+use serde::Serialize;
+
+use crate::decide::{resolve_convention, ConventionDecision, WrapDecision};
+use crate::outputs::{
+    check_output_files, check_output_format, check_output_formats, check_output_sizes,
+    encode_ao_for, encode_height, OutputKind, OutputPaths,
+};
+use crate::run::{compute_covered, compute_height_report, mask_fits, Extras};
+use crate::{evidence, files, PipelineError, Settings};
+
+/// Reads the normal map at `input`, computes its AO and writes it to `output`.
+pub fn process_file(
+    settings: &Settings,
+    input: &Path,
+    output: &Path,
+    overwrite: bool,
+) -> Result<(), PipelineError> {
+    let paths = OutputPaths {
+        ao: output.to_path_buf(),
+        ..Default::default()
+    };
+    process_file_with_extras(settings, input, &paths, overwrite)
+}
+
+/// What one file's run did: the decisions made automatically, the size and the time spent.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RunReport {
+    /// Width of the input in texels (0 when it could not be read).
+    pub width: usize,
+    /// Height of the input in texels.
+    pub height: usize,
+    /// The convention decision, when `convention = "auto"`.
+    pub convention: Option<ConventionDecision>,
+    /// The wrap decision, when `wrap = "auto"`.
+    pub wrap: Option<WrapDecision>,
+    /// Texels without data, given `post.fill` instead of an AO ([`compute_covered`]).
+    pub no_data: usize,
+    /// Milliseconds spent reading and decoding the input.
+    pub read_ms: f64,
+    /// Milliseconds spent computing (detection, method, post-processing).
+    pub compute_ms: f64,
+    /// Milliseconds spent encoding and writing the outputs.
+    pub write_ms: f64,
+}
+
+/// Reads the normal map at `input`, computes its AO (and the extra maps `paths` asks for) and
+/// writes them.
+pub fn process_file_with_extras(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+) -> Result<(), PipelineError> {
+    let mut report = RunReport::default();
+    process_file_report(settings, input, paths, overwrite, &mut report)
+}
+
+/// [`process_file_with_extras`], filling `report` as it goes (so a failure still reports the
+/// stages that ran).
+///
+/// Every output is checked before the input is read (formats, folders, existing files) and the
+/// packing target's header against the input's size before any computation; the outputs are
+/// then encoded in memory and written all or none ([`files::write_all_or_none`]).
+pub fn process_file_report(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+    report: &mut RunReport,
+) -> Result<(), PipelineError> {
+    process_file_checked(settings, input, paths, overwrite, false, report)
+}
+
+/// [`process_file_report`]; with `check_content`, an input that does not look like a normal
+/// map (a single-channel image, or texels failing [`evidence::NormalMapEvidence::is_normal_map`])
+/// is refused with [`PipelineError::NotANormalMap`] before any computation. For files a directory
+/// scan found, whose name said nothing.
+pub fn process_file_checked(
+    settings: &Settings,
+    input: &Path,
+    paths: &OutputPaths,
+    overwrite: bool,
+    check_content: bool,
+    report: &mut RunReport,
+) -> Result<(), PipelineError> {
+    let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
+    settings.validate()?;
+    check_output_formats(settings, paths)?;
+    check_output_files(paths, overwrite)?;
+    let t = std::time::Instant::now();
+    let normals = read_input(settings, input, check_content)?;
+    report.read_ms = ms(t);
+    report.width = normals.width();
+    report.height = normals.height();
+    check_output_sizes(settings, paths, normals.width(), normals.height())?;
+    let mask = match &paths.mask {
+        Some(path) => {
+            let mask = aomap_io::read_mask(path, &settings.read_options())?;
+            mask_fits(&mask, normals.width(), normals.height())
+                .map_err(|m| PipelineError::InvalidSetting(format!("{}: {m}", path.display())))?;
+            Some(mask)
+        }
+        None => None,
+    };
+    let t = std::time::Instant::now();
+    let extras = Extras {
+        height: paths.height.is_some(),
+        bent_normals: paths.bent_normals.is_some(),
+    };
+    // The differential AO is the same in either convention: detect only when it matters.
+    let normals = if settings.convention_matters(extras) {
+        let (normals, decision) = resolve_convention(settings.convention, normals);
+        report.convention = decision;
+        normals
+    } else {
+        normals
+    };
+    let convention = normals.convention();
+    let out = compute_covered(settings, &normals, mask.as_ref(), extras)?;
+    report.wrap = out.wrap;
+    report.no_data = out.no_data;
+    drop(normals);
+    report.compute_ms = ms(t);
+    let t = std::time::Instant::now();
+    let mut pending = Vec::with_capacity(3);
+    match &paths.pack_into {
+        Some(target) => {
+            let (bytes, created) = aomap_io::encode_pack(
+                &out.ao,
+                target,
+                settings.output.pack_channel,
+                settings.output.bits.into(),
+            )?;
+            pending.push(files::PendingFile {
+                path: target.clone(),
+                bytes,
+                replace: !created,
+            });
+        }
+        None => pending.push(files::PendingFile {
+            path: paths.ao.clone(),
+            bytes: encode_ao_for(settings, &out.ao, &paths.ao)?,
+            replace: overwrite,
+        }),
+    }
+    if let (Some(path), Some(height)) = (&paths.height, &out.height) {
+        pending.push(files::PendingFile {
+            path: path.clone(),
+            bytes: encode_height(settings, height, path)?,
+            replace: overwrite,
+        });
+    }
+    if let (Some(path), Some(bent)) = (&paths.bent_normals, &out.bent_normals) {
+        let format = OutputFormat::from_path(path)?;
+        let bytes = aomap_io::encode_normal_map(
+            bent,
+            convention,
+            format,
+            &settings.write_options(overwrite),
+        )
+        .map_err(|e| e.with_path(path))?;
+        pending.push(files::PendingFile {
+            path: path.clone(),
+            bytes,
+            replace: overwrite,
+        });
+    }
+    files::write_all_or_none(&pending)?;
+    report.write_ms = ms(t);
+    Ok(())
+}
+
+/// Reads the normal map at `input`; with `check_content`, refuses what does not look like one.
+fn read_input(
+    settings: &Settings,
+    input: &Path,
+    check_content: bool,
+) -> Result<PackedNormals, PipelineError> {
+    let not_normal = |reason: String| PipelineError::NotANormalMap {
+        path: input.to_path_buf(),
+        reason,
+    };
+    match aomap_io::read_packed_normals(input, &settings.read_options()) {
+        Err(aomap_io::IoError::SingleChannel { .. }) if check_content => Err(not_normal(
+            "single-channel image (a height or grey map)".to_owned(),
+        )),
+        Err(e) => Err(e.into()),
+        Ok(normals) => {
+            if check_content {
+                let e = evidence::normal_map_evidence(&normals);
+                if !e.is_normal_map() {
+                    return Err(not_normal(e.describe()));
+                }
+            }
+            Ok(normals)
+        }
+    }
+}
+
+/// `aomap height` for one file: reads the normal map at `input` (refusing what does not look
+/// like one with `check_content`), integrates its height field with the settings' convention
+/// (`auto` detected), wrap, `min_nz` and `height_scale`, and writes it to `output`
+/// ([`encode_height`]). The output is checked before the input is read.
+pub fn process_height_report(
+    settings: &Settings,
+    input: &Path,
+    output: &Path,
+    overwrite: bool,
+    check_content: bool,
+    report: &mut RunReport,
+) -> Result<(), PipelineError> {
+    let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
+    settings.validate()?;
+    check_output_format(settings, OutputKind::Height, output)?;
+    aomap_io::check_destination(output, overwrite)?;
+    let t = std::time::Instant::now();
+    let normals = read_input(settings, input, check_content)?;
+    report.read_ms = ms(t);
+    report.width = normals.width();
+    report.height = normals.height();
+    let paths = OutputPaths {
+        ao: output.to_path_buf(),
+        ..Default::default()
+    };
+    check_output_sizes(settings, &paths, normals.width(), normals.height())?;
+    let t = std::time::Instant::now();
+    let (normals, decision) = resolve_convention(settings.convention, normals);
+    report.convention = decision;
+    let (height, wrap) = compute_height_report(settings, &normals)?;
+    report.wrap = wrap;
+    drop(normals);
+    report.compute_ms = ms(t);
+    let t = std::time::Instant::now();
+    files::write_all_or_none(&[files::PendingFile {
+        path: output.to_path_buf(),
+        bytes: encode_height(settings, &height, output)?,
+        replace: overwrite,
+    }])?;
+    report.write_ms = ms(t);
+    Ok(())
+}
