@@ -2,16 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
-pub use aomap_pipeline::naming::strip_normal_suffix;
-
 /// The default output file name for `input`: its stem without the normal-map suffix, then
 /// `suffix`, then `.png`.
 pub fn output_file_name(input: &Path, suffix: &str) -> String {
-    let stem = input
-        .file_stem()
-        .map(|s| s.to_string_lossy())
-        .unwrap_or_default();
-    format!("{}{suffix}.png", strip_normal_suffix(&stem))
+    aomap_pipeline::naming::output_name(&input.to_string_lossy(), suffix, "png")
 }
 
 /// The default output path for `input`: next to it, or in `out_dir` when given (in its

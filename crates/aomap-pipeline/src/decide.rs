@@ -115,3 +115,65 @@ pub fn decide_convention(
     };
     (used, Some(decision))
 }
+
+/// The decisions made for one map: the convention its normals are read in and the wrap the
+/// method runs with, each with the evidence when it was decided automatically.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decisions {
+    /// The convention the normals are read in.
+    pub convention: Convention,
+    /// The convention decision, when `convention = "auto"` and the result depends on it.
+    pub convention_decision: Option<ConventionDecision>,
+    /// The wrap the method runs with.
+    pub wrap: Wrap,
+    /// The wrap decision, when `wrap = "auto"`.
+    pub wrap_decision: Option<WrapDecision>,
+}
+
+/// The automatic decisions of one map, made on first use and kept: a front end that runs many
+/// settings on the same map (the page) decides once. Decisions depend on the map only.
+#[derive(Debug, Default)]
+pub struct DecisionCache {
+    convention: std::sync::OnceLock<(Convention, ConventionDecision)>,
+    wrap: std::sync::OnceLock<(Wrap, WrapDecision)>,
+}
+
+/// Decides what `settings` leave to each map, for `normals` read with
+/// [`Settings::read_options`](crate::Settings::read_options): a fixed convention or wrap is
+/// used as is; `auto` is decided (once per `cache`) on the map. The convention is decided only
+/// when the results depend on it ([`Settings::convention_matters`](crate::Settings::convention_matters)),
+/// else the map is read as decoded.
+pub fn decide(
+    settings: &crate::Settings,
+    extras: crate::Extras,
+    normals: &PackedNormals,
+    cache: &DecisionCache,
+) -> Decisions {
+    let (convention, convention_decision) = if !settings.convention_matters(extras) {
+        (normals.convention(), None)
+    } else if let Some(c) = settings.convention.fixed() {
+        (c, None)
+    } else {
+        let (c, d) = *cache.convention.get_or_init(|| {
+            let (c, d) = decide_convention(settings.convention, normals);
+            (c, d.expect("auto always decides"))
+        });
+        (c, Some(d))
+    };
+    let (wrap, wrap_decision) = match settings.wrap.fixed() {
+        Some(w) => (w, None),
+        None => {
+            let (w, d) = *cache.wrap.get_or_init(|| {
+                let (w, d) = resolve_wrap(settings.wrap, normals);
+                (w, d.expect("auto always decides"))
+            });
+            (w, Some(d))
+        }
+    };
+    Decisions {
+        convention,
+        convention_decision,
+        wrap,
+        wrap_decision,
+    }
+}

@@ -59,6 +59,17 @@ pub const OTHER_MAP_WORDS: &[&str] = &[
     "bent_normals",
 ];
 
+/// The output file name for the input file `input` (a name or a path): its stem without the
+/// normal-map suffix, then `suffix`, then `.ext`. `Bricks_NormalGL.jpg`, `_ao`, `png` →
+/// `Bricks_ao.png`. Every front end names outputs with this.
+pub fn output_name(input: &str, suffix: &str, ext: &str) -> String {
+    let stem = std::path::Path::new(input)
+        .file_stem()
+        .map(|s| s.to_string_lossy())
+        .unwrap_or_default();
+    format!("{}{suffix}.{ext}", strip_normal_suffix(&stem))
+}
+
 /// `stem` without its normal-map suffix (see [`NORMAL_SUFFIXES`]); unchanged when it has none
 /// or when nothing would be left.
 pub fn strip_normal_suffix(stem: &str) -> &str {

@@ -7,7 +7,7 @@ use aomap::differential::differential_ao;
 use aomap::height::integrate_normals;
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals};
 use aomap::raytrace::raytrace_ao;
-use aomap::{NormalMap, PackedNormals, ScalarMap};
+use aomap::{NormalMap, PackedNormals, ScalarMap, Wrap};
 
 use crate::decide::{resolve_wrap, WrapDecision};
 use crate::{Method, PipelineError, Settings};
@@ -68,6 +68,28 @@ pub fn compute_covered<N: NormalSource>(
     mask: Option<&ScalarMap>,
     extras: Extras,
 ) -> Result<Outputs, PipelineError> {
+    covered(settings, normals, mask, extras, None)
+}
+
+/// The *run* phase on decided inputs: the AO of `normals` (already in their decided
+/// convention) with the decided `wrap` (nothing is detected here), post-processed, texels
+/// without data handled as in [`compute_covered`].
+pub fn run_decided<N: NormalSource>(
+    settings: &Settings,
+    normals: &N,
+    wrap: Wrap,
+) -> Result<ScalarMap, PipelineError> {
+    Ok(covered(settings, normals, None, Extras::default(), Some(wrap))?.ao)
+}
+
+/// [`compute_covered`], with the wrap decided already when `wrap` is given.
+fn covered<N: NormalSource>(
+    settings: &Settings,
+    normals: &N,
+    mask: Option<&ScalarMap>,
+    extras: Extras,
+    wrap: Option<Wrap>,
+) -> Result<Outputs, PipelineError> {
     settings.validate()?;
     let mut coverage = Coverage::of_normals(normals);
     if let Some(mask) = mask {
@@ -78,13 +100,13 @@ pub fn compute_covered<N: NormalSource>(
             .map_err(PipelineError::Compute)?;
     }
     if coverage.is_complete() {
-        return compute_complete(settings, normals, extras);
+        return compute_complete(settings, normals, extras, wrap);
     }
     let mut planes = normals.planes().into_owned();
     coverage
         .flatten(&mut planes)
         .map_err(PipelineError::Compute)?;
-    let mut out = compute_complete(settings, &planes, extras)?;
+    let mut out = compute_complete(settings, &planes, extras, wrap)?;
     coverage
         .fill(&mut out.ao, settings.post.fill as f32)
         .map_err(PipelineError::Compute)?;
@@ -127,8 +149,12 @@ fn compute_complete<N: NormalSource>(
     settings: &Settings,
     normals: &N,
     extras: Extras,
+    decided: Option<Wrap>,
 ) -> Result<Outputs, PipelineError> {
-    let (wrap, wrap_decision) = resolve_wrap(settings.wrap, normals);
+    let (wrap, wrap_decision) = match decided {
+        Some(w) => (w, None),
+        None => resolve_wrap(settings.wrap, normals),
+    };
     let settings = &settings.with_wrap(wrap);
     let err = PipelineError::Compute;
     if extras.bent_normals && !matches!(settings.method, Method::Horizon | Method::Combined) {

@@ -5,9 +5,10 @@ use std::path::Path as FsPath;
 use std::sync::Arc;
 use std::time::Instant;
 
-use aomap::{Convention, ScalarMap, Wrap};
+use aomap::{Convention, ScalarMap};
 use aomap_io::{OutputFormat, ReadOptions};
-use aomap_pipeline::{compute_ao, ConventionDecision, Extras, Method, Settings, WrapDecision};
+use aomap_pipeline::decide::Decisions;
+use aomap_pipeline::{Extras, Method, Settings};
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Path, Query, Request, State};
@@ -490,43 +491,15 @@ fn compute_key(complete: &Value) -> String {
     v.to_string()
 }
 
-/// The convention the normals are decoded with, decided as `aomap` decides it: when the result
-/// does not depend on it (the differential method), the settings' fixed one or OpenGL; else the
-/// fixed one, or for `auto` the detector's decision on this image (made once and kept).
-fn convention_for(
-    entry: &ImageEntry,
-    settings: &Settings,
-) -> (Convention, Option<ConventionDecision>) {
-    if !settings.convention_matters(Extras::default()) {
-        return (settings.read_options().convention, None);
-    }
-    if let Some(c) = settings.convention.fixed() {
-        return (c, None);
-    }
-    let (used, decision) = *entry.auto_convention.get_or_init(|| {
-        let normals = entry.normals(Convention::OpenGl);
-        let (used, decision) = aomap_pipeline::decide_convention(settings.convention, &normals);
-        (used, decision.expect("auto always decides"))
-    });
-    (used, Some(decision))
+/// The pipeline's decisions for this image and `settings` ([`aomap_pipeline::decide::decide`]),
+/// the automatic ones made once per image on its full-resolution normals and kept, so that
+/// proxies and downloads see the decisions of the full map.
+fn decisions_for(entry: &ImageEntry, settings: &Settings) -> Decisions {
+    let normals = entry.normals(settings.read_options().convention);
+    aomap_pipeline::decide::decide(settings, Extras::default(), &normals, &entry.decisions)
 }
 
-/// The wrap the AO is computed with, decided as `aomap` decides it: the settings' fixed one,
-/// or for `auto` the detector's decision on this image's full-resolution normals (made once
-/// and kept, so that the proxies use the decision of the full map).
-fn wrap_for(entry: &ImageEntry, settings: &Settings) -> (Wrap, Option<WrapDecision>) {
-    if let Some(w) = settings.wrap.fixed() {
-        return (w, None);
-    }
-    let (wrap, decision) = *entry.auto_wrap.get_or_init(|| {
-        let normals = entry.normals(Convention::OpenGl);
-        let (wrap, decision) = aomap_pipeline::resolve_wrap(settings.wrap, &*normals);
-        (wrap, decision.expect("auto always decides"))
-    });
-    (wrap, Some(decision))
-}
-
-/// The full-resolution AO for `settings`, exactly [`compute_ao`]'s, reusing the last one when
+/// The full-resolution AO for `settings`, exactly what `aomap` computes, reusing the last one when
 /// the settings are the same.
 fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Arc<ScalarMap>> {
     if let Some((k, ao)) = &*entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) {
@@ -544,10 +517,13 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
             ),
         ));
     }
-    let (convention, _) = convention_for(entry, settings);
-    let (wrap, _) = wrap_for(entry, settings);
-    let normals = entry.normals(convention);
-    let ao = Arc::new(compute_ao(&settings.with_wrap(wrap), &normals)?);
+    let decided = decisions_for(entry, settings);
+    let normals = entry.normals(decided.convention);
+    let ao = Arc::new(aomap_pipeline::run::run_decided(
+        settings,
+        &*normals,
+        decided.wrap,
+    )?);
     *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
     Ok(ao)
 }
@@ -599,16 +575,20 @@ async fn preview_ao(
             return Err(superseded_error());
         }
         let start = Instant::now();
-        let (convention, decision) = convention_for(&entry, &settings);
-        let (wrap, wrap_decision) = wrap_for(&entry, &settings);
+        let Decisions {
+            convention,
+            convention_decision: decision,
+            wrap,
+            wrap_decision,
+        } = decisions_for(&entry, &settings);
         let f = query
             .proxy
             .map(|p| crate::proxy::factor(entry.info.width, entry.info.height, p))
             .unwrap_or(1);
         let ao = if f > 1 {
-            let scaled = proxy_settings(&settings, f)?.with_wrap(wrap);
+            let scaled = proxy_settings(&settings, f)?;
             let normals = entry.proxy(convention, f);
-            Arc::new(compute_ao(&scaled, &normals)?)
+            Arc::new(aomap_pipeline::run::run_decided(&scaled, &*normals, wrap)?)
         } else {
             full_ao(&entry, &settings, compute_key(&complete))?
         };
@@ -653,14 +633,11 @@ struct DownloadQuery {
     format: Option<String>,
 }
 
-/// The output file name for an input name: a normal-map suffix replaced by `suffix`.
+/// The download's file name: the pipeline's output name
+/// ([`aomap_pipeline::naming::output_name`]), with the characters a `Content-Disposition`
+/// header cannot carry safely replaced by `_`.
 fn output_name(input: &str, suffix: &str, ext: &str) -> String {
-    let stem = match input.rfind('.') {
-        Some(i) if i > 0 => &input[..i],
-        _ => input,
-    };
-    let base = aomap_pipeline::naming::strip_normal_suffix(stem);
-    let name: String = format!("{base}{suffix}.{ext}")
+    aomap_pipeline::naming::output_name(input, suffix, ext)
         .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || "._-+".contains(c) {
@@ -669,8 +646,7 @@ fn output_name(input: &str, suffix: &str, ext: &str) -> String {
                 '_'
             }
         })
-        .collect();
-    name
+        .collect()
 }
 
 fn attachment(name: &str) -> String {

@@ -113,11 +113,9 @@ pub(crate) struct ImageEntry {
     /// The latest full-resolution AO and the settings (JSON, output table removed) it was
     /// computed with, so a download right after the page's refresh is not computed twice.
     pub last_full: Mutex<Option<(String, Arc<ScalarMap>)>>,
-    /// The `auto` convention decision for this image, made on first use.
-    pub auto_convention: std::sync::OnceLock<(Convention, aomap_pipeline::ConventionDecision)>,
-    /// The `auto` wrap decision for this image (made on the full-resolution normals on first
-    /// use, so that proxies and downloads address borders alike).
-    pub auto_wrap: std::sync::OnceLock<(aomap::Wrap, aomap_pipeline::WrapDecision)>,
+    /// The automatic decisions for this image (made on the full-resolution normals on first
+    /// use, so that proxies and downloads decide alike).
+    pub decisions: aomap_pipeline::decide::DecisionCache,
     /// Per-lane request counters: a newer request in the same lane supersedes older ones.
     lanes: Mutex<HashMap<String, u64>>,
 }
@@ -133,8 +131,7 @@ impl ImageEntry {
             normals: Mutex::new(Arc::new(normals)),
             proxies: Mutex::new(Vec::new()),
             last_full: Mutex::new(None),
-            auto_convention: std::sync::OnceLock::new(),
-            auto_wrap: std::sync::OnceLock::new(),
+            decisions: Default::default(),
             lanes: Mutex::new(HashMap::new()),
         }
     }

@@ -9,6 +9,7 @@
 //! Floats are `f64` so presets print the values people typed (`0.1`, not
 //! `0.10000000149011612`); they become the core's `f32` in [`params`](self#method-parameters).
 
+mod docs;
 mod params;
 mod schema;
 mod value;
@@ -18,6 +19,7 @@ use std::path::Path;
 use aomap::{Convention, Wrap};
 use aomap_io::{BitDepth, Channel, Compression, DdsFormat};
 
+pub use docs::markdown_table;
 pub(crate) use schema::settings_table;
 pub use schema::{Check, Group, Meta, Spec, Uses};
 pub use value::{bits, or_list, Kind, Named, OrAuto, SettingValue, Value};
@@ -41,6 +43,7 @@ settings_table! {
         step: f64 = 1.0, Meta {
             help: "Sampling distance in texels of the differential term: larger steps catch \
                    broader shapes, smaller ones fine detail.",
+            details: "Fractional steps interpolate.",
             value_name: "S",
             group: Group::Differential,
             check: Check::Positive,
@@ -52,6 +55,7 @@ settings_table! {
         /// Scale of the slope differences against the step.
         strength: f64 = 1.0, Meta {
             help: "Depth of the differential occlusion: higher gives darker, more contrasted AO.",
+            details: "1024 reproduces the paper's listing on a 1024² map.",
             value_name: "K",
             group: Group::Differential,
             check: Check::NonNegative,
@@ -110,6 +114,7 @@ settings_table! {
         /// Rays per texel of the ray-traced reference.
         rays: u32 = 256, Meta {
             help: "Cosine-weighted rays traced per texel: more is smoother and slower.",
+            details: "At 256 rays a 4K map takes minutes.",
             value_name: "N",
             group: Group::Height,
             check: Check::AtLeast(1),
@@ -167,6 +172,7 @@ settings_table! {
         /// AO value mapped to black (0).
         black: f64 = 0.0, Meta {
             help: "AO value mapped to black: raising it deepens the occlusion.",
+            details: "The levels are t = clamp((v − black)/(white − black)), out = t^(1/gamma).",
             name: Some("black point"),
             group: Group::Levels,
             check: Check::Finite,

@@ -230,3 +230,87 @@ fn names_parse_case_insensitively() {
     assert_eq!(Compression::from_name("BEST"), Ok(Compression::Best));
     assert!("x".parse::<Method>().is_err());
 }
+
+/// README's table of settings is the schema's ([`markdown_table`]): it cannot drift from the
+/// flags, defaults and ranges. `AOMAP_UPDATE_README=1 cargo test -p aomap-pipeline readme`
+/// rewrites it.
+#[test]
+fn readme_lists_the_settings_of_the_schema() {
+    const BEGIN: &str = "<!-- settings table: begin (written from the settings schema) -->\n";
+    const END: &str = "<!-- settings table: end -->";
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md");
+    let readme = std::fs::read_to_string(path).unwrap();
+    let start = readme
+        .find(BEGIN)
+        .expect("README has the settings table's start marker")
+        + BEGIN.len();
+    let end = readme
+        .find(END)
+        .expect("README has the settings table's end marker");
+    let table = markdown_table();
+    if std::env::var_os("AOMAP_UPDATE_README").is_some() {
+        let updated = format!("{}{table}{}", &readme[..start], &readme[end..]);
+        std::fs::write(path, updated).unwrap();
+        return;
+    }
+    assert!(
+        readme[start..end] == table,
+        "README's settings table differs from the schema; run \
+         `AOMAP_UPDATE_README=1 cargo test -p aomap-pipeline readme`. Expected:\n{table}"
+    );
+}
+
+#[test]
+fn every_setting_has_help_a_unique_flag_and_a_valid_default() {
+    let mut flags = std::collections::HashSet::new();
+    let defaults = Settings::default();
+    for spec in Settings::specs() {
+        assert!(!spec.meta.help.is_empty(), "{}", spec.key);
+        assert!(flags.insert(spec.flag()), "{}", spec.key);
+        assert_eq!(spec.get(&defaults), spec.default_value(), "{}", spec.key);
+        spec.check(&spec.default_value()).unwrap();
+        // Every value round-trips through the schema's setter.
+        let mut s = Settings::default();
+        spec.set(&mut s, &spec.default_value()).unwrap();
+        assert_eq!(s, defaults, "{}", spec.key);
+    }
+    defaults.validate().unwrap();
+}
+
+#[test]
+fn the_core_defaults_are_the_tool_defaults() {
+    // A library user calling the core with its defaults gets the AO the tool makes by default.
+    let s = Settings::default();
+    let differential = aomap::differential::DifferentialParams::default();
+    assert_eq!(
+        (differential.step, differential.strength),
+        (s.step as f32, s.strength as f32)
+    );
+    let height = aomap::height::HeightParams::default();
+    assert_eq!(
+        (height.min_nz, height.height_scale),
+        (s.min_nz as f32, s.height_scale as f32)
+    );
+    let horizon = aomap::horizon::HorizonParams::default();
+    assert_eq!(
+        (horizon.directions, horizon.radius),
+        (s.directions, s.radius as f32)
+    );
+    let raytrace = aomap::raytrace::RaytraceParams::default();
+    assert_eq!((raytrace.rays, raytrace.radius), (s.rays, s.radius as f32));
+    let combined = aomap::combined::CombinedParams::default();
+    assert_eq!(combined.mix, s.mix as f32);
+    assert_eq!(combined.horizon, horizon);
+}
+
+#[test]
+fn an_unlimited_radius_is_valid_for_every_method() {
+    for method in Method::ALL {
+        let s = Settings {
+            method: *method,
+            radius: f64::INFINITY,
+            ..Settings::default()
+        };
+        s.validate().unwrap_or_else(|e| panic!("{method}: {e}"));
+    }
+}
