@@ -438,63 +438,70 @@ pub fn print_table(names: &[&str], labels: &[String], rows: &[Vec<f64>], order: 
     }
 }
 
-/// The default table: differential, horizon and combined with their defaults, per material
-/// and mean. The horizon row uses the settings layer's defaults (radius 32, 16 directions,
-/// height scale 1, the raw integrated height).
+/// The default table: differential, horizon and combined with the tool's default settings,
+/// and the differential method at the paper's listing strength, per material and mean.
+///
+/// Every map is what the `aomap` command computes: the normals read with the settings' read
+/// options (the convention fixed to the material's measured one, see
+/// [`material_settings`](crate::real::material_settings)), then
+/// [`aomap_pipeline::compute_ao`]. The cache key holds the full settings, so a change of any
+/// default recomputes the maps.
 pub fn final_table(materials: &[Material], cache: &Cache) -> Result<(), String> {
-    use aomap::combined::{combined_ao, CombinedParams};
+    use aomap_pipeline::{compute_ao, Method, Settings};
     use std::hash::{Hash, Hasher};
-    let e = |e: aomap::Error| e.to_string();
-    let cp = CombinedParams::default();
-    let hor = HorizonVariant {
-        radius: 32.0,
-        scale: 1.0,
-        high_pass: 0.0,
-        smooth: 0.0,
-        directions: 16,
-    };
-    let diff = DiffVariant {
-        steps: vec![1.0],
-        smooth: 0.0,
-    };
-    let mut hasher = std::collections::hash_map::DefaultHasher::new();
-    {
-        use aomap::combined::*;
-        format!(
-            "{cp:?} {HIGH_PASS_PER_RADIUS} {NORMAL_SMOOTHING} {DIFFERENTIAL_OCTAVES} \
-             {RELIEF_GAIN} {CAVITY_SIGMA} {CAVITY_WEIGHT}"
-        )
-    }
-    .hash(&mut hasher);
-    let key = format!("combined {:016x}", hasher.finish());
+    let defaults = Settings::default();
     let labels = vec![
-        diff.label(),
-        hor.label(),
-        format!("combined (defaults, mix {})", cp.mix),
+        format!("diff s{}", defaults.step),
+        format!("hor r{} s{}", defaults.radius, defaults.height_scale),
+        format!("combined (defaults, mix {})", defaults.mix),
         "differential, strength 1024 (the paper's listing)".to_owned(),
     ];
-    let listing_params = aomap::differential::DifferentialParams {
-        strength: 1024.0,
-        ..Default::default()
+    // The settings of each row, given a material's base settings.
+    let rows_settings = |base: &Settings| -> Vec<Settings> {
+        let with = |method| Settings {
+            method,
+            ..base.clone()
+        };
+        vec![
+            with(Method::Differential),
+            with(Method::Horizon),
+            with(Method::Combined),
+            Settings {
+                strength: 1024.0,
+                ..with(Method::Differential)
+            },
+        ]
+    };
+    // The combined method's fixed constants are not settings: they join the key.
+    let constants = {
+        use aomap::combined::*;
+        format!(
+            "{HIGH_PASS_PER_RADIUS} {NORMAL_SMOOTHING} {DIFFERENTIAL_OCTAVES} {RELIEF_GAIN} \
+             {CAVITY_SIGMA} {CAVITY_WEIGHT}"
+        )
+    };
+    let key = |m: &Material, s: &Settings| {
+        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        (s.to_toml(), &constants).hash(&mut hasher);
+        format!("{} pipeline {:016x}", m.name, hasher.finish())
     };
     let mut listing_mean_ao = 0.0;
     let mut rows = Vec::new();
     let mut mae_rows = Vec::new();
     let mut level_rows = Vec::new();
     for m in materials {
-        let (normals, baked) = load(m)?;
-        let d = cache.get_or(&format!("{} {}", m.name, diff.label()), || {
-            diff.compute(&normals)
-        })?;
-        let h = cache.get_or(&format!("{} {}", m.name, hor.label()), || {
-            hor.compute(&normals)
-        })?;
-        let c = cache.get_or(&format!("{} {key}", m.name), || {
-            combined_ao(&normals, &cp).map_err(e)
-        })?;
-        let listing = aomap::differential::differential_ao(&normals, &listing_params).map_err(e)?;
-        listing_mean_ao += listing.mean() / materials.len() as f64;
-        let maps = [d, h, c, listing];
+        let runs = rows_settings(&crate::real::material_settings(m));
+        // Every row reads the normals the same way (only the method and strength differ).
+        let (normals, baked) = crate::real::load_packed(m, &runs[0])?;
+        let maps: Vec<ScalarMap> = runs
+            .iter()
+            .map(|s| {
+                cache.get_or(&key(m, s), || {
+                    compute_ao(s, &normals).map_err(|e| e.to_string())
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        listing_mean_ao += maps[3].mean() / materials.len() as f64;
         rows.push(
             maps.iter()
                 .map(|a| pearson(a.data(), baked.data()))

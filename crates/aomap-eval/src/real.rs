@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use aomap::{Convention, NormalMap, ScalarMap};
+use aomap::{Convention, NormalMap, PackedNormals, ScalarMap};
 
 /// One material of the set.
 pub struct Material {
@@ -104,11 +104,38 @@ pub fn load(m: &Material) -> Result<(NormalMap, ScalarMap), String> {
         ..Default::default()
     };
     let normals = aomap_io::read_normal_map(&m.normal_path, &opts).map_err(|e| e.to_string())?;
+    let ao = baked_ao(m, normals.width(), normals.height())?;
+    Ok((normals, ao))
+}
+
+/// The settings of a material in the default table: the defaults, with the convention fixed to
+/// the material's measured one.
+pub fn material_settings(m: &Material) -> aomap_pipeline::Settings {
+    aomap_pipeline::Settings {
+        convention: aomap_pipeline::OrAuto::Fixed(m.convention),
+        ..Default::default()
+    }
+}
+
+/// Loads a material's normal map as the tool reads it (packed, decoded with `settings`'
+/// [read options](aomap_pipeline::Settings::read_options)) and its baked AO in [0, 1].
+pub fn load_packed(
+    m: &Material,
+    settings: &aomap_pipeline::Settings,
+) -> Result<(PackedNormals, ScalarMap), String> {
+    let normals = aomap_io::read_packed_normals(&m.normal_path, &settings.read_options())
+        .map_err(|e| e.to_string())?;
+    let ao = baked_ao(m, normals.width(), normals.height())?;
+    Ok((normals, ao))
+}
+
+/// A material's baked AO, checked to be `width × height`.
+fn baked_ao(m: &Material, width: usize, height: usize) -> Result<ScalarMap, String> {
     let ao = read_grey(&m.ao_path)?;
-    if (ao.width(), ao.height()) != (normals.width(), normals.height()) {
+    if (ao.width(), ao.height()) != (width, height) {
         return Err(format!("{}: AO and normal map sizes differ", m.name));
     }
-    Ok((normals, ao))
+    Ok(ao)
 }
 
 /// Reads any image as grey values in [0, 1] (luminance of colour images).

@@ -15,14 +15,15 @@
 //!   texel's 4 × 4 footprint, then renormalised. The true heights are the same footprint's mean
 //!   height (in output texels). Real normal maps are surface normals averaged over a texel, not
 //!   differences of texel heights; this is the case that decides how well a method works on them.
+//!
+//! The methods run through [`aomap_pipeline::compute`] with [`method_settings`]: what the
+//! `aomap` command computes with the case's directions and radius, `repeat` wrap and every other
+//! setting at its default. Only the ground truth is traced here, independently of the pipeline.
 
-use aomap::combined::{combined_ao, CombinedParams};
-use aomap::differential::{differential_ao, DifferentialParams};
-use aomap::height::{integrate_normals, HeightParams};
-use aomap::horizon::{horizon_ao, HorizonParams};
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
 use aomap::synth::{self, Kind};
 use aomap::{Convention, NormalMap, ScalarMap, Wrap};
+use aomap_pipeline::{Extras, Method, OrAuto, PipelineError, Settings};
 
 use crate::metrics::{score, Scores};
 
@@ -172,43 +173,54 @@ pub fn ground_truth(surface: &Surface, case: &Case) -> aomap::Result<ScalarMap> 
     raytrace_ao(&surface.height, &surface.normals, &p)
 }
 
-/// The horizon method as the tool runs it: integrate the 8-bit normals, then the sweep.
-pub fn horizon_from_normals(normals: &NormalMap, case: &Case) -> aomap::Result<ScalarMap> {
-    let height = integrate_normals(normals, &HeightParams::default())?;
-    let p = HorizonParams {
+/// The settings a case scores `method` with: the case's directions and radius, `repeat` wrap
+/// (the synthetic fields tile), every other setting at its default.
+pub fn method_settings(method: Method, case: &Case) -> Settings {
+    Settings {
+        method,
         directions: case.directions,
-        radius: case.radius,
-        wrap: Wrap::Repeat,
-    };
-    horizon_ao(&height, normals, &p)
+        radius: f64::from(case.radius),
+        wrap: OrAuto::Fixed(Wrap::Repeat),
+        ..Settings::default()
+    }
 }
 
-/// Scores differential, horizon and combined against the truth on one case.
-pub fn run_case(case: &Case) -> aomap::Result<CaseScores> {
+/// The AO of `method` on `normals` as the tool computes it: [`aomap_pipeline::compute`] with
+/// [`method_settings`] (the method, then the post-processing).
+pub fn method_ao(
+    method: Method,
+    normals: &NormalMap,
+    case: &Case,
+) -> Result<ScalarMap, PipelineError> {
+    let settings = method_settings(method, case);
+    Ok(aomap_pipeline::compute(&settings, normals, Extras::default())?.ao)
+}
+
+/// The horizon method as the tool runs it ([`method_ao`]): integrate the 8-bit normals, then
+/// the sweep.
+pub fn horizon_from_normals(normals: &NormalMap, case: &Case) -> Result<ScalarMap, PipelineError> {
+    method_ao(Method::Horizon, normals, case)
+}
+
+/// The methods [`run_case`] scores, in table order.
+pub const SCORED_METHODS: [Method; 3] = [Method::Differential, Method::Horizon, Method::Combined];
+
+/// Scores differential, horizon and combined ([`SCORED_METHODS`], each through the pipeline)
+/// against the truth on one case.
+pub fn run_case(case: &Case) -> Result<CaseScores, PipelineError> {
     let surface = surface(case);
-    let truth = ground_truth(&surface, case)?;
+    let truth = ground_truth(&surface, case).map_err(PipelineError::Compute)?;
     let normals = quantised(&surface.normals);
     let (w, h) = (case.size, case.size);
-    let diff = differential_ao(&normals, &DifferentialParams::default())?;
-    let hor = horizon_from_normals(&normals, case)?;
-    let comb = combined_ao(
-        &normals,
-        &CombinedParams {
-            horizon: HorizonParams {
-                directions: case.directions,
-                radius: case.radius,
-                wrap: Wrap::Repeat,
-            },
-            ..Default::default()
-        },
-    )?;
-    let s = |m: &ScalarMap| score(m.data(), truth.data(), w, h);
+    let methods = SCORED_METHODS
+        .iter()
+        .map(|&method| {
+            let ao = method_ao(method, &normals, case)?;
+            Ok((method.name(), score(ao.data(), truth.data(), w, h)))
+        })
+        .collect::<Result<_, PipelineError>>()?;
     Ok(CaseScores {
         kind: case.kind,
-        methods: vec![
-            ("differential", s(&diff)),
-            ("horizon", s(&hor)),
-            ("combined", s(&comb)),
-        ],
+        methods,
     })
 }
