@@ -70,10 +70,12 @@ pub enum Command {
     Height(HeightArgs),
     /// Start the local web page: drop a normal map, tune the AO by eye with a lit 3D preview,
     /// download the AO and the settings as a preset for batches.
+    #[cfg(feature = "serve")]
     Serve(ServeArgs),
 }
 
 /// Arguments of `aomap serve`.
+#[cfg(feature = "serve")]
 #[derive(Debug, Args)]
 pub struct ServeArgs {
     /// TCP port (0 picks a free one).
@@ -274,17 +276,14 @@ fn setting_arg(spec: &'static Spec) -> Arg {
         Value::Text(t) if t.is_empty() => "none".to_owned(),
         v => v.to_string(),
     };
-    let mut help = spec.meta.help.to_owned();
+    let mut help = spec.help_text();
     if let Uses::Only(methods) = spec.meta.uses {
         let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
-        help = format!("{}: {help}", capitalised(&names.join(", ")));
-    }
-    let range = spec.meta.check.describe();
-    if !range.is_empty() {
-        help = format!("{help} ({range})");
-    }
-    if !spec.meta.details.is_empty() {
-        help = format!("{help} {}", spec.meta.details);
+        help = format!(
+            "{}: {}",
+            capitalised(&names.join(", ")),
+            decapitalised(&help)
+        );
     }
     help = format!("{help} [default: {default}]");
     let parse = move |text: &str| spec.parse(text);
@@ -312,6 +311,19 @@ fn setting_arg(spec: &'static Spec) -> Arg {
         Kind::Float | Kind::Int => arg.value_parser(parse),
     };
     arg
+}
+
+/// `s` with a lowercase first letter, unless it starts an acronym ("AO").
+fn decapitalised(s: &str) -> String {
+    let mut c = s.chars();
+    match (c.next(), c.next()) {
+        (Some(first), Some(second)) if second.is_lowercase() => first
+            .to_lowercase()
+            .chain(std::iter::once(second))
+            .chain(c)
+            .collect(),
+        _ => s.to_owned(),
+    }
 }
 
 fn capitalised(s: &str) -> String {

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cli::{Cli, Command, PresetArgs, ServeArgs};
+use cli::{Cli, Command, PresetArgs};
 
 /// Exit status of a run in which some file failed.
 const EXIT_FAILED: u8 = 1;
@@ -31,6 +31,7 @@ fn main() -> ExitCode {
     match cli.command {
         Some(Command::Preset(args)) => print_preset(&args),
         Some(Command::Height(args)) => batch::run_height(&args),
+        #[cfg(feature = "serve")]
         Some(Command::Serve(args)) => serve(&args),
         None => batch::run(&cli.run),
     }
@@ -52,7 +53,8 @@ fn print_preset(args: &PresetArgs) -> ExitCode {
 }
 
 /// `aomap serve`: the local web page, until Ctrl-C.
-fn serve(args: &ServeArgs) -> ExitCode {
+#[cfg(feature = "serve")]
+fn serve(args: &cli::ServeArgs) -> ExitCode {
     let mut config = aomap_server::ServeConfig {
         port: args.port,
         bind: args.bind,

@@ -17,8 +17,12 @@ fn negative_numbers_are_values_refused_with_their_range() {
         ("--min-nz", "-0.1", "invalid min_nz = -0.1"),
         ("--strength", "-1", "invalid strength = -1"),
         ("--height-scale", "-2", "invalid height_scale = -2"),
-        ("--directions", "-2", "at least 1"),
-        ("--rays", "-1", "at least 1"),
+        (
+            "--directions",
+            "-2",
+            "invalid directions = -2: must be between 1 and 4096",
+        ),
+        ("--rays", "-1", "invalid rays = -1: must be at least 1"),
     ] {
         let out = aomap().arg(&input).args([flag, value]).output().unwrap();
         let line = assert_one_error(&out, 2, &[needle]);
@@ -102,10 +106,11 @@ fn help_says_which_methods_read_each_setting() {
     let text = String::from_utf8(out.stdout).unwrap();
     for needle in [
         "Differential, combined: sampling distance",
-        "Differential, combined: depth of the occlusion",
+        "Differential, combined: depth of the differential",
         "Horizon, raytrace, combined: largest distance",
-        "Raytrace: rays per texel",
+        "Raytrace: cosine-weighted rays",
         "Combined: weight of the differential term",
+        "[default: 32]",
         "--skip-existing",
         "--include",
         "--exclude",

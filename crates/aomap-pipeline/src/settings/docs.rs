@@ -43,15 +43,7 @@ fn row(spec: &Spec) -> String {
         Uses::All => "all".to_owned(),
         Uses::Only(list) => list.iter().map(|m| m.name()).collect::<Vec<_>>().join(", "),
     };
-    let mut what = spec.meta.help.to_owned();
-    let range = spec.meta.check.describe();
-    if !range.is_empty() {
-        what = format!("{} ({range})", what.trim_end_matches('.'));
-        what.push('.');
-    }
-    if !spec.meta.details.is_empty() {
-        what = format!("{what} {}", spec.meta.details);
-    }
+    let what = spec.help_text();
     format!(
         "| {option} | {default} | {methods} | {} |",
         what.replace('|', "\\|")

@@ -213,6 +213,19 @@ impl Spec {
         }
     }
 
+    /// The help with the valid range and the details: "Mid-tone gamma: ... darkens (> 0)."
+    pub fn help_text(&self) -> String {
+        let mut text = self.meta.help.to_owned();
+        let range = self.meta.check.describe();
+        if !range.is_empty() {
+            text = format!("{} ({range}).", text.trim_end_matches('.'));
+        }
+        if !self.meta.details.is_empty() {
+            text = format!("{text} {}", self.meta.details);
+        }
+        text
+    }
+
     /// The names a choice accepts.
     pub fn choices(&self) -> Vec<&'static str> {
         (self.choices)()
