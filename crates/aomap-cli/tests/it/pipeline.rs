@@ -1,13 +1,11 @@
 //! Game-texture pipeline features end to end: DDS in and out, `--convention auto` and
 //! `--wrap auto` with their reports, `--json` reports and presets holding the new options.
 
-mod common;
-
 use std::fs;
 
+use crate::common::*;
 use aomap::synth::{generate, normals_from_height, Kind};
 use aomap::{Convention, Wrap};
-use common::*;
 
 /// A cobblestone normal map written as an 8-bit PNG in the given convention.
 fn cobbles(dir: &std::path::Path, name: &str, convention: Convention) -> std::path::PathBuf {

@@ -1,9 +1,7 @@
 //! Option values and messages: negative numbers, ranges checked whatever the method, values
 //! printed as typed, no NaN, and `aomap height`'s own options.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 #[test]
 fn negative_numbers_are_values_refused_with_their_range() {

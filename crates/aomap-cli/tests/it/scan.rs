@@ -2,12 +2,10 @@
 //! maps are skipped and counted, named files are always processed; --skip-existing,
 //! --include and --exclude.
 
-mod common;
-
 use std::fs;
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 
 /// An 8-bit RGB map that is not a normal map: a packed occlusion/roughness/metal texture.
 fn orm(dir: &Path, name: &str) -> std::path::PathBuf {

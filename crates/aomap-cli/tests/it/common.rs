@@ -1,8 +1,6 @@
 //! Helpers shared by the command-line tests: input images generated on the fly, the command,
 //! and reading its results back.
 
-#![allow(dead_code)]
-
 use std::path::{Path, PathBuf};
 use std::process::Output;
 

@@ -2,7 +2,7 @@
 //! other map (AO, height, packed ARM) fail it. The materials are not part of the repository, so
 //! the test is ignored by default:
 //!
-//!     MATERIALS_DIR=../shared/testdata/materials cargo test -p aomap-pipeline --test materials -- --ignored --nocapture
+//!     MATERIALS_DIR=../shared/testdata/materials cargo test -p aomap-pipeline --test it materials -- --ignored --nocapture
 //!
 //! (`MATERIALS_DIR` defaults to `../shared/testdata/materials` next to the repository.) It
 //! prints one line per file with the measured statistics; docs/pipeline.md quotes them.

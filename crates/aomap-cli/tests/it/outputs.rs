@@ -1,12 +1,10 @@
 //! Outputs are checked before the computation and written all or none: a run that fails on one
 //! output leaves no other behind, so it can simply be run again.
 
-mod common;
-
 use std::fs;
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 
 /// The one JSON report of a run with `--json`.
 fn report(out: &std::process::Output) -> serde_json::Value {

@@ -1,14 +1,12 @@
 //! End-to-end tests of the `aomap` command: inputs, output naming and formats, presets, every
 //! failure's one-line report and the exit statuses.
 
-mod common;
-
 use std::fs;
 
+use crate::common::*;
 use aomap::Convention;
 use aomap_io::BitDepth as Bits;
 use aomap_pipeline::{compute_ao, Settings};
-use common::*;
 use image::DynamicImage;
 use predicates::prelude::*;
 

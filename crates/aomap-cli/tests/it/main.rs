@@ -1,0 +1,9 @@
+//! The command-line tests, one binary: each module tests one concern of the `aomap` command
+//! through the built binary.
+
+mod cli;
+mod common;
+mod options;
+mod outputs;
+mod pipeline;
+mod scan;

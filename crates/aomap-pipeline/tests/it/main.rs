@@ -1,0 +1,5 @@
+//! The pipeline's tests, one binary: texels without data, and (ignored unless the materials
+//! folder is given) the real materials end to end.
+
+mod materials;
+mod no_data;
