@@ -3,13 +3,13 @@
 //!
 //! `cargo bench -p aomap-eval --bench end_to_end`
 //!
-//! The input is a realistic, noisy normal map: the fBm rock field of `aomap::synth`, so PNG's
+//! The input is a realistic, noisy normal map: the fBm rock field of `aomap_synth`, so PNG's
 //! filters and zlib see texture-like data rather than a flat image.
 
 use aomap::differential::{differential_ao, DifferentialParams};
-use aomap::synth::{self, Kind};
 use aomap::{Convention, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, ReadOptions, WriteOptions};
+use aomap_synth::{self as synth, Kind};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 

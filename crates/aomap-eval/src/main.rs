@@ -8,8 +8,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use aomap::synth::{self, Kind};
 use aomap::{Convention, Wrap};
+use aomap_synth::{self as synth, Kind};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]

@@ -1,6 +1,6 @@
 //! Scores against exact ground truth on synthetic height fields.
 //!
-//! For each kind of [`aomap::synth`] field: the TRUE height field gives the ground truth by ray
+//! For each kind of [`aomap_synth`] field: the TRUE height field gives the ground truth by ray
 //! tracing (many cosine-weighted rays per texel); each method then runs on the field's **8-bit
 //! normal map alone** (quantised as a texture would be), so height integration, quantisation and
 //! the method's own approximations all count.
@@ -21,8 +21,8 @@ use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::height::{integrate_normals, HeightParams};
 use aomap::horizon::{horizon_ao, HorizonParams};
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
-use aomap::synth::{self, Kind};
 use aomap::{Convention, NormalMap, ScalarMap, Wrap};
+use aomap_synth::{self as synth, Kind};
 
 use crate::metrics::{score, Scores};
 

@@ -19,8 +19,8 @@
 use std::path::Path;
 
 use aomap::detect::{detect_tiling, TilingEstimate};
-use aomap::synth::{generate, normals_from_height, Kind};
 use aomap::{Convention, PackedData, PackedNormals, Wrap};
+use aomap_synth::{generate, normals_from_height, Kind};
 
 /// A window of a tileable map: the origin (wrapping around) and the size.
 #[derive(Debug, Clone, Copy)]

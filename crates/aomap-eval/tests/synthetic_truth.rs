@@ -2,11 +2,11 @@
 //! agree with ray-traced ground truth on the true heights, and stay stable under what real maps
 //! add: texel-scale noise, and being tiled.
 
-use aomap::synth::Kind;
 use aomap::{NormalMap, ScalarMap};
 use aomap_eval::synthetic::{
     horizon_from_normals, quantised, run_case, surface, with_code_noise, Bake, Case,
 };
+use aomap_synth::Kind;
 
 fn case(kind: Kind, bake: Bake) -> Case {
     Case {

@@ -267,7 +267,7 @@ mod tests {
     use aomap::{Convention, PackedData, Wrap};
     /// A tileable synthetic map (`crop = None`) or a window cut out of it, 8-bit.
     fn synthetic(crop: Option<(usize, usize)>) -> PackedNormals {
-        use aomap::synth::{generate, normals_from_height, Kind};
+        use aomap_synth::{generate, normals_from_height, Kind};
         let map = normals_from_height(&generate(Kind::Rock, 160, 128, 4), Wrap::Repeat);
         let (w, h) = crop.unwrap_or((160, 128));
         let map = match crop {
@@ -344,7 +344,7 @@ mod tests {
 
     #[test]
     fn auto_convention_detects_a_directx_map() {
-        use aomap::synth::{generate, normals_from_height, Kind};
+        use aomap_synth::{generate, normals_from_height, Kind};
         let map = normals_from_height(&generate(Kind::Cobbles, 64, 48, 1), Wrap::Repeat);
         let packed = |c: Convention| {
             PackedNormals::new(

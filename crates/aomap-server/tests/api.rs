@@ -143,7 +143,7 @@ async fn assert_download_is_the_cli_file(app: &Router, id: &str, png: &[u8], bod
 
 /// A window cut out of a tileable synthetic rock map (`crop = None`: the whole map), as PNG.
 fn rock_png(crop: Option<(usize, usize)>) -> Vec<u8> {
-    use aomap::synth::{generate, normals_from_height, Kind};
+    use aomap_synth::{generate, normals_from_height, Kind};
     let map = normals_from_height(&generate(Kind::Rock, 128, 96, 6), aomap::Wrap::Repeat);
     let (w, h) = crop.unwrap_or((128, 96));
     let mut img = image::RgbImage::new(w as u32, h as u32);

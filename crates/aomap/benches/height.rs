@@ -3,8 +3,9 @@
 //! `cargo bench -p aomap --bench height`
 
 use aomap::height::{integrate_normals, HeightParams};
-use aomap::synth::{self, normals_from_height};
+use aomap::normals_from_height;
 use aomap::Wrap;
+use aomap_synth as synth;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Duration;
 

@@ -331,15 +331,27 @@ mod tests {
             .all(|v| v.abs() < 1e-5));
     }
 
+    /// Periodic ridges and grooves a few texels deep: relief with occluded valleys.
+    fn ridges(w: usize, h: usize) -> ScalarMap {
+        let (kx, ky) = (
+            2.0 * std::f32::consts::PI * 8.0 / w as f32,
+            2.0 * std::f32::consts::PI * 4.0 / h as f32,
+        );
+        ScalarMap::from_fn(w, h, |x, y| {
+            6.0 * ((kx * x as f32).sin() * (ky * y as f32).cos()).abs()
+        })
+        .unwrap()
+    }
+
     #[test]
     fn output_is_in_unit_range_and_parts_agree() {
-        let height = crate::synth::generate(crate::synth::Kind::Bricks, 256, 128, 3);
-        let normals = crate::synth::normals_from_height(&height, crate::Wrap::Repeat);
+        let height = ridges(256, 128);
+        let normals = crate::normals_from_height(&height, crate::Wrap::Repeat);
         let p = CombinedParams::default();
         let ao = combined_ao(&normals, &p).unwrap();
         assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
         let (lo, hi) = ao.min_max();
-        assert!(lo < hi - 0.05, "bricks have occluded mortar: {lo}..{hi}");
+        assert!(lo < hi - 0.05, "the grooves are occluded: {lo}..{hi}");
         let h = combined_height(&normals, &p).unwrap();
         let hor = horizon_ao(&h, &normals, &p.horizon).unwrap();
         assert_eq!(combined_from_parts(&normals, &h, &hor, &p).unwrap(), ao);
@@ -347,8 +359,8 @@ mod tests {
 
     #[test]
     fn height_is_deepened_by_the_relief_gain() {
-        let height = crate::synth::generate(crate::synth::Kind::Cobbles, 64, 64, 2);
-        let normals = crate::synth::normals_from_height(&height, crate::Wrap::Repeat);
+        let height = ridges(64, 64);
+        let normals = crate::normals_from_height(&height, crate::Wrap::Repeat);
         let p = CombinedParams::default();
         let smooth = blur_normals(&normals, NORMAL_SMOOTHING, Wrap::Repeat).unwrap();
         let hp = HeightParams {

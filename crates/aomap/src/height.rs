@@ -33,7 +33,7 @@
 //!   one-texel checkerboard; `docs/height.md` has the measurements. The 2π matters: the
 //!   widespread listing that divides by `kx² + ky²` with `k` in cycles per image returns heights
 //!   too small by a factor of 2π·(size); here heights come out in texels. Normals made by
-//!   central differences ([`normals_from_height`](crate::synth::normals_from_height)) integrate
+//!   central differences ([`normals_from_height`](crate::normals_from_height)) integrate
 //!   back with their frequency `k` scaled by `cos(πk/N)`: exact for smooth relief, softened
 //!   near the texel scale.
 //!
@@ -649,7 +649,7 @@ fn solve_poisson_neumann(w: usize, h: usize, mut div: Vec<f32>, scale: f32) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::{self, normals_from_height};
+    use crate::normals_from_height;
 
     /// The least-squares height whose forward differences best match `gx(x, row) ≈ h(x + 1, row)
     /// − h(x, row)` (last column ignored) and `gy(x, row) ≈ h(x, row + 1) − h(x, row)` (last row
@@ -855,22 +855,6 @@ mod tests {
         }
     }
 
-    /// Central-difference normals are not what the solver models (it models texel-averaged
-    /// slopes): they come back with frequency `k` scaled by a mean of `cos(πk/N)` over the two
-    /// axes, exact for smooth relief and softened at the texel scale, so the sharp-edged kinds
-    /// (bricks, scratches, weave) round-trip within about 2% of their range, the smooth ones
-    /// within about 0.5%.
-    #[test]
-    fn every_synthetic_kind_round_trips_up_to_texel_scale_softening() {
-        for kind in synth::Kind::ALL {
-            let truth = synth::generate(kind, 256, 192, 11);
-            let normals = normals_from_height(&truth, Wrap::Repeat);
-            let got = integrate_normals(&normals, &HeightParams::default()).unwrap();
-            let (rms, range) = rms_error(&got, &truth);
-            assert!(rms <= 2.5e-2 * range, "{kind}: rms {rms} of range {range}");
-        }
-    }
-
     #[test]
     fn flat_map_gives_zero_height() {
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
@@ -896,8 +880,7 @@ mod tests {
             (17, 9),
             (64, 3),
         ] {
-            let normals =
-                normals_from_height(&synth::generate(synth::Kind::Rock, w, h, 2), Wrap::Repeat);
+            let normals = normals_from_height(&sample(w, h, sines(w, h)), Wrap::Repeat);
             for wrap in [Wrap::Repeat, Wrap::Clamp] {
                 let params = HeightParams {
                     wrap,
@@ -973,10 +956,7 @@ mod tests {
 
     #[test]
     fn height_scale_is_linear() {
-        let normals = normals_from_height(
-            &synth::generate(synth::Kind::Bricks, 64, 64, 5),
-            Wrap::Repeat,
-        );
+        let normals = normals_from_height(&sample(64, 64, sines(64, 64)), Wrap::Repeat);
         let one = integrate_normals(&normals, &HeightParams::default()).unwrap();
         let params = HeightParams {
             height_scale: -2.5,
@@ -990,7 +970,7 @@ mod tests {
 
     #[test]
     fn integrate_gradients_matches_integrate_normals() {
-        let truth = synth::generate(synth::Kind::Cobbles, 48, 40, 9);
+        let truth = sample(48, 40, sines(48, 40));
         let normals = normals_from_height(&truth, Wrap::Repeat);
         let (p, q) = gradients_from_normals(&normals, 0.05).unwrap();
         for wrap in [Wrap::Repeat, Wrap::Clamp] {

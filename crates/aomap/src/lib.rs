@@ -13,7 +13,7 @@
 //! * [`height`] — height reconstructed from the normals by least-squares integration.
 //! * [`horizon`] — exact-horizon, cosine-weighted AO of a height field (see `docs/horizon.md`).
 //! * [`raytrace`] — the ray-traced reference AO of a height field.
-//! * [`synth`] — synthetic, tileable height fields with exact ground truth.
+//! * [`normals`] — the normals of a height field, as a baker writes them.
 //! * [`combined`] — the differential, horizon and cavity terms fused.
 //! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
 //! * [`filter`] — separable box and Gaussian blur, high-pass.
@@ -38,18 +38,19 @@ pub mod filter;
 pub mod height;
 pub mod horizon;
 pub mod normal_map;
+pub mod normals;
 pub mod packed;
 pub mod post;
 pub mod raytrace;
 pub mod rows;
 pub mod sample;
 pub mod scalar_map;
-pub mod synth;
 pub mod wrap;
 
 pub use convention::Convention;
 pub use error::{Error, Result};
 pub use normal_map::NormalMap;
+pub use normals::normals_from_height;
 pub use packed::{PackedData, PackedNormals};
 pub use rows::NormalRows;
 pub use scalar_map::ScalarMap;

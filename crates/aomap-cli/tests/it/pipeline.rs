@@ -4,8 +4,8 @@
 use std::fs;
 
 use crate::common::*;
-use aomap::synth::{generate, normals_from_height, Kind};
 use aomap::{Convention, Wrap};
+use aomap_synth::{generate, normals_from_height, Kind};
 
 /// A cobblestone normal map written as an 8-bit PNG in the given convention.
 fn cobbles(dir: &std::path::Path, name: &str, convention: Convention) -> std::path::PathBuf {

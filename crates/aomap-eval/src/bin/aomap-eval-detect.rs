@@ -17,8 +17,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use aomap::detect::detect_convention;
-use aomap::synth::{generate, normals_from_height, Kind};
 use aomap::{Convention, PackedData, PackedNormals, Wrap};
+use aomap_synth::{generate, normals_from_height, Kind};
 
 #[derive(Default)]
 struct Confusion {

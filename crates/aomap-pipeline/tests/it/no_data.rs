@@ -3,9 +3,9 @@
 //! get the fill value.
 
 use aomap::packed::PackedData;
-use aomap::synth::{self, Kind};
 use aomap::{Convention, PackedNormals, ScalarMap, Wrap};
 use aomap_pipeline::{compute, compute_covered, Extras, Method, Settings};
+use aomap_synth::{self as synth, Kind};
 
 const W: usize = 96;
 const H: usize = 64;

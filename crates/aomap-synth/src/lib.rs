@@ -6,7 +6,7 @@
 //! bit-identical maps on every platform (a small self-contained `splitmix64` hash drives all
 //! randomness).
 //!
-//! Their use is testing: [`normals_from_height`] turns a height field into the normal map a baker
+//! Their use is testing and evaluation: [`normals_from_height`] (the core's) turns a height field into the normal map a baker
 //! would produce, and every method that works from normals (AO, height integration) can then be
 //! compared against the known heights.
 //!
@@ -17,9 +17,8 @@
 //! Defaults keep most slopes below 60° and reliefs between a few and a few tens of texels at
 //! 512², like a real material texture.
 
-use crate::normal_map::NormalMap;
-use crate::scalar_map::ScalarMap;
-use crate::wrap::Wrap;
+pub use aomap::normals::normals_from_height;
+use aomap::ScalarMap;
 use rayon::prelude::*;
 use std::f32::consts::PI;
 use std::fmt;
@@ -104,44 +103,6 @@ pub fn generate(kind: Kind, width: usize, height: usize, seed: u64) -> ScalarMap
         Kind::Rock => RockParams::default().generate(width, height, seed),
         Kind::Weave => WeaveParams::default().generate(width, height, seed),
     }
-}
-
-/// Unit normals of a height field (texel units) from central differences, in the OpenGL frame.
-///
-/// ```text
-/// p = ∂h/∂x   ≈ (h(x + 1, row) − h(x − 1, row)) / 2
-/// q = ∂h/∂row ≈ (h(x, row + 1) − h(x, row − 1)) / 2
-/// n = normalize(−p, +q, 1)
-/// ```
-///
-/// The surface is `z = h(x, row)`; its upward normal is `(−∂h/∂x, −∂h/∂y, 1)` with `y` pointing up
-/// the image, i.e. `y = −row`, hence `+q` in the y component. Out-of-range neighbours are
-/// addressed with `wrap` (`Repeat` for tiling textures; `Clamp` repeats the edge texel, which
-/// halves the difference on the border).
-pub fn normals_from_height(height: &ScalarMap, wrap: Wrap) -> NormalMap {
-    let (w, h) = (height.width(), height.height());
-    let n = w * h;
-    let (mut xs, mut ys, mut zs) = (vec![0.0f32; n], vec![0.0f32; n], vec![0.0f32; n]);
-    xs.par_chunks_mut(w)
-        .zip(ys.par_chunks_mut(w))
-        .zip(zs.par_chunks_mut(w))
-        .enumerate()
-        .for_each(|(row, ((xr, yr), zr))| {
-            let up = height.row(wrap.index(row as isize - 1, h));
-            let down = height.row(wrap.index(row as isize + 1, h));
-            let cur = height.row(row);
-            for x in 0..w {
-                let left = cur[wrap.index(x as isize - 1, w)];
-                let right = cur[wrap.index(x as isize + 1, w)];
-                let p = (right - left) * 0.5;
-                let q = (down[x] - up[x]) * 0.5;
-                let inv = 1.0 / (p * p + q * q + 1.0).sqrt();
-                xr[x] = -p * inv;
-                yr[x] = q * inv;
-                zr[x] = inv;
-            }
-        });
-    NormalMap::from_planes(w, h, xs, ys, zs).expect("sizes come from a valid ScalarMap")
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -814,6 +775,7 @@ impl WeaveParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aomap::Wrap;
 
     #[test]
     fn plane_gives_exact_constant_normal() {
