@@ -6,17 +6,17 @@
 //!
 //! `cargo bench -p aomap-eval --bench end_to_end`
 //!
-//! The input is a realistic, noisy normal map: the fBm rock field of `aomap::synth`, so PNG's
+//! The input is a realistic, noisy normal map: the fBm rock field of `aomap_synth`, so PNG's
 //! filters and zlib see texture-like data rather than a flat image.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use aomap::synth::{self, Kind};
 use aomap::{Convention, ScalarMap, Wrap};
 use aomap_io::{OutputFormat, WriteOptions};
 use aomap_pipeline::{Method, OutputPaths, RunReport, Settings};
+use aomap_synth::{self as synth, Kind};
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 
 const SIZE: usize = 4096;

@@ -1,6 +1,6 @@
 //! Scores against exact ground truth on synthetic height fields.
 //!
-//! For each kind of [`aomap::synth`] field: the TRUE height field gives the ground truth by ray
+//! For each kind of [`aomap_synth`] field: the TRUE height field gives the ground truth by ray
 //! tracing (many cosine-weighted rays per texel); each method then runs on the field's **8-bit
 //! normal map alone** (quantised as a texture would be), so height integration, quantisation and
 //! the method's own approximations all count.
@@ -21,9 +21,9 @@
 //! setting at its default. Only the ground truth is traced here, independently of the pipeline.
 
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
-use aomap::synth::{self, Kind};
 use aomap::{Convention, NormalMap, ScalarMap, Wrap};
 use aomap_pipeline::{Extras, Method, OrAuto, PipelineError, Settings};
+use aomap_synth::{self as synth, Kind};
 
 use crate::metrics::{score, Scores};
 
