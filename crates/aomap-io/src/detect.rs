@@ -21,8 +21,8 @@ pub(crate) enum Detected {
     Unknown,
 }
 
-/// Formats read as normal maps. OpenEXR is decoded by [`crate::exr_read`], DDS (recognised by its
-/// `DDS ` magic) by [`crate::dds`], the rest by `image`.
+/// Formats read as normal maps (each by its module in [`crate::formats`]; DDS is recognised by
+/// its `DDS ` magic).
 const SUPPORTED: &[ImageFormat] = &[
     ImageFormat::Png,
     ImageFormat::Jpeg,

@@ -1,21 +1,31 @@
 //! Validity masks: a grey image (white = the surface is there) read as a [`ScalarMap`] in [0, 1].
 
-use std::io::BufReader;
+use std::io::{BufRead, BufReader, Seek};
 use std::path::Path;
 
 use aomap::ScalarMap;
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 
 use crate::detect::{detect_reader, format_name, Detected};
-use crate::read::{check_pixels, decode_limits, image_error, open_input, read_io_error};
-use crate::{IoError, ReadOptions};
+use crate::error::{IoError, IoErrorKind};
+use crate::files::open_input;
+use crate::formats::raster::{decode_limits, image_error};
+use crate::options::ReadOptions;
+use crate::raw::check_pixels;
 
 /// Reads the mask image at `path` (PNG, TGA, TIFF, BMP, WebP or JPEG, any bit depth; colour
 /// images by their luminance, alpha ignored) as values in [0, 1]. The header's size is checked
 /// against the pixel budget before decoding.
 pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> {
-    let mut reader = BufReader::new(open_input(path)?);
-    let format = match detect_reader(&mut reader).map_err(|e| read_io_error(path, e))? {
+    let reader = BufReader::new(open_input(path)?);
+    decode_mask(reader, opts.max_pixels).map_err(|kind| IoError::new(path, kind))
+}
+
+fn decode_mask<R: BufRead + Seek>(
+    mut reader: R,
+    max_pixels: u64,
+) -> Result<ScalarMap, IoErrorKind> {
+    let format = match detect_reader(&mut reader).map_err(IoErrorKind::reading)? {
         Detected::Supported(
             f @ (ImageFormat::Png
             | ImageFormat::Tga
@@ -25,40 +35,26 @@ pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> 
             | ImageFormat::Jpeg),
         ) => f,
         Detected::Supported(f) | Detected::Unsupported(f) => {
-            return Err(IoError::UnsupportedFormat {
-                path: path.to_path_buf(),
-                detail: format!(
-                    "{} masks are not read (use PNG, TGA, TIFF, BMP, WebP or JPEG)",
-                    format_name(f)
-                ),
-            })
+            return Err(IoErrorKind::UnsupportedFormat(format!(
+                "{} masks are not read (use PNG, TGA, TIFF, BMP, WebP or JPEG)",
+                format_name(f)
+            )))
         }
-        Detected::Unknown => {
-            return Err(IoError::NotAnImage {
-                path: path.to_path_buf(),
-            })
-        }
+        Detected::Unknown => return Err(IoErrorKind::NotAnImage),
     };
     let mut image_reader = ImageReader::with_format(reader, format);
-    image_reader.limits(decode_limits(opts.max_pixels));
-    let decoder = image_reader
-        .into_decoder()
-        .map_err(|e| image_error(path, e))?;
+    image_reader.limits(decode_limits(max_pixels));
+    let decoder = image_reader.into_decoder().map_err(image_error)?;
     let (w, h) = decoder.dimensions();
-    check_pixels(path, w.into(), h.into(), opts.max_pixels)?;
+    check_pixels(w.into(), h.into(), max_pixels)?;
     let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         DynamicImage::from_decoder(decoder)
     }))
-    .map_err(|_| IoError::Corrupt {
-        path: path.to_path_buf(),
-        detail: "the decoder failed on malformed data".to_string(),
-    })?
-    .map_err(|e| image_error(path, e))?;
+    .map_err(|_| IoErrorKind::Corrupt("the decoder failed on malformed data".to_string()))?
+    .map_err(image_error)?;
     let luma = decoded.to_luma32f().into_raw();
-    ScalarMap::from_vec(w as usize, h as usize, luma).map_err(|e| IoError::Corrupt {
-        path: path.to_path_buf(),
-        detail: e.to_string(),
-    })
+    ScalarMap::from_vec(w as usize, h as usize, luma)
+        .map_err(|e| IoErrorKind::Corrupt(e.to_string()))
 }
 
 #[cfg(test)]
@@ -81,9 +77,7 @@ mod tests {
             .unwrap();
         let m = read_mask(&rgb, &ReadOptions::default()).unwrap();
         assert!(m.data().iter().all(|&v| (v - 1.0).abs() < 1e-6));
-        assert!(matches!(
-            read_mask(&dir.path().join("missing.png"), &ReadOptions::default()),
-            Err(IoError::NotFound { .. })
-        ));
+        let e = read_mask(&dir.path().join("missing.png"), &ReadOptions::default()).unwrap_err();
+        assert!(matches!(e.kind(), IoErrorKind::NotFound), "{e}");
     }
 }

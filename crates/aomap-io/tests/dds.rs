@@ -10,7 +10,7 @@ use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::{Convention, PackedData, PackedNormals, ScalarMap};
 use aomap_io::{
     decode_packed_normals, encode_bc4_block, encode_scalar_map, BitDepth, DdsFormat, IoError,
-    OutputFormat, ReadOptions, WriteOptions,
+    IoErrorKind, OutputFormat, ReadOptions, WriteOptions,
 };
 use common::*;
 
@@ -247,7 +247,10 @@ fn one_channel_and_unknown_formats_are_refused() {
         dds_legacy(8, 8, 0x2_0000, &[0; 4], 8, [0xFF, 0, 0, 0], &data),
     ] {
         assert!(
-            matches!(read(&file), Err(IoError::SingleChannel { .. })),
+            matches!(
+                read(&file).map_err(IoError::into_kind),
+                Err(IoErrorKind::SingleChannel)
+            ),
             "{:?}",
             read(&file)
         );
@@ -257,7 +260,10 @@ fn one_channel_and_unknown_formats_are_refused() {
         dds_legacy(8, 8, 0x4, b"ABCD", 0, [0; 4], &data),
     ] {
         let e = read(&file).unwrap_err();
-        assert!(matches!(e, IoError::UnsupportedFormat { .. }), "{e:?}");
+        assert!(
+            matches!(e.kind(), IoErrorKind::UnsupportedFormat(_)),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("DDS"), "{e}");
     }
 }
@@ -270,7 +276,10 @@ fn header_dimensions_are_checked_before_allocation() {
         ..ReadOptions::default()
     };
     let e = decode_packed_normals(&file, Path::new("big.dds"), &opts).unwrap_err();
-    assert!(matches!(e, IoError::TooManyPixels { .. }), "{e:?}");
+    assert!(
+        matches!(e.kind(), IoErrorKind::TooManyPixels { .. }),
+        "{e:?}"
+    );
     let e = read(&dds_legacy(
         u32::MAX,
         u32::MAX,
@@ -281,7 +290,10 @@ fn header_dimensions_are_checked_before_allocation() {
         &[],
     ))
     .unwrap_err();
-    assert!(matches!(e, IoError::TooManyPixels { .. }), "{e:?}");
+    assert!(
+        matches!(e.kind(), IoErrorKind::TooManyPixels { .. }),
+        "{e:?}"
+    );
 }
 
 #[test]

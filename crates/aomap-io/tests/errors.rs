@@ -1,4 +1,4 @@
-//! Every failure yields its own `IoError` variant, naming the file, and writes never leave
+//! Every failure yields its own `IoErrorKind`, naming the file, and writes never leave
 //! partial or temporary files behind.
 
 mod common;
@@ -8,7 +8,7 @@ use std::path::Path;
 use aomap::ScalarMap;
 use aomap_io::{
     decode_normal_map, read_normal_map, read_packed_normals, write_scalar_map, BitDepth, IoError,
-    OutputFormat, ReadOptions, WriteOptions, DEFAULT_MAX_PIXELS,
+    IoErrorKind, OutputFormat, ReadOptions, WriteOptions, DEFAULT_MAX_PIXELS,
 };
 use common::*;
 use image::ImageFormat;
@@ -34,7 +34,7 @@ fn missing_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nope.png");
     let err = read(&path).unwrap_err();
-    assert!(matches!(err, IoError::NotFound { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::NotFound), "{err:?}");
     assert!(err.to_string().contains("nope.png"), "{err}");
     assert_eq!(err.path(), path);
 }
@@ -43,7 +43,7 @@ fn missing_file() {
 fn directory_is_unreadable() {
     let dir = tempfile::tempdir().unwrap();
     let err = read(dir.path()).unwrap_err();
-    assert!(matches!(err, IoError::Unreadable { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::Unreadable(_)), "{err:?}");
 }
 
 #[test]
@@ -63,7 +63,7 @@ fn permission_denied_is_unreadable() {
             return;
         }
         let err = read(&path).unwrap_err();
-        assert!(matches!(err, IoError::Unreadable { .. }), "{err:?}");
+        assert!(matches!(err.kind(), IoErrorKind::Unreadable(_)), "{err:?}");
     }
 }
 
@@ -77,7 +77,10 @@ fn not_an_image() {
     ] {
         let path = put(dir.path(), name, bytes);
         let err = read(&path).unwrap_err();
-        assert!(matches!(err, IoError::NotAnImage { .. }), "{name}: {err:?}");
+        assert!(
+            matches!(err.kind(), IoErrorKind::NotAnImage),
+            "{name}: {err:?}"
+        );
         assert!(err.to_string().contains(name), "{err}");
     }
 }
@@ -88,16 +91,22 @@ fn truncated_and_corrupt() {
     let png = encode(&rgb8_image(rgb8_data()), ImageFormat::Png);
     let path = put(dir.path(), "cut.png", &png[..png.len() / 2]);
     let err = read(&path).unwrap_err();
-    assert!(matches!(err, IoError::Corrupt { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::Corrupt(_)), "{err:?}");
     assert!(err.to_string().contains("cut.png"), "{err}");
 
     let tiff = encode(&rgb8_image(rgb8_data()), ImageFormat::Tiff);
     let path = put(dir.path(), "cut.tif", &tiff[..tiff.len() / 2]);
-    assert!(matches!(read(&path), Err(IoError::Corrupt { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::Corrupt(_))
+    ));
 
     let exr = exr_bytes(&["B", "G", "R"], &unit_f32_data());
     let path = put(dir.path(), "cut.exr", &exr[..exr.len() / 2]);
-    assert!(matches!(read(&path), Err(IoError::Corrupt { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::Corrupt(_))
+    ));
 
     // A PNG whose IDAT has been overwritten (the CRC no longer matches).
     let mut bad = png.clone();
@@ -106,7 +115,10 @@ fn truncated_and_corrupt() {
         *b ^= 0x5A;
     }
     let path = put(dir.path(), "bad.png", &bad);
-    assert!(matches!(read(&path), Err(IoError::Corrupt { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::Corrupt(_))
+    ));
 }
 
 #[test]
@@ -115,14 +127,20 @@ fn unsupported_formats() {
     let gif = b"GIF89a\x01\x00\x01\x00\x80\x00\x00\xff\xff\xff\x00\x00\x00!\xf9\x04\x00\x00\x00\x00\x00,\x00\x00\x00\x00\x01\x00\x01\x00\x00\x02\x02D\x01\x00;";
     let path = put(dir.path(), "anim.gif", gif);
     let err = read(&path).unwrap_err();
-    assert!(matches!(err, IoError::UnsupportedFormat { .. }), "{err:?}");
+    assert!(
+        matches!(err.kind(), IoErrorKind::UnsupportedFormat(_)),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("GIF"), "{err}");
 
     // An EXR with channels that are not a colour image.
     let uv: Vec<f32> = (0..W * H * 2).map(|i| i as f32 / 1000.0).collect();
     let path = put(dir.path(), "uv.exr", &exr_bytes(&["U", "V"], &uv));
     let err = read(&path).unwrap_err();
-    assert!(matches!(err, IoError::UnsupportedFormat { .. }), "{err:?}");
+    assert!(
+        matches!(err.kind(), IoErrorKind::UnsupportedFormat(_)),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("U, V"), "{err}");
 }
 
@@ -132,7 +150,7 @@ fn single_channel_and_grey_rgb() {
     let grey = l8_image();
     let path = put(dir.path(), "height.png", &encode(&grey, ImageFormat::Png));
     let err = read(&path).unwrap_err();
-    assert!(matches!(err, IoError::SingleChannel { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::SingleChannel), "{err:?}");
     assert!(err.to_string().contains("height.png"), "{err}");
 
     let grey16: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
@@ -142,21 +160,33 @@ fn single_channel_and_grey_rgb() {
         "height16.png",
         &encode(&grey16, ImageFormat::Png),
     );
-    assert!(matches!(read(&path), Err(IoError::SingleChannel { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::SingleChannel)
+    ));
 
     // A grey map saved as RGB (and as RGBA, alpha ignored).
     let rgb = image::DynamicImage::ImageLuma8(grey.clone()).into_rgb8();
     let path = put(dir.path(), "grey-rgb.png", &encode(&rgb, ImageFormat::Png));
-    assert!(matches!(read(&path), Err(IoError::SingleChannel { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::SingleChannel)
+    ));
     let rgba = image::DynamicImage::ImageLuma8(grey.clone()).into_rgba8();
     let path = put(
         dir.path(),
         "grey-rgba.tga",
         &encode(&rgba, ImageFormat::Tga),
     );
-    assert!(matches!(read(&path), Err(IoError::SingleChannel { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::SingleChannel)
+    ));
     let path = put(dir.path(), "grey.jpg", &encode(&grey, ImageFormat::Jpeg));
-    assert!(matches!(read(&path), Err(IoError::SingleChannel { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::SingleChannel)
+    ));
 
     // OpenEXR: a lone luminance channel, a lone R channel, and equal R, G, B.
     let lum: Vec<f32> = (0..W * H).map(|i| i as f32 / 300.0).collect();
@@ -165,31 +195,37 @@ fn single_channel_and_grey_rgb() {
         let path = put(dir.path(), "lum.exr", &exr_bytes(names, &data));
         let err = read(&path).unwrap_err();
         assert!(
-            matches!(err, IoError::SingleChannel { .. }),
+            matches!(err.kind(), IoErrorKind::SingleChannel),
             "{names:?}: {err:?}"
         );
     }
     let data: Vec<f32> = lum.iter().flat_map(|&v| [v, v, v]).collect();
     let path = put(dir.path(), "grey.exr", &exr_bytes(&["B", "G", "R"], &data));
-    assert!(matches!(read(&path), Err(IoError::SingleChannel { .. })));
+    assert!(matches!(
+        read(&path).map_err(IoError::into_kind),
+        Err(IoErrorKind::SingleChannel)
+    ));
 }
 
 #[test]
 fn too_many_pixels_from_the_header() {
     let huge = png_header_only(100_000, 100_000);
     let err = decode_normal_map(&huge, Path::new("huge.png"), &ReadOptions::default()).unwrap_err();
-    match err {
-        IoError::TooManyPixels {
-            ref path,
-            width,
-            height,
-            max,
-        } => {
+    assert_eq!(err.path(), Path::new("huge.png"));
+    match *err.kind() {
+        IoErrorKind::TooManyPixels { width, height, max } => {
             assert_eq!((width, height, max), (100_000, 100_000, DEFAULT_MAX_PIXELS));
-            assert_eq!(path, Path::new("huge.png"));
         }
-        other => panic!("expected TooManyPixels, got {other:?}"),
+        ref other => panic!("expected TooManyPixels, got {other:?}"),
     }
+    // The message names no front end's option.
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "huge.png: too many pixels: 100000x100000 exceeds the limit of {DEFAULT_MAX_PIXELS} \
+             texels"
+        )
+    );
 
     // A small budget refuses ordinary files of every kind, EXR included.
     let dir = tempfile::tempdir().unwrap();
@@ -207,12 +243,11 @@ fn too_many_pixels_from_the_header() {
         let err = read_packed_normals(&path, &small).unwrap_err();
         assert!(
             matches!(
-                err,
-                IoError::TooManyPixels {
+                err.kind(),
+                IoErrorKind::TooManyPixels {
                     width: 17,
                     height: 13,
                     max: 100,
-                    ..
                 }
             ),
             "{name}: {err:?}"
@@ -233,7 +268,7 @@ fn unsupported_output_extension() {
         let path = dir.path().join(name);
         let err = write_scalar_map(&ao(), &path, &WriteOptions::default()).unwrap_err();
         assert!(
-            matches!(err, IoError::UnsupportedOutput { .. }),
+            matches!(err.kind(), IoErrorKind::UnsupportedOutput(_)),
             "{name}: {err:?}"
         );
         assert!(err.to_string().contains(name), "{err}");
@@ -251,7 +286,10 @@ fn tga_16_bit_is_refused_clearly() {
         ..WriteOptions::default()
     };
     let err = write_scalar_map(&ao(), &path, &opts).unwrap_err();
-    assert!(matches!(err, IoError::UnsupportedOutput { .. }), "{err:?}");
+    assert!(
+        matches!(err.kind(), IoErrorKind::UnsupportedOutput(_)),
+        "{err:?}"
+    );
     let message = err.to_string();
     assert!(
         message.contains("ao.tga") && message.contains("16-bit"),
@@ -265,7 +303,7 @@ fn existing_output_is_kept_without_overwrite() {
     let dir = tempfile::tempdir().unwrap();
     let path = put(dir.path(), "ao.png", b"precious bytes");
     let err = write_scalar_map(&ao(), &path, &WriteOptions::default()).unwrap_err();
-    assert!(matches!(err, IoError::OutputExists { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::OutputExists), "{err:?}");
     assert!(err.to_string().contains("ao.png"), "{err}");
     assert_eq!(std::fs::read(&path).unwrap(), b"precious bytes");
     assert_eq!(entries(dir.path()), vec!["ao.png"]);
@@ -290,7 +328,10 @@ fn missing_output_directory() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("no/such/dir/ao.png");
     let err = write_scalar_map(&ao(), &path, &WriteOptions::default()).unwrap_err();
-    assert!(matches!(err, IoError::OutputDirMissing { .. }), "{err:?}");
+    assert!(
+        matches!(err.kind(), IoErrorKind::OutputDirMissing),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("ao.png"), "{err}");
     assert!(entries(dir.path()).is_empty());
 }
@@ -318,7 +359,10 @@ fn output_in_a_read_only_directory_leaves_nothing() {
             return;
         }
         let err = result.unwrap_err();
-        assert!(matches!(err, IoError::OutputNotWritable { .. }), "{err:?}");
+        assert!(
+            matches!(err.kind(), IoErrorKind::OutputNotWritable(_)),
+            "{err:?}"
+        );
         assert!(entries(&locked).is_empty(), "{:?}", entries(&locked));
     }
 }
@@ -333,11 +377,14 @@ fn a_directory_in_the_way_is_not_writable() {
         ..WriteOptions::default()
     };
     let err = write_scalar_map(&ao(), &path, &opts).unwrap_err();
-    assert!(matches!(err, IoError::OutputNotWritable { .. }), "{err:?}");
+    assert!(
+        matches!(err.kind(), IoErrorKind::OutputNotWritable(_)),
+        "{err:?}"
+    );
     assert_eq!(entries(dir.path()), vec!["ao.png"]);
     // Without overwrite it simply exists.
     let err = write_scalar_map(&ao(), &path, &WriteOptions::default()).unwrap_err();
-    assert!(matches!(err, IoError::OutputExists { .. }), "{err:?}");
+    assert!(matches!(err.kind(), IoErrorKind::OutputExists), "{err:?}");
 }
 
 /// A 96×64 JPEG of a textured normal map (large enough that most of the file is scan data).
@@ -369,7 +416,7 @@ fn truncated_jpeg_is_refused() {
         let path = put(dir.path(), "cut.jpg", &jpeg[..cut]);
         let err = read(&path).unwrap_err();
         assert!(
-            matches!(err, IoError::Corrupt { .. }),
+            matches!(err.kind(), IoErrorKind::Corrupt(_)),
             "cut at {cut}: {err:?}"
         );
         let msg = err.to_string();
@@ -380,8 +427,9 @@ fn truncated_jpeg_is_refused() {
         );
         // In-memory decoding applies the same check.
         assert!(matches!(
-            decode_normal_map(&jpeg[..cut], Path::new("cut.jpg"), &ReadOptions::default()),
-            Err(IoError::Corrupt { .. })
+            decode_normal_map(&jpeg[..cut], Path::new("cut.jpg"), &ReadOptions::default())
+                .map_err(IoError::into_kind),
+            Err(IoErrorKind::Corrupt(_))
         ));
     }
 }

@@ -3,7 +3,7 @@
 mod common;
 
 use aomap::ScalarMap;
-use aomap_io::{pack_into, BitDepth, Channel, IoError};
+use aomap_io::{pack_into, BitDepth, Channel, IoErrorKind};
 use common::strict_tga::read_strict_tga;
 use common::*;
 use image::{DynamicImage, ImageFormat};
@@ -148,7 +148,7 @@ fn refusals_are_clear() {
         &encode(&rgb8_image(rgb8_data()), ImageFormat::Jpeg),
     );
     let e = pack_into(&ao(), &jpg, Channel::R, BitDepth::Eight).unwrap_err();
-    assert!(matches!(e, IoError::UnsupportedOutput { .. }));
+    assert!(matches!(e.kind(), IoErrorKind::UnsupportedOutput(_)));
     assert!(e.to_string().contains("lossy"), "{e}");
     let rgb = put(
         dir.path(),

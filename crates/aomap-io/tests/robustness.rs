@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use aomap_io::{decode_packed_normals, IoError, ReadOptions};
+use aomap_io::{decode_packed_normals, IoErrorKind, ReadOptions};
 use common::*;
 use image::ImageFormat;
 use proptest::prelude::*;
@@ -33,7 +33,7 @@ fn check(bytes: &[u8], name: &str) {
         Err(e) => {
             // Every error names the file.
             assert!(e.to_string().contains(name), "{e}");
-            assert!(!matches!(e, IoError::OutputExists { .. }));
+            assert!(!matches!(e.kind(), IoErrorKind::OutputExists));
         }
     }
 }

@@ -1,4 +1,6 @@
-//! OpenEXR normal maps, read with the `exr` crate directly.
+//! OpenEXR files, read and written with the `exr` crate directly.
+//!
+//! ## Reading
 //!
 //! The `image` crate's EXR decoder insists on R, G and B channels and copies the pixels once
 //! more after decoding. Reading the channels ourselves lets an RG-only file (a two-channel
@@ -10,15 +12,28 @@
 //! (multi-layer renders such as `normal.R`); a layer whose name contains "normal" is preferred.
 //! The pixels are those of the data window. Half, float and integer samples are all read as
 //! `f32`.
+//!
+//! ## Writing
+//!
+//! Scalar maps are one `f32` channel named [`EXR_SCALAR_CHANNEL`], normal maps `f32` R, G and B;
+//! both ZIP-compressed (lossless), the values stored unchanged.
 
-use std::io::{BufRead, Seek, SeekFrom};
-use std::path::Path;
+use std::io::{BufRead, Cursor, Seek, SeekFrom};
 
 use aomap::PackedData;
 use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel, Vec2};
 
-use crate::read::{check_pixels, read_io_error, RawImage};
-use crate::IoError;
+use crate::error::IoErrorKind;
+use crate::raw::{check_pixels, RawImage};
+
+/// The name of the single channel of an OpenEXR scalar map.
+///
+/// `Y` is OpenEXR's luminance channel: the library's RGBA interface (used by Photoshop's and
+/// many other plug-ins), OpenImageIO (Substance, Houdini, Katana) and Blender's loader all read a
+/// lone `Y` channel as a grey image, and Nuke reads it as luminance. A lone `R` channel is, by
+/// the same readers, a red image with green and blue filled with zero, which is not what an AO
+/// or height map should look like when opened.
+pub const EXR_SCALAR_CHANNEL: &str = "Y";
 
 /// The channels to read from one part of the file.
 struct Selection {
@@ -34,26 +49,17 @@ struct Selection {
 /// Decompression runs on the calling thread: the `exr` crate's parallel mode decompresses on a
 /// thread pool where a panic on a malformed block would abort the whole process instead of
 /// unwinding to our `catch_unwind`.
-pub(crate) fn decode_exr<R: BufRead + Seek>(
+pub(crate) fn decode<R: BufRead + Seek>(
     mut reader: R,
-    path: &Path,
     max_pixels: u64,
-) -> Result<RawImage, IoError> {
-    let start = reader
-        .stream_position()
-        .map_err(|e| read_io_error(path, e))?;
-    let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false)
-        .map_err(|e| exr_error(path, e))?;
-    let selection = select(&meta.headers, path)?;
-    check_pixels(
-        path,
-        selection.width as u64,
-        selection.height as u64,
-        max_pixels,
-    )?;
+) -> Result<RawImage, IoErrorKind> {
+    let start = reader.stream_position().map_err(IoErrorKind::reading)?;
+    let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false).map_err(exr_error)?;
+    let selection = select(&meta.headers)?;
+    check_pixels(selection.width as u64, selection.height as u64, max_pixels)?;
     reader
         .seek(SeekFrom::Start(start))
-        .map_err(|e| read_io_error(path, e))?;
+        .map_err(IoErrorKind::reading)?;
 
     let (w, h) = (selection.width, selection.height);
     let channels;
@@ -79,7 +85,7 @@ pub(crate) fn decode_exr<R: BufRead + Seek>(
             .all_attributes()
             .non_parallel()
             .from_buffered(reader)
-            .map_err(|e| exr_error(path, e))?;
+            .map_err(exr_error)?;
         (image.layer_data.size, image.layer_data.channel_data.pixels)
     } else {
         channels = 2;
@@ -102,14 +108,13 @@ pub(crate) fn decode_exr<R: BufRead + Seek>(
             .all_attributes()
             .non_parallel()
             .from_buffered(reader)
-            .map_err(|e| exr_error(path, e))?;
+            .map_err(exr_error)?;
         (image.layer_data.size, image.layer_data.channel_data.pixels)
     };
     if size.width() != w || size.height() != h || data.len() != w * h * channels {
-        return Err(IoError::Corrupt {
-            path: path.to_path_buf(),
-            detail: "the layer read does not match the header".to_string(),
-        });
+        return Err(IoErrorKind::Corrupt(
+            "the layer read does not match the header".to_string(),
+        ));
     }
     Ok(RawImage {
         width: w,
@@ -120,13 +125,12 @@ pub(crate) fn decode_exr<R: BufRead + Seek>(
 }
 
 /// Picks the channels to read, or says why the file is not a normal map.
-fn select(headers: &[exr::meta::header::Header], path: &Path) -> Result<Selection, IoError> {
+fn select(headers: &[exr::meta::header::Header]) -> Result<Selection, IoErrorKind> {
     let flat: Vec<_> = headers.iter().filter(|h| !h.deep).collect();
     let Some(first) = flat.first() else {
-        return Err(IoError::UnsupportedFormat {
-            path: path.to_path_buf(),
-            detail: "OpenEXR deep data is not supported".to_string(),
-        });
+        return Err(IoErrorKind::UnsupportedFormat(
+            "OpenEXR deep data is not supported".to_string(),
+        ));
     };
     for header in &flat {
         let names: Vec<String> = header
@@ -155,17 +159,12 @@ fn select(headers: &[exr::meta::header::Header], path: &Path) -> Result<Selectio
     let colour: Vec<&String> = names.iter().filter(|n| last_segment(n) != "A").collect();
     let luminance_only = colour.iter().all(|n| last_segment(n) == "Y");
     if colour.len() <= 1 || luminance_only {
-        return Err(IoError::SingleChannel {
-            path: path.to_path_buf(),
-        });
+        return Err(IoErrorKind::SingleChannel);
     }
-    Err(IoError::UnsupportedFormat {
-        path: path.to_path_buf(),
-        detail: format!(
-            "OpenEXR without R and G channels (channels: {})",
-            names.join(", ")
-        ),
-    })
+    Err(IoErrorKind::UnsupportedFormat(format!(
+        "OpenEXR without R and G channels (channels: {})",
+        names.join(", ")
+    )))
 }
 
 /// The part of a channel name after its last `.` (the channel within a layer).
@@ -193,24 +192,45 @@ fn find_rgb(names: &[String]) -> Option<(String, bool)> {
     })
 }
 
-/// Maps an `exr` error to the variant that says what went wrong.
-fn exr_error(path: &Path, error: exr::error::Error) -> IoError {
+/// The reason for an `exr` decoding error.
+fn exr_error(error: exr::error::Error) -> IoErrorKind {
     use exr::error::Error;
     match error {
-        Error::Io(e) => read_io_error(path, e),
-        Error::NotSupported(what) => IoError::UnsupportedFormat {
-            path: path.to_path_buf(),
-            detail: format!("OpenEXR feature not supported: {what}"),
-        },
-        Error::Invalid(what) => IoError::Corrupt {
-            path: path.to_path_buf(),
-            detail: format!("invalid OpenEXR data: {what}"),
-        },
-        Error::Aborted => IoError::Corrupt {
-            path: path.to_path_buf(),
-            detail: "OpenEXR decoding aborted".to_string(),
-        },
+        Error::Io(e) => IoErrorKind::reading(e),
+        Error::NotSupported(what) => {
+            IoErrorKind::UnsupportedFormat(format!("OpenEXR feature not supported: {what}"))
+        }
+        Error::Invalid(what) => IoErrorKind::Corrupt(format!("invalid OpenEXR data: {what}")),
+        Error::Aborted => IoErrorKind::Corrupt("OpenEXR decoding aborted".to_string()),
     }
+}
+
+/// Encodes `f32` texels: one channel as [`EXR_SCALAR_CHANNEL`], three as R, G and B.
+pub(crate) fn encode(raw: &RawImage) -> Result<Vec<u8>, IoErrorKind> {
+    use exr::prelude::{Encoding, Image, SpecificChannels, WritableImage};
+    let PackedData::F32(data) = &raw.data else {
+        unreachable!("OpenEXR is written as f32")
+    };
+    let (w, h) = (raw.width, raw.height);
+    let mut out = Vec::new();
+    let written = if raw.channels == 1 {
+        let channels = SpecificChannels::build()
+            .with_channel(EXR_SCALAR_CHANNEL)
+            .with_pixel_fn(|p: Vec2<usize>| (data[p.y() * w + p.x()],));
+        Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
+            .write()
+            .to_buffered(Cursor::new(&mut out))
+    } else {
+        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+            let i = (p.y() * w + p.x()) * 3;
+            (data[i], data[i + 1], data[i + 2])
+        });
+        Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
+            .write()
+            .to_buffered(Cursor::new(&mut out))
+    };
+    written.map_err(|e| IoErrorKind::UnsupportedOutput(format!("OpenEXR encoding failed: {e}")))?;
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@
 //!
 //! The header's dimensions go through the same [`crate::ReadOptions::max_pixels`] check as every
 //! other format before anything is allocated, and the surface's byte size is computed from them
-//! with overflow checks; a truncated file is [`IoError::Corrupt`], never a panic.
+//! with overflow checks; a truncated file is [`IoErrorKind::Corrupt`], never a panic.
 //!
 //! ## Writing
 //!
@@ -39,14 +39,21 @@
 //! * [`DdsFormat::Bc4`] (`BC4_UNORM`, the default): one channel, 8 bytes per 4×4 block, with the
 //!   encoder below;
 //! * [`DdsFormat::R8`] (`R8_UNORM`) and [`DdsFormat::R16`] (`R16_UNORM`): uncompressed.
+//!
+//! ## Packing
+//!
+//! An AO map is packed into one channel of an existing uncompressed 8-bit DDS (RGBA8, BGRA8,
+//! BGRX8, RGB8) in place: only that channel's bytes of mip 0 of the first layer change. New
+//! packed files are `R8G8B8A8_UNORM` with a DX10 header and no mips.
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
 
 use aomap::{PackedData, ScalarMap};
 
-use crate::read::{check_pixels, read_io_error, RawImage};
-use crate::IoError;
+use super::{check_size, no_channel, Packable};
+use crate::error::IoErrorKind;
+use crate::options::{Channel, DdsFormat};
+use crate::raw::{check_pixels, RawImage};
 
 /// Size of the header after the 4-byte magic.
 const HEADER_LEN: usize = 124;
@@ -62,49 +69,6 @@ const DDPF_NORMAL: u32 = 0x8000_0000;
 const DXGI_R16_UNORM: u32 = 56;
 const DXGI_R8_UNORM: u32 = 61;
 const DXGI_BC4_UNORM: u32 = 80;
-
-/// Encoding of a DDS AO output.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum DdsFormat {
-    /// Block-compressed single channel (BC4), 4 bits per texel.
-    #[default]
-    Bc4,
-    /// Uncompressed 8-bit single channel.
-    R8,
-    /// Uncompressed 16-bit single channel.
-    R16,
-}
-
-impl DdsFormat {
-    /// Every format, as listed to users.
-    pub const ALL: &'static [DdsFormat] = &[DdsFormat::Bc4, DdsFormat::R8, DdsFormat::R16];
-
-    /// The lowercase name used on the command line and in presets.
-    pub fn name(self) -> &'static str {
-        match self {
-            DdsFormat::Bc4 => "bc4",
-            DdsFormat::R8 => "r8",
-            DdsFormat::R16 => "r16",
-        }
-    }
-}
-
-impl std::fmt::Display for DdsFormat {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for DdsFormat {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        DdsFormat::ALL
-            .iter()
-            .copied()
-            .find(|f| f.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown DDS format '{s}' (expected bc4, r8 or r16)"))
-    }
-}
 
 /// The block codecs the reader decodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -163,32 +127,21 @@ fn fourcc_name(code: u32) -> String {
 }
 
 /// Decodes the DDS file in `reader` (positioned at its magic number).
-pub(crate) fn decode_dds<R: Read>(
-    mut reader: R,
-    path: &Path,
-    max_pixels: u64,
-) -> Result<RawImage, IoError> {
+pub(crate) fn decode<R: Read>(mut reader: R, max_pixels: u64) -> Result<RawImage, IoErrorKind> {
     let mut head = [0u8; 4 + HEADER_LEN];
-    reader
-        .read_exact(&mut head)
-        .map_err(|e| read_io_error(path, e))?;
-    let corrupt = |detail: String| IoError::Corrupt {
-        path: path.to_path_buf(),
-        detail,
-    };
+    reader.read_exact(&mut head).map_err(IoErrorKind::reading)?;
+    let corrupt = IoErrorKind::Corrupt;
     if &head[..4] != b"DDS " {
-        return Err(IoError::NotAnImage {
-            path: path.to_path_buf(),
-        });
+        return Err(IoErrorKind::NotAnImage);
     }
-    let header = parse_header(&head, &mut reader, path)?;
+    let header = parse_header(&head, &mut reader)?;
     if header.width == 0 || header.height == 0 {
         return Err(corrupt(format!(
             "DDS header claims a {}x{} surface",
             header.width, header.height
         )));
     }
-    check_pixels(path, header.width.into(), header.height.into(), max_pixels)?;
+    check_pixels(header.width.into(), header.height.into(), max_pixels)?;
     let (w, h) = (header.width as usize, header.height as usize);
     let size = match header.layout {
         Layout::Block(b) => w
@@ -206,7 +159,7 @@ pub(crate) fn decode_dds<R: Read>(
     let read = (&mut reader)
         .take(size as u64)
         .read_to_end(&mut data)
-        .map_err(|e| read_io_error(path, e))?;
+        .map_err(IoErrorKind::reading)?;
     if read < size {
         return Err(corrupt(format!(
             "unexpected end of file (truncated): the first DDS surface needs {size} bytes, \
@@ -223,15 +176,9 @@ pub(crate) fn decode_dds<R: Read>(
 fn parse_header<R: Read>(
     head: &[u8; 4 + HEADER_LEN],
     reader: &mut R,
-    path: &Path,
-) -> Result<Header, IoError> {
-    let unsupported = |detail: String| IoError::UnsupportedFormat {
-        path: path.to_path_buf(),
-        detail,
-    };
-    let single = || IoError::SingleChannel {
-        path: path.to_path_buf(),
-    };
+) -> Result<Header, IoErrorKind> {
+    let unsupported = IoErrorKind::UnsupportedFormat;
+    let single = || IoErrorKind::SingleChannel;
     let height = u32_at(head, 12);
     let width = u32_at(head, 16);
     let pf_flags = u32_at(head, 80);
@@ -264,9 +211,7 @@ fn parse_header<R: Read>(
             b"ATI1" | b"BC4U" => Err(single()),
             b"DX10" => {
                 let mut ext = [0u8; DX10_LEN];
-                reader
-                    .read_exact(&mut ext)
-                    .map_err(|e| read_io_error(path, e))?;
+                reader.read_exact(&mut ext).map_err(IoErrorKind::reading)?;
                 let dxgi = u32_at(&ext, 0);
                 let raw = |bytes_per_texel, r, g, b, a| {
                     Ok(header(
@@ -355,20 +300,15 @@ fn parse_header<R: Read>(
             false,
         ));
     }
-    Err(single_or_unsupported(pf_flags, path))
+    Err(single_or_unsupported(pf_flags))
 }
 
 /// Alpha-only surfaces are single-channel; anything else is an unknown pixel format.
-fn single_or_unsupported(pf_flags: u32, path: &Path) -> IoError {
+fn single_or_unsupported(pf_flags: u32) -> IoErrorKind {
     if pf_flags & 0x2 != 0 {
-        IoError::SingleChannel {
-            path: path.to_path_buf(),
-        }
+        IoErrorKind::SingleChannel
     } else {
-        IoError::UnsupportedFormat {
-            path: path.to_path_buf(),
-            detail: format!("DDS pixel format flags {pf_flags:#x}"),
-        }
+        IoErrorKind::UnsupportedFormat(format!("DDS pixel format flags {pf_flags:#x}"))
     }
 }
 
@@ -399,7 +339,7 @@ fn decode_blocks(
     h: usize,
     block: Block,
     dxt5nm_flag: bool,
-) -> Result<RawImage, IoError> {
+) -> Result<RawImage, IoErrorKind> {
     let decode: fn(&[u8], &mut [u32]) = match block {
         Block::Bc1 => texture2ddecoder::decode_bc1_block,
         Block::Bc2 => texture2ddecoder::decode_bc2_block,
@@ -461,29 +401,38 @@ fn looks_like_dxt5nm(rgba: &[u8]) -> bool {
     alpha_varies
 }
 
+// ---------------------------------------------------------------------------------------------
+// Packing
+
 /// An uncompressed DDS surface's layout, for writing one channel in place: the byte offset of
 /// mip 0, the bytes per texel, and the byte of each of R, G, B, A within a texel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct RawLayout {
-    pub(crate) width: usize,
-    pub(crate) height: usize,
-    pub(crate) data_offset: usize,
-    pub(crate) bytes_per_texel: usize,
-    pub(crate) channels: [Option<usize>; 4],
+struct RawLayout {
+    width: usize,
+    height: usize,
+    data_offset: usize,
+    bytes_per_texel: usize,
+    channels: [Option<usize>; 4],
+}
+
+impl RawLayout {
+    /// How many of R, G, B, A the texels hold.
+    fn count(&self) -> usize {
+        self.channels.iter().filter(|c| c.is_some()).count()
+    }
 }
 
 /// The layout of an uncompressed 8-bit DDS in `bytes`, or why it cannot be packed into.
-pub(crate) fn raw_layout(bytes: &[u8], path: &Path) -> Result<RawLayout, IoError> {
+fn raw_layout(bytes: &[u8]) -> Result<RawLayout, IoErrorKind> {
     if bytes.len() < 4 + HEADER_LEN || &bytes[..4] != b"DDS " {
-        return Err(IoError::Corrupt {
-            path: path.to_path_buf(),
-            detail: "not a complete DDS header".to_string(),
-        });
+        return Err(IoErrorKind::Corrupt(
+            "not a complete DDS header".to_string(),
+        ));
     }
     let head: &[u8; 4 + HEADER_LEN] = bytes[..4 + HEADER_LEN].try_into().expect("length checked");
     let mut rest = &bytes[4 + HEADER_LEN..];
     let before = rest.len();
-    let header = parse_header(head, &mut rest, path)?;
+    let header = parse_header(head, &mut rest)?;
     let data_offset = 4 + HEADER_LEN + (before - rest.len());
     match header.layout {
         Layout::Raw(u) => {
@@ -493,10 +442,9 @@ pub(crate) fn raw_layout(bytes: &[u8], path: &Path) -> Result<RawLayout, IoError
                 .and_then(|n| n.checked_mul(u.bytes_per_texel))
                 .and_then(|n| n.checked_add(data_offset));
             if !matches!(end, Some(end) if end <= bytes.len()) || w == 0 || h == 0 {
-                return Err(IoError::Corrupt {
-                    path: path.to_path_buf(),
-                    detail: "unexpected end of file (truncated)".to_string(),
-                });
+                return Err(IoErrorKind::Corrupt(
+                    "unexpected end of file (truncated)".to_string(),
+                ));
             }
             Ok(RawLayout {
                 width: w,
@@ -506,17 +454,48 @@ pub(crate) fn raw_layout(bytes: &[u8], path: &Path) -> Result<RawLayout, IoError
                 channels: [Some(u.r), Some(u.g), u.b, u.a],
             })
         }
-        Layout::Block(_) => Err(IoError::UnsupportedOutput {
-            path: path.to_path_buf(),
-            detail: "cannot pack into a block-compressed DDS (re-encoding would change the other \
-                     channels); use an uncompressed RGBA8/BGRA8 DDS"
+        Layout::Block(_) => Err(IoErrorKind::UnsupportedOutput(
+            "cannot pack into a block-compressed DDS (re-encoding would change the other \
+             channels); use an uncompressed RGBA8/BGRA8 DDS"
                 .to_string(),
-        }),
+        )),
     }
 }
 
-/// A new uncompressed `R8G8B8A8_UNORM` DDS (DX10 header, no mips) holding `rgba`.
-pub(crate) fn encode_rgba8_dds(w: u32, h: u32, rgba: &[u8]) -> Vec<u8> {
+/// What an existing DDS offers for packing, from its header.
+pub(crate) fn packable(bytes: &[u8]) -> Result<Packable, IoErrorKind> {
+    let layout = raw_layout(bytes)?;
+    Ok(Packable {
+        width: layout.width,
+        height: layout.height,
+        count: layout.count(),
+        channels: layout.channels.map(|c| c.is_some()),
+    })
+}
+
+/// Writes `ao` into `channel` of mip 0 of the uncompressed 8-bit DDS `bytes`, in place.
+pub(crate) fn pack(
+    ao: &ScalarMap,
+    mut bytes: Vec<u8>,
+    channel: Channel,
+) -> Result<Vec<u8>, IoErrorKind> {
+    let layout = raw_layout(&bytes)?;
+    check_size(layout.width, layout.height, ao)?;
+    let offset =
+        layout.channels[channel.index()].ok_or_else(|| no_channel(channel, layout.count()))?;
+    let values = ao.to_u8();
+    for (i, v) in values.iter().enumerate() {
+        bytes[layout.data_offset + i * layout.bytes_per_texel + offset] = *v;
+    }
+    Ok(bytes)
+}
+
+/// A new uncompressed `R8G8B8A8_UNORM` DDS (DX10 header, no mips) holding 8-bit RGBA texels.
+pub(crate) fn encode_rgba8(raw: &RawImage) -> Vec<u8> {
+    let PackedData::U8(rgba) = &raw.data else {
+        unreachable!("packed DDS files are 8-bit")
+    };
+    let (w, h) = (raw.width as u32, raw.height as u32);
     let mut out = Vec::with_capacity(4 + HEADER_LEN + DX10_LEN + rgba.len());
     write_header(&mut out, w, h, 1, 28, w.saturating_mul(4));
     out.extend_from_slice(rgba);
@@ -659,14 +638,17 @@ fn write_header(out: &mut Vec<u8>, w: u32, h: u32, mips: u32, dxgi: u32, pitch_o
     }
 }
 
-/// Encodes a scalar map as a DDS file with a full mip chain (see the module documentation).
-pub fn encode_dds_scalar(map: &ScalarMap, format: DdsFormat) -> Result<Vec<u8>, IoError> {
-    let (w, h) = (map.width(), map.height());
+/// Encodes one channel of `f32` values as a DDS file with a full mip chain (see the module
+/// documentation); values are clamped to [0, 1].
+pub(crate) fn encode(raw: RawImage, format: DdsFormat) -> Result<Vec<u8>, IoErrorKind> {
+    let PackedData::F32(mut level) = raw.data else {
+        unreachable!("DDS AO maps are encoded from f32 values")
+    };
+    let (w, h) = (raw.width, raw.height);
     if w > u32::MAX as usize || h > u32::MAX as usize {
-        return Err(IoError::UnsupportedOutput {
-            path: PathBuf::from("(in memory)"),
-            detail: format!("{w}x{h} is too large for DDS"),
-        });
+        return Err(IoErrorKind::UnsupportedOutput(format!(
+            "{w}x{h} is too large for DDS"
+        )));
     }
     let mips = mip_count(w, h);
     let (dxgi, first) = match format {
@@ -683,7 +665,9 @@ pub fn encode_dds_scalar(map: &ScalarMap, format: DdsFormat) -> Result<Vec<u8>, 
         dxgi,
         first.min(u32::MAX as usize) as u32,
     );
-    let mut level: Vec<f32> = map.data().iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    for v in &mut level {
+        *v = v.clamp(0.0, 1.0);
+    }
     let (mut lw, mut lh) = (w, h);
     for i in 0..mips {
         encode_level(&mut out, &level, lw, lh, format);

@@ -1,4 +1,5 @@
-//! TGA output, and packing an AO map into an existing TGA file.
+//! TGA files: reading through the `image` crate, writing here, and packing an AO map into an
+//! existing file.
 //!
 //! TGA files are written here rather than by the `image` crate, whose run-length encoder lets
 //! packets run on from one row into the next. Truevision's TGA 2.0 specification forbids that
@@ -6,15 +7,18 @@
 //! readers (Pillow, for one) refuse such files. Here every packet, run or raw, holds at most
 //! 128 texels of a single row.
 //!
-//! Reading TGA is left to `image`, which also accepts files whose packets cross rows, as many
-//! writers produce them.
+//! Reading TGA is left to `image` ([`super::raster`]), which also accepts files whose packets
+//! cross rows, as many writers produce them.
 
-use std::path::Path;
+use std::io::{BufRead, Seek};
 
-use aomap::ScalarMap;
+use aomap::{PackedData, ScalarMap};
+use image::ImageFormat;
 
-use crate::pack::{no_channel, size_mismatch, Channel};
-use crate::IoError;
+use super::{check_size, no_channel, raster};
+use crate::error::IoErrorKind;
+use crate::options::Channel;
+use crate::raw::RawImage;
 
 /// Length of the fixed TGA header.
 const HEADER_LEN: usize = 18;
@@ -79,11 +83,33 @@ impl Header {
     }
 }
 
-/// Encodes 8-bit texels (grey, grey + alpha, RGB or RGBA by `channels`, rows from the top,
-/// interleaved in that order) as a run-length encoded TGA stored top-down, with no image ID.
-///
-/// The caller guarantees `data.len() == width · height · channels` and `channels` in 1..=4.
-pub(crate) fn encode(data: &[u8], width: u16, height: u16, channels: usize) -> Vec<u8> {
+/// Decodes a TGA file (see [`raster::decode`]).
+pub(crate) fn decode<R: BufRead + Seek>(
+    reader: R,
+    max_pixels: u64,
+) -> Result<RawImage, IoErrorKind> {
+    raster::decode(reader, ImageFormat::Tga, max_pixels)
+}
+
+/// Encodes 8-bit texels (grey, grey + alpha, RGB or RGBA) as a run-length encoded TGA stored
+/// top-down, with no image ID. TGA sizes are 16-bit; larger images are refused.
+pub(crate) fn encode(raw: &RawImage) -> Result<Vec<u8>, IoErrorKind> {
+    let PackedData::U8(data) = &raw.data else {
+        unreachable!("TGA is written 8-bit only")
+    };
+    let (w, h) = (raw.width, raw.height);
+    let too_large = || {
+        IoErrorKind::UnsupportedOutput(format!(
+            "{w}x{h} is too large for TGA (at most 65535 texels a side)"
+        ))
+    };
+    let width = u16::try_from(w).map_err(|_| too_large())?;
+    let height = u16::try_from(h).map_err(|_| too_large())?;
+    Ok(encode_u8(data, width, height, raw.channels))
+}
+
+/// [`encode`] for `width · height` texels of `channels` (1..=4) samples in `data`.
+fn encode_u8(data: &[u8], width: u16, height: u16, channels: usize) -> Vec<u8> {
     let grey = channels <= 2;
     let alpha_bits: u8 = if channels & 1 == 0 { 8 } else { 0 };
     let mut out = Vec::with_capacity(HEADER_LEN + data.len() / 2);
@@ -174,27 +200,16 @@ fn write_rle(out: &mut Vec<u8>, pixels: &[u8], width: usize, bpp: usize) {
 ///   are accepted) and re-encoded with packets that do not. What follows its pixel data is
 ///   dropped: the TGA 2.0 extension area and footer hold absolute file offsets (and possibly a
 ///   scan-line table) that describe the old packets, so kept as they were they would be wrong.
-pub(crate) fn pack(
-    ao: &ScalarMap,
-    bytes: &[u8],
-    path: &Path,
-    channel: Channel,
-) -> Result<Vec<u8>, IoError> {
-    let corrupt = |detail: &str| IoError::Corrupt {
-        path: path.to_path_buf(),
-        detail: detail.to_string(),
-    };
-    let refuse = |detail: String| IoError::UnsupportedOutput {
-        path: path.to_path_buf(),
-        detail,
-    };
+pub(crate) fn pack(ao: &ScalarMap, bytes: &[u8], channel: Channel) -> Result<Vec<u8>, IoErrorKind> {
+    let corrupt = |detail: &str| IoErrorKind::Corrupt(detail.to_string());
+    let refuse = IoErrorKind::UnsupportedOutput;
     let truncated = || corrupt("unexpected end of file (truncated)");
     let header = Header::parse(bytes).ok_or_else(truncated)?;
     let rle = match header.image_type {
         TYPE_RAW_TRUE_COLOUR => false,
         TYPE_RLE_TRUE_COLOUR => true,
         TYPE_RAW_GREY | TYPE_RLE_GREY => {
-            return Err(no_channel(path, channel, usize::from(header.depth / 8)))
+            return Err(no_channel(channel, usize::from(header.depth / 8)))
         }
         TYPE_RAW_COLOUR_MAPPED | TYPE_RLE_COLOUR_MAPPED => {
             return Err(refuse(
@@ -215,11 +230,9 @@ pub(crate) fn pack(
         }
     };
     let (w, h) = (usize::from(header.width), usize::from(header.height));
-    if (w, h) != (ao.width(), ao.height()) {
-        return Err(size_mismatch(path, w, h, ao));
-    }
+    check_size(w, h, ao)?;
     if channel.index() >= channels {
-        return Err(no_channel(path, channel, channels));
+        return Err(no_channel(channel, channels));
     }
     let start = header.data_offset();
     let len = w * h * channels;
@@ -356,14 +369,30 @@ mod tests {
 
     #[test]
     fn header_of_new_files() {
-        let f = encode(&[1, 2, 3, 4, 5, 6, 7, 8], 2, 1, 4);
+        let f = encode_u8(&[1, 2, 3, 4, 5, 6, 7, 8], 2, 1, 4);
         assert_eq!(f[2], TYPE_RLE_TRUE_COLOUR);
         assert_eq!(f[16], 32);
         assert_eq!(alpha_bits(&f), 8);
         assert_eq!(f[17] & DESC_TOP_DOWN, DESC_TOP_DOWN);
         assert_eq!(&f[HEADER_LEN..], [1, 3, 2, 1, 4, 7, 6, 5, 8]);
-        let g = encode(&[9, 9], 1, 2, 1);
+        let g = encode_u8(&[9, 9], 1, 2, 1);
         assert_eq!((g[2], g[16], alpha_bits(&g)), (TYPE_RLE_GREY, 8, 0));
+    }
+
+    #[test]
+    fn sizes_past_16_bits_are_refused() {
+        let raw = |width| RawImage {
+            width,
+            height: 1,
+            channels: 1,
+            data: PackedData::U8(vec![7; width]),
+        };
+        assert!(encode(&raw(65535)).is_ok());
+        let e = encode(&raw(65536)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unsupported output: 65536x1 is too large for TGA (at most 65535 texels a side)"
+        );
     }
 
     #[test]

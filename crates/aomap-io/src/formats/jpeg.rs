@@ -1,4 +1,5 @@
-//! Telling a complete JPEG from a truncated one.
+//! JPEG input: decoded by the `image` crate ([`super::raster`]) once the file is known to be
+//! complete. (JPEG is never written: AO maps are not stored lossy.)
 //!
 //! The JPEG decoder is lenient by design: when the entropy-coded data runs out it fills the rest
 //! of the image with mid-grey and reports success, as browsers do. For a normal map that is
@@ -17,16 +18,38 @@
 //!   lost its later refinement scans) without decoding every block; every conforming encoder
 //!   writes the marker, and a file without it has almost always been cut short.
 
+use std::io::{BufRead, Cursor};
+
+use image::ImageFormat;
+
+use super::raster;
+use crate::error::IoErrorKind;
+use crate::raw::RawImage;
+
 /// Marker codes (the byte after `0xFF`).
 const SOI: u8 = 0xD8;
 const EOI: u8 = 0xD9;
 const SOS: u8 = 0xDA;
 const TEM: u8 = 0x01;
 
-/// Why a JPEG is incomplete, as the detail of [`crate::IoError::Corrupt`].
+/// Why a JPEG is incomplete, as the detail of [`IoErrorKind::Corrupt`].
 pub(crate) const TRUNCATED: &str =
     "the file is cut short: the JPEG data ends before the image is complete \
      (no end-of-image marker)";
+
+/// Decodes a JPEG after checking that the file is complete.
+///
+/// The decoder fills a truncated image with grey and succeeds, so the structure is checked
+/// first ([`check_complete`]). The decoder reads the whole file into memory anyway; reading it
+/// here first costs one more copy of the compressed data.
+pub(crate) fn decode<R: BufRead>(mut reader: R, max_pixels: u64) -> Result<RawImage, IoErrorKind> {
+    let mut bytes = Vec::new();
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(IoErrorKind::reading)?;
+    check_complete(&bytes).map_err(|reason| IoErrorKind::Corrupt(reason.to_string()))?;
+    raster::decode(Cursor::new(bytes.as_slice()), ImageFormat::Jpeg, max_pixels)
+}
 
 /// Markers that stand alone, without a length field: SOI, EOI, RST0–RST7 and TEM.
 fn is_standalone(marker: u8) -> bool {
@@ -34,7 +57,7 @@ fn is_standalone(marker: u8) -> bool {
 }
 
 /// Checks that `bytes`, a file starting with the JPEG signature, reaches its end-of-image
-/// marker. `Err` holds the reason, for [`crate::IoError::Corrupt`].
+/// marker. `Err` holds the reason, for [`IoErrorKind::Corrupt`].
 pub(crate) fn check_complete(bytes: &[u8]) -> Result<(), &'static str> {
     if bytes.len() < 2 || bytes[0] != 0xFF || bytes[1] != SOI {
         return Err("not a JPEG file (no start-of-image marker)");
