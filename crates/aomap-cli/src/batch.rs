@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use aomap_io::{IoError, IoErrorKind};
 use aomap_pipeline::{Method, OutputKind, OutputPaths, PipelineError, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -47,6 +48,28 @@ enum Outcome {
     Skipped(String),
     /// Failed, with the one line to print (it names the file).
     Failed(String),
+}
+
+/// A pipeline error as this command line prints it: I/O errors get a hint at the option that
+/// changes the outcome ([`io_message`]).
+fn message(e: &PipelineError) -> String {
+    match e {
+        PipelineError::Io(e) => io_message(e),
+        e => e.to_string(),
+    }
+}
+
+/// An I/O error as this command line prints it: the library's line, naming the file, with a
+/// hint at `--max-pixels` or `--overwrite` where one of them changes the outcome.
+fn io_message(e: &IoError) -> String {
+    match *e.kind() {
+        IoErrorKind::TooManyPixels { width, height, max } => format!(
+            "{}: too many pixels: {width}x{height} exceeds the limit of {max} (see --max-pixels)",
+            e.path().display()
+        ),
+        IoErrorKind::OutputExists => format!("{e} (use --overwrite to replace it)"),
+        _ => e.to_string(),
+    }
 }
 
 /// Runs the AO bake described by `args`.
@@ -92,7 +115,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
     ];
     for (kind, path) in formats {
         if let Some(path) = path {
-            aomap_pipeline::check_output_format(settings, kind, path).map_err(|e| e.to_string())?;
+            aomap_pipeline::check_output_format(settings, kind, path).map_err(|e| message(&e))?;
         }
     }
     if let Some(target) = &args.pack_into {
@@ -100,7 +123,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
             pack_into: Some(target.clone()),
             ..Default::default()
         };
-        aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| e.to_string())?;
+        aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| message(&e))?;
     }
     distinct_outputs(inputs, args)
 }
@@ -137,7 +160,7 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
             Some(output) => {
                 aomap_pipeline::check_output_format(settings, OutputKind::Height, output)
                     .map(|_| ())
-                    .map_err(|e| e.to_string())
+                    .map_err(|e| message(&e))
             }
             None => Ok(()),
         },
@@ -486,7 +509,7 @@ fn process_task(
             Outcome::Skipped(format!("not a normal map: {reason}"))
         }
         // I/O errors name their file already; the others get the input's name.
-        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(e.to_string()),
+        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(io_message(&e)),
         Ok(Err(e)) => Outcome::Failed(format!("{}: {e}", task.input.display())),
         Err(payload) => {
             let what = payload

@@ -11,7 +11,7 @@ use std::fs;
 use std::io;
 use std::path::PathBuf;
 
-use aomap_io::{check_destination, stage_file, IoError};
+use aomap_io::{check_destination, stage_file, IoError, IoErrorKind};
 
 /// One encoded output and where it goes.
 #[derive(Debug, Clone)]
@@ -61,16 +61,12 @@ impl Staged {
                 for p in &created {
                     let _ = fs::remove_file(p);
                 }
-                return Err(
-                    if !replace && e.error.kind() == io::ErrorKind::AlreadyExists {
-                        IoError::OutputExists { path }
-                    } else {
-                        IoError::OutputNotWritable {
-                            path,
-                            source: e.error,
-                        }
-                    },
-                );
+                let kind = if !replace && e.error.kind() == io::ErrorKind::AlreadyExists {
+                    IoErrorKind::OutputExists
+                } else {
+                    IoErrorKind::OutputNotWritable(e.error)
+                };
+                return Err(IoError::new(path, kind));
             }
             if !existed {
                 created.push(path);
@@ -133,14 +129,14 @@ mod tests {
             pending(exists, b"B", false),
         ])
         .unwrap_err();
-        assert!(matches!(e, IoError::OutputExists { .. }), "{e}");
+        assert!(matches!(e.kind(), IoErrorKind::OutputExists), "{e}");
         let missing = t.path().join("nodir/c.png");
         let e = write_all_or_none(&[
             pending(a.clone(), b"A", false),
             pending(missing, b"C", false),
         ])
         .unwrap_err();
-        assert!(matches!(e, IoError::OutputDirMissing { .. }), "{e}");
+        assert!(matches!(e.kind(), IoErrorKind::OutputDirMissing), "{e}");
         assert_eq!(names(t.path()), vec!["b.png"]);
     }
 

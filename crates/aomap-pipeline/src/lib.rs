@@ -1356,9 +1356,9 @@ fn read_input(
         reason,
     };
     match aomap_io::read_packed_normals(input, &settings.read_options()) {
-        Err(aomap_io::IoError::SingleChannel { .. }) if check_content => Err(not_normal(
-            "single-channel image (a height or grey map)".to_owned(),
-        )),
+        Err(e) if check_content && matches!(e.kind(), aomap_io::IoErrorKind::SingleChannel) => Err(
+            not_normal("single-channel image (a height or grey map)".to_owned()),
+        ),
         Err(e) => Err(e.into()),
         Ok(normals) => {
             if check_content {
@@ -1436,10 +1436,10 @@ pub fn check_output_format(
 ) -> Result<OutputFormat, PipelineError> {
     let format = OutputFormat::from_path(path)?;
     let refuse = |detail: &str| {
-        Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-            path: path.to_path_buf(),
-            detail: detail.to_owned(),
-        }))
+        Err(PipelineError::Io(aomap_io::IoError::new(
+            path,
+            aomap_io::IoErrorKind::UnsupportedOutput(detail.to_owned()),
+        )))
     };
     let sixteen = settings.output.bits == Bits::Sixteen;
     match (kind, format) {
@@ -1465,11 +1465,12 @@ pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<
             if std::fs::symlink_metadata(target).is_err() {
                 let format = OutputFormat::from_path(target)?;
                 if format == OutputFormat::Exr {
-                    return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-                        path: target.clone(),
-                        detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR"
-                            .to_owned(),
-                    }));
+                    return Err(PipelineError::Io(aomap_io::IoError::new(
+                        target,
+                        aomap_io::IoErrorKind::UnsupportedOutput(
+                            "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR".to_owned(),
+                        ),
+                    )));
                 }
             }
         }
@@ -1526,12 +1527,12 @@ pub fn check_output_sizes(
         .flatten()
     {
         if OutputFormat::from_path(path)? == OutputFormat::Tga && width.max(height) > 65535 {
-            return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-                path: path.clone(),
-                detail: format!(
+            return Err(PipelineError::Io(aomap_io::IoError::new(
+                path,
+                aomap_io::IoErrorKind::UnsupportedOutput(format!(
                     "{width}x{height} is too large for TGA (at most 65535 texels a side)"
-                ),
-            }));
+                )),
+            )));
         }
     }
     Ok(())

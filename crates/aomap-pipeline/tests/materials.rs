@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 
-use aomap_io::{IoError, ReadOptions};
+use aomap_io::{IoErrorKind, ReadOptions};
 use aomap_pipeline::evidence::normal_map_evidence;
 
 fn materials_dir() -> PathBuf {
@@ -80,7 +80,7 @@ fn every_normal_map_passes_and_every_other_map_fails() {
                     );
                     e.is_normal_map()
                 }
-                Err(IoError::SingleChannel { .. }) => {
+                Err(e) if matches!(e.kind(), IoErrorKind::SingleChannel) => {
                     println!("{name:<44} single-channel: not a normal map");
                     false
                 }

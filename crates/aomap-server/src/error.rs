@@ -1,6 +1,6 @@
 //! API errors: an HTTP status and one readable sentence, sent as `{ "error": "..." }`.
 
-use aomap_io::IoError;
+use aomap_io::{IoError, IoErrorKind};
 use aomap_pipeline::PipelineError;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
@@ -91,29 +91,24 @@ impl IntoResponse for ApiError {
 
 impl From<IoError> for ApiError {
     fn from(e: IoError) -> Self {
-        let status = match &e {
-            IoError::NotAnImage { .. } | IoError::UnsupportedFormat { .. } => {
+        let status = match e.kind() {
+            IoErrorKind::NotAnImage | IoErrorKind::UnsupportedFormat(_) => {
                 StatusCode::UNSUPPORTED_MEDIA_TYPE
             }
-            IoError::TooManyPixels {
-                path,
-                width,
-                height,
-                max,
-            } => {
+            &IoErrorKind::TooManyPixels { width, height, max } => {
                 return Self::new(
                     StatusCode::PAYLOAD_TOO_LARGE,
                     format!(
                         "{}: {width}×{height} texels is more than this server's limit of {max} \
                          texels",
-                        path.display()
+                        e.path().display()
                     ),
                 )
             }
-            IoError::Corrupt { .. } | IoError::SingleChannel { .. } | IoError::Invalid { .. } => {
+            IoErrorKind::Corrupt(_) | IoErrorKind::SingleChannel | IoErrorKind::Invalid(_) => {
                 StatusCode::UNPROCESSABLE_ENTITY
             }
-            IoError::UnsupportedOutput { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            IoErrorKind::UnsupportedOutput(_) => StatusCode::UNPROCESSABLE_ENTITY,
             _ => StatusCode::INTERNAL_SERVER_ERROR,
         };
         Self::new(status, e.to_string())
