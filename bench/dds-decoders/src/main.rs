@@ -18,7 +18,7 @@
 //!    `Quality::Fast`). Encoding is not timed.
 //! 3. Times decoding of mip 0 to a fresh RGBA8 buffer with
 //!    (a) `texture2ddecoder`, block by block with the B,G,R,A → R,G,B,A swizzle, exactly as
-//!    `crates/aomap-io/src/dds.rs` does it, and
+//!    `crates/aomap-io/src/formats/dds.rs` does it, and
 //!    (b) `image_dds::Surface::decode_rgba8`,
 //!    plus a copy of the same number of bytes into a fresh buffer as the memory baseline.
 //!    Each is run N times interleaved in the same process; the median is reported.

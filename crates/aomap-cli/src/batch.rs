@@ -530,3 +530,35 @@ fn silence_panic_messages() {
         std::panic::set_hook(Box::new(|_| {}));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_get_the_flag_that_changes_them() {
+        let too_many = IoError::new(
+            "big.png",
+            IoErrorKind::TooManyPixels {
+                width: 16,
+                height: 16,
+                max: 255,
+            },
+        );
+        assert_eq!(
+            io_message(&too_many),
+            "big.png: too many pixels: 16x16 exceeds the limit of 255 (see --max-pixels)"
+        );
+        let exists = IoError::new("ao.png", IoErrorKind::OutputExists);
+        assert_eq!(
+            io_message(&exists),
+            "ao.png: output exists (use --overwrite to replace it)"
+        );
+        let missing = IoError::new("in.png", IoErrorKind::NotFound);
+        assert_eq!(io_message(&missing), "in.png: no such file");
+        assert_eq!(
+            message(&PipelineError::Io(exists)),
+            "ao.png: output exists (use --overwrite to replace it)"
+        );
+    }
+}
