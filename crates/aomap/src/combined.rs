@@ -368,7 +368,10 @@ mod tests {
         let hp = detrend_height(&height, &CombinedParams::default().horizon).unwrap();
         let (lo, hi) = hp.min_max();
         assert!(hi - lo < 0.1 * 16.0, "swell left: {lo}..{hi}");
-        let unlimited = HorizonParams::default();
+        let unlimited = HorizonParams {
+            radius: f32::INFINITY,
+            ..HorizonParams::default()
+        };
         assert_eq!(detrend_height(&height, &unlimited).unwrap(), height);
     }
 

@@ -32,8 +32,8 @@
 //! stays as it is (linear, over the whole line behind) and gives the unlimited horizon; when
 //! that one lies within `R` it is also the answer within `R`. Only where it lies farther are
 //! the `⌊R/step⌋` samples of the window scanned, sixteen lines at a time. So the cost is the
-//! linear sweep plus `O(R)` per texel whose unlimited horizon is beyond `R`; `R = ∞` (the
-//! default) is the pure sweep.
+//! linear sweep plus `O(R)` per texel whose unlimited horizon is beyond `R`; `R = ∞` is the pure
+//! sweep (the default is `R = 32`).
 //!
 //! ## Visibility of a slice (GTAO)
 //! With `n` the unit normal, `n_d = n·d`, `n_z = max(n.z, 0)`, the normal projected on the slice
@@ -82,6 +82,8 @@ pub struct HorizonParams {
     /// (1 ..= 4096).
     pub directions: u32,
     /// Maximum horizontal distance of an occluder, texels (> 0; `f32::INFINITY` = unlimited).
+    /// The default is 32, as for [`crate::raytrace::RaytraceParams`] and
+    /// [`crate::combined::CombinedParams`].
     pub radius: f32,
     /// Addressing beyond the border: tiling or nothing beyond the border.
     pub wrap: Wrap,
@@ -91,7 +93,7 @@ impl Default for HorizonParams {
     fn default() -> Self {
         Self {
             directions: 16,
-            radius: f32::INFINITY,
+            radius: 32.0,
             wrap: Wrap::Repeat,
         }
     }

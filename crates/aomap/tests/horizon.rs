@@ -1,5 +1,6 @@
 //! Horizon AO against its properties and against the ray-traced reference.
 
+use aomap::combined::CombinedParams;
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
 use aomap::{Error, NormalMap, ScalarMap, Wrap};
@@ -226,6 +227,15 @@ fn accuracy_report() {
             );
         }
     }
+}
+
+#[test]
+fn default_radii_agree() {
+    let radius = HorizonParams::default().radius;
+    assert_eq!(radius, 32.0);
+    assert_eq!(radius, RaytraceParams::default().radius);
+    assert_eq!(radius, CombinedParams::default().horizon.radius);
+    assert_eq!(radius, aomap::combined::DEFAULT_RADIUS);
 }
 
 #[test]
