@@ -41,11 +41,12 @@ impl fmt::Display for Wrap {
     }
 }
 
+/// Parses a [`Wrap::name`] (ASCII case ignored); nothing else is accepted.
 impl FromStr for Wrap {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
-            "repeat" | "tile" => Ok(Wrap::Repeat),
+            "repeat" => Ok(Wrap::Repeat),
             "clamp" => Ok(Wrap::Clamp),
             other => Err(format!(
                 "unknown wrap mode '{other}' (expected repeat or clamp)"
@@ -64,6 +65,17 @@ mod tests {
         assert_eq!(Wrap::Repeat.index(-6, 5), 4);
         assert_eq!(Wrap::Repeat.index(7, 5), 2);
         assert_eq!(Wrap::Repeat.index(3, 1), 0);
+    }
+
+    #[test]
+    fn names_round_trip_and_nothing_else_parses() {
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            assert_eq!(wrap.name().parse::<Wrap>(), Ok(wrap));
+            assert_eq!(wrap.to_string().parse::<Wrap>(), Ok(wrap));
+        }
+        for other in ["tile", "tiled", "wrap", "auto", ""] {
+            assert!(other.parse::<Wrap>().is_err(), "{other:?} parsed");
+        }
     }
 
     #[test]
