@@ -17,6 +17,24 @@
 //! [`crate::horizon`]). A ray above the highest point of the field that is not descending
 //! escapes at once.
 //!
+//! ## Unlimited radius
+//! `radius = +∞` means no limit, within a bound that keeps every ray finite. The march is the
+//! one of a finite radius (the same steps), with the horizontal reach set to [`unlimited_reach`]:
+//!
+//! * A ray that is not descending and is above the highest texel escapes (as for any radius):
+//!   the bilinear field never exceeds its highest texel, so nothing can occlude it after that.
+//! * [`Wrap::Clamp`]: the reach is the diagonal of the image rectangle plus one texel, farther
+//!   than any ray can travel inside it, so every ray either is occluded or leaves the image
+//!   first: the result is the one of any radius at least that long, exactly.
+//! * [`Wrap::Repeat`]: the reach is `max(w, h)·√2`, at least one full period along the ray's
+//!   major axis in every direction (the reach of [`crate::horizon`]'s unlimited radius, whose
+//!   lines are one period long). A ray that rises (or falls) fast enough to clear the field's
+//!   height range within it — above the highest texel, or below the lowest and so occluded —
+//!   gets the exact unlimited answer. Only a *grazing* ray, whose height changes by less than
+//!   the field's relief over that travel, is cut there and counts as escaping, as at the end
+//!   of a finite radius: a level ray below the highest texel of a tiling field would otherwise
+//!   never end.
+//!
 //! Slow by design: it is the ground truth the horizon method is tested against.
 
 use crate::error::{Error, Result};
@@ -32,7 +50,8 @@ use rayon::prelude::*;
 pub struct RaytraceParams {
     /// Rays per texel (≥ 1).
     pub rays: u32,
-    /// Horizontal reach of a ray, texels (finite, > 0).
+    /// Horizontal reach of a ray, texels (> 0; `f32::INFINITY` = unlimited, see
+    /// [the module docs](self#unlimited-radius)).
     pub radius: f32,
     /// Addressing beyond the border.
     pub wrap: Wrap,
@@ -52,7 +71,7 @@ impl Default for RaytraceParams {
 }
 
 impl RaytraceParams {
-    /// Checks `rays ≥ 1` and `radius` finite and positive.
+    /// Checks `rays ≥ 1` and `radius > 0` (not NaN; `+∞` allowed).
     pub fn validate(&self) -> Result<()> {
         if self.rays == 0 {
             return Err(Error::InvalidParameter {
@@ -61,7 +80,21 @@ impl RaytraceParams {
                 reason: "must be at least 1",
             });
         }
+        if self.radius == f32::INFINITY {
+            return Ok(());
+        }
         crate::error::require_positive("radius", self.radius as f64)
+    }
+}
+
+/// The horizontal reach, texels, that stands for `radius = +∞` on a `width × height` field
+/// (see [the module docs](self#unlimited-radius)): `√(w² + h²) + 1` for [`Wrap::Clamp`],
+/// `max(w, h)·√2` for [`Wrap::Repeat`].
+pub fn unlimited_reach(width: usize, height: usize, wrap: Wrap) -> f32 {
+    let (w, h) = (width as f32, height as f32);
+    match wrap {
+        Wrap::Clamp => w.hypot(h) + 1.0,
+        Wrap::Repeat => w.max(h) * std::f32::consts::SQRT_2,
     }
 }
 
@@ -107,6 +140,11 @@ pub fn raytrace_ao(
     let (w, h) = (height.width(), height.height());
     let unit = normals.normalized();
     let (_, top) = height.min_max();
+    let reach = if params.radius.is_finite() {
+        params.radius
+    } else {
+        unlimited_reach(w, h, params.wrap)
+    };
     let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
     let rows = params.rays.div_ceil(cols);
     let mut out = vec![0.0f32; w * h];
@@ -133,7 +171,7 @@ pub fn raytrace_ao(
                     l0 * t[2] + l1 * b[2] + l2 * n[2],
                 ];
                 let step_dir = [wd[0], -wd[1], wd[2]];
-                if !occluded(height, origin, step_dir, top, params) {
+                if !occluded(height, origin, step_dir, top, reach, params.wrap) {
                     free += 1;
                 }
             }
@@ -143,17 +181,19 @@ pub fn raytrace_ao(
     ScalarMap::from_vec(w, h, out)
 }
 
-/// Marches one ray from `origin` (column, row, height) along `dir` (per unit length).
+/// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
+/// the horizontal distance `reach` (finite).
 fn occluded(
     height: &ScalarMap,
     origin: [f32; 3],
     dir: [f32; 3],
     top: f32,
-    params: &RaytraceParams,
+    reach: f32,
+    wrap: Wrap,
 ) -> bool {
     let horiz = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
     // Length along the ray that covers the horizontal reach, and half a texel of travel.
-    let length = params.radius / horiz;
+    let length = reach / horiz;
     let step = (0.5 / horiz).min(length);
     let steps = (length / step).ceil() as u32;
     let (w, h) = (height.width() as f32, height.height() as f32);
@@ -167,12 +207,10 @@ fn occluded(
         if dir[2] >= 0.0 && p[2] > top {
             return false;
         }
-        if params.wrap == Wrap::Clamp
-            && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5)
-        {
+        if wrap == Wrap::Clamp && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5) {
             return false;
         }
-        if p[2] < sample_scalar(height, p[0], p[1], params.wrap) {
+        if p[2] < sample_scalar(height, p[0], p[1], wrap) {
             return true;
         }
     }
@@ -195,6 +233,69 @@ mod tests {
             let dot = |a: [f32; 3], c: [f32; 3]| a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
             assert!(dot(t, n).abs() < 1e-6 && dot(b, n).abs() < 1e-6 && dot(t, b).abs() < 1e-6);
             assert!((dot(t, t) - 1.0).abs() < 1e-6 && (dot(b, b) - 1.0).abs() < 1e-6);
+        }
+    }
+
+    /// A small field of bumps and a pit, with normals tilted both ways (some rays descend).
+    fn bumpy(w: usize, h: usize) -> (ScalarMap, NormalMap) {
+        let height = ScalarMap::from_fn(w, h, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            3.0 * (x * 0.9).sin() * (y * 0.7).cos()
+                - if (x - 5.0).abs() + (y - 4.0).abs() < 2.5 {
+                    4.0
+                } else {
+                    0.0
+                }
+        })
+        .unwrap();
+        let normals = NormalMap::from_fn(w, h, |x, y| {
+            [0.4 * (x as f32).sin(), -0.3 * (y as f32).cos(), 1.0]
+        })
+        .unwrap();
+        (height, normals)
+    }
+
+    #[test]
+    fn unlimited_radius_is_the_longest_reach() {
+        let (w, h) = (13, 10);
+        let (height, normals) = bumpy(w, h);
+        let run = |radius: f32, wrap: Wrap| {
+            let p = RaytraceParams {
+                rays: 64,
+                radius,
+                wrap,
+                seed: 7,
+            };
+            raytrace_ao(&height, &normals, &p).unwrap()
+        };
+        for wrap in [Wrap::Clamp, Wrap::Repeat] {
+            let unlimited = run(f32::INFINITY, wrap);
+            assert!(unlimited.data().iter().all(|v| (0.0..=1.0).contains(v)));
+            // The same march as the finite reach that stands for it.
+            assert_eq!(unlimited, run(unlimited_reach(w, h, wrap), wrap), "{wrap}");
+            // Farther than any ray travels inside a clamped image: the same, exactly.
+            if wrap == Wrap::Clamp {
+                for far in [100.0, 1.0e4] {
+                    assert_eq!(unlimited, run(far, wrap), "clamp, radius {far}");
+                }
+            }
+            // Longer reaches only darken (more occluders), and a short one is lighter.
+            let short = run(2.0, wrap);
+            assert!(short.mean() > unlimited.mean(), "{wrap}");
+            assert!(short.mean() < 1.0 && unlimited.mean() > 0.0);
+        }
+    }
+
+    #[test]
+    fn radius_must_be_positive_and_not_nan() {
+        let p = |radius| RaytraceParams {
+            radius,
+            ..Default::default()
+        };
+        assert!(p(f32::INFINITY).validate().is_ok());
+        assert!(p(0.5).validate().is_ok());
+        for bad in [0.0, -1.0, f32::NAN, f32::NEG_INFINITY] {
+            assert!(p(bad).validate().is_err(), "{bad}");
         }
     }
 

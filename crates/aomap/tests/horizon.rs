@@ -254,7 +254,7 @@ fn invalid_parameters_are_errors() {
             ..Default::default()
         }));
     }
-    for (rays, radius) in [(0, 4.0), (4, 0.0), (4, f32::NAN), (4, f32::INFINITY)] {
+    for (rays, radius) in [(0, 4.0), (4, 0.0), (4, f32::NAN), (4, f32::NEG_INFINITY)] {
         let p = RaytraceParams {
             rays,
             radius,
