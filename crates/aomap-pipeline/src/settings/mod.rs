@@ -365,9 +365,7 @@ impl Settings {
         // The core's own checks, on the values converted to f32, as a backstop.
         let invalid = |e: aomap::Error| PipelineError::InvalidSetting(e.to_string());
         self.combined_params().validate().map_err(invalid)?;
-        if self.method == Method::Raytrace {
-            self.raytrace_params().validate().map_err(invalid)?;
-        }
+        self.raytrace_params().validate().map_err(invalid)?;
         self.post.post_process().validate().map_err(invalid)?;
         Ok(())
     }
