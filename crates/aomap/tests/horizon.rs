@@ -1,5 +1,6 @@
 //! Horizon AO against its properties and against the ray-traced reference.
 
+use aomap::combined::CombinedParams;
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
 use aomap::{Error, NormalMap, ScalarMap, Wrap};
@@ -229,6 +230,15 @@ fn accuracy_report() {
 }
 
 #[test]
+fn default_radii_agree() {
+    let radius = HorizonParams::default().radius;
+    assert_eq!(radius, 32.0);
+    assert_eq!(radius, RaytraceParams::default().radius);
+    assert_eq!(radius, CombinedParams::default().horizon.radius);
+    assert_eq!(radius, aomap::combined::DEFAULT_RADIUS);
+}
+
+#[test]
 fn invalid_parameters_are_errors() {
     let h = ScalarMap::filled(4, 4, 0.0).unwrap();
     let n = NormalMap::flat(4, 4).unwrap();
@@ -244,7 +254,7 @@ fn invalid_parameters_are_errors() {
             ..Default::default()
         }));
     }
-    for (rays, radius) in [(0, 4.0), (4, 0.0), (4, f32::NAN), (4, f32::INFINITY)] {
+    for (rays, radius) in [(0, 4.0), (4, 0.0), (4, f32::NAN), (4, f32::NEG_INFINITY)] {
         let p = RaytraceParams {
             rays,
             radius,
