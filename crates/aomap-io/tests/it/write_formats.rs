@@ -1,15 +1,13 @@
 //! Every output format reads back (with the `image` crate, or the `exr` crate for OpenEXR,
 //! whose single-channel files the `image` crate does not open) to exactly the quantised values.
 
-mod common;
-
+use crate::common::*;
 use aomap::{Convention, NormalMap, ScalarMap};
 use aomap_io::{
     encode_normal_map, encode_scalar_map, read_normal_map, write_normal_map, write_scalar_map,
     BitDepth, Compression, OutputFormat, ReadOptions, WriteOptions, EXR_SCALAR_CHANNEL,
 };
-use common::strict_tga::read_strict_tga;
-use common::*;
+use aomap_testkit::tga::read_strict_tga;
 use image::DynamicImage;
 
 /// Values across [0, 1] plus the ends and a few outside (clamped by integer formats).

@@ -2,17 +2,15 @@
 //! decode of the same blocks gives, and the AO computed from the DDS equals the AO computed from
 //! those texels stored uncompressed; DDS AO outputs decode back within a small error.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::*;
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::{Convention, PackedData, PackedNormals, ScalarMap};
 use aomap_io::{
     decode_packed_normals, encode_bc4_block, encode_scalar_map, BitDepth, DdsFormat, IoError,
     IoErrorKind, OutputFormat, ReadOptions, WriteOptions,
 };
-use common::*;
 
 fn read(bytes: &[u8]) -> Result<PackedNormals, IoError> {
     decode_packed_normals(bytes, Path::new("t.dds"), &ReadOptions::default())

@@ -1,12 +1,10 @@
 //! Truncated and randomly corrupted inputs never panic: they decode to an error or to a valid
 //! map of the size their header claims.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::*;
 use aomap_io::{decode_packed_normals, IoErrorKind, ReadOptions};
-use common::*;
 use image::ImageFormat;
 use proptest::prelude::*;
 

@@ -1,13 +1,11 @@
 //! Every input format decodes to exactly the normals the core library's decoders give for the
 //! same samples (JPEG within a tolerance).
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::*;
 use aomap::{Convention, NormalMap, PackedData};
 use aomap_io::{decode_normal_map, read_normal_map, read_packed_normals, ReadOptions};
-use common::*;
 use image::ImageFormat;
 
 fn opts(convention: Convention) -> ReadOptions {

@@ -1,16 +1,14 @@
 //! Every failure yields its own `IoErrorKind`, naming the file, and writes never leave
 //! partial or temporary files behind.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::*;
 use aomap::ScalarMap;
 use aomap_io::{
     decode_normal_map, read_normal_map, read_packed_normals, write_scalar_map, BitDepth, IoError,
     IoErrorKind, OutputFormat, ReadOptions, WriteOptions, DEFAULT_MAX_PIXELS,
 };
-use common::*;
 use image::ImageFormat;
 
 fn read(path: &Path) -> Result<aomap::NormalMap, IoError> {

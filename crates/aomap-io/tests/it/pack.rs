@@ -1,11 +1,9 @@
 //! Packing AO into one channel keeps every other channel bit-exact, in each target format.
 
-mod common;
-
+use crate::common::*;
 use aomap::ScalarMap;
 use aomap_io::{pack_into, BitDepth, Channel, IoErrorKind};
-use common::strict_tga::read_strict_tga;
-use common::*;
+use aomap_testkit::tga::read_strict_tga;
 use image::{DynamicImage, ImageFormat};
 
 fn ao() -> ScalarMap {

@@ -1,10 +1,8 @@
 //! Test images generated in memory: nothing is read from outside the test's temporary dirs.
-#![allow(dead_code)]
 
-pub mod strict_tga;
+pub use aomap_testkit::{entries, put};
 
 use std::io::Cursor;
-use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, ImageFormat, Luma, LumaA, Pixel, PixelWithColorType, Rgb, Rgba};
 
@@ -163,23 +161,6 @@ pub fn exr_f16_bytes(names: &[&str], data: &[f32]) -> Vec<u8> {
         .to_buffered(&mut out)
         .expect("encode test EXR");
     out.into_inner()
-}
-
-/// Writes `bytes` to `dir/name` and returns the path.
-pub fn put(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes).unwrap();
-    path
-}
-
-/// Names of the entries of `dir`, sorted.
-pub fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
 }
 
 /// CRC-32 (ISO-HDLC, as PNG chunks use).
