@@ -367,38 +367,27 @@ impl Named for Convention {
     }
 }
 
-impl Named for Compression {
-    const WHAT: &'static str = "compression";
-    fn all() -> &'static [Self] {
-        &[Compression::Fast, Compression::Default, Compression::Best]
-    }
-    fn name(self) -> &'static str {
-        match self {
-            Compression::Fast => "fast",
-            Compression::Default => "default",
-            Compression::Best => "best",
+/// The image crate's choices, by the names and order it gives them.
+macro_rules! io_choice {
+    ($($t:ty => $what:literal),* $(,)?) => {$(
+        impl Named for $t {
+            const WHAT: &'static str = $what;
+            fn all() -> &'static [Self] {
+                <$t>::ALL
+            }
+            fn name(self) -> &'static str {
+                <$t>::name(self)
+            }
         }
-    }
+    )*};
 }
 
-impl Named for DdsFormat {
-    const WHAT: &'static str = "DDS format";
-    fn all() -> &'static [Self] {
-        DdsFormat::ALL
-    }
-    fn name(self) -> &'static str {
-        match self {
-            DdsFormat::Bc4 => "bc4",
-            DdsFormat::R8 => "r8",
-            DdsFormat::R16 => "r16",
-        }
-    }
-}
+io_choice!(Compression => "compression", DdsFormat => "DDS format");
 
 impl Named for Channel {
     const WHAT: &'static str = "channel";
     fn all() -> &'static [Self] {
-        &[Channel::R, Channel::G, Channel::B, Channel::A]
+        Channel::ALL
     }
     fn name(self) -> &'static str {
         Channel::name(self)
@@ -422,23 +411,24 @@ impl SettingValue for BitDepth {
         Value::Int(bits(*self).into())
     }
     fn from_value(v: &Value) -> Result<Self, String> {
-        match v.to_string().as_str() {
-            "8" => Ok(BitDepth::Eight),
-            "16" => Ok(BitDepth::Sixteen),
-            other => Err(format!("unsupported bit depth {other} (expected 8 or 16)")),
-        }
+        let text = v.to_string();
+        BitDepth::ALL
+            .iter()
+            .copied()
+            .find(|b| b.name() == text)
+            .ok_or_else(|| format!("unsupported bit depth {text} (expected 8 or 16)"))
     }
     fn choices() -> Vec<&'static str> {
-        vec!["8", "16"]
+        BitDepth::ALL.iter().map(|b| b.name()).collect()
     }
 }
 
 /// The number of bits, 8 or 16.
 pub fn bits(depth: BitDepth) -> u8 {
-    match depth {
-        BitDepth::Eight => 8,
-        BitDepth::Sixteen => 16,
-    }
+    depth
+        .name()
+        .parse()
+        .expect("bit depths are named by their number")
 }
 
 /// Serde for every setting field, through its [`Value`]: numbers as numbers, choices by name.
