@@ -136,7 +136,7 @@ pub fn process_file_checked(
                 &out.ao,
                 target,
                 settings.output.pack_channel,
-                settings.output.bits.into(),
+                settings.output.bits,
             )?;
             pending.push(files::PendingFile {
                 path: target.clone(),

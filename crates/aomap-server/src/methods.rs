@@ -55,8 +55,9 @@ pub struct MethodSpec {
 
 /// The page control of `spec`, when its declaration gives one.
 fn param(spec: &Spec) -> Option<ParamSpec> {
-    let (label, slider) = spec.meta.page?;
-    let (min, max, increment) = match slider {
+    let page = spec.meta.page?;
+    let label = page.label;
+    let (min, max, increment) = match page.slider {
         Some((lo, hi, step)) => (Some(lo), Some(hi), Some(step)),
         None => (None, None, None),
     };

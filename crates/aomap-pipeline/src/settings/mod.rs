@@ -21,7 +21,7 @@ use aomap_io::{BitDepth, Channel, Compression, DdsFormat};
 
 pub use docs::markdown_table;
 pub(crate) use schema::settings_table;
-pub use schema::{Check, Group, Meta, Spec, Uses};
+pub use schema::{Check, Group, Meta, Page, Spec, Uses};
 pub use value::{bits, or_list, Kind, Named, OrAuto, SettingValue, Value};
 
 use crate::{Method, PipelineError};
@@ -49,7 +49,7 @@ settings_table! {
             check: Check::Positive,
             uses: Uses::Only(&[Differential, Combined]),
             texels: true,
-            page: Some(("Step", Some((0.1, 16.0, 0.05)))),
+            page: Page::slider("Step", 0.1, 16.0, 0.05),
             ..Meta::DEFAULT
         };
         /// Scale of the slope differences against the step.
@@ -63,7 +63,7 @@ settings_table! {
             // The slope differences are measured against the step, itself in texels: a proxy
             // downscaled by f needs strength / f for the same shading.
             texels: true,
-            page: Some(("Strength", Some((0.0, 16.0, 0.05)))),
+            page: Page::slider("Strength", 0.0, 16.0, 0.05),
             ..Meta::DEFAULT
         };
         /// Addressing beyond the borders: `repeat`, `clamp` or `auto` (decided per map).
@@ -73,7 +73,7 @@ settings_table! {
             details: "Auto uses repeat with a warning when unclear; it misses some crops \
                       (see docs/detection.md).",
             value_name: "MODE",
-            page: Some(("Wrap", None)),
+            page: Page::control("Wrap"),
             height_command: true,
             ..Meta::DEFAULT
         };
@@ -86,7 +86,7 @@ settings_table! {
             details: "Auto decides from the normals' integrability, OpenGL with a warning when \
                       unclear. The differential AO alone is the same either way.",
             value_name: "C",
-            page: Some(("Convention", None)),
+            page: Page::control("Convention"),
             height_command: true,
             ..Meta::DEFAULT
         };
@@ -98,7 +98,7 @@ settings_table! {
             check: Check::PositiveOrInf,
             uses: Uses::Only(HEIGHT_METHODS),
             texels: true,
-            page: Some(("Radius", Some((1.0, 256.0, 0.5)))),
+            page: Page::slider("Radius", 1.0, 256.0, 0.5),
             ..Meta::DEFAULT
         };
         /// Slice directions over a half turn.
@@ -108,7 +108,7 @@ settings_table! {
             group: Group::Height,
             check: Check::Between(1, 4096),
             uses: Uses::Only(&[Horizon, Combined]),
-            page: Some(("Directions", Some((1.0, 64.0, 1.0)))),
+            page: Page::slider("Directions", 1.0, 64.0, 1.0),
             ..Meta::DEFAULT
         };
         /// Rays per texel of the ray-traced reference.
@@ -119,7 +119,7 @@ settings_table! {
             group: Group::Height,
             check: Check::AtLeast(1),
             uses: Uses::Only(&[Raytrace]),
-            page: Some(("Rays", Some((1.0, 1024.0, 1.0)))),
+            page: Page::slider("Rays", 1.0, 1024.0, 1.0),
             ..Meta::DEFAULT
         };
         /// Multiplier of the heights integrated from the normals.
@@ -130,7 +130,7 @@ settings_table! {
             group: Group::Height,
             check: Check::NonNegative,
             uses: Uses::Only(HEIGHT_METHODS),
-            page: Some(("Height scale", Some((0.0, 8.0, 0.05)))),
+            page: Page::slider("Height scale", 0.0, 8.0, 0.05),
             height_command: true,
             ..Meta::DEFAULT
         };
@@ -142,7 +142,7 @@ settings_table! {
             group: Group::Height,
             check: Check::OpenUnit,
             uses: Uses::Only(HEIGHT_METHODS),
-            page: Some(("Min normal z", Some((0.01, 0.5, 0.01)))),
+            page: Page::slider("Min normal z", 0.01, 0.5, 0.01),
             height_command: true,
             ..Meta::DEFAULT
         };
@@ -153,7 +153,7 @@ settings_table! {
             group: Group::Height,
             check: Check::Unit,
             uses: Uses::Only(&[Combined]),
-            page: Some(("Mix", Some((0.0, 1.0, 0.01)))),
+            page: Page::slider("Mix", 0.0, 1.0, 0.01),
             ..Meta::DEFAULT
         };
     }
@@ -176,7 +176,7 @@ settings_table! {
             name: Some("black point"),
             group: Group::Levels,
             check: Check::Finite,
-            page: Some(("Black point", Some((0.0, 0.99, 0.01)))),
+            page: Page::slider("Black point", 0.0, 0.99, 0.01),
             ..Meta::DEFAULT
         };
         /// AO value mapped to white (1).
@@ -185,7 +185,7 @@ settings_table! {
             name: Some("white point"),
             group: Group::Levels,
             check: Check::Finite,
-            page: Some(("White point", Some((0.01, 1.0, 0.01)))),
+            page: Page::slider("White point", 0.01, 1.0, 0.01),
             ..Meta::DEFAULT
         };
         /// Mid-tone gamma.
@@ -194,7 +194,7 @@ settings_table! {
             value_name: "G",
             group: Group::Levels,
             check: Check::Positive,
-            page: Some(("Gamma", Some((0.1, 4.0, 0.01)))),
+            page: Page::slider("Gamma", 0.1, 4.0, 0.01),
             ..Meta::DEFAULT
         };
         /// Output `1 − AO`.
@@ -203,7 +203,7 @@ settings_table! {
             details: "--invert=false turns off a preset's invert.",
             value_name: "BOOL",
             group: Group::Levels,
-            page: Some(("Invert", None)),
+            page: Page::control("Invert"),
             ..Meta::DEFAULT
         };
         /// The AO of texels without data, after the levels and invert.
@@ -212,7 +212,7 @@ settings_table! {
                    vectors, or outside --mask), after levels and invert.",
             group: Group::Levels,
             check: Check::Unit,
-            page: Some(("No-data fill", Some((0.0, 1.0, 0.01)))),
+            page: Page::slider("No-data fill", 0.0, 1.0, 0.01),
             ..Meta::DEFAULT
         };
     }

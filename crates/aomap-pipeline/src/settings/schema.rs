@@ -64,9 +64,7 @@ pub enum Check {
 impl Check {
     /// Why `v` is refused, `None` when it is valid.
     pub fn reason(self, v: &Value) -> Option<String> {
-        let Some(x) = v.as_f64() else {
-            return None;
-        };
+        let x = v.as_f64()?;
         let finite = || (!x.is_finite()).then(|| "must be a finite number".to_owned());
         let fails = |ok: bool, reason: &str| (!ok).then(|| reason.to_owned());
         match self {
@@ -128,6 +126,33 @@ impl Group {
     }
 }
 
+/// A setting's control on the page.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Page {
+    /// The control's label.
+    pub label: &'static str,
+    /// For numbers, the slider's `(min, max, increment)` (the field accepts any valid value).
+    pub slider: Option<(f64, f64, f64)>,
+}
+
+impl Page {
+    /// A control without a slider (a choice or a switch).
+    pub const fn control(label: &'static str) -> Option<Page> {
+        Some(Page {
+            label,
+            slider: None,
+        })
+    }
+
+    /// A number with a slider from `min` to `max` by `increment`.
+    pub const fn slider(label: &'static str, min: f64, max: f64, increment: f64) -> Option<Page> {
+        Some(Page {
+            label,
+            slider: Some((min, max, increment)),
+        })
+    }
+}
+
 /// How a setting is presented; everything about it but its field, type and default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Meta {
@@ -149,9 +174,8 @@ pub struct Meta {
     pub uses: Uses,
     /// A distance in texels: scaled with the map (the page divides it on a downscaled preview).
     pub texels: bool,
-    /// The page's control: its label and, for numbers, the slider's `(min, max, increment)`;
-    /// `None` for settings the page does not offer.
-    pub page: Option<(&'static str, Option<(f64, f64, f64)>)>,
+    /// The page's control; `None` for settings the page does not offer.
+    pub page: Option<Page>,
     /// Also read by `aomap height` (the integration's settings and the output encoding).
     pub height_command: bool,
 }
