@@ -21,14 +21,14 @@
 //! buffer whose margins hold the wrapped (or clamped) texels, so every one of the four samples is
 //! a contiguous slice: `S(x ± s, y)` reads the padded row shifted by `⌊s⌋` (and `⌊s⌋ + 1` for the
 //! bilinear blend of a fractional step), `S(x, y ± s)` reads whole rows above and below. The
-//! inner loop is then branch-free over equal-length slices and autovectorises; `multiversion`
-//! compiles it for AVX2+FMA and AVX-512 as well and picks the best at run time.
+//! inner loop is then branch-free over equal-length slices and autovectorises; it is compiled
+//! for every [`crate::simd`] level (AVX2+FMA, AVX-512) and runs the one chosen at the call.
 
 use crate::error::{require_finite, require_positive, Result};
 use crate::rows::{NormalRows, RowCache};
 use crate::scalar_map::ScalarMap;
+use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
-use multiversion::multiversion;
 use rayon::prelude::*;
 
 /// Parameters of the differential method.
@@ -64,7 +64,7 @@ impl DifferentialParams {
 
 /// Computes the differential AO of `map`: one value in `[0, 1]` per texel, 1 = unoccluded.
 ///
-/// `map` is a [`NormalMap`] (planes read in place) or a [`crate::PackedNormals`] image (rows
+/// `map` is a [`crate::NormalMap`] (planes read in place) or a [`crate::PackedNormals`] image (rows
 /// unpacked on demand, so the `f32` planes never exist in full).
 pub fn differential_ao<S: NormalRows + ?Sized>(
     map: &S,
@@ -125,6 +125,8 @@ struct Geometry {
     step: f32,
     strength: f32,
     wrap: Wrap,
+    /// The kernels' level, read at the call.
+    isa: Isa,
 }
 
 impl Geometry {
@@ -148,6 +150,7 @@ impl Geometry {
             step: p.step,
             strength: p.strength,
             wrap: p.wrap,
+            isa: Isa::current(),
         }
     }
 }
@@ -255,7 +258,11 @@ fn compute_row<S: NormalRows + ?Sized>(
         s: g.step,
     };
     if g.frac == 0.0 {
-        integer_step_row(out, [left0, right0, up0, down0], consts);
+        g.isa.run(IntegerStepRow {
+            out,
+            taps: [left0, right0, up0, down0],
+            c: consts,
+        });
     } else {
         let left1 = Taps::shifted(padded, g.pad - g.ix - 1, w);
         let right1 = Taps::shifted(padded, g.pad + g.ix + 1, w);
@@ -267,7 +274,12 @@ fn compute_row<S: NormalRows + ?Sized>(
         let mut blended = |near: Taps<'_>, far: Taps<'_>| {
             let mut one = |a: &[f32], b: &[f32]| {
                 let dst = parts.next().expect("twelve blend buffers");
-                blend_into(dst, a, b, g.frac);
+                g.isa.run(BlendInto {
+                    dst: &mut *dst,
+                    near: a,
+                    far: b,
+                    f: g.frac,
+                });
                 &*dst
             };
             Taps {
@@ -282,7 +294,11 @@ fn compute_row<S: NormalRows + ?Sized>(
             blended(up0, up1),
             blended(down0, down1),
         ];
-        integer_step_row(out, taps, consts);
+        g.isa.run(IntegerStepRow {
+            out,
+            taps,
+            c: consts,
+        });
     }
 }
 
@@ -307,7 +323,7 @@ fn texel_ao(n1: [f32; 3], n2: [f32; 3], n3: [f32; 3], n4: [f32; 3], k: f32, s: f
 // Indexing a dozen equal-length slices by one counter is the clearest form of this loop, and
 // the slices are cut to `w` first so the bounds checks vanish.
 #[allow(clippy::needless_range_loop)]
-#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+#[inline(always)]
 fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
     let w = out.len();
     let [l, r, u, d] = taps;
@@ -327,8 +343,41 @@ fn integer_step_row<'a>(out: &mut [f32], taps: [Taps<'a>; 4], c: Consts) {
     }
 }
 
+/// [`integer_step_row`], compiled for the level it runs on.
+struct IntegerStepRow<'a, 'o> {
+    out: &'o mut [f32],
+    taps: [Taps<'a>; 4],
+    c: Consts,
+}
+
+impl Kernel for IntegerStepRow<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        integer_step_row(self.out, self.taps, self.c);
+    }
+}
+
+/// [`blend_into`], compiled for the level it runs on.
+struct BlendInto<'a> {
+    dst: &'a mut [f32],
+    near: &'a [f32],
+    far: &'a [f32],
+    f: f32,
+}
+
+impl Kernel for BlendInto<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        blend_into(self.dst, self.near, self.far, self.f);
+    }
+}
+
 /// `dst = (1 − f)·near + f·far`, element-wise: one axis of the bilinear blend.
-#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+#[inline(always)]
 fn blend_into(dst: &mut [f32], near: &[f32], far: &[f32], f: f32) {
     let g = 1.0 - f;
     for ((d, &a), &b) in dst.iter_mut().zip(near).zip(far) {

@@ -18,6 +18,8 @@
 //! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
 //! * [`filter`] — separable box and Gaussian blur, high-pass.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
+//! * [`simd`] — the instruction-set level of the kernels (`AOMAP_SIMD`), and the crate's only
+//!   unsafe code.
 //!
 //! ```
 //! use aomap::{NormalMap, Convention, differential::{differential_ao, DifferentialParams}};
@@ -27,6 +29,10 @@
 //! let ao = differential_ao(&map, &DifferentialParams::default()).unwrap();
 //! assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-3));
 //! ```
+
+#![deny(unsafe_code)]
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 pub mod combined;
 pub mod convention;
@@ -44,6 +50,10 @@ pub mod raytrace;
 pub mod rows;
 pub mod sample;
 pub mod scalar_map;
+// The kernels and raw-memory operations behind safe functions: the one module allowed unsafe
+// code.
+#[allow(unsafe_code)]
+pub mod simd;
 pub mod synth;
 pub mod wrap;
 

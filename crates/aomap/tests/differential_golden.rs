@@ -203,3 +203,41 @@ fn packed_rows_give_exactly_the_plane_result() {
         }
     }
 }
+
+/// Every SIMD level this CPU supports gives the scalar level's AO bit for bit (the row kernels
+/// are the same code compiled per level, IEEE arithmetic in the same order), for whole and
+/// fractional steps, plane and packed sources; a level the CPU lacks is skipped with a note.
+#[test]
+fn every_simd_level_matches_the_scalar_level_bit_for_bit() {
+    use aomap::simd::{with_level, SimdLevel};
+    let map = random_map(45, 23, 17);
+    let bytes: Vec<u8> = (0..45 * 23 * 3).map(|i| (i * 37 % 251) as u8).collect();
+    let packed = PackedNormals::new(45, 23, 3, PackedData::U8(bytes), Convention::OpenGl).unwrap();
+    for wrap in [Wrap::Repeat, Wrap::Clamp] {
+        for step in [1.0f32, 2.5, 7.0] {
+            let p = DifferentialParams {
+                step,
+                wrap,
+                ..DifferentialParams::default()
+            };
+            let run = || {
+                let a = differential_ao(&map, &p).unwrap();
+                let b = differential_ao(&packed, &p).unwrap();
+                let bits =
+                    |m: &aomap::ScalarMap| m.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                (bits(&a), bits(&b))
+            };
+            let scalar = with_level(SimdLevel::Scalar, run);
+            for level in SimdLevel::ALL {
+                if !level.is_supported() {
+                    println!("{level}: not supported by this CPU, skipped");
+                    continue;
+                }
+                assert!(
+                    with_level(level, run) == scalar,
+                    "{level}, {wrap}, step {step}"
+                );
+            }
+        }
+    }
+}

@@ -3,8 +3,21 @@
 use aomap::combined::CombinedParams;
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals, HorizonParams};
 use aomap::raytrace::{raytrace_ao, RaytraceParams};
+use aomap::simd::{with_level, SimdLevel};
 use aomap::{Error, NormalMap, ScalarMap, Wrap};
 use std::f32::consts::TAU;
+
+/// Runs `f` with the library on every SIMD level this CPU supports, printing a note for each
+/// level it lacks.
+fn on_every_level(f: impl Fn(SimdLevel)) {
+    for level in SimdLevel::ALL {
+        if level.is_supported() {
+            with_level(level, || f(level));
+        } else {
+            println!("{level}: not supported by this CPU, skipped");
+        }
+    }
+}
 
 /// A periodic field of bumps, a diagonal ridge and a pit (all periods divide `n`).
 fn synthetic(n: usize) -> ScalarMap {
@@ -57,135 +70,144 @@ fn mae(a: &[f32], b: &[f32]) -> f64 {
 
 #[test]
 fn flat_field_is_unoccluded_by_both_methods() {
-    let h = ScalarMap::filled(19, 11, 3.5).unwrap();
-    let n = NormalMap::flat(19, 11).unwrap();
-    for wrap in [Wrap::Repeat, Wrap::Clamp] {
-        for radius in [f32::INFINITY, 4.0] {
-            let p = HorizonParams {
-                directions: 12,
-                radius,
-                wrap,
-            };
-            let ao = horizon_ao(&h, &n, &p).unwrap();
-            assert!(
-                ao.data().iter().all(|&v| v == 1.0),
-                "{wrap}: {:?}",
-                ao.min_max()
-            );
-            let (ao2, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
-            assert_eq!(ao, ao2);
-            for i in 0..19 * 11 {
-                let b = [bent.x()[i], bent.y()[i], bent.z()[i]];
-                assert!(b[0].abs() < 1e-6 && b[1].abs() < 1e-6 && (b[2] - 1.0).abs() < 1e-6);
+    on_every_level(|level| {
+        println!("{level}");
+        let h = ScalarMap::filled(19, 11, 3.5).unwrap();
+        let n = NormalMap::flat(19, 11).unwrap();
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            for radius in [f32::INFINITY, 4.0] {
+                let p = HorizonParams {
+                    directions: 12,
+                    radius,
+                    wrap,
+                };
+                let ao = horizon_ao(&h, &n, &p).unwrap();
+                assert!(
+                    ao.data().iter().all(|&v| v == 1.0),
+                    "{wrap}: {:?}",
+                    ao.min_max()
+                );
+                let (ao2, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
+                assert_eq!(ao, ao2);
+                for i in 0..19 * 11 {
+                    let b = [bent.x()[i], bent.y()[i], bent.z()[i]];
+                    assert!(b[0].abs() < 1e-6 && b[1].abs() < 1e-6 && (b[2] - 1.0).abs() < 1e-6);
+                }
             }
+            let rp = RaytraceParams {
+                rays: 16,
+                radius: 8.0,
+                wrap,
+                seed: 1,
+            };
+            let ao = raytrace_ao(&h, &n, &rp).unwrap();
+            assert!(ao.data().iter().all(|&v| v == 1.0));
         }
-        let rp = RaytraceParams {
-            rays: 16,
-            radius: 8.0,
-            wrap,
-            seed: 1,
-        };
-        let ao = raytrace_ao(&h, &n, &rp).unwrap();
-        assert!(ao.data().iter().all(|&v| v == 1.0));
-    }
+    });
 }
 
 #[test]
 fn a_pit_is_darker_inside_and_values_stay_in_range() {
-    let size = 33;
-    let c = 16.0;
-    let h = ScalarMap::from_fn(size, size, |x, y| {
-        let r2 = (x as f32 - c).powi(2) + (y as f32 - c).powi(2);
-        if r2 <= 4.0 {
-            -6.0
-        } else {
-            0.0
+    on_every_level(|level| {
+        println!("{level}");
+        let size = 33;
+        let c = 16.0;
+        let h = ScalarMap::from_fn(size, size, |x, y| {
+            let r2 = (x as f32 - c).powi(2) + (y as f32 - c).powi(2);
+            if r2 <= 4.0 {
+                -6.0
+            } else {
+                0.0
+            }
+        })
+        .unwrap();
+        let n = NormalMap::flat(size, size).unwrap();
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let ao = horizon_ao(
+                &h,
+                &n,
+                &HorizonParams {
+                    directions: 16,
+                    radius: 10.0,
+                    wrap,
+                },
+            )
+            .unwrap();
+            assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
+            let inside = ao.get(16, 16);
+            assert!(inside < 0.3, "{wrap}: centre of the pit {inside}");
+            assert_eq!(ao.get(2, 2), 1.0);
+            let rt = raytrace_ao(
+                &h,
+                &n,
+                &RaytraceParams {
+                    rays: 64,
+                    radius: 10.0,
+                    wrap,
+                    seed: 5,
+                },
+            )
+            .unwrap();
+            assert!(rt.data().iter().all(|v| (0.0..=1.0).contains(v)));
+            println!(
+                "{wrap}: pit centre horizon {inside}, ray traced {}",
+                rt.get(16, 16)
+            );
+            assert!(rt.get(16, 16) < 0.3 && rt.get(2, 2) == 1.0);
+            assert!((rt.get(16, 16) - inside).abs() < 0.1);
         }
-    })
-    .unwrap();
-    let n = NormalMap::flat(size, size).unwrap();
-    for wrap in [Wrap::Repeat, Wrap::Clamp] {
+        // A trench along the columns: darker at its floor than beside it.
+        let h = ScalarMap::from_fn(
+            32,
+            32,
+            |x, _| if (15..=16).contains(&x) { -5.0 } else { 0.0 },
+        )
+        .unwrap();
+        let n = NormalMap::flat(32, 32).unwrap();
+        let ao = horizon_ao(&h, &n, &HorizonParams::default()).unwrap();
+        assert!(
+            ao.get(15, 7) < 0.7 && ao.get(3, 7) > 0.99,
+            "{} {}",
+            ao.get(15, 7),
+            ao.get(3, 7)
+        );
+    });
+}
+
+#[test]
+fn horizon_agrees_with_ray_tracing() {
+    on_every_level(|level| {
+        println!("{level}");
+        let h = synthetic(64);
+        let n = normals_of(&h);
+        let radius = 16.0;
         let ao = horizon_ao(
             &h,
             &n,
             &HorizonParams {
                 directions: 16,
-                radius: 10.0,
-                wrap,
+                radius,
+                wrap: Wrap::Repeat,
             },
         )
         .unwrap();
-        assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
-        let inside = ao.get(16, 16);
-        assert!(inside < 0.3, "{wrap}: centre of the pit {inside}");
-        assert_eq!(ao.get(2, 2), 1.0);
         let rt = raytrace_ao(
             &h,
             &n,
             &RaytraceParams {
                 rays: 64,
-                radius: 10.0,
-                wrap,
-                seed: 5,
+                radius,
+                wrap: Wrap::Repeat,
+                seed: 11,
             },
         )
         .unwrap();
-        assert!(rt.data().iter().all(|v| (0.0..=1.0).contains(v)));
-        println!(
-            "{wrap}: pit centre horizon {inside}, ray traced {}",
-            rt.get(16, 16)
-        );
-        assert!(rt.get(16, 16) < 0.3 && rt.get(2, 2) == 1.0);
-        assert!((rt.get(16, 16) - inside).abs() < 0.1);
-    }
-    // A trench along the columns: darker at its floor than beside it.
-    let h = ScalarMap::from_fn(
-        32,
-        32,
-        |x, _| if (15..=16).contains(&x) { -5.0 } else { 0.0 },
-    )
-    .unwrap();
-    let n = NormalMap::flat(32, 32).unwrap();
-    let ao = horizon_ao(&h, &n, &HorizonParams::default()).unwrap();
-    assert!(
-        ao.get(15, 7) < 0.7 && ao.get(3, 7) > 0.99,
-        "{} {}",
-        ao.get(15, 7),
-        ao.get(3, 7)
-    );
-}
-
-#[test]
-fn horizon_agrees_with_ray_tracing() {
-    let h = synthetic(64);
-    let n = normals_of(&h);
-    let radius = 16.0;
-    let ao = horizon_ao(
-        &h,
-        &n,
-        &HorizonParams {
-            directions: 16,
-            radius,
-            wrap: Wrap::Repeat,
-        },
-    )
-    .unwrap();
-    let rt = raytrace_ao(
-        &h,
-        &n,
-        &RaytraceParams {
-            rays: 64,
-            radius,
-            wrap: Wrap::Repeat,
-            seed: 11,
-        },
-    )
-    .unwrap();
-    let r = pearson(ao.data(), rt.data());
-    let e = mae(ao.data(), rt.data());
-    println!("64², 16 directions vs 64 rays: Pearson r = {r:.4}, MAE = {e:.4}");
-    assert!(r >= 0.95, "Pearson r = {r}");
-    assert!(e < 0.04, "MAE = {e}");
+        let r = pearson(ao.data(), rt.data());
+        let e = mae(ao.data(), rt.data());
+        println!("64², 16 directions vs 64 rays: Pearson r = {r:.4}, MAE = {e:.4}");
+        assert!(r >= 0.95, "Pearson r = {r}");
+        assert!(e < 0.04, "MAE = {e}");
+    });
 }
 
 /// The accuracy measurement quoted in `docs/horizon.md` (slow: run in release with
@@ -276,47 +298,89 @@ fn invalid_parameters_are_errors() {
 
 #[test]
 fn tiny_images_do_not_panic() {
-    for (w, ht) in [(1usize, 1usize), (2, 3), (3, 2), (1, 7)] {
-        let h = ScalarMap::from_fn(w, ht, |x, y| (x * 3 + y) as f32).unwrap();
-        let n = normals_of(&h);
-        for wrap in [Wrap::Repeat, Wrap::Clamp] {
-            let p = HorizonParams {
-                directions: 7,
-                radius: 3.0,
-                wrap,
-            };
-            let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
-            assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
-            assert!(bent.z().iter().all(|v| v.is_finite()));
-            let rt = raytrace_ao(
-                &h,
-                &n,
-                &RaytraceParams {
-                    rays: 5,
+    on_every_level(|level| {
+        println!("{level}");
+        for (w, ht) in [(1usize, 1usize), (2, 3), (3, 2), (1, 7)] {
+            let h = ScalarMap::from_fn(w, ht, |x, y| (x * 3 + y) as f32).unwrap();
+            let n = normals_of(&h);
+            for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                let p = HorizonParams {
+                    directions: 7,
                     radius: 3.0,
                     wrap,
-                    seed: 0,
-                },
-            )
-            .unwrap();
-            assert!(rt.data().iter().all(|v| (0.0..=1.0).contains(v)));
+                };
+                let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
+                assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
+                assert!(bent.z().iter().all(|v| v.is_finite()));
+                let rt = raytrace_ao(
+                    &h,
+                    &n,
+                    &RaytraceParams {
+                        rays: 5,
+                        radius: 3.0,
+                        wrap,
+                        seed: 0,
+                    },
+                )
+                .unwrap();
+                assert!(rt.data().iter().all(|v| (0.0..=1.0).contains(v)));
+            }
         }
-    }
+    });
 }
 
 #[test]
 fn bent_normals_lean_away_from_a_wall() {
-    // A step up towards +x: the texels at its foot see more of the sky towards −x.
-    let h = ScalarMap::from_fn(32, 8, |x, _| if x >= 16 { 6.0 } else { 0.0 }).unwrap();
-    let n = NormalMap::flat(32, 8).unwrap();
-    let p = HorizonParams {
-        directions: 16,
-        radius: f32::INFINITY,
-        wrap: Wrap::Clamp,
+    on_every_level(|level| {
+        println!("{level}");
+        // A step up towards +x: the texels at its foot see more of the sky towards −x.
+        let h = ScalarMap::from_fn(32, 8, |x, _| if x >= 16 { 6.0 } else { 0.0 }).unwrap();
+        let n = NormalMap::flat(32, 8).unwrap();
+        let p = HorizonParams {
+            directions: 16,
+            radius: f32::INFINITY,
+            wrap: Wrap::Clamp,
+        };
+        let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
+        let i = 3 * 32 + 14;
+        assert!(ao.data()[i] < 0.95);
+        assert!(bent.x()[i] < -0.05, "bent x = {}", bent.x()[i]);
+        assert!(bent.y()[i].abs() < 0.05);
+    });
+}
+
+/// The horizon AO and bent normals of every level equal the scalar level's bit for bit (the
+/// kernels do the same IEEE operations in the same order), and repeat exactly.
+#[test]
+fn every_level_matches_the_scalar_level_bit_for_bit() {
+    let bits = |(ao, bent): &(ScalarMap, NormalMap)| -> Vec<u32> {
+        [ao.data(), bent.x(), bent.y(), bent.z()]
+            .iter()
+            .flat_map(|p| p.iter().map(|v| v.to_bits()))
+            .collect()
     };
-    let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
-    let i = 3 * 32 + 14;
-    assert!(ao.data()[i] < 0.95);
-    assert!(bent.x()[i] < -0.05, "bent x = {}", bent.x()[i]);
-    assert!(bent.y()[i].abs() < 0.05);
+    let fields = [
+        synthetic(64),
+        aomap::synth::generate(aomap::synth::Kind::Rock, 97, 41, 3),
+        aomap::synth::generate(aomap::synth::Kind::Bricks, 33, 70, 4),
+    ];
+    for h in &fields {
+        let n = normals_of(h);
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            for (directions, radius) in [(16, 32.0), (7, f32::INFINITY), (5, 5.5)] {
+                let p = HorizonParams {
+                    directions,
+                    radius,
+                    wrap,
+                };
+                let run = || horizon_ao_with_bent_normals(h, &n, &p).unwrap();
+                let scalar = bits(&with_level(SimdLevel::Scalar, run));
+                on_every_level(|level| {
+                    let what = format!("{level}, {}x{}, {wrap}, {p:?}", h.width(), h.height());
+                    assert!(bits(&run()) == scalar, "{what}: differs from scalar");
+                    assert!(bits(&run()) == scalar, "{what}: not deterministic");
+                });
+            }
+        }
+    }
 }

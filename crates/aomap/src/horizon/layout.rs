@@ -25,6 +25,7 @@
 
 use super::memory::zeroed;
 use super::sweep::LANES;
+use crate::simd::{runs, Vector};
 
 /// Sizes of one strip layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -162,10 +163,11 @@ pub(crate) fn from_strips(
 
 /// `LANES` values linearly interpolated along the minor axis at major index `m`:
 /// `v[l] = h(i0 + l) + (h(i0 + l + 1) − h(i0 + l))·f`, for `i0 + LANES < N` (so the run lies
-/// in strip `⌊i0/LANES⌋` and the next). `VECTOR`: use AVX-512 (the caller runs with it
-/// enabled); the arithmetic is the same, so the result is too.
+/// in strip `⌊i0/LANES⌋` and the next), with the kernel of `v`'s level (the arithmetic is the
+/// same on every level, so the result is too).
 #[inline(always)]
-pub(crate) fn lerp_run<const VECTOR: bool>(
+pub(crate) fn lerp_run<V: Vector>(
+    v: V,
     heights: &[f32],
     s: Strips,
     m: usize,
@@ -175,176 +177,50 @@ pub(crate) fn lerp_run<const VECTOR: bool>(
     let o = i0 % LANES;
     let a = s.index(m, i0 - o);
     let b = a + s.strip_len();
-    let (ra, rb) = (&heights[a..a + LANES], &heights[b..b + LANES]);
-    #[cfg(target_arch = "x86_64")]
-    if VECTOR {
-        // SAFETY: the caller has AVX-512F enabled; both runs are LANES values long.
-        return unsafe { avx512::lerp_run(ra, rb, o, f) };
-    }
-    let mut run = [0.0f32; 2 * LANES];
-    run[..LANES].copy_from_slice(ra);
-    run[LANES..].copy_from_slice(rb);
-    let r = &run[o..o + LANES + 1];
-    let mut v = [0.0f32; LANES];
-    for l in 0..LANES {
-        v[l] = r[l] + (r[l + 1] - r[l]) * f;
-    }
-    v
-}
-
-/// Writes `v` to the `LANES` consecutive minor indices `first ..` at major index `m` of the
-/// layout behind `dst` (`first + LANES ≤ N`): the end of one strip's run and the start of the
-/// next's. Only those positions are written.
-///
-/// # Safety
-/// `dst` points to a layout of sizes `s`, and no other thread accesses these positions.
-#[inline(always)]
-pub(crate) unsafe fn write_run<const VECTOR: bool>(
-    dst: *mut f32,
-    s: Strips,
-    m: usize,
-    first: usize,
-    v: &[f32; LANES],
-) {
-    let o = first % LANES;
-    let a = s.index(m, first);
-    #[cfg(target_arch = "x86_64")]
-    if VECTOR {
-        avx512::write_run(dst, a, a - o + s.strip_len(), o, v);
-        return;
-    }
-    for (l, &x) in v[..LANES - o].iter().enumerate() {
-        *dst.add(a + l) = x;
-    }
-    let b = a - o + s.strip_len();
-    for (l, &x) in v[LANES - o..].iter().enumerate() {
-        *dst.add(b + l) = x;
-    }
+    let run =
+        |at: usize| -> &[f32; LANES] { heights[at..at + LANES].try_into().expect("LANES values") };
+    runs::lerp_run(v, run(a), run(b), o, f)
 }
 
 /// The `LANES` values at minor indices `first ..` (`first + LANES ≤ N`) of major index `m`
-/// of the layout behind `src`. Only those positions are read.
-///
-/// # Safety
-/// `src` points to a layout of sizes `s`, and no other thread writes these positions.
+/// of the layout `src`: the end of one strip's row and the start of the next's.
 #[inline(always)]
-pub(crate) unsafe fn read_run<const VECTOR: bool>(
-    src: *const f32,
+pub(crate) fn read_run<V: Vector>(
+    v: V,
+    src: &[f32],
     s: Strips,
     m: usize,
     first: usize,
 ) -> [f32; LANES] {
     let o = first % LANES;
     let a = s.index(m, first);
-    let b = a - o + s.strip_len();
-    #[cfg(target_arch = "x86_64")]
-    if VECTOR {
-        return avx512::read_run(src, a, b, o);
-    }
-    let mut v = [0.0f32; LANES];
-    for (l, x) in v.iter_mut().enumerate() {
-        *x = if l < LANES - o {
-            *src.add(a + l)
-        } else {
-            *src.add(b + l - (LANES - o))
-        };
-    }
-    v
-}
-
-/// Adds `v` to the `LANES` values at minor indices `first ..` of major index `m` (see
-/// [`write_run`]).
-///
-/// # Safety
-/// As for [`write_run`].
-#[inline(always)]
-pub(crate) unsafe fn add_run<const VECTOR: bool>(
-    dst: *mut f32,
-    s: Strips,
-    m: usize,
-    first: usize,
-    v: &[f32; LANES],
-) {
-    let old = read_run::<VECTOR>(dst, s, m, first);
-    let mut sum = old;
-    for (s, x) in sum.iter_mut().zip(v) {
-        *s += x;
-    }
-    write_run::<VECTOR>(dst, s, m, first, &sum);
-}
-
-#[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::LANES;
-    use std::arch::x86_64::*;
-
-    /// See [`super::lerp_run`]: the two runs as one 32-value table, two permutes.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn lerp_run(ra: &[f32], rb: &[f32], o: usize, f: f32) -> [f32; LANES] {
-        let (a, b) = (_mm512_loadu_ps(ra.as_ptr()), _mm512_loadu_ps(rb.as_ptr()));
-        let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        let i = _mm512_add_epi32(iota, _mm512_set1_epi32(o as i32));
-        let lo = _mm512_permutex2var_ps(a, i, b);
-        let hi = _mm512_permutex2var_ps(a, _mm512_add_epi32(i, _mm512_set1_epi32(1)), b);
-        let v = _mm512_add_ps(lo, _mm512_mul_ps(_mm512_sub_ps(hi, lo), _mm512_set1_ps(f)));
-        let mut out = [0.0f32; LANES];
-        _mm512_storeu_ps(out.as_mut_ptr(), v);
-        out
-    }
-
-    /// The lanes `..LANES − o` (a run starting `o` values into a strip's row).
-    #[inline(always)]
-    fn head_mask(o: usize) -> __mmask16 {
-        (((1u32 << (LANES - o)) - 1) & 0xffff) as __mmask16
-    }
-
-    /// See [`super::read_run`]: two masked loads.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn read_run(src: *const f32, a: usize, b: usize, o: usize) -> [f32; LANES] {
-        let head = head_mask(o);
-        let x = _mm512_maskz_loadu_ps(head, src.add(a));
-        let y = _mm512_maskz_loadu_ps(!head, src.wrapping_add(b).wrapping_sub(LANES - o));
-        let mut out = [0.0f32; LANES];
-        _mm512_storeu_ps(out.as_mut_ptr(), _mm512_mask_blend_ps(head, y, x));
-        out
-    }
-
-    /// See [`super::write_run`]: two masked stores (`a`: lanes `..LANES − o`, `b`: the rest).
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
-        let x = _mm512_loadu_ps(v.as_ptr());
-        let head = head_mask(o);
-        _mm512_mask_storeu_ps(dst.add(a), head, x);
-        if o > 0 {
-            // Lane l ≥ LANES − o goes to b + l − (LANES − o).
-            _mm512_mask_storeu_ps(dst.add(b).wrapping_sub(LANES - o), !head, x);
-        }
-    }
+    runs::read_run(v, src, a, a - o + s.strip_len(), o)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::{Isa, Kernel, SimdLevel};
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn vector_paths(
-        l: &[f32],
+    /// Every interpolated and plain run of `l` at one level.
+    struct Runs<'a> {
+        l: &'a [f32],
         s: Strips,
-        m: usize,
-        i0: usize,
-        written: &[f32],
-    ) -> ([f32; LANES], Vec<f32>, [f32; LANES], Vec<f32>) {
-        let v = lerp_run::<true>(l, s, m, i0, 0.25);
-        let mut out = vec![0.0; s.len()];
-        write_run::<true>(out.as_mut_ptr(), s, m, i0, &v);
-        let read = read_run::<true>(l.as_ptr(), s, m, i0);
-        let mut twice = written.to_vec();
-        add_run::<true>(twice.as_mut_ptr(), s, m, i0, &v);
-        (v, out, read, twice)
+    }
+
+    impl Kernel for Runs<'_> {
+        type Output = Vec<([f32; LANES], [f32; LANES])>;
+
+        fn run<V: Vector>(self, v: V) -> Self::Output {
+            let mut all = Vec::new();
+            for m in 0..self.s.major {
+                for i0 in 0..self.s.minor.saturating_sub(LANES) {
+                    let lerp = lerp_run(v, self.l, self.s, m, i0, 0.25);
+                    all.push((lerp, read_run(v, self.l, self.s, m, i0)));
+                }
+            }
+            all
+        }
     }
 
     #[test]
@@ -375,36 +251,21 @@ mod tests {
                     assert_eq!(p[i], if pad { 0.0 } else { 2.0 * l[i] });
                     assert_eq!(q[i], if pad { 7.0 } else { -3.0 * l[i] });
                 }
-                // Runs of LANES neighbours, read and written through both code paths.
+                // Runs of LANES neighbours, interpolated and read on every level.
+                let mut expected = Vec::new();
                 for m in 0..s.major {
                     for i0 in 0..s.minor.saturating_sub(LANES) {
-                        let portable = lerp_run::<false>(&l, s, m, i0, 0.25);
-                        let mut out = vec![0.0; s.len()];
-                        unsafe { write_run::<false>(out.as_mut_ptr(), s, m, i0, &portable) };
-                        for k in 0..LANES {
-                            let (p, q) = (l[s.index(m, i0 + k)], l[s.index(m, i0 + k + 1)]);
-                            assert_eq!(portable[k], p + (q - p) * 0.25);
-                            assert_eq!(out[s.index(m, i0 + k)], portable[k]);
-                        }
-                        assert_eq!(out.iter().filter(|&&v| v != 0.0).count(), LANES);
-                        let read = unsafe { read_run::<false>(l.as_ptr(), s, m, i0) };
-                        let mut twice = out.clone();
-                        unsafe { add_run::<false>(twice.as_mut_ptr(), s, m, i0, &portable) };
-                        for k in 0..LANES {
-                            assert_eq!(read[k], l[s.index(m, i0 + k)]);
-                            assert_eq!(twice[s.index(m, i0 + k)], 2.0 * portable[k]);
-                        }
-                        #[cfg(target_arch = "x86_64")]
-                        if std::arch::is_x86_feature_detected!("avx512f") {
-                            // SAFETY: AVX-512F is available.
-                            let (v, out2, read2, twice2) =
-                                unsafe { vector_paths(&l, s, m, i0, &out) };
-                            assert_eq!(v, portable);
-                            assert_eq!(out2, out);
-                            assert_eq!(read2, read);
-                            assert_eq!(twice2, twice);
-                        }
+                        let h = |k: usize| l[s.index(m, i0 + k)];
+                        let lerp = std::array::from_fn(|k| h(k) + (h(k + 1) - h(k)) * 0.25);
+                        expected.push((lerp, std::array::from_fn(h)));
                     }
+                }
+                for level in SimdLevel::ALL {
+                    if !level.is_supported() {
+                        println!("{level}: not supported by this CPU, skipped");
+                        continue;
+                    }
+                    assert_eq!(Isa::new(level).run(Runs { l: &l, s }), expected, "{level}");
                 }
                 let back = from_strips(&[(&l, shallow), (&l, shallow)], w, h, |v| v + 0.5);
                 assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));

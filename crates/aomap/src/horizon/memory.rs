@@ -10,6 +10,7 @@
 //! faults, the time change within the noise. Where the advice is refused or unknown the planes
 //! are ordinary memory: results never depend on it.
 
+use crate::simd::pages::advise_huge_pages;
 use rayon::prelude::*;
 
 /// A plane of `n` zeros, its pages advised to be huge and first touched by parallel writes.
@@ -22,27 +23,6 @@ pub(crate) fn zeroed(n: usize) -> Vec<f32> {
     advise_huge_pages(v.spare_capacity_mut());
     v.par_extend(rayon::iter::repeat_n(0.0f32, n));
     v
-}
-
-/// Asks the kernel to back the whole pages inside `region` with huge pages (advice only: the
-/// contents and the program's behaviour do not change, whatever the answer).
-fn advise_huge_pages<T>(region: &mut [T]) {
-    #[cfg(target_os = "linux")]
-    {
-        const PAGE: usize = 4096;
-        let start = region.as_mut_ptr() as usize;
-        let end = start + std::mem::size_of_val(region);
-        let (lo, hi) = (start.next_multiple_of(PAGE), end / PAGE * PAGE);
-        if hi > lo {
-            // SAFETY: `lo .. hi` lies inside memory this process owns (the vector's spare
-            // capacity); MADV_HUGEPAGE changes no contents and cannot invalidate it.
-            unsafe {
-                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = region;
 }
 
 #[cfg(test)]

@@ -49,12 +49,17 @@
 //! * AVX2: the same walk on two halves of eight lanes, one after the other.
 //! * scalar: one pop at a time, one lane after the other (the reference, and the fallback).
 //!
+//! The vector kernels are in [`crate::simd::hull`]; [`sweep`] runs the one of the level it is
+//! given.
+//!
 //! ## Radius
 //! With a finite window of `W` samples the output of sample `i` is the largest slope over
 //! `i − W ≤ j < i`. The hull's horizon is the largest over all `j < i`; when it lies inside the
 //! window it is the answer, and only where it lies farther are the `W` samples of the window
 //! scanned (one load, subtraction, multiplication by the precomputed `1/(o·step)` and maximum
 //! per offset `o`, all lanes at once).
+
+use crate::simd::{self, Vector};
 
 /// Lines swept together.
 pub(crate) const LANES: usize = 16;
@@ -85,7 +90,7 @@ pub(crate) struct SweepSpec<'a> {
 
 impl SweepSpec<'_> {
     /// The window `W` in samples (`usize::MAX`: unlimited).
-    fn window(&self) -> usize {
+    pub(crate) fn window(&self) -> usize {
         if self.inv_dist.is_empty() {
             usize::MAX
         } else {
@@ -107,25 +112,20 @@ pub(crate) fn inverse_distances(step: f32, window: usize) -> Vec<f32> {
 /// Sweeps `z` (sample-major, `LANES` values per sample, sample 0 the sentinel) and writes, for
 /// every sample `i > spec.skip`, the horizon slope `max over j of (z_j − z_i) / ((i − j)·step)`
 /// over the samples `i − W ≤ j < i` (all `j < i` for an unlimited window), clamped to
-/// `±|NO_HORIZON|`, at `out[(i − 1 − skip)·LANES + lane]`.
+/// `±|NO_HORIZON|`, at `out[(i − 1 − skip)·LANES + lane]`, with the kernel of `v`'s level.
 ///
 /// `hull` is scratch of at least `HULL · z.len()` values (the records, see the module docs).
-pub(crate) fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
-    check(z, &spec, hull, out);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: AVX-512F is available; the sizes were checked above.
-            unsafe { avx512::sweep(z, spec, hull, out) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is available; the sizes were checked above.
-            unsafe { avx2::sweep(z, spec, hull, out) };
-            return;
-        }
+#[inline(always)]
+pub(crate) fn sweep<V: Vector>(
+    v: V,
+    z: &[f32],
+    spec: SweepSpec,
+    hull: &mut [f32],
+    out: &mut [f32],
+) {
+    if !simd::hull::sweep(v, z, spec, hull, out) {
+        sweep_scalar(z, spec, hull, out);
     }
-    sweep_scalar(z, spec, hull, out);
 }
 
 /// The buffers of one group's sweep (see [`sweep`]).
@@ -137,31 +137,17 @@ pub(crate) struct SweepBuffers<'a> {
 
 /// [`sweep`] of `P` groups of the same length at once (the same results; on AVX-512 the
 /// groups' walks overlap each other's waits).
-pub(crate) fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
-    for g in &groups {
-        assert_eq!(g.z.len(), groups[0].z.len());
-        check(g.z, &spec, g.hull, g.out);
-    }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: AVX-512F is available; the sizes were checked above.
-            unsafe { avx512::sweep_many(groups, spec) };
-            return;
+#[inline(always)]
+pub(crate) fn sweep_many<V: Vector, const P: usize>(
+    v: V,
+    mut groups: [SweepBuffers; P],
+    spec: SweepSpec,
+) {
+    if !simd::hull::sweep_many(v, &mut groups, spec) {
+        for g in groups {
+            sweep(v, g.z, spec, g.hull, g.out);
         }
     }
-    for g in groups {
-        sweep(g.z, spec, g.hull, g.out);
-    }
-}
-
-/// The size checks every kernel relies on.
-fn check(z: &[f32], spec: &SweepSpec, hull: &[f32], out: &[f32]) {
-    let samples = z.len() / LANES - 1;
-    assert!(z.len() == (samples + 1) * LANES && samples < (1 << 24));
-    assert!(hull.len() >= HULL * z.len());
-    assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
-    assert!(spec.window() == usize::MAX || spec.window() < (1 << 24));
 }
 
 /// The output slope of sample `i` (height `zi`) of lane `l` whose hull horizon is `j`.
@@ -189,7 +175,7 @@ fn horizon_slope(
 
 /// The portable kernel, one lane after the other, one pop at a time.
 pub(crate) fn sweep_scalar(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
-    check(z, &spec, hull, out);
+    simd::hull::check(z, &spec, hull, out);
     let samples = z.len() / LANES - 1;
     // Record slots of sample `i`, lane `l`: horizon and its height.
     let hor = |i: usize, l: usize| i * HULL * LANES + l;
@@ -219,290 +205,10 @@ pub(crate) fn sweep_scalar(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &m
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::{SweepBuffers, SweepSpec, HULL, LANES, NO_HORIZON};
-    use std::arch::x86_64::*;
-
-    /// See [`super::sweep`]; the caller checked the sizes and that AVX-512F is available.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
-        sweep_chains::<1>([z], spec, [hull.as_mut_ptr()], [out.as_mut_ptr()]);
-    }
-
-    /// See [`super::sweep_many`]; the caller checked the sizes and that AVX-512F is available.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn sweep_many<const P: usize>(groups: [SweepBuffers; P], spec: SweepSpec) {
-        let z = groups.each_ref().map(|g| g.z);
-        let mut groups = groups;
-        let hull = groups.each_mut().map(|g| g.hull.as_mut_ptr());
-        let out = groups.each_mut().map(|g| g.out.as_mut_ptr());
-        sweep_chains::<P>(z, spec, hull, out);
-    }
-
-    /// A chain vertex of every lane: sample index (exact `f32`) and height.
-    #[derive(Clone, Copy)]
-    struct Vertex {
-        f: __m512,
-        z: __m512,
-    }
-
-    impl Vertex {
-        #[inline(always)]
-        unsafe fn select(m: __mmask16, a: Self, b: Self) -> Self {
-            Self {
-                f: _mm512_mask_blend_ps(m, a.f, b.f),
-                z: _mm512_mask_blend_ps(m, a.z, b.z),
-            }
-        }
-    }
-
-    /// "Pop `j`": from sample `i` (index `fi`, height `zi`), `k` (after `j` on the chain) is
-    /// seen at a strictly larger slope than `j`, the comparison of [`super::sweep_scalar`].
-    #[inline(always)]
-    unsafe fn pops(fi: __m512, zi: __m512, j: Vertex, k: Vertex) -> __mmask16 {
-        let lhs = _mm512_mul_ps(_mm512_sub_ps(k.z, zi), _mm512_sub_ps(fi, j.f));
-        let rhs = _mm512_mul_ps(_mm512_sub_ps(j.z, zi), _mm512_sub_ps(fi, k.f));
-        _mm512_cmp_ps_mask::<_CMP_GT_OQ>(lhs, rhs)
-    }
-
-    /// The gather index of every lane's record slot 0 at sample `f`.
-    #[inline(always)]
-    unsafe fn record(f: __m512, lane: __m512i) -> __m512i {
-        _mm512_add_epi32(_mm512_slli_epi32::<6>(_mm512_cvttps_epi32(f)), lane)
-    }
-
-    /// `P` independent groups of the same length swept in one loop: the walk of each sample
-    /// waits on dependent loads, and the groups' walks overlap those waits.
-    /// The scratch and output pointers belong to buffers whose sizes the caller checked.
-    #[inline(always)]
-    unsafe fn sweep_chains<const P: usize>(
-        z: [&[f32]; P],
-        spec: SweepSpec,
-        hull: [*mut f32; P],
-        outp: [*mut f32; P],
-    ) {
-        const REC: usize = HULL * LANES;
-        let samples = z[0].len() / LANES - 1;
-        let window = spec.window();
-        let zp = z.map(|z| z.as_ptr());
-        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        let step = _mm512_set1_ps(spec.step);
-        let window_f = _mm512_set1_ps(window.min(1 << 24) as f32);
-        let lo = _mm512_set1_ps(NO_HORIZON);
-        let hi = _mm512_set1_ps(-NO_HORIZON);
-
-        // Sample 0: the sentinel, its own horizon and grand-parent.
-        let mut prev_z = zp.map(|zp| _mm512_loadu_ps(zp));
-        let zero = _mm512_setzero_ps();
-        let mut b0 = [Vertex { f: zero, z: zero }; P];
-        for p in 0..P {
-            b0[p].z = prev_z[p];
-            for slot in 0..HULL {
-                let v = if slot % 2 == 0 { zero } else { prev_z[p] };
-                _mm512_storeu_ps(hull[p].add(slot * LANES), v);
-            }
-        }
-        // The previous sample's horizon (b) and its successor (c).
-        let mut b = b0;
-        let mut c = b0;
-
-        for i in 1..=samples {
-            let zi = zp.map(|zp| _mm512_loadu_ps(zp.add(i * LANES)));
-            let fi = _mm512_set1_ps(i as f32);
-            let mut a = [Vertex { f: zero, z: zero }; P];
-            let mut idx = [_mm512_setzero_si512(); P];
-            for p in 0..P {
-                a[p] = Vertex {
-                    f: _mm512_set1_ps((i - 1) as f32),
-                    z: prev_z[p],
-                };
-                idx[p] = record(c[p].f, lane);
-            }
-            let mut pop_a = [0 as __mmask16; P];
-            loop {
-                let mut more = [0 as __mmask16; P];
-                for p in 0..P {
-                    pop_a[p] = pops(fi, zi[p], a[p], b[p]);
-                    more[p] = pop_a[p] & pops(fi, zi[p], b[p], c[p]);
-                }
-                if more.iter().all(|&m| m == 0) {
-                    break;
-                }
-                for p in 0..P {
-                    // The record of c: its horizon and grand-parent (unmasked: every lane's
-                    // c is a written sample, and the lanes that stay ignore the values).
-                    let h = hull[p] as *const f32;
-                    let g = |slot: usize| _mm512_i32gather_ps::<4>(idx[p], h.add(slot * LANES));
-                    let (nb, nc) = (Vertex { f: g(0), z: g(1) }, Vertex { f: g(2), z: g(3) });
-                    idx[p] = record(nc.f, lane);
-                    a[p] = Vertex::select(more[p], a[p], c[p]);
-                    b[p] = Vertex::select(more[p], b[p], nb);
-                    c[p] = Vertex::select(more[p], c[p], nc);
-                }
-            }
-            for p in 0..P {
-                // The horizon is a unless a pops (then b, since b stays), and the vertex after
-                // it is b or c.
-                let j = Vertex::select(pop_a[p], a[p], b[p]);
-                let k = Vertex::select(pop_a[p], b[p], c[p]);
-                let r = hull[p].add(i * REC);
-                _mm512_storeu_ps(r, j.f);
-                _mm512_storeu_ps(r.add(LANES), j.z);
-                _mm512_storeu_ps(r.add(2 * LANES), k.f);
-                _mm512_storeu_ps(r.add(3 * LANES), k.z);
-                b[p] = j;
-                c[p] = k;
-            }
-            prev_z = zi;
-            if i <= spec.skip {
-                continue;
-            }
-            for p in 0..P {
-                let j = b[p];
-                let dz = _mm512_sub_ps(j.z, zi[p]);
-                let offset = _mm512_sub_ps(fi, j.f);
-                let mut t = _mm512_div_ps(dz, _mm512_mul_ps(offset, step));
-                let far = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(offset, window_f);
-                if far != 0 {
-                    let mut best = _mm512_set1_ps(f32::NEG_INFINITY);
-                    for o in 1..=window.min(i) {
-                        let zo = _mm512_loadu_ps(zp[p].add((i - o) * LANES));
-                        let inv = _mm512_set1_ps(*spec.inv_dist.get_unchecked(o));
-                        best = _mm512_max_ps(best, _mm512_mul_ps(_mm512_sub_ps(zo, zi[p]), inv));
-                    }
-                    t = _mm512_mask_blend_ps(far, t, best);
-                }
-                let t = _mm512_min_ps(_mm512_max_ps(t, lo), hi);
-                _mm512_storeu_ps(outp[p].add((i - 1 - spec.skip) * LANES), t);
-            }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::{SweepSpec, HULL, LANES, NO_HORIZON};
-    use std::arch::x86_64::*;
-
-    /// A chain vertex of eight lanes: sample index (exact `f32`) and height.
-    #[derive(Clone, Copy)]
-    struct Vertex {
-        f: __m256,
-        z: __m256,
-    }
-
-    impl Vertex {
-        #[inline(always)]
-        unsafe fn select(m: __m256, a: Self, b: Self) -> Self {
-            Self {
-                f: _mm256_blendv_ps(a.f, b.f, m),
-                z: _mm256_blendv_ps(a.z, b.z, m),
-            }
-        }
-    }
-
-    /// "Pop `j`" against `k`, as in [`super::sweep_scalar`] (all-ones lanes where it pops).
-    #[inline(always)]
-    unsafe fn pops(fi: __m256, zi: __m256, j: Vertex, k: Vertex) -> __m256 {
-        let lhs = _mm256_mul_ps(_mm256_sub_ps(k.z, zi), _mm256_sub_ps(fi, j.f));
-        let rhs = _mm256_mul_ps(_mm256_sub_ps(j.z, zi), _mm256_sub_ps(fi, k.f));
-        _mm256_cmp_ps::<_CMP_GT_OQ>(lhs, rhs)
-    }
-
-    /// The walk of the AVX-512 kernel (two pops per gather round, see the module docs), on
-    /// two halves of eight lanes one after the other (sixteen registers hold one half's walk).
-    /// See [`super::sweep`]; the caller checked the sizes and that AVX2 is available.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn sweep(z: &[f32], spec: SweepSpec, hull: &mut [f32], out: &mut [f32]) {
-        const REC: usize = HULL * LANES;
-        let samples = z.len() / LANES - 1;
-        let window = spec.window();
-        let zp = z.as_ptr();
-        let hp = hull.as_mut_ptr();
-        let outp = out.as_mut_ptr();
-        let lanes = [
-            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-            _mm256_setr_epi32(8, 9, 10, 11, 12, 13, 14, 15),
-        ];
-        let step = _mm256_set1_ps(spec.step);
-        let window_f = _mm256_set1_ps(window.min(1 << 24) as f32);
-        let lo = _mm256_set1_ps(NO_HORIZON);
-        let hi = _mm256_set1_ps(-NO_HORIZON);
-        let zero = _mm256_setzero_ps();
-        let record = |f: __m256, h: usize| {
-            _mm256_add_epi32(_mm256_slli_epi32::<6>(_mm256_cvttps_epi32(f)), lanes[h])
-        };
-
-        // Sample 0: the sentinel, its own horizon and grand-parent.
-        let mut state = [0, 8].map(|h| {
-            let z0 = _mm256_loadu_ps(zp.add(h));
-            for slot in 0..HULL {
-                let v = if slot % 2 == 0 { zero } else { z0 };
-                _mm256_storeu_ps(hp.add(slot * LANES + h), v);
-            }
-            // The previous sample's height, its horizon (b) and the successor (c).
-            let v = Vertex { f: zero, z: z0 };
-            (z0, v, v)
-        });
-
-        for i in 1..=samples {
-            let fi = _mm256_set1_ps(i as f32);
-            for (h, (prev_z, b, c)) in state.iter_mut().enumerate() {
-                let off = 8 * h;
-                let zi = _mm256_loadu_ps(zp.add(i * LANES + off));
-                let mut a = Vertex {
-                    f: _mm256_set1_ps((i - 1) as f32),
-                    z: *prev_z,
-                };
-                let mut idx = record(c.f, h);
-                let mut pop_a;
-                loop {
-                    pop_a = pops(fi, zi, a, *b);
-                    let more = _mm256_and_ps(pop_a, pops(fi, zi, *b, *c));
-                    if _mm256_movemask_ps(more) == 0 {
-                        break;
-                    }
-                    let g = |slot: usize| _mm256_i32gather_ps::<4>(hp.add(slot * LANES), idx);
-                    let (nb, nc) = (Vertex { f: g(0), z: g(1) }, Vertex { f: g(2), z: g(3) });
-                    idx = record(nc.f, h);
-                    a = Vertex::select(more, a, *c);
-                    *b = Vertex::select(more, *b, nb);
-                    *c = Vertex::select(more, *c, nc);
-                }
-                let j = Vertex::select(pop_a, a, *b);
-                let k = Vertex::select(pop_a, *b, *c);
-                let r = hp.add(i * REC + off);
-                _mm256_storeu_ps(r, j.f);
-                _mm256_storeu_ps(r.add(LANES), j.z);
-                _mm256_storeu_ps(r.add(2 * LANES), k.f);
-                _mm256_storeu_ps(r.add(3 * LANES), k.z);
-                (*prev_z, *b, *c) = (zi, j, k);
-                if i > spec.skip {
-                    let dz = _mm256_sub_ps(j.z, zi);
-                    let offset = _mm256_sub_ps(fi, j.f);
-                    let mut t = _mm256_div_ps(dz, _mm256_mul_ps(offset, step));
-                    let far = _mm256_cmp_ps::<_CMP_GT_OQ>(offset, window_f);
-                    if _mm256_movemask_ps(far) != 0 {
-                        let mut best = _mm256_set1_ps(f32::NEG_INFINITY);
-                        for o in 1..=window.min(i) {
-                            let zo = _mm256_loadu_ps(zp.add((i - o) * LANES + off));
-                            let inv = _mm256_set1_ps(*spec.inv_dist.get_unchecked(o));
-                            best = _mm256_max_ps(best, _mm256_mul_ps(_mm256_sub_ps(zo, zi), inv));
-                        }
-                        t = _mm256_blendv_ps(t, best, far);
-                    }
-                    let t = _mm256_min_ps(_mm256_max_ps(t, lo), hi);
-                    _mm256_storeu_ps(outp.add((i - 1 - spec.skip) * LANES + off), t);
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::{Isa, Kernel, SimdLevel};
 
     fn lcg(seed: &mut u64) -> f32 {
         *seed = seed
@@ -515,8 +221,47 @@ mod tests {
         v.iter().map(|v| v.to_bits()).collect()
     }
 
+    /// [`sweep`] of one group, then [`sweep_many`] of the group and `z2`, at one level.
+    struct Sweeps<'a> {
+        z: &'a [f32],
+        z2: &'a [f32],
+        spec: SweepSpec<'a>,
+        outputs: usize,
+    }
+
+    impl Kernel for Sweeps<'_> {
+        type Output = (Vec<f32>, Vec<f32>, Vec<f32>);
+
+        fn run<V: Vector>(self, v: V) -> Self::Output {
+            let (mut hull, mut hull2) = (
+                vec![0.0; HULL * self.z.len()],
+                vec![0.0; HULL * self.z.len()],
+            );
+            let mut one = vec![0.0; self.outputs];
+            sweep(v, self.z, self.spec, &mut hull, &mut one);
+            let (mut a, mut b) = (vec![0.0; self.outputs], vec![0.0; self.outputs]);
+            sweep_many(
+                v,
+                [
+                    SweepBuffers {
+                        z: self.z,
+                        hull: &mut hull,
+                        out: &mut a,
+                    },
+                    SweepBuffers {
+                        z: self.z2,
+                        hull: &mut hull2,
+                        out: &mut b,
+                    },
+                ],
+                self.spec,
+            );
+            (one, a, b)
+        }
+    }
+
     #[test]
-    fn vector_and_scalar_kernels_agree_bit_for_bit() {
+    fn every_level_agrees_with_the_scalar_kernel_bit_for_bit() {
         let mut seed = 7;
         for &(n, skip, window) in &[
             (1usize, 0usize, usize::MAX),
@@ -534,42 +279,30 @@ mod tests {
                 inv_dist: &inv,
                 skip,
             };
+            let outputs = (n - skip.min(n)) * LANES;
             let mut hull = vec![0.0; HULL * z.len()];
-            let mut expected = vec![0.0; (n - skip.min(n)) * LANES];
+            let mut expected = vec![0.0; outputs];
             sweep_scalar(&z, spec, &mut hull, &mut expected);
-            let mut got = expected.clone();
-            sweep(&z, spec, &mut hull, &mut got);
-            assert_eq!(bits(&got), bits(&expected));
-            // Paired with another line group (reversed samples), both come out the same.
+            // Paired with another line group (reversed samples).
             let mut z2 = z.clone();
             z2[LANES..].reverse();
-            let mut expected2 = vec![0.0; expected.len()];
+            let mut expected2 = vec![0.0; outputs];
             sweep_scalar(&z2, spec, &mut hull, &mut expected2);
-            let mut hull2 = hull.clone();
-            let (mut a, mut b) = (vec![0.0; expected.len()], vec![0.0; expected.len()]);
-            sweep_many(
-                [
-                    SweepBuffers {
-                        z: &z,
-                        hull: &mut hull,
-                        out: &mut a,
-                    },
-                    SweepBuffers {
-                        z: &z2,
-                        hull: &mut hull2,
-                        out: &mut b,
-                    },
-                ],
-                spec,
-            );
-            assert_eq!(bits(&a), bits(&expected), "pair, first");
-            assert_eq!(bits(&b), bits(&expected2), "pair, second");
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                let mut got = vec![0.0; expected.len()];
-                // SAFETY: AVX2 is available; `check` holds for these sizes.
-                unsafe { avx2::sweep(&z, spec, &mut hull, &mut got) };
-                assert_eq!(bits(&got), bits(&expected), "AVX2 kernel");
+            for level in SimdLevel::ALL {
+                if !level.is_supported() {
+                    println!("{level}: not supported by this CPU, skipped");
+                    continue;
+                }
+                let sweeps = Sweeps {
+                    z: &z,
+                    z2: &z2,
+                    spec,
+                    outputs,
+                };
+                let (one, a, b) = Isa::new(level).run(sweeps);
+                assert_eq!(bits(&one), bits(&expected), "{level}, n={n}");
+                assert_eq!(bits(&a), bits(&expected), "{level}, n={n}: pair, first");
+                assert_eq!(bits(&b), bits(&expected2), "{level}, n={n}: pair, second");
             }
         }
     }

@@ -1,6 +1,22 @@
+use super::direction::Direction;
+use super::driver::direction_horizons;
 use super::layout::plane_to_strips;
-use super::sweep::NO_HORIZON;
+use super::sweep::{NO_HORIZON, SENTINEL};
+use super::visibility::{fast_atan2_right, side, slice_visibility_bent};
 use super::*;
+use crate::simd::{Isa, Portable, SimdLevel};
+use std::f32::consts::FRAC_PI_2;
+
+/// Runs `f` with every level this CPU supports (a note for each one it lacks).
+fn on_every_level(mut f: impl FnMut(Isa)) {
+    for level in SimdLevel::ALL {
+        if level.is_supported() {
+            f(Isa::new(level));
+        } else {
+            println!("{level}: not supported by this CPU, skipped");
+        }
+    }
+}
 
 fn random_field(w: usize, h: usize, seed: u64, amp: f32) -> ScalarMap {
     let mut s = seed;
@@ -32,7 +48,15 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
     let len = (dir.warm + dir.major + 1) * LANES;
     let (mut fwd, mut bwd) = (vec![0.0; len], vec![0.0; len]);
     let mut first = vec![0; dir.major];
-    dir.fill::<false>(heights, c0, 0..total, &mut fwd, &mut bwd, &mut first);
+    dir.fill(
+        Portable,
+        heights,
+        c0,
+        0..total,
+        &mut fwd,
+        &mut bwd,
+        &mut first,
+    );
     let mut z = vec![f32::NAN; total * LANES];
     for t in 0..total {
         let src = if t < dir.warm + dir.major {
@@ -134,19 +158,32 @@ fn hull_sweep_matches_brute_force() {
                 for radius in [f32::INFINITY, 6.0, 2.5] {
                     let dir = Direction::new(k, dirs, w, h, wrap, radius);
                     let layout = layout_of(&field, &dir);
-                    let mut minus = vec![f32::NAN; layout.len()];
-                    let mut plus = vec![f32::NAN; layout.len()];
-                    direction_horizons(&layout, &dir, &mut minus, &mut plus);
                     let (bm, bp) = brute_force(&field, &full, radius);
-                    for (a, b) in minus.iter().zip(&bm).chain(plus.iter().zip(&bp)) {
-                        if a.is_nan() && b.is_nan() {
-                            continue; // row padding: no texel
+                    let mut scalar = None;
+                    on_every_level(|isa| {
+                        let mut minus = vec![f32::NAN; layout.len()];
+                        let mut plus = vec![f32::NAN; layout.len()];
+                        direction_horizons(isa, &layout, &dir, &mut minus, &mut plus);
+                        for (a, b) in minus.iter().zip(&bm).chain(plus.iter().zip(&bp)) {
+                            if a.is_nan() && b.is_nan() {
+                                continue; // row padding: no texel
+                            }
+                            assert!(
+                                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                                "{wrap} k={k}/{dirs} r={radius} {}: sweep {a}, brute force {b}",
+                                isa.level()
+                            );
                         }
+                        // Every level's horizons are the scalar level's, bit for bit.
+                        let bits: Vec<u32> =
+                            minus.iter().chain(&plus).map(|v| v.to_bits()).collect();
+                        let scalar = scalar.get_or_insert_with(|| bits.clone());
                         assert!(
-                            (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
-                            "{wrap} k={k}/{dirs} r={radius}: sweep {a}, brute force {b}"
+                            *scalar == bits,
+                            "{wrap} k={k}/{dirs} r={radius} {}",
+                            isa.level()
                         );
-                    }
+                    });
                 }
             }
         }
@@ -257,7 +294,13 @@ fn fused_visibility_matches_the_planes() {
                 let layout = layout_of(&field, &dir);
                 let mut minus = vec![f32::NAN; layout.len()];
                 let mut plus = vec![f32::NAN; layout.len()];
-                direction_horizons(&layout, &dir, &mut minus, &mut plus);
+                direction_horizons(
+                    Isa::new(SimdLevel::Scalar),
+                    &layout,
+                    &dir,
+                    &mut minus,
+                    &mut plus,
+                );
                 for y in 0..h {
                     for x in 0..w {
                         let (m, i) = if dir.steep { (y, x) } else { (x, y) };
@@ -273,27 +316,33 @@ fn fused_visibility_matches_the_planes() {
             }
             let inv = 1.0 / params.directions as f32;
             let expected: Vec<f32> = acc.iter().map(|a| (a * inv).clamp(0.0, 1.0)).collect();
-            let ao = horizon_ao(&field, &normals, &params).unwrap();
-            let (ao2, bn) = horizon_ao_with_bent_normals(&field, &normals, &params).unwrap();
-            for (i, e) in expected.iter().enumerate() {
-                let (x, y) = (i % w, i / w);
-                assert!(
-                    (ao.get(x, y) - e).abs() < 1e-6,
-                    "{wrap} r={radius} ({x},{y})"
-                );
-                assert!(
-                    (ao2.get(x, y) - e).abs() < 1e-6,
-                    "{wrap} r={radius} ({x},{y})"
-                );
-                let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
-                let got = bn.get(x, y);
-                for c in 0..3 {
+            on_every_level(|isa| {
+                let (ao, (ao2, bn)) = crate::simd::with_level(isa.level(), || {
+                    (
+                        horizon_ao(&field, &normals, &params).unwrap(),
+                        horizon_ao_with_bent_normals(&field, &normals, &params).unwrap(),
+                    )
+                });
+                for (i, e) in expected.iter().enumerate() {
+                    let (x, y) = (i % w, i / w);
                     assert!(
-                        (got[c] - bent[c][i] / l).abs() < 1e-5,
-                        "{wrap} bent ({x},{y})"
+                        (ao.get(x, y) - e).abs() < 1e-6,
+                        "{wrap} r={radius} ({x},{y})"
                     );
+                    assert!(
+                        (ao2.get(x, y) - e).abs() < 1e-6,
+                        "{wrap} r={radius} ({x},{y})"
+                    );
+                    let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
+                    let got = bn.get(x, y);
+                    for c in 0..3 {
+                        assert!(
+                            (got[c] - bent[c][i] / l).abs() < 1e-5,
+                            "{wrap} bent ({x},{y})"
+                        );
+                    }
                 }
-            }
+            });
         }
     }
 }

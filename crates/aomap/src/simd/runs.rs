@@ -1,0 +1,178 @@
+//! Runs of [`LANES`] values of the horizon's strip layout (`horizon/layout.rs`): a run of
+//! `LANES` consecutive minor indices starting `o` values into a strip's row is the last
+//! `LANES − o` values of that row and the first `o` of the same row of the next strip.
+
+use super::{SimdLevel, Vector, LANES};
+
+/// `v[l] = r(l) + (r(l + 1) − r(l))·f` over the 32 values `r = a ++ b`, for `l = o .. o + LANES`
+/// (`o < LANES`): the interpolated run of the strip rows `a` and `b`. The same arithmetic on
+/// every level, so the same result.
+#[inline(always)]
+pub(crate) fn lerp_run<V: Vector>(
+    _: V,
+    a: &[f32; LANES],
+    b: &[f32; LANES],
+    o: usize,
+    f: f32,
+) -> [f32; LANES] {
+    assert!(o < LANES);
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx512 {
+        // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F.
+        return unsafe { avx512::lerp_run(a, b, o, f) };
+    }
+    let mut run = [0.0f32; 2 * LANES];
+    run[..LANES].copy_from_slice(a);
+    run[LANES..].copy_from_slice(b);
+    let r = &run[o..o + LANES + 1];
+    let mut v = [0.0f32; LANES];
+    for l in 0..LANES {
+        v[l] = r[l] + (r[l + 1] - r[l]) * f;
+    }
+    v
+}
+
+/// The run of `src` whose lanes `..LANES − o` are `src[a ..]` and whose lanes `LANES − o ..`
+/// are `src[b .. b + o]` (`o < LANES`; `b` is not used when `o = 0`).
+#[inline(always)]
+pub(crate) fn read_run<V: Vector>(_: V, src: &[f32], a: usize, b: usize, o: usize) -> [f32; LANES] {
+    assert!(o < LANES && a + (LANES - o) <= src.len() && (o == 0 || b + o <= src.len()));
+    // SAFETY: the assertion above: both parts lie in `src` (the second is empty for `o = 0`),
+    // which is borrowed (nobody writes it meanwhile).
+    unsafe { read_run_raw::<V>(src.as_ptr(), a, b, o) }
+}
+
+/// [`read_run`] through a pointer.
+///
+/// # Safety
+/// `src + a .. src + a + LANES − o` and `src + b .. src + b + o` (empty for `o = 0`, whatever
+/// `b`) are readable `f32`s that no other thread writes meanwhile, and `o < LANES`.
+#[inline(always)]
+pub(super) unsafe fn read_run_raw<V: Vector>(
+    src: *const f32,
+    a: usize,
+    b: usize,
+    o: usize,
+) -> [f32; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx512 {
+        // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the caller
+        // guarantees the two parts.
+        return unsafe { avx512::read_run(src, a, b, o) };
+    }
+    let mut v = [0.0f32; LANES];
+    for (l, x) in v.iter_mut().enumerate() {
+        // SAFETY: lane `l < LANES − o` is `a + l`, the others `b + l − (LANES − o) < b + o`:
+        // inside the parts the caller guarantees.
+        *x = unsafe {
+            if l < LANES - o {
+                *src.add(a + l)
+            } else {
+                *src.add(b + l - (LANES - o))
+            }
+        };
+    }
+    v
+}
+
+/// Writes `v` as [`read_run`] reads: lanes `..LANES − o` to `dst[a ..]`, the others to
+/// `dst[b .. b + o]`. Only those positions are written.
+///
+/// # Safety
+/// Those positions are writable `f32`s that no other thread accesses meanwhile, and
+/// `o < LANES`.
+#[inline(always)]
+pub(super) unsafe fn write_run_raw<V: Vector>(
+    dst: *mut f32,
+    a: usize,
+    b: usize,
+    o: usize,
+    v: &[f32; LANES],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx512 {
+        // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the caller
+        // guarantees the positions.
+        unsafe { avx512::write_run(dst, a, b, o, v) };
+        return;
+    }
+    for (l, &x) in v[..LANES - o].iter().enumerate() {
+        // SAFETY: `a + l < a + LANES − o`, a position the caller guarantees.
+        unsafe { *dst.add(a + l) = x };
+    }
+    for (l, &x) in v[LANES - o..].iter().enumerate() {
+        // SAFETY: `b + l < b + o`, a position the caller guarantees.
+        unsafe { *dst.add(b + l) = x };
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::LANES;
+    use std::arch::x86_64::*;
+
+    /// See [`super::lerp_run`]: the two rows as one 32-value table, two permutes.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn lerp_run(ra: &[f32; LANES], rb: &[f32; LANES], o: usize, f: f32) -> [f32; LANES] {
+        // SAFETY: both arrays hold LANES = 16 values, one unaligned 512-bit load each.
+        let (a, b) = unsafe { (_mm512_loadu_ps(ra.as_ptr()), _mm512_loadu_ps(rb.as_ptr())) };
+        let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let i = _mm512_add_epi32(iota, _mm512_set1_epi32(o as i32));
+        let lo = _mm512_permutex2var_ps(a, i, b);
+        let hi = _mm512_permutex2var_ps(a, _mm512_add_epi32(i, _mm512_set1_epi32(1)), b);
+        let v = _mm512_add_ps(lo, _mm512_mul_ps(_mm512_sub_ps(hi, lo), _mm512_set1_ps(f)));
+        let mut out = [0.0f32; LANES];
+        // SAFETY: `out` holds 16 values.
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), v) };
+        out
+    }
+
+    /// The lanes `..LANES − o` (a run starting `o` values into a strip's row).
+    #[inline(always)]
+    fn head_mask(o: usize) -> __mmask16 {
+        (((1u32 << (LANES - o)) - 1) & 0xffff) as __mmask16
+    }
+
+    /// See [`super::read_run_raw`]: two masked loads.
+    ///
+    /// # Safety
+    /// As for [`super::read_run_raw`].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn read_run(src: *const f32, a: usize, b: usize, o: usize) -> [f32; LANES] {
+        let head = head_mask(o);
+        // SAFETY: a masked load touches only its enabled lanes: lanes `..LANES − o` at
+        // `src + a ..`, and lanes `LANES − o ..` at `src + b ..b + o` (the base is moved back
+        // by `LANES − o`, with wrapping arithmetic since only the lanes' addresses matter).
+        let (x, y) = unsafe {
+            (
+                _mm512_maskz_loadu_ps(head, src.add(a)),
+                _mm512_maskz_loadu_ps(!head, src.wrapping_add(b).wrapping_sub(LANES - o)),
+            )
+        };
+        let mut out = [0.0f32; LANES];
+        // SAFETY: `out` holds 16 values.
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), _mm512_mask_blend_ps(head, y, x)) };
+        out
+    }
+
+    /// See [`super::write_run_raw`]: two masked stores.
+    ///
+    /// # Safety
+    /// As for [`super::write_run_raw`].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
+        // SAFETY: `v` holds 16 values.
+        let x = unsafe { _mm512_loadu_ps(v.as_ptr()) };
+        let head = head_mask(o);
+        // SAFETY: a masked store touches only its enabled lanes, `dst + a .. + LANES − o`.
+        unsafe { _mm512_mask_storeu_ps(dst.add(a), head, x) };
+        if o > 0 {
+            // SAFETY: lane `l ≥ LANES − o` goes to `dst + b + l − (LANES − o) < dst + b + o`;
+            // the other lanes are masked off (wrapping base, as in `read_run`).
+            unsafe { _mm512_mask_storeu_ps(dst.wrapping_add(b).wrapping_sub(LANES - o), !head, x) };
+        }
+    }
+}
