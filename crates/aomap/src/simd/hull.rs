@@ -5,6 +5,9 @@
 use super::{SimdLevel, Vector};
 use crate::horizon::sweep::{SweepBuffers, SweepSpec, HULL, LANES};
 
+// A hull record is `HULL · LANES = 64` values: the kernels' gather index is `sample << 6`.
+const _: () = assert!(HULL * LANES == 64);
+
 /// The size checks every kernel relies on: `z` holds whole samples (fewer than 2²⁴, so
 /// indices are exact in `f32`), the hull scratch a record per sample, `out` a run per output,
 /// and a finite window is shorter than 2²⁴ samples with its distance table.

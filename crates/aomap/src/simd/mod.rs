@@ -50,6 +50,9 @@ pub(crate) mod runs;
 
 pub(crate) use crate::horizon::sweep::LANES;
 
+// The vector kernels hold a run of LANES values in one AVX-512 register (two AVX2 ones).
+const _: () = assert!(LANES == 16);
+
 use std::cell::Cell;
 use std::fmt;
 use std::str::FromStr;

@@ -32,6 +32,19 @@ pub(crate) struct Lines<'a> {
 }
 
 impl Lines<'_> {
+    /// The values of the layout, padding included (as `Strips::len`, computed here: the
+    /// soundness of the writes rests on it and on [`Lines::index`]).
+    fn len(&self) -> usize {
+        self.strips.minor.div_ceil(LANES) * self.strips.major * LANES
+    }
+
+    /// The position of texel `(m, i)` (as `Strips::index`, computed here): distinct texels
+    /// (`m < M`, `i < N`) have distinct positions, all below [`Lines::len`].
+    #[inline(always)]
+    fn index(&self, m: usize, i: usize) -> usize {
+        (i / LANES) * (self.strips.major * LANES) + m * LANES + i % LANES
+    }
+
     /// The line of texel `(m, i)` (`m < M`, `i < N`).
     #[inline(always)]
     fn line(&self, m: usize, i: usize) -> isize {
@@ -81,7 +94,8 @@ pub(crate) fn for_each_task<S, I, F>(
 {
     let s = lines.strips;
     assert!(planes.len() <= MAX_PLANES && per_task > 0);
-    assert!(planes.iter().all(|p| p.len() >= s.len()));
+    debug_assert_eq!(lines.len(), s.len());
+    assert!(planes.iter().all(|p| p.len() >= lines.len()));
     assert!(lines.round.len() >= s.major);
     let mut ptrs = [std::ptr::null_mut(); MAX_PLANES];
     for (p, plane) in ptrs.iter_mut().zip(planes.iter_mut()) {
@@ -128,7 +142,8 @@ impl TaskPlanes<'_> {
             self.lo,
             self.hi
         );
-        s.index(m, i)
+        debug_assert_eq!(self.lines.index(m, i), s.index(m, i));
+        self.lines.index(m, i)
     }
 
     /// The two parts `(a, b, o)` of the run of the texels `(m, first ..first + LANES)`,
@@ -146,9 +161,11 @@ impl TaskPlanes<'_> {
             self.lo,
             self.hi
         );
+        // Lanes `..LANES − o` are the end of strip `⌊first/LANES⌋`'s row `m`, the others the
+        // start of the next strip's (inside the layout since `first + LANES ≤ N`).
         let o = first % LANES;
-        let a = s.index(m, first);
-        (a, a - o + s.strip_len(), o)
+        let a = self.lines.index(m, first);
+        (a, a - o + s.major * LANES, o)
     }
 
     /// Writes `v` to texel `(m, i)` of plane `k`.
