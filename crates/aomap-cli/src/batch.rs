@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use aomap_io::{IoError, IoErrorKind};
 use aomap_pipeline::{Method, OutputKind, OutputPaths, PipelineError, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -47,6 +48,28 @@ enum Outcome {
     Skipped(String),
     /// Failed, with the one line to print (it names the file).
     Failed(String),
+}
+
+/// A pipeline error as this command line prints it: I/O errors get a hint at the option that
+/// changes the outcome ([`io_message`]).
+fn message(e: &PipelineError) -> String {
+    match e {
+        PipelineError::Io(e) => io_message(e),
+        e => e.to_string(),
+    }
+}
+
+/// An I/O error as this command line prints it: the library's line, naming the file, with a
+/// hint at `--max-pixels` or `--overwrite` where one of them changes the outcome.
+fn io_message(e: &IoError) -> String {
+    match *e.kind() {
+        IoErrorKind::TooManyPixels { width, height, max } => format!(
+            "{}: too many pixels: {width}x{height} exceeds the limit of {max} (see --max-pixels)",
+            e.path().display()
+        ),
+        IoErrorKind::OutputExists => format!("{e} (use --overwrite to replace it)"),
+        _ => e.to_string(),
+    }
 }
 
 /// Runs the AO bake described by `args`.
@@ -92,7 +115,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
     ];
     for (kind, path) in formats {
         if let Some(path) = path {
-            aomap_pipeline::check_output_format(settings, kind, path).map_err(|e| e.to_string())?;
+            aomap_pipeline::check_output_format(settings, kind, path).map_err(|e| message(&e))?;
         }
     }
     if let Some(target) = &args.pack_into {
@@ -100,7 +123,7 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
             pack_into: Some(target.clone()),
             ..Default::default()
         };
-        aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| e.to_string())?;
+        aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| message(&e))?;
     }
     distinct_outputs(inputs, args)
 }
@@ -137,7 +160,7 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
             Some(output) => {
                 aomap_pipeline::check_output_format(settings, OutputKind::Height, output)
                     .map(|_| ())
-                    .map_err(|e| e.to_string())
+                    .map_err(|e| message(&e))
             }
             None => Ok(()),
         },
@@ -486,7 +509,7 @@ fn process_task(
             Outcome::Skipped(format!("not a normal map: {reason}"))
         }
         // I/O errors name their file already; the others get the input's name.
-        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(e.to_string()),
+        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(io_message(&e)),
         Ok(Err(e)) => Outcome::Failed(format!("{}: {e}", task.input.display())),
         Err(payload) => {
             let what = payload
@@ -505,5 +528,37 @@ fn process_task(
 fn silence_panic_messages() {
     if std::env::var_os("RUST_BACKTRACE").is_none() {
         std::panic::set_hook(Box::new(|_| {}));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_get_the_flag_that_changes_them() {
+        let too_many = IoError::new(
+            "big.png",
+            IoErrorKind::TooManyPixels {
+                width: 16,
+                height: 16,
+                max: 255,
+            },
+        );
+        assert_eq!(
+            io_message(&too_many),
+            "big.png: too many pixels: 16x16 exceeds the limit of 255 (see --max-pixels)"
+        );
+        let exists = IoError::new("ao.png", IoErrorKind::OutputExists);
+        assert_eq!(
+            io_message(&exists),
+            "ao.png: output exists (use --overwrite to replace it)"
+        );
+        let missing = IoError::new("in.png", IoErrorKind::NotFound);
+        assert_eq!(io_message(&missing), "in.png: no such file");
+        assert_eq!(
+            message(&PipelineError::Io(exists)),
+            "ao.png: output exists (use --overwrite to replace it)"
+        );
     }
 }

@@ -74,10 +74,10 @@ pub fn check_output_format(
 ) -> Result<OutputFormat, PipelineError> {
     let format = OutputFormat::from_path(path)?;
     let refuse = |detail: &str| {
-        Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-            path: path.to_path_buf(),
-            detail: detail.to_owned(),
-        }))
+        Err(PipelineError::Io(aomap_io::IoError::new(
+            path,
+            aomap_io::IoErrorKind::UnsupportedOutput(detail.to_owned()),
+        )))
     };
     let sixteen = settings.output.bits == BitDepth::Sixteen;
     match (kind, format) {
@@ -103,11 +103,12 @@ pub fn check_output_formats(settings: &Settings, paths: &OutputPaths) -> Result<
             if std::fs::symlink_metadata(target).is_err() {
                 let format = OutputFormat::from_path(target)?;
                 if format == OutputFormat::Exr {
-                    return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-                        path: target.clone(),
-                        detail: "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR"
-                            .to_owned(),
-                    }));
+                    return Err(PipelineError::Io(aomap_io::IoError::new(
+                        target,
+                        aomap_io::IoErrorKind::UnsupportedOutput(
+                            "packing creates PNG, TGA, TIFF or DDS files, not OpenEXR".to_owned(),
+                        ),
+                    )));
                 }
             }
         }
@@ -164,12 +165,12 @@ pub fn check_output_sizes(
         .flatten()
     {
         if OutputFormat::from_path(path)? == OutputFormat::Tga && width.max(height) > 65535 {
-            return Err(PipelineError::Io(aomap_io::IoError::UnsupportedOutput {
-                path: path.clone(),
-                detail: format!(
+            return Err(PipelineError::Io(aomap_io::IoError::new(
+                path,
+                aomap_io::IoErrorKind::UnsupportedOutput(format!(
                     "{width}x{height} is too large for TGA (at most 65535 texels a side)"
-                ),
-            }));
+                )),
+            )));
         }
     }
     Ok(())

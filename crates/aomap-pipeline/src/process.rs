@@ -136,7 +136,7 @@ pub fn process_file_checked(
                 &out.ao,
                 target,
                 settings.output.pack_channel,
-                settings.output.bits.into(),
+                settings.output.bits,
             )?;
             pending.push(files::PendingFile {
                 path: target.clone(),
@@ -188,9 +188,9 @@ fn read_input(
         reason,
     };
     match aomap_io::read_packed_normals(input, &settings.read_options()) {
-        Err(aomap_io::IoError::SingleChannel { .. }) if check_content => Err(not_normal(
-            "single-channel image (a height or grey map)".to_owned(),
-        )),
+        Err(e) if check_content && matches!(e.kind(), aomap_io::IoErrorKind::SingleChannel) => Err(
+            not_normal("single-channel image (a height or grey map)".to_owned()),
+        ),
         Err(e) => Err(e.into()),
         Ok(normals) => {
             if check_content {

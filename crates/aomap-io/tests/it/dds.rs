@@ -2,17 +2,15 @@
 //! decode of the same blocks gives, and the AO computed from the DDS equals the AO computed from
 //! those texels stored uncompressed; DDS AO outputs decode back within a small error.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::*;
 use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::{Convention, PackedData, PackedNormals, ScalarMap};
 use aomap_io::{
     decode_packed_normals, encode_bc4_block, encode_scalar_map, BitDepth, DdsFormat, IoError,
-    OutputFormat, ReadOptions, WriteOptions,
+    IoErrorKind, OutputFormat, ReadOptions, WriteOptions,
 };
-use common::*;
 
 fn read(bytes: &[u8]) -> Result<PackedNormals, IoError> {
     decode_packed_normals(bytes, Path::new("t.dds"), &ReadOptions::default())
@@ -247,7 +245,10 @@ fn one_channel_and_unknown_formats_are_refused() {
         dds_legacy(8, 8, 0x2_0000, &[0; 4], 8, [0xFF, 0, 0, 0], &data),
     ] {
         assert!(
-            matches!(read(&file), Err(IoError::SingleChannel { .. })),
+            matches!(
+                read(&file).map_err(IoError::into_kind),
+                Err(IoErrorKind::SingleChannel)
+            ),
             "{:?}",
             read(&file)
         );
@@ -257,7 +258,10 @@ fn one_channel_and_unknown_formats_are_refused() {
         dds_legacy(8, 8, 0x4, b"ABCD", 0, [0; 4], &data),
     ] {
         let e = read(&file).unwrap_err();
-        assert!(matches!(e, IoError::UnsupportedFormat { .. }), "{e:?}");
+        assert!(
+            matches!(e.kind(), IoErrorKind::UnsupportedFormat(_)),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("DDS"), "{e}");
     }
 }
@@ -270,7 +274,10 @@ fn header_dimensions_are_checked_before_allocation() {
         ..ReadOptions::default()
     };
     let e = decode_packed_normals(&file, Path::new("big.dds"), &opts).unwrap_err();
-    assert!(matches!(e, IoError::TooManyPixels { .. }), "{e:?}");
+    assert!(
+        matches!(e.kind(), IoErrorKind::TooManyPixels { .. }),
+        "{e:?}"
+    );
     let e = read(&dds_legacy(
         u32::MAX,
         u32::MAX,
@@ -281,7 +288,10 @@ fn header_dimensions_are_checked_before_allocation() {
         &[],
     ))
     .unwrap_err();
-    assert!(matches!(e, IoError::TooManyPixels { .. }), "{e:?}");
+    assert!(
+        matches!(e.kind(), IoErrorKind::TooManyPixels { .. }),
+        "{e:?}"
+    );
 }
 
 #[test]

@@ -1,12 +1,10 @@
 //! Truncated and randomly corrupted inputs never panic: they decode to an error or to a valid
 //! map of the size their header claims.
 
-mod common;
-
 use std::path::Path;
 
-use aomap_io::{decode_packed_normals, IoError, ReadOptions};
-use common::*;
+use crate::common::*;
+use aomap_io::{decode_packed_normals, IoErrorKind, ReadOptions};
 use image::ImageFormat;
 use proptest::prelude::*;
 
@@ -33,7 +31,7 @@ fn check(bytes: &[u8], name: &str) {
         Err(e) => {
             // Every error names the file.
             assert!(e.to_string().contains(name), "{e}");
-            assert!(!matches!(e, IoError::OutputExists { .. }));
+            assert!(!matches!(e.kind(), IoErrorKind::OutputExists));
         }
     }
 }

@@ -1,11 +1,9 @@
 //! Packing AO into one channel keeps every other channel bit-exact, in each target format.
 
-mod common;
-
+use crate::common::*;
 use aomap::ScalarMap;
-use aomap_io::{pack_into, BitDepth, Channel, IoError};
-use common::strict_tga::read_strict_tga;
-use common::*;
+use aomap_io::{pack_into, BitDepth, Channel, IoErrorKind};
+use aomap_testkit::tga::read_strict_tga;
 use image::{DynamicImage, ImageFormat};
 
 fn ao() -> ScalarMap {
@@ -148,7 +146,7 @@ fn refusals_are_clear() {
         &encode(&rgb8_image(rgb8_data()), ImageFormat::Jpeg),
     );
     let e = pack_into(&ao(), &jpg, Channel::R, BitDepth::Eight).unwrap_err();
-    assert!(matches!(e, IoError::UnsupportedOutput { .. }));
+    assert!(matches!(e.kind(), IoErrorKind::UnsupportedOutput(_)));
     assert!(e.to_string().contains("lossy"), "{e}");
     let rgb = put(
         dir.path(),
