@@ -6,7 +6,6 @@
 
 use crate::convention::Convention;
 use crate::error::{Error, Result};
-use crate::packed::{PackedData, PackedNormals};
 use crate::scalar_map::check_size;
 
 /// A tangent-space normal map in the OpenGL frame (+x right, +y up the image, +z out).
@@ -93,67 +92,6 @@ impl NormalMap {
             y: vec![0.0; n],
             z: vec![1.0; n],
         })
-    }
-
-    /// Decodes interleaved 8-bit data with `channels` values per texel.
-    ///
-    /// `c = v / 255`, `n = 2c − 1`. Three or four channels: RGB(A), alpha ignored. Two channels:
-    /// RG with `z = sqrt(max(0, 1 − x² − y²))`. One channel is refused ([`Error::SingleChannel`]).
-    pub fn from_interleaved_u8(
-        width: usize,
-        height: usize,
-        channels: usize,
-        data: &[u8],
-        convention: Convention,
-    ) -> Result<Self> {
-        Ok(PackedNormals::new(
-            width,
-            height,
-            channels,
-            PackedData::U8(data.to_vec()),
-            convention,
-        )?
-        .to_normal_map())
-    }
-
-    /// Decodes interleaved 16-bit data: `c = v / 65535`, `n = 2c − 1`; channels as for 8-bit.
-    pub fn from_interleaved_u16(
-        width: usize,
-        height: usize,
-        channels: usize,
-        data: &[u16],
-        convention: Convention,
-    ) -> Result<Self> {
-        Ok(PackedNormals::new(
-            width,
-            height,
-            channels,
-            PackedData::U16(data.to_vec()),
-            convention,
-        )?
-        .to_normal_map())
-    }
-
-    /// Decodes interleaved float data; channels as for 8-bit.
-    ///
-    /// If any value (over the channels used) is below zero the data is taken as stored signed in
-    /// `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`). Non-finite
-    /// values decode as 0.
-    pub fn from_interleaved_f32(
-        width: usize,
-        height: usize,
-        channels: usize,
-        data: &[f32],
-        convention: Convention,
-    ) -> Result<Self> {
-        Ok(PackedNormals::new(
-            width,
-            height,
-            channels,
-            PackedData::F32(data.to_vec()),
-            convention,
-        )?
-        .to_normal_map())
     }
 
     /// Width in texels.

@@ -198,3 +198,68 @@ impl Components<'_> {
         }
     }
 }
+
+/// Decoding interleaved texels into planes goes through [`PackedNormals`], so these
+/// constructors live here (the plane type itself knows nothing of packed data).
+impl NormalMap {
+    /// Decodes interleaved 8-bit data with `channels` values per texel.
+    ///
+    /// `c = v / 255`, `n = 2c − 1`. Three or four channels: RGB(A), alpha ignored. Two channels:
+    /// RG with `z = sqrt(max(0, 1 − x² − y²))`. One channel is refused ([`Error::SingleChannel`]).
+    pub fn from_interleaved_u8(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[u8],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::U8(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
+    }
+
+    /// Decodes interleaved 16-bit data: `c = v / 65535`, `n = 2c − 1`; channels as for 8-bit.
+    pub fn from_interleaved_u16(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[u16],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::U16(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
+    }
+
+    /// Decodes interleaved float data; channels as for 8-bit.
+    ///
+    /// If any value (over the channels used) is below zero the data is taken as stored signed in
+    /// `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`). Non-finite
+    /// values decode as 0.
+    pub fn from_interleaved_f32(
+        width: usize,
+        height: usize,
+        channels: usize,
+        data: &[f32],
+        convention: Convention,
+    ) -> Result<Self> {
+        Ok(PackedNormals::new(
+            width,
+            height,
+            channels,
+            PackedData::F32(data.to_vec()),
+            convention,
+        )?
+        .to_normal_map())
+    }
+}
