@@ -366,7 +366,7 @@ fn height_command(spec: &Spec) -> bool {
 
 /// `clap::Args` for a settings-args type whose flags are the specs `keep` selects.
 macro_rules! schema_args {
-    ($t:ty, $keep:expr, $wrap:expr, $inner:ident) => {
+    ($t:ty, $keep:expr, $wrap:expr) => {
         impl FromArgMatches for $t {
             fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
                 Ok($wrap(collect(m, $keep)))
@@ -388,13 +388,8 @@ macro_rules! schema_args {
     };
 }
 
-schema_args!(SettingsArgs, every, std::convert::identity, plain);
-schema_args!(
-    HeightSettingsArgs,
-    height_command,
-    HeightSettingsArgs,
-    height
-);
+schema_args!(SettingsArgs, every, std::convert::identity);
+schema_args!(HeightSettingsArgs, height_command, HeightSettingsArgs);
 
 #[cfg(test)]
 mod tests {

@@ -138,6 +138,28 @@ pub struct DecisionCache {
     wrap: std::sync::OnceLock<(Wrap, WrapDecision)>,
 }
 
+/// The convention `normals` (read with the settings' read options) are used in: as decoded when
+/// the results do not depend on it ([`Settings::convention_matters`](crate::Settings::convention_matters)),
+/// else the fixed one, else `auto`'s decision (made once per `cache`).
+pub fn convention_for(
+    settings: &crate::Settings,
+    extras: crate::Extras,
+    normals: &PackedNormals,
+    cache: &DecisionCache,
+) -> (Convention, Option<ConventionDecision>) {
+    if !settings.convention_matters(extras) {
+        return (normals.convention(), None);
+    }
+    if let Some(c) = settings.convention.fixed() {
+        return (c, None);
+    }
+    let (c, d) = *cache.convention.get_or_init(|| {
+        let (c, d) = decide_convention(settings.convention, normals);
+        (c, d.expect("auto always decides"))
+    });
+    (c, Some(d))
+}
+
 /// Decides what `settings` leave to each map, for `normals` read with
 /// [`Settings::read_options`](crate::Settings::read_options): a fixed convention or wrap is
 /// used as is; `auto` is decided (once per `cache`) on the map. The convention is decided only
@@ -149,17 +171,7 @@ pub fn decide(
     normals: &PackedNormals,
     cache: &DecisionCache,
 ) -> Decisions {
-    let (convention, convention_decision) = if !settings.convention_matters(extras) {
-        (normals.convention(), None)
-    } else if let Some(c) = settings.convention.fixed() {
-        (c, None)
-    } else {
-        let (c, d) = *cache.convention.get_or_init(|| {
-            let (c, d) = decide_convention(settings.convention, normals);
-            (c, d.expect("auto always decides"))
-        });
-        (c, Some(d))
-    };
+    let (convention, convention_decision) = convention_for(settings, extras, normals, cache);
     let (wrap, wrap_decision) = match settings.wrap.fixed() {
         Some(w) => (w, None),
         None => {

@@ -7,7 +7,9 @@ use aomap::PackedNormals;
 use aomap_io::OutputFormat;
 use serde::Serialize;
 
-use crate::decide::{resolve_convention, ConventionDecision, WrapDecision};
+use crate::decide::{
+    convention_for, resolve_convention, ConventionDecision, DecisionCache, WrapDecision,
+};
 use crate::outputs::{
     check_output_files, check_output_format, check_output_formats, check_output_sizes,
     encode_ao_for, encode_height, OutputKind, OutputPaths,
@@ -114,14 +116,11 @@ pub fn process_file_checked(
         height: paths.height.is_some(),
         bent_normals: paths.bent_normals.is_some(),
     };
-    // The differential AO is the same in either convention: detect only when it matters.
-    let normals = if settings.convention_matters(extras) {
-        let (normals, decision) = resolve_convention(settings.convention, normals);
-        report.convention = decision;
-        normals
-    } else {
-        normals
-    };
+    // The differential AO is the same in either convention: detected only when it matters.
+    let (convention, decision) =
+        convention_for(settings, extras, &normals, &DecisionCache::default());
+    report.convention = decision;
+    let normals = normals.with_convention(convention);
     let convention = normals.convention();
     let out = compute_covered(settings, &normals, mask.as_ref(), extras)?;
     report.wrap = out.wrap;

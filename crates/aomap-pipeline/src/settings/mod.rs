@@ -22,7 +22,7 @@ use aomap_io::{BitDepth, Channel, Compression, DdsFormat};
 pub use docs::markdown_table;
 pub(crate) use schema::settings_table;
 pub use schema::{Check, Group, Meta, Page, Spec, Uses};
-pub use value::{bits, or_list, Kind, Named, OrAuto, SettingValue, Value};
+pub use value::{or_list, Kind, Named, OrAuto, SettingValue, Value};
 
 use crate::{Method, PipelineError};
 use Method::{Combined, Differential, Horizon, Raytrace};

@@ -57,19 +57,6 @@ impl Value {
             Value::Text(v) => serde_json::Value::String(v.clone()),
         }
     }
-
-    /// A JSON value as a setting value (`None` for arrays, objects and null).
-    pub fn from_json(v: &serde_json::Value) -> Option<Value> {
-        match v {
-            serde_json::Value::Bool(b) => Some(Value::Bool(*b)),
-            serde_json::Value::Number(n) => match n.as_i64() {
-                Some(i) => Some(Value::Int(i)),
-                None => n.as_f64().map(Value::Float),
-            },
-            serde_json::Value::String(s) => Some(Value::Text(s.clone())),
-            _ => None,
-        }
-    }
 }
 
 /// What kind of value a setting takes: decides its page control and command-line parser.
@@ -408,7 +395,11 @@ choice_setting!(Compression, DdsFormat, Channel, crate::Method);
 impl SettingValue for BitDepth {
     const KIND: Kind = Kind::Choice;
     fn to_value(&self) -> Value {
-        Value::Int(bits(*self).into())
+        Value::Int(
+            self.name()
+                .parse()
+                .expect("bit depths are named by their number"),
+        )
     }
     fn from_value(v: &Value) -> Result<Self, String> {
         let text = v.to_string();
@@ -421,14 +412,6 @@ impl SettingValue for BitDepth {
     fn choices() -> Vec<&'static str> {
         BitDepth::ALL.iter().map(|b| b.name()).collect()
     }
-}
-
-/// The number of bits, 8 or 16.
-pub fn bits(depth: BitDepth) -> u8 {
-    depth
-        .name()
-        .parse()
-        .expect("bit depths are named by their number")
 }
 
 /// Serde for every setting field, through its [`Value`]: numbers as numbers, choices by name.
