@@ -1,25 +1,21 @@
 //! The runs over a batch of inputs (the AO bake and `aomap height`): planning the outputs,
 //! processing in parallel, reporting.
 
-use std::collections::{HashMap, HashSet};
 use std::io::{IsTerminal, Write};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use aomap_io::{IoError, IoErrorKind};
+use aomap_pipeline::batch::{plan, run_job, Done, Hints, Job, JobOptions, Product};
 use aomap_pipeline::{Method, OutputKind, OutputPaths, PipelineError, RunReport, Settings};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cli::{BatchArgs, HeightArgs, RunArgs};
 use crate::inputs::{patterns, Expand, Input};
-use crate::naming::{default_output, identity};
 use crate::{usage_error, EXIT_FAILED};
 
-/// The suffix of `aomap height`'s default output names.
-pub const HEIGHT_SUFFIX: &str = "_height";
+pub use aomap_pipeline::batch::HEIGHT_SUFFIX;
 
 /// What a batch produces.
 #[derive(Clone, Copy)]
@@ -30,18 +26,7 @@ enum Mode<'a> {
     Height,
 }
 
-/// One input and where its result goes, or why it cannot be processed.
-struct Task {
-    input: PathBuf,
-    output: PathBuf,
-    /// Found by a scan with a name that says nothing: skipped unless its texels look like a
-    /// normal map.
-    check_content: bool,
-    /// A reason, found while planning, that the file must fail without being read.
-    refused: Option<String>,
-}
-
-/// How one task ended.
+/// How one job ended, as this command line counts it.
 enum Outcome {
     Written,
     /// Skipped, with the reason (not a failure).
@@ -50,26 +35,10 @@ enum Outcome {
     Failed(String),
 }
 
-/// A pipeline error as this command line prints it: I/O errors get a hint at the option that
-/// changes the outcome ([`io_message`]).
+/// A pipeline error as this command line prints it: I/O errors get a hint at the flag that
+/// changes the outcome ([`aomap_pipeline::batch::message`]).
 fn message(e: &PipelineError) -> String {
-    match e {
-        PipelineError::Io(e) => io_message(e),
-        e => e.to_string(),
-    }
-}
-
-/// An I/O error as this command line prints it: the library's line, naming the file, with a
-/// hint at `--max-pixels` or `--overwrite` where one of them changes the outcome.
-fn io_message(e: &IoError) -> String {
-    match *e.kind() {
-        IoErrorKind::TooManyPixels { width, height, max } => format!(
-            "{}: too many pixels: {width}x{height} exceeds the limit of {max} (see --max-pixels)",
-            e.path().display()
-        ),
-        IoErrorKind::OutputExists => format!("{e} (use --overwrite to replace it)"),
-        _ => e.to_string(),
-    }
+    aomap_pipeline::batch::message(e, &Hints::CLI)
 }
 
 /// Runs the AO bake described by `args`.
@@ -125,7 +94,16 @@ fn check_ao_arguments(args: &RunArgs, settings: &Settings, inputs: &[Input]) -> 
         };
         aomap_pipeline::check_output_formats(settings, &paths).map_err(|e| message(&e))?;
     }
-    distinct_outputs(inputs, args)
+    let inputs: Vec<&Path> = inputs.iter().map(|i| i.path.as_path()).collect();
+    aomap_pipeline::batch::distinct_outputs(
+        &inputs,
+        args.batch.output.as_deref(),
+        &[
+            ("--height-out", args.height_out.as_deref()),
+            ("--bent-normals-out", args.bent_normals_out.as_deref()),
+            ("--pack-into", args.pack_into.as_deref()),
+        ],
+    )
 }
 
 fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
@@ -183,7 +161,12 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
             return ExitCode::from(EXIT_FAILED);
         }
     }
-    let tasks = plan(&inputs, batch, suffix);
+    let tasks = plan(
+        &inputs,
+        batch.output.as_deref(),
+        batch.out_dir.as_deref(),
+        suffix,
+    );
 
     let threads = batch.jobs.map(|j| j as usize).unwrap_or_else(|| {
         std::thread::available_parallelism()
@@ -271,73 +254,6 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
     }
 }
 
-/// Checks that the extra outputs (`--height-out`, `--bent-normals-out`, `--pack-into`) are
-/// distinct files, none of them an input or the AO output.
-fn distinct_outputs(inputs: &[Input], args: &RunArgs) -> Result<(), String> {
-    let mut taken: Vec<(PathBuf, String)> = inputs
-        .iter()
-        .map(|i| (identity(&i.path), format!("the input {}", i.path.display())))
-        .collect();
-    if let Some(o) = &args.batch.output {
-        taken.push((identity(o), format!("the output {}", o.display())));
-    }
-    for (flag, path) in [
-        ("--height-out", &args.height_out),
-        ("--bent-normals-out", &args.bent_normals_out),
-        ("--pack-into", &args.pack_into),
-    ] {
-        let Some(path) = path else { continue };
-        let id = identity(path);
-        if let Some((_, what)) = taken.iter().find(|(t, _)| *t == id) {
-            return Err(format!("{flag} {} is also {what}", path.display()));
-        }
-        taken.push((id, format!("{flag} {}", path.display())));
-    }
-    Ok(())
-}
-
-/// Assigns each input its output, refusing outputs that would replace an input or that an
-/// earlier input already claimed.
-fn plan(inputs: &[Input], batch: &BatchArgs, suffix: &str) -> Vec<Task> {
-    let input_ids: HashSet<PathBuf> = inputs.iter().map(|i| identity(&i.path)).collect();
-    let mut claimed: HashMap<PathBuf, &Path> = HashMap::new();
-    inputs
-        .iter()
-        .map(|input| {
-            let output = match &batch.output {
-                Some(o) => o.clone(),
-                None => {
-                    default_output(&input.path, batch.out_dir.as_deref(), &input.subdir, suffix)
-                }
-            };
-            let id = identity(&output);
-            let refused = if input_ids.contains(&id) {
-                Some(format!(
-                    "{}: the output {} would replace an input",
-                    input.path.display(),
-                    output.display()
-                ))
-            } else if let Some(first) = claimed.get(&id) {
-                Some(format!(
-                    "{}: the output {} is already the output of {}",
-                    input.path.display(),
-                    output.display(),
-                    first.display()
-                ))
-            } else {
-                claimed.insert(id, &input.path);
-                None
-            };
-            Task {
-                input: input.path.clone(),
-                output,
-                check_content: input.check_content,
-                refused,
-            }
-        })
-        .collect()
-}
-
 /// An automatic decision's score for messages: "no evidence" rather than NaN.
 fn score(v: f32, precision: usize, signed: bool) -> String {
     match (v.is_finite(), signed) {
@@ -349,9 +265,24 @@ fn score(v: f32, precision: usize, signed: bool) -> String {
 
 /// Processes one task and reports it: `--json` object on stdout, decisions on stderr with
 /// `--verbose`, a warning when an automatic decision fell back for lack of evidence.
-fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Outcome {
+fn process(task: &Job, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Outcome {
     let mut report = RunReport::default();
-    let outcome = process_task(task, batch, settings, mode, &mut report);
+    let product = match mode {
+        Mode::Ao(args) => Product::Ao {
+            height: args.height_out.as_deref(),
+            bent_normals: args.bent_normals_out.as_deref(),
+            pack_into: args.pack_into.as_deref(),
+            mask: args.mask.as_deref(),
+        },
+        Mode::Height => Product::Height,
+    };
+    let options = JobOptions {
+        overwrite: batch.overwrite,
+        skip_existing: batch.skip_existing,
+        // Subfolders of --out-dir mirror those the inputs were found in.
+        create_folder: batch.out_dir.is_some(),
+    };
+    let result = run_job(task, settings, product, options, &mut report);
     if let Some(d) = &report.convention {
         let line = format!(
             "{}: convention {} (detected {}, score {}, confidence {})",
@@ -404,122 +335,21 @@ fn process(task: &Task, batch: &BatchArgs, settings: &Settings, mode: Mode) -> O
         );
     }
     if batch.json {
-        let (error, skipped) = match &outcome {
-            Outcome::Written => (None, None),
-            Outcome::Skipped(reason) => (None, Some(reason)),
-            Outcome::Failed(line) => (Some(line), None),
-        };
-        let output = match mode {
-            Mode::Ao(args) => args.pack_into.as_ref().unwrap_or(&task.output),
-            Mode::Height => &task.output,
-        };
-        let method = match mode {
-            Mode::Ao(_) => settings.method.name(),
-            Mode::Height => "height",
-        };
-        let object = serde_json::json!({
-            "input": task.input.display().to_string(),
-            "output": output.display().to_string(),
-            "ok": error.is_none(),
-            "error": error,
-            "skipped": skipped,
-            "method": method,
-            "settings": settings,
-            "decisions": { "convention": report.convention, "wrap": report.wrap },
-            "width": report.width,
-            "height": report.height,
-            "no_data": report.no_data,
-            "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },
-        });
+        let object = aomap_pipeline::batch::job_report(
+            task,
+            product,
+            settings,
+            &report,
+            &result,
+            &Hints::CLI,
+        );
         // A closed stdout (`| head`) must not stop the batch.
         let _ = writeln!(std::io::stdout().lock(), "{object}");
     }
-    outcome
-}
-
-/// Runs one task.
-fn process_task(
-    task: &Task,
-    batch: &BatchArgs,
-    settings: &Settings,
-    mode: Mode,
-    report: &mut RunReport,
-) -> Outcome {
-    let overwrite = batch.overwrite;
-    if let Some(reason) = &task.refused {
-        return Outcome::Failed(reason.clone());
-    }
-    let paths = match mode {
-        Mode::Ao(args) => OutputPaths {
-            ao: task.output.clone(),
-            height: args.height_out.clone(),
-            bent_normals: args.bent_normals_out.clone(),
-            pack_into: args.pack_into.clone(),
-            mask: args.mask.clone(),
-        },
-        Mode::Height => OutputPaths {
-            ao: task.output.clone(),
-            ..Default::default()
-        },
-    };
-    if batch.skip_existing {
-        let mut outputs = [
-            Some(&paths.ao),
-            paths.height.as_ref(),
-            paths.bent_normals.as_ref(),
-        ]
-        .into_iter()
-        .flatten();
-        if outputs.all(|p| p.exists()) {
-            return Outcome::Skipped("the output exists (--skip-existing)".to_owned());
-        }
-    }
-    if batch.out_dir.is_some() {
-        // Subfolders of --out-dir mirror those the inputs were found in.
-        if let Some(dir) = task.output.parent() {
-            if let Err(e) = std::fs::create_dir_all(dir) {
-                return Outcome::Failed(format!(
-                    "{}: cannot create the folder: {e}",
-                    dir.display()
-                ));
-            }
-        }
-    }
-    let result = catch_unwind(AssertUnwindSafe(|| match mode {
-        Mode::Ao(_) => aomap_pipeline::process_file_checked(
-            settings,
-            &task.input,
-            &paths,
-            overwrite,
-            task.check_content,
-            report,
-        ),
-        Mode::Height => aomap_pipeline::process_height_report(
-            settings,
-            &task.input,
-            &task.output,
-            overwrite,
-            task.check_content,
-            report,
-        ),
-    }));
     match result {
-        Ok(Ok(())) => Outcome::Written,
-        Ok(Err(PipelineError::NotANormalMap { reason, .. })) => {
-            Outcome::Skipped(format!("not a normal map: {reason}"))
-        }
-        // I/O errors name their file already; the others get the input's name.
-        Ok(Err(PipelineError::Io(e))) => Outcome::Failed(io_message(&e)),
-        Ok(Err(e)) => Outcome::Failed(format!("{}: {e}", task.input.display())),
-        Err(payload) => {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".to_owned());
-            let what = what.lines().next().unwrap_or_default().to_owned();
-            Outcome::Failed(format!("{}: internal error: {what}", task.input.display()))
-        }
+        Ok(Done::Written) => Outcome::Written,
+        Ok(Done::Skipped(skip)) => Outcome::Skipped(skip.reason(&Hints::CLI)),
+        Err(e) => Outcome::Failed(e.message(&task.input, &Hints::CLI)),
     }
 }
 
@@ -534,6 +364,11 @@ fn silence_panic_messages() {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aomap_io::{IoError, IoErrorKind};
+
+    fn io_message(e: &IoError) -> String {
+        aomap_pipeline::batch::io_message(e, &Hints::CLI)
+    }
 
     #[test]
     fn io_errors_get_the_flag_that_changes_them() {

@@ -21,16 +21,7 @@ pub enum InputError {
     },
 }
 
-/// One file to process.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Input {
-    /// The file.
-    pub path: PathBuf,
-    /// The folder it was found in, relative to the scanned directory (see [`Expand::expand`]).
-    pub subdir: PathBuf,
-    /// A scanned file whose name says nothing: taken only if its texels look like a normal map.
-    pub check_content: bool,
-}
+pub use aomap_pipeline::batch::Input;
 
 /// What the arguments expand to: the files to process, and the files a scan left out with
 /// the reason.
@@ -142,7 +133,7 @@ impl Expand<'_> {
                 found
             } else {
                 // A file named explicitly (or a missing one, for the reader to report).
-                if seen.insert(crate::naming::identity(arg)) {
+                if seen.insert(aomap_pipeline::naming::identity(arg)) {
                     out.inputs.push(Input {
                         path: arg.clone(),
                         subdir: PathBuf::new(),
@@ -152,7 +143,7 @@ impl Expand<'_> {
                 continue;
             };
             for (path, root) in found {
-                let id = crate::naming::identity(&path);
+                let id = aomap_pipeline::naming::identity(&path);
                 if seen.contains(&id) {
                     continue;
                 }
@@ -179,7 +170,7 @@ impl Expand<'_> {
             }
         }
         out.skipped
-            .retain(|(p, _)| !seen.contains(&crate::naming::identity(p)));
+            .retain(|(p, _)| !seen.contains(&aomap_pipeline::naming::identity(p)));
         Ok(out)
     }
 

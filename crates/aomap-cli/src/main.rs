@@ -7,7 +7,6 @@
 mod batch;
 mod cli;
 mod inputs;
-mod naming;
 
 use std::process::ExitCode;
 

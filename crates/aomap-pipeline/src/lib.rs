@@ -9,7 +9,8 @@
 //! * [`decide`] — per map: the green-channel convention and the wrap, with their evidence.
 //! * [`run`] — the chosen [`Method`] and the post-processing ([`compute`], [`compute_ao`]).
 //! * [`outputs`], [`files`], [`naming`] — encoding, all-or-none writes, output names.
-//! * [`process`] — one file through every phase, with its [`RunReport`].
+//! * [`process`] — one file through every phase, with its [`RunReport`]; [`batch`] — many
+//!   files as jobs, with their outcomes and JSON reports.
 //! * [`PipelineError`] — everything that can go wrong, one line each.
 //!
 //! A preset lists any subset of the settings; the rest keep their defaults (`aomap preset`
@@ -28,6 +29,7 @@
 mod error;
 mod method;
 
+pub mod batch;
 pub mod decide;
 pub mod evidence;
 pub mod files;
@@ -48,8 +50,8 @@ pub use outputs::{
     encode_height, write_ao, write_height, OutputKind, OutputPaths,
 };
 pub use process::{
-    process_file, process_file_checked, process_file_report, process_file_with_extras,
-    process_height_report, RunReport,
+    bake_normals, height_of_normals, process_file, process_file_checked, process_file_report,
+    process_file_with_extras, process_height_report, Baked, RunReport,
 };
 pub use run::{
     compute, compute_ao, compute_covered, compute_height, compute_height_report, Extras,

@@ -70,6 +70,39 @@ pub fn output_name(input: &str, suffix: &str, ext: &str) -> String {
     format!("{}{suffix}.{ext}", strip_normal_suffix(&stem))
 }
 
+/// The default output path for `input`: next to it, or in `out_dir` when given (in its
+/// subfolder `subdir`, which mirrors where a directory scan found the input), named by
+/// [`output_name`] with a `.png` extension.
+pub fn default_output(
+    input: &std::path::Path,
+    out_dir: Option<&std::path::Path>,
+    subdir: &std::path::Path,
+    suffix: &str,
+) -> std::path::PathBuf {
+    let name = output_name(&input.to_string_lossy(), suffix, "png");
+    match out_dir {
+        Some(dir) => dir.join(subdir).join(name),
+        None => input.with_file_name(name),
+    }
+}
+
+/// A key identifying the file `path` names, whether or not it exists yet: the canonical path
+/// when it exists, else the canonical parent joined with the file name, else the absolute path.
+/// Two paths with the same key are the same file (`./a.png` and `a.png`, symlinks...).
+pub fn identity(path: &std::path::Path) -> std::path::PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if let (Ok(dir), Some(name)) = (parent.canonicalize(), path.file_name()) {
+        return dir.join(name);
+    }
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
 /// `stem` without its normal-map suffix (see [`NORMAL_SUFFIXES`]); unchanged when it has none
 /// or when nothing would be left.
 pub fn strip_normal_suffix(stem: &str) -> &str {
@@ -143,6 +176,56 @@ pub fn name_hint(stem: &str) -> NameHint {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn default_outputs_go_next_to_the_input_or_into_the_folder() {
+        use std::path::Path;
+        assert_eq!(
+            output_name("tex/Bricks_NormalGL.jpg", "_ao", "png"),
+            "Bricks_ao.png"
+        );
+        assert_eq!(output_name("Stone.tga", "_occ", "png"), "Stone_occ.png");
+        assert_eq!(output_name("a.b_n.tif", "_ao", "png"), "a.b_ao.png");
+        assert_eq!(
+            default_output(Path::new("tex/Bricks_nrm.png"), None, Path::new(""), "_ao"),
+            Path::new("tex/Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(Path::new("Bricks_nrm.png"), None, Path::new(""), "_ao"),
+            Path::new("Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(
+                Path::new("tex/Bricks_nrm.png"),
+                Some(Path::new("out")),
+                Path::new(""),
+                "_ao"
+            ),
+            Path::new("out/Bricks_ao.png")
+        );
+        assert_eq!(
+            default_output(
+                Path::new("tex/a/Bricks_nrm.png"),
+                Some(Path::new("out")),
+                Path::new("a"),
+                "_ao"
+            ),
+            Path::new("out/a/Bricks_ao.png")
+        );
+    }
+
+    #[test]
+    fn identity_resolves_relative_and_missing_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.png");
+        std::fs::write(&file, b"x").unwrap();
+        let via_dot = dir.path().join(".").join("a.png");
+        assert_eq!(identity(&file), identity(&via_dot));
+        let missing = dir.path().join("missing.png");
+        let missing_dot = dir.path().join(".").join("missing.png");
+        assert_eq!(identity(&missing), identity(&missing_dot));
+        assert_ne!(identity(&missing), identity(&file));
+    }
 
     #[test]
     fn strips_each_normal_suffix_in_any_case() {

@@ -116,16 +116,14 @@ pub fn process_file_checked(
         height: paths.height.is_some(),
         bent_normals: paths.bent_normals.is_some(),
     };
-    // The differential AO is the same in either convention: detected only when it matters.
-    let (convention, decision) =
-        convention_for(settings, extras, &normals, &DecisionCache::default());
-    report.convention = decision;
-    let normals = normals.with_convention(convention);
-    let convention = normals.convention();
-    let out = compute_covered(settings, &normals, mask.as_ref(), extras)?;
+    let Baked {
+        outputs: out,
+        convention,
+        convention_decision,
+    } = bake_normals(settings, normals, mask.as_ref(), extras)?;
+    report.convention = convention_decision;
     report.wrap = out.wrap;
     report.no_data = out.no_data;
-    drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
     let mut pending = Vec::with_capacity(3);
@@ -174,6 +172,62 @@ pub fn process_file_checked(
     files::write_all_or_none(&pending)?;
     report.write_ms = ms(t);
     Ok(())
+}
+
+/// What [`bake_normals`] computed, and the convention it read the normals in.
+#[derive(Debug, Clone)]
+pub struct Baked {
+    /// The AO and the extra maps asked for.
+    pub outputs: crate::Outputs,
+    /// The convention the normals were read in (the bent normals are written in it).
+    pub convention: aomap::Convention,
+    /// The convention decision, when `convention = "auto"` and the result depends on it.
+    pub convention_decision: Option<ConventionDecision>,
+}
+
+/// The *decide* and *run* phases of a file run on decoded `normals` (decoded with
+/// [`Settings::read_options`]): the convention is decided when the result depends on it
+/// ([`convention_for`]: the differential AO is the same in either), then the AO and `extras`
+/// are computed with the texels without data (and those `mask` marks) handled as
+/// [`compute_covered`] says. Every front end that has the texels in memory calls this, so
+/// its AO is the bytes a file run writes.
+pub fn bake_normals(
+    settings: &Settings,
+    normals: PackedNormals,
+    mask: Option<&aomap::ScalarMap>,
+    extras: Extras,
+) -> Result<Baked, PipelineError> {
+    settings.validate()?;
+    let (convention, convention_decision) =
+        convention_for(settings, extras, &normals, &DecisionCache::default());
+    let normals = normals.with_convention(convention);
+    let convention = normals.convention();
+    let outputs = compute_covered(settings, &normals, mask, extras)?;
+    Ok(Baked {
+        outputs,
+        convention,
+        convention_decision,
+    })
+}
+
+/// `aomap height`'s computation on decoded `normals`: the convention (`auto` always decided:
+/// the height's sign depends on it), then [`compute_height_report`]. Returns the height (texel
+/// units, mean zero) with the convention and wrap decisions.
+pub fn height_of_normals(
+    settings: &Settings,
+    normals: PackedNormals,
+) -> Result<
+    (
+        aomap::ScalarMap,
+        Option<ConventionDecision>,
+        Option<WrapDecision>,
+    ),
+    PipelineError,
+> {
+    settings.validate()?;
+    let (normals, convention) = resolve_convention(settings.convention, normals);
+    let (height, wrap) = compute_height_report(settings, &normals)?;
+    Ok((height, convention, wrap))
 }
 
 /// Reads the normal map at `input`; with `check_content`, refuses what does not look like one.
@@ -230,11 +284,9 @@ pub fn process_height_report(
     };
     check_output_sizes(settings, &paths, normals.width(), normals.height())?;
     let t = std::time::Instant::now();
-    let (normals, decision) = resolve_convention(settings.convention, normals);
-    report.convention = decision;
-    let (height, wrap) = compute_height_report(settings, &normals)?;
+    let (height, convention, wrap) = height_of_normals(settings, normals)?;
+    report.convention = convention;
     report.wrap = wrap;
-    drop(normals);
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
     files::write_all_or_none(&[files::PendingFile {
