@@ -19,7 +19,9 @@
 
 use aomap::{Convention, NormalMap, PackedData, PackedNormals, ScalarMap};
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArray3, PyUntypedArray};
+use numpy::{
+    IntoPyArray, PyArray2, PyArray3, PyReadonlyArray3, PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -60,7 +62,8 @@ pub fn packed_normals(array: &Bound<'_, PyAny>, convention: Convention) -> PyRes
     } else {
         let dtype = untyped.getattr("dtype")?.str()?.to_string();
         return Err(PyTypeError::new_err(format!(
-            "normals must be uint8, uint16, float32 or float64, found {dtype}"
+            "normals must be uint8, uint16, float32 or float64, found {dtype} (integers are \
+             ambiguous: convert with .astype(numpy.uint8) or .astype(numpy.uint16))"
         )));
     };
     PackedNormals::new(width, height, channels, data, convention)
@@ -69,9 +72,10 @@ pub fn packed_normals(array: &Bound<'_, PyAny>, convention: Convention) -> PyRes
 
 /// The texels of `a` in C order, in one copy whatever its layout.
 fn copied<T: numpy::Element + Copy>(a: &PyReadonlyArray3<'_, T>) -> Vec<T> {
+    // `as_slice` also accepts Fortran-ordered data, whose memory order is not the texels'.
     match a.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => a.as_array().iter().copied().collect(),
+        Ok(slice) if a.is_c_contiguous() => slice.to_vec(),
+        _ => a.as_array().iter().copied().collect(),
     }
 }
 

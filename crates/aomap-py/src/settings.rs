@@ -190,6 +190,7 @@ impl PySettings {
                 Value::Text(t) => format!("{}={t:?}", s.leaf()),
                 Value::Bool(b) => format!("{}={}", s.leaf(), if b { "True" } else { "False" }),
                 Value::Float(v) if v.is_infinite() => format!("{}=float('inf')", s.leaf()),
+                Value::Float(v) => format!("{}={v:?}", s.leaf()),
                 v => format!("{}={v}", s.leaf()),
             })
             .collect();
