@@ -23,6 +23,7 @@ can decode, :class:`InternalError` for bugs. The GIL is released while aomap com
 
 from __future__ import annotations
 
+import copyreg as _copyreg
 import json as _json
 import os as _os
 from typing import Any, Dict, List, Optional, Sequence, Union
@@ -150,3 +151,11 @@ def bake_files(
 from ._docs import document as _document  # noqa: E402
 
 _document(globals())
+
+
+def _reduce_settings(settings: Settings):
+    return (Settings.from_toml, (settings.to_toml(),))
+
+
+# Settings travel to other processes (multiprocessing, Dask workers) as their TOML preset.
+_copyreg.pickle(Settings, _reduce_settings)
