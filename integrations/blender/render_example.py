@@ -34,7 +34,7 @@ def studs_normal_map(size: int = 256, cells: int = 4) -> np.ndarray:
     normals are its exact derivatives, not finite differences.
     """
     cell = size / cells
-    radius, amp = 0.46 * cell, 0.32 * cell
+    radius, amp = 0.44 * cell, 0.5 * cell
     y, x = np.mgrid[0:size, 0:size].astype(np.float64) + 0.5
     y = size - y  # up the image, as OpenGL normal maps point green
     dx = (x % cell) - cell / 2
@@ -68,7 +68,7 @@ def studs_material(name: str, normal_image) -> bpy.types.Material:
         mat.use_nodes = True
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
-    bsdf.inputs["Base Color"].default_value = (0.62, 0.55, 0.48, 1.0)
+    bsdf.inputs["Base Color"].default_value = (0.55, 0.47, 0.4, 1.0)
     bsdf.inputs["Roughness"].default_value = 0.6
     tex = tree.nodes.new("ShaderNodeTexImage")
     tex.image = normal_image
@@ -81,19 +81,19 @@ def studs_material(name: str, normal_image) -> bpy.types.Material:
 
 
 def plane(x: float, material) -> bpy.types.Object:
-    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(x, 0.0, 0.0))
+    bpy.ops.mesh.primitive_plane_add(size=0.9, location=(x, 0.04, 0.0))
     obj = bpy.context.active_object
     obj.data.materials.append(material)
     return obj
 
 
 def label(text: str, x: float) -> None:
-    bpy.ops.object.text_add(location=(x, -0.56, 0.01))
+    bpy.ops.object.text_add(location=(x, -0.455, 0.01))
     obj = bpy.context.active_object
     obj.data.body = text
     obj.data.align_x = "CENTER"
     obj.data.align_y = "TOP"
-    obj.data.size = 0.075
+    obj.data.size = 0.07
     mat = bpy.data.materials.new(f"label {text}")
     if mat.node_tree is None:
         mat.use_nodes = True
@@ -115,37 +115,38 @@ def build_scene(workdir: str) -> None:
 
     plain = studs_material("studs", normal)
     with_ao = studs_material("studs with AO", normal)
-    plane(-0.53, plain)
-    plane(0.53, with_ao)
-    label("normal map", -0.53)
-    label("normal map + aomap AO", 0.53)
+    plane(-0.5, plain)
+    plane(0.5, with_ao)
+    label("normal map", -0.5)
+    label("normal map × aomap AO", 0.5)
 
     settings = scene.aomap_bake
     settings.method = "combined"
-    settings.radius = 24.0
+    settings.radius = 32.0
+    settings.black = 0.5
     settings.wiring = "MULTIPLY"
     result = bpy.ops.aomap.bake_ao(image=normal.name, material=with_ao.name)
     if result != {"FINISHED"}:
         raise SystemExit(f"the bake failed: {result}")
 
     sun_data = bpy.data.lights.new("sun", "SUN")
-    sun_data.energy = 3.0
+    sun_data.energy = 2.5
     sun_data.angle = 0.1
     sun = bpy.data.objects.new("sun", sun_data)
-    sun.rotation_euler = (0.85, 0.0, 0.7)
+    sun.rotation_euler = (-0.75, 0.0, 0.6)
     scene.collection.objects.link(sun)
     world = bpy.data.worlds.new("sky")
     scene.world = world
     if world.node_tree is None:
         world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.45, 0.5, 0.6, 1.0)
-    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.5, 0.55, 0.65, 1.0)
+    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.6
 
     cam_data = bpy.data.cameras.new("camera")
     cam_data.type = "ORTHO"
-    cam_data.ortho_scale = 2.22
+    cam_data.ortho_scale = 2.4
     cam = bpy.data.objects.new("camera", cam_data)
-    cam.location = (0.0, -0.045, 3.0)
+    cam.location = (0.0, -0.04, 3.0)
     scene.collection.objects.link(cam)
     scene.camera = cam
 
