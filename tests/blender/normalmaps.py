@@ -7,6 +7,9 @@ not feed aomap a map made by its own arithmetic.
 
 from __future__ import annotations
 
+import struct
+import zlib
+from pathlib import Path
 from typing import Sequence, Tuple
 
 import numpy as np
@@ -46,3 +49,26 @@ def bump_normals(
 def encode_rgb8(normals: np.ndarray) -> np.ndarray:
     """Normals as 8-bit colours, ``round((n + 1) / 2 · 255)``."""
     return np.round((normals + 1.0) * 0.5 * 255.0).clip(0, 255).astype(np.uint8)
+
+
+def encode_rgb16(normals: np.ndarray) -> np.ndarray:
+    """Normals as 16-bit colours, ``round((n + 1) / 2 · 65535)``."""
+    return np.round((normals + 1.0) * 0.5 * 65535.0).clip(0, 65535).astype(np.uint16)
+
+
+def write_png_rgb16(path: Path, rgb16: np.ndarray) -> None:
+    """Writes an H×W×3 uint16 array as a 16-bit RGB PNG (which Pillow does not write)."""
+    h, w, _ = rgb16.shape
+    raw = b"".join(b"\0" + rgb16[r].astype(">u2").tobytes() for r in range(h))
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        crc = struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+        return struct.pack(">I", len(data)) + kind + data + crc
+
+    header = struct.pack(">IIBBBBB", w, h, 16, 2, 0, 0, 0)
+    Path(path).write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )

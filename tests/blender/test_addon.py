@@ -25,7 +25,7 @@ pil = pytest.importorskip("PIL.Image")
 import aomap_bake  # noqa: E402
 from aomap_bake import baking, convert, schema  # noqa: E402
 from conftest import ADDON_DIR  # noqa: E402
-from normalmaps import bump_normals, encode_rgb8  # noqa: E402
+from normalmaps import bump_normals, encode_rgb8, encode_rgb16, write_png_rgb16  # noqa: E402
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -109,6 +109,12 @@ def test_panel_properties_match_the_schema():
     assert "Read by: horizon, raytrace, combined." in rna["radius"].description
     # A new scene's settings are aomap's defaults.
     assert settings_of(bpy.context.scene).to_dict() == aomap.Settings().to_dict()
+    # "inf" typed into the radius field (Blender clamps it) reaches aomap as inf.
+    group = bpy.context.scene.aomap_bake
+    group.radius = float("inf")
+    from aomap_bake import properties
+
+    assert properties.make_settings(group).radius == float("inf")
 
 
 def test_panel_draws_every_setting():
@@ -243,6 +249,10 @@ def test_save_next_to_source(tmp_path):
     bpy.ops.aomap.bake_ao(image=source.name)
     again = np.array(pil.open(target)).astype(np.uint16)
     assert not np.array_equal(again, on_disk)
+    expected = aomap.bake(top_down(source), settings_of(bpy.context.scene))
+    np.testing.assert_array_equal(again, convert.quantize16(expected))
+    image = bpy.data.images["bumps_normal_ao"]
+    assert np.abs(top_down(image)[..., 0] - expected).max() <= 1 / 65535
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bumps_normal.png", "bumps_normal_ao.png"]
 
 
@@ -257,6 +267,21 @@ def test_save_never_replaces_a_file_it_did_not_write(tmp_path, capfd):
     image = bpy.data.images["bumps_normal_ao"]
     assert image.packed_file is not None, "the AO is kept in the .blend instead"
     assert "was not written by the aomap add-on" in capfd.readouterr().out
+
+
+def test_a_float_normal_map_that_is_not_non_color_gets_a_warning(tmp_path):
+    path = tmp_path / "deep_normal.png"
+    rgb16 = encode_rgb16(bump_normals())
+    write_png_rgb16(path, rgb16)
+    image = bpy.data.images.load(str(path))
+    assert image.is_float and not image.colorspace_settings.is_data
+    result = baking.bake_image(image, aomap.Settings())
+    assert any("is not Non-Color" in w for w in result.warnings)
+    image.colorspace_settings.name = "Non-Color"
+    result = baking.bake_image(image, aomap.Settings())
+    assert not result.warnings
+    # Read as data, the 16-bit normals are the analytic ones to 16-bit precision.
+    assert np.abs(top_down(image)[..., :3] - rgb16 / 65535.0).max() < 1e-4
 
 
 def test_an_unrelated_image_of_the_name_is_kept(tmp_path):
@@ -365,6 +390,20 @@ def test_errors_are_reports_not_tracebacks(tmp_path):
     with pytest.raises(RuntimeError, match="broken_normal.png: the image is empty"):
         bpy.ops.aomap.bake_ao(image=image.name)
     assert "broken_normal_ao" not in bpy.data.images
+
+
+def test_an_ao_image_is_not_baked_again_and_wiring_needs_a_material(tmp_path):
+    source = load_normal_map(tmp_path)
+    result = baking.bake_image(source, aomap.Settings(), wiring="GLTF", material=None)
+    assert any("no active material" in w for w in result.warnings)
+    with pytest.raises(ValueError, match="is an AO image baked by aomap"):
+        baking.bake_image(result.image, aomap.Settings())
+    # In an editor showing the AO, the operator bakes its source instead.
+    bpy.data.images.remove(source)
+    with editor("IMAGE_EDITOR") as space:
+        space.image = result.image
+        with pytest.raises(RuntimeError, match="is an AO image baked by aomap"):
+            bpy.ops.aomap.bake_ao()
 
 
 def test_register_unregister_leaves_nothing_behind():

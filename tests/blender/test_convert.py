@@ -167,7 +167,7 @@ def test_describe_decisions():
         ("≥ 0", schema.Bounds(minimum=0.0)),
         (">= 1", schema.Bounds(minimum=1.0)),
         ("< 2.5", schema.Bounds(maximum=2.5, max_exclusive=True)),
-        ("> 0, or inf", schema.Bounds(minimum=0.0, min_exclusive=True)),
+        ("> 0, or inf", schema.Bounds(minimum=0.0, min_exclusive=True, infinity=True)),
         ("0 to 1", schema.Bounds(minimum=0.0, maximum=1.0)),
         ("1 to 4096", schema.Bounds(minimum=1.0, maximum=4096.0)),
         ("(0, 1]", schema.Bounds(minimum=0.0, maximum=1.0, min_exclusive=True)),
@@ -265,7 +265,13 @@ def test_every_setting_of_aomap_becomes_a_property():
         else:
             assert kw["default"] == spec["default"]
     radius = next(d for d in defs if d.attr == "radius")
-    assert radius.keywords["min"] > 0 and "inf" in radius.keywords["description"]
+    assert radius.keywords["min"] > 0 and "Type inf for no limit." in radius.keywords["description"]
+    # Blender clamps an entered inf to its largest float; aomap gets inf back.
+    assert schema.settings_keywords({"radius": schema.FLOAT32_MAX}, specs) == {"radius": math.inf}
+    assert schema.settings_keywords({"radius": 5.0}, specs) == {"radius": 5.0}
+    assert schema.settings_keywords({"strength": schema.FLOAT32_MAX}, specs) == {
+        "strength": schema.FLOAT32_MAX
+    }
     # The schema's defaults, through the properties, give aomap's default settings.
     values = {d.attr: d.keywords["default"] for d in defs}
     settings = aomap.Settings(**schema.settings_keywords(values, specs))
@@ -279,3 +285,14 @@ def test_bpy_free_modules_do_not_import_bpy():
         "assert 'bpy' not in sys.modules, 'bpy was imported'\n"
     ) % str(ADDON_DIR)
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_docs_settings_table_is_current():
+    """docs/blender.md lists the panel's settings as the schema describes them
+    (``python integrations/blender/settings_table.py`` rewrites the table)."""
+    pytest.importorskip("aomap")
+    res = subprocess.run(
+        [sys.executable, str(ADDON_DIR / "settings_table.py"), "--check"],
+        capture_output=True, text=True,
+    )
+    assert res.returncode == 0, res.stderr

@@ -171,6 +171,11 @@ def bake_image(
     Raises ``ValueError`` (unreadable pixels, settings aomap refuses), ``aomap.DecodeError``
     or ``aomap.InternalError``.
     """
+    if is_ao_image(source):
+        raise ValueError(
+            f"{source.name} is an AO image baked by aomap, not a normal map; "
+            f"bake from {source[SOURCE_PROP]} instead"
+        )
     normals = read_normals(source)
     warnings: List[str] = []
     if not source.colorspace_settings.is_data and source.is_float:

@@ -7,6 +7,7 @@ are declared here, since they are not aomap settings.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Dict, List
 
 import aomap
@@ -32,6 +33,12 @@ WIRING_ITEMS = [
 
 # The add-on's options, drawn below the aomap settings.
 OPTION_NAMES = ["save_next_to_source", "wiring"]
+
+
+@functools.lru_cache(maxsize=1)
+def specs_by_name() -> Dict[str, Dict[str, Any]]:
+    """``aomap.specs()`` keyed by setting name, read once (the panel draws from it)."""
+    return {s["name"]: s for s in aomap.specs()}
 
 
 def definitions() -> List[schema.PropertyDefinition]:

@@ -65,12 +65,14 @@ class PropertyDefinition:
 
 @dataclass
 class Bounds:
-    """Hard limits parsed from a schema ``range`` text; None where the text sets none."""
+    """Hard limits parsed from a schema ``range`` text; None where the text sets none.
+    ``infinity``: the text also accepts ``inf`` (``"> 0, or inf"``)."""
 
     minimum: Optional[float] = None
     maximum: Optional[float] = None
     min_exclusive: bool = False
     max_exclusive: bool = False
+    infinity: bool = False
 
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
@@ -86,7 +88,14 @@ def parse_range(text: str) -> Bounds:
     """
     t = text.strip()
     # "..., or inf": infinity is also accepted; the finite part gives the limits.
-    t = re.sub(r",?\s*or\s+inf(inity)?\s*$", "", t).strip()
+    t, inf = re.subn(r",?\s*or\s+inf(inity)?\s*$", "", t)
+    t = t.strip()
+    bounds = _parse_finite(t)
+    bounds.infinity = bool(inf)
+    return bounds
+
+
+def _parse_finite(t: str) -> Bounds:
     if not t:
         return Bounds()
     m = re.fullmatch(rf"(>=|≥|>|<=|≤|<)\s*({_NUMBER})", t)
@@ -194,6 +203,9 @@ def property_definition(
             )
         kw["default"] = float(default)
         bounds = parse_range(spec.get("range", ""))
+        if bounds.infinity:
+            # Blender clamps inf to its largest float; settings_keywords reads that as inf.
+            kw["description"] += " Type inf for no limit."
         if bounds.minimum is not None:
             lo = bounds.minimum
             kw["min"] = next_float32(lo, math.inf) if bounds.min_exclusive else lo
@@ -247,7 +259,9 @@ def settings_keywords(
     """The ``aomap.Settings`` keywords for property values keyed by setting name.
 
     Choices are enum identifiers (strings) in Blender; a choice whose default is an integer
-    (``bits``: 8 or 16) is given back to aomap as that integer.
+    (``bits``: 8 or 16) is given back to aomap as that integer. A float setting that accepts
+    ``inf`` and holds Blender's largest float (where Blender clamps an entered ``inf``) is
+    given as ``inf``.
     """
     table = _by_name(specs)
     out: Dict[str, Any] = {}
@@ -257,6 +271,13 @@ def settings_keywords(
             spec["default"], bool
         ):
             value = int(value)
+        elif (
+            spec["kind"] == "float"
+            and abs(float(value)) >= FLOAT32_MAX
+            and parse_range(spec.get("range", "")).infinity
+        ):
+            # A float property holds at most FLOAT32_MAX, which is where Blender puts "inf".
+            value = math.copysign(math.inf, float(value))
         out[name] = value
     return out
 
@@ -265,3 +286,27 @@ def read_by(spec: Mapping[str, Any], method: str) -> bool:
     """Whether the method ``method`` reads the setting (the panel dims the others)."""
     methods = spec.get("methods") or []
     return not methods or method in methods
+
+
+def markdown_table(specs: Sequence[Mapping[str, Any]], keys: Sequence[str] = MAIN_SETTINGS) -> str:
+    """The panel's settings as a Markdown table, for the documentation: label, keyword,
+    default, values and the schema's help."""
+    table = _by_name(specs)
+    methods = method_names(specs)
+    rows = [
+        "| Setting | Keyword | Default | Values | What it does |",
+        "|---|---|---|---|---|",
+    ]
+    for key in keys:
+        spec = table[key]
+        if spec["kind"] == "choice":
+            values = ", ".join(f"`{c}`" for c in spec["choices"])
+        else:
+            values = spec.get("range") or spec["kind"]
+        text = spec["help"].strip()
+        read = spec.get("methods") or []
+        if read and set(read) != set(methods):
+            text += f" Read by: {', '.join(read)}."
+        cells = [display_name(key), f"`{key}`", f"`{spec['default']}`", values, text]
+        rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(rows) + "\n"

@@ -1,7 +1,9 @@
 """The operator "Bake AO from Normal Map" and its panels in the Image Editor and the Shader
-Editor (sidebar tab "aomap")."""
+Editor (sidebar tab "aomap").
 
-from __future__ import annotations
+The operator's properties are class annotations that Blender reads as objects, so this module
+does not defer annotations (no ``from __future__ import annotations``).
+"""
 
 from typing import Any, Optional, Tuple
 
@@ -107,7 +109,7 @@ class AOMAP_OT_bake_ao(bpy.types.Operator):
 def draw_settings(layout: Any, group: Any) -> None:
     """Draws the settings, the ones the chosen method does not read dimmed, the levels in a
     box of their own, then the add-on's options."""
-    specs = {s["name"]: s for s in aomap.specs()}
+    specs = properties.specs_by_name()
     method = getattr(group, "method", "")
     col = layout.column(align=False)
     col.use_property_split = True
