@@ -234,7 +234,7 @@ def test_save_next_to_source(tmp_path):
     s = bpy.context.scene.aomap_bake
     s.save_next_to_source, s.method = True, "horizon"
     bpy.ops.aomap.bake_ao(image=source.name)
-    target = tmp_path / "bumps_normal_ao.png"
+    target = tmp_path / "bumps_ao.png"
     assert convert.written_by_addon(target)
     expected = aomap.bake(top_down(source), settings_of(bpy.context.scene))
     on_disk = np.array(pil.open(target)).astype(np.uint16)
@@ -253,12 +253,12 @@ def test_save_next_to_source(tmp_path):
     np.testing.assert_array_equal(again, convert.quantize16(expected))
     image = bpy.data.images["bumps_normal_ao"]
     assert np.abs(top_down(image)[..., 0] - expected).max() <= 1 / 65535
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bumps_normal.png", "bumps_normal_ao.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bumps_ao.png", "bumps_normal.png"]
 
 
 def test_save_never_replaces_a_file_it_did_not_write(tmp_path, capfd):
     source = load_normal_map(tmp_path)
-    foreign = tmp_path / "bumps_normal_ao.png"
+    foreign = tmp_path / "bumps_ao.png"
     pil.fromarray(np.full((4, 4), 7, np.uint8)).save(foreign)
     before = foreign.read_bytes()
     bpy.context.scene.aomap_bake.save_next_to_source = True

@@ -136,9 +136,6 @@ def test_names():
     assert convert.ao_image_name("bricks_normal") == "bricks_normal_ao"
     assert convert.ao_image_name("v1.2") == "v1.2_ao"
     assert convert.ao_image_name("Rock.EXR", "_occ") == "Rock_occ"
-    assert convert.ao_file_path(os.path.join("tex", "bricks_normal.jpg")) == os.path.join(
-        "tex", "bricks_normal_ao.png"
-    )
 
 
 def test_describe_decisions():

@@ -325,6 +325,38 @@ fn process(task: &Job, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Ou
             eprintln!("{line}");
         }
     }
+    if let Some(h) = &report.height_map {
+        if batch.verbose {
+            let source = h.path.as_deref().unwrap_or("the height map");
+            let resampled = if h.resampled {
+                format!(", resampled from {}x{}", h.size[0], h.size[1])
+            } else {
+                String::new()
+            };
+            let how = if h.fitted { "fitted" } else { "given" };
+            eprintln!(
+                "{}: height map {source} ({}{resampled}): depth {:.3} texels per unit ({how}, {}), fit r {:.3}{}",
+                task.input.display(),
+                h.found,
+                h.depth,
+                if h.depth < 0.0 { "white is deep" } else { "white is high" },
+                h.r,
+                if h.used { "" } else { "; not used" }
+            );
+        }
+    }
+    if let Some(note) = &report.height_note {
+        // A refused or poorly fitting map changes the result: always said; the rest with -v.
+        let refused = report
+            .height_map
+            .as_ref()
+            .is_some_and(|h| !h.used || h.note.is_some());
+        if refused {
+            eprintln!("warning: {}: {note}", task.input.display());
+        } else if batch.verbose {
+            eprintln!("{}: {note}", task.input.display());
+        }
+    }
     if batch.verbose && report.no_data > 0 {
         eprintln!(
             "{}: {} texels without data ({:.1}%), AO {} there",

@@ -3,6 +3,7 @@
 
 pub mod cache;
 pub mod explore;
+pub mod heights;
 pub mod metrics;
 pub mod real;
 pub mod synthetic;

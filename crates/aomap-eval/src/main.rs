@@ -4,6 +4,7 @@
 //! * `aomap-eval synth` — quality of every method against ray-traced ground truth on the TRUE
 //!   heights of synthetic fields, run on their 8-bit normal maps alone.
 //! * `aomap-eval real DIR` — quality against the baked AO of real materials.
+//! * `aomap-eval heights DIR` — the materials' own height maps against the integrated height.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,6 +76,12 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         runs: usize,
     },
+    /// The materials' own height maps against the integrated height, for horizon and combined.
+    Heights {
+        /// Folder with index.tsv and one sub-folder per material.
+        #[arg(default_value = "../shared/testdata/materials")]
+        dir: PathBuf,
+    },
     /// Score every method against the baked AO of real materials (Pearson r per material).
     Real {
         /// Folder with index.tsv and one sub-folder per material.
@@ -103,6 +110,9 @@ fn main() -> ExitCode {
             explore,
             cache,
         } => real(&dir, explore, &cache),
+        Command::Heights { dir } => {
+            aomap_eval::real::list_materials(&dir).and_then(|m| aomap_eval::heights::table(&m))
+        }
         Command::HorizonTime {
             height,
             directions,

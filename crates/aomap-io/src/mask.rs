@@ -21,6 +21,26 @@ pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> 
     decode_mask(reader, opts.max_pixels).map_err(|kind| IoError::new(path, kind))
 }
 
+/// Reads the height (displacement) map at `path`: the formats of [`read_mask`] (integer
+/// images as values in [0, 1], colour ones by their luminance, float TIFF as stored) and
+/// OpenEXR (one channel, values as stored). The size is checked against the pixel budget before
+/// decoding.
+pub fn read_height_map(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> {
+    let mut reader = BufReader::new(open_input(path)?);
+    let exr = matches!(
+        detect_reader(&mut reader).map_err(|k| IoError::new(path, IoErrorKind::reading(k)))?,
+        Detected::Supported(ImageFormat::OpenExr)
+    );
+    let decoded = if exr {
+        crate::formats::exr::decode_scalar(reader, opts.max_pixels).and_then(|(w, h, data)| {
+            ScalarMap::from_vec(w, h, data).map_err(|e| IoErrorKind::Corrupt(e.to_string()))
+        })
+    } else {
+        decode_mask(reader, opts.max_pixels)
+    };
+    decoded.map_err(|kind| IoError::new(path, kind))
+}
+
 fn decode_mask<R: BufRead + Seek>(
     mut reader: R,
     max_pixels: u64,

@@ -406,7 +406,12 @@ pub fn job_report(
         "skipped": skipped,
         "method": product.method_name(settings),
         "settings": settings,
-        "decisions": { "convention": report.convention, "wrap": report.wrap },
+        "decisions": {
+            "convention": report.convention,
+            "wrap": report.wrap,
+            "height_map": report.height_map,
+            "height_note": report.height_note,
+        },
         "width": report.width,
         "height": report.height,
         "no_data": report.no_data,

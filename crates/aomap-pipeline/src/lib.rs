@@ -33,6 +33,7 @@ pub mod batch;
 pub mod decide;
 pub mod evidence;
 pub mod files;
+pub mod height_map;
 pub mod naming;
 pub mod outputs;
 pub mod process;
@@ -54,8 +55,8 @@ pub use process::{
     process_file_with_extras, process_height_report, Baked, RunReport,
 };
 pub use run::{
-    compute, compute_ao, compute_covered, compute_height, compute_height_report, Extras,
-    NormalSource, Outputs,
+    compute, compute_ao, compute_covered, compute_height, compute_height_report,
+    compute_with_height, Extras, NormalSource, Outputs,
 };
 pub use settings::{
     ConventionSetting, DdsFormatSetting, OrAuto, OutputSettings, PostSettings, Settings, Spec,

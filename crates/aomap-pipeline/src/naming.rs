@@ -130,7 +130,7 @@ pub enum NameHint {
 
 /// `stem` without a trailing resolution tag such as `_1k`, `_2K` or `_2048` (as in Poly Haven's
 /// `brick_nor_gl_1k`); unchanged when it has none.
-fn strip_resolution(stem: &str) -> &str {
+pub(crate) fn strip_resolution(stem: &str) -> &str {
     let Some(i) = stem.rfind('_') else {
         return stem;
     };

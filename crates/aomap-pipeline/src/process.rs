@@ -14,7 +14,7 @@ use crate::outputs::{
     check_output_files, check_output_format, check_output_formats, check_output_sizes,
     encode_ao_for, encode_height, OutputKind, OutputPaths,
 };
-use crate::run::{compute_covered, compute_height_report, mask_fits, Extras};
+use crate::run::{compute_height_report, mask_fits, Extras};
 use crate::{evidence, files, PipelineError, Settings};
 
 /// Reads the normal map at `input`, computes its AO and writes it to `output`.
@@ -42,6 +42,11 @@ pub struct RunReport {
     pub convention: Option<ConventionDecision>,
     /// The wrap decision, when `wrap = "auto"`.
     pub wrap: Option<WrapDecision>,
+    /// The height map used (or found and refused), when `height_map` is set.
+    pub height_map: Option<crate::height_map::HeightMapReport>,
+    /// What the user should know about the height map: none found for `auto`, the
+    /// differential method ignoring it, a poor fit.
+    pub height_note: Option<String>,
     /// Texels without data, given `post.fill` instead of an AO ([`compute_covered`]).
     pub no_data: usize,
     /// Milliseconds spent reading and decoding the input.
@@ -111,6 +116,16 @@ pub fn process_file_checked(
         }
         None => None,
     };
+    let raw_height = if settings.uses_height() {
+        let (raw, note) = crate::height_map::read_for(settings, input)?;
+        report.height_note = note;
+        raw
+    } else {
+        if settings.height_map != crate::settings::HeightSource::None {
+            report.height_note = Some("the differential method ignores the height map".to_owned());
+        }
+        None
+    };
     let t = std::time::Instant::now();
     let extras = Extras {
         height: paths.height.is_some(),
@@ -120,8 +135,21 @@ pub fn process_file_checked(
         outputs: out,
         convention,
         convention_decision,
-    } = bake_normals(settings, normals, mask.as_ref(), extras)?;
+        height_map,
+    } = bake_normals(
+        settings,
+        normals,
+        mask.as_ref(),
+        raw_height.as_ref(),
+        extras,
+    )?;
     report.convention = convention_decision;
+    if let Some(h) = &height_map {
+        if report.height_note.is_none() {
+            report.height_note = h.note.clone();
+        }
+    }
+    report.height_map = height_map;
     report.wrap = out.wrap;
     report.no_data = out.no_data;
     report.compute_ms = ms(t);
@@ -183,6 +211,8 @@ pub struct Baked {
     pub convention: aomap::Convention,
     /// The convention decision, when `convention = "auto"` and the result depends on it.
     pub convention_decision: Option<ConventionDecision>,
+    /// What was done with the height map, when one was given.
+    pub height_map: Option<crate::height_map::HeightMapReport>,
 }
 
 /// The *decide* and *run* phases of a file run on decoded `normals` (decoded with
@@ -191,10 +221,14 @@ pub struct Baked {
 /// are computed with the texels without data (and those `mask` marks) handled as
 /// [`compute_covered`] says. Every front end that has the texels in memory calls this, so
 /// its AO is the bytes a file run writes.
+///
+/// With a `height` map (and a height-based method), its depth is fitted to the normals in
+/// their decided convention and it replaces the integration ([`crate::height_map::prepare`]).
 pub fn bake_normals(
     settings: &Settings,
     normals: PackedNormals,
     mask: Option<&aomap::ScalarMap>,
+    height: Option<&crate::height_map::RawHeight>,
     extras: Extras,
 ) -> Result<Baked, PipelineError> {
     settings.validate()?;
@@ -202,11 +236,24 @@ pub fn bake_normals(
         convention_for(settings, extras, &normals, &DecisionCache::default());
     let normals = normals.with_convention(convention);
     let convention = normals.convention();
-    let outputs = compute_covered(settings, &normals, mask, extras)?;
+    let (given, height_map) = match height {
+        Some(raw) if settings.uses_height() => {
+            let planes = normals.to_normal_map();
+            // The fit only looks at the borders through the wrap: a fixed one is used, `auto`
+            // fits with clamped borders.
+            let wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
+            let (given, report) = crate::height_map::prepare(settings, raw, &planes, wrap)?;
+            (given, Some(report))
+        }
+        _ => (None, None),
+    };
+    let outputs =
+        crate::run::compute_with_height(settings, &normals, mask, given.as_ref(), extras)?;
     Ok(Baked {
         outputs,
         convention,
         convention_decision,
+        height_map,
     })
 }
 

@@ -1,7 +1,7 @@
 //! The *run* phase: the method and the post-processing on a decoded normal map, with texels
 //! without data handled the same way for every method.
 
-use aomap::combined::{combined_from_parts, combined_height};
+use aomap::combined::{combined_from_parts, combined_height, detrend_height, RELIEF_GAIN};
 use aomap::coverage::Coverage;
 use aomap::differential::differential_ao;
 use aomap::height::integrate_normals;
@@ -68,7 +68,20 @@ pub fn compute_covered<N: NormalSource>(
     mask: Option<&ScalarMap>,
     extras: Extras,
 ) -> Result<Outputs, PipelineError> {
-    covered(settings, normals, mask, extras, None)
+    covered(settings, normals, mask, extras, None, None)
+}
+
+/// [`compute_covered`] with the height the height-based methods sweep given (in texels, the
+/// normal map's size: a height map brought to depth by [`crate::height_map::prepare`]) instead
+/// of integrated from the normals. The differential method ignores it.
+pub fn compute_with_height<N: NormalSource>(
+    settings: &Settings,
+    normals: &N,
+    mask: Option<&ScalarMap>,
+    height: Option<&ScalarMap>,
+    extras: Extras,
+) -> Result<Outputs, PipelineError> {
+    covered(settings, normals, mask, extras, None, height)
 }
 
 /// The *run* phase on decided inputs: the AO of `normals` (already in their decided
@@ -79,7 +92,7 @@ pub fn run_decided<N: NormalSource>(
     normals: &N,
     wrap: Wrap,
 ) -> Result<ScalarMap, PipelineError> {
-    Ok(covered(settings, normals, None, Extras::default(), Some(wrap))?.ao)
+    Ok(covered(settings, normals, None, Extras::default(), Some(wrap), None)?.ao)
 }
 
 /// [`compute_covered`], with the wrap decided already when `wrap` is given.
@@ -89,8 +102,12 @@ fn covered<N: NormalSource>(
     mask: Option<&ScalarMap>,
     extras: Extras,
     wrap: Option<Wrap>,
+    given: Option<&ScalarMap>,
 ) -> Result<Outputs, PipelineError> {
     settings.validate()?;
+    if let Some(h) = given {
+        mask_fits(h, normals.width(), normals.height()).map_err(PipelineError::InvalidSetting)?;
+    }
     let mut coverage = Coverage::of_normals(normals);
     if let Some(mask) = mask {
         mask_fits(mask, normals.width(), normals.height())
@@ -100,13 +117,13 @@ fn covered<N: NormalSource>(
             .map_err(PipelineError::Compute)?;
     }
     if coverage.is_complete() {
-        return compute_complete(settings, normals, extras, wrap);
+        return compute_complete(settings, normals, extras, wrap, given);
     }
     let mut planes = normals.planes().into_owned();
     coverage
         .flatten(&mut planes)
         .map_err(PipelineError::Compute)?;
-    let mut out = compute_complete(settings, &planes, extras, wrap)?;
+    let mut out = compute_complete(settings, &planes, extras, wrap, given)?;
     coverage
         .fill(&mut out.ao, settings.post.fill as f32)
         .map_err(PipelineError::Compute)?;
@@ -150,6 +167,7 @@ fn compute_complete<N: NormalSource>(
     normals: &N,
     extras: Extras,
     decided: Option<Wrap>,
+    given: Option<&ScalarMap>,
 ) -> Result<Outputs, PipelineError> {
     let (wrap, wrap_decision) = match decided {
         Some(w) => (w, None),
@@ -172,12 +190,14 @@ fn compute_complete<N: NormalSource>(
         let planes: &NormalMap = planes.as_ref();
         // The plain integration: what horizon and raytrace sweep and `--height-out` writes
         // (the combined method integrates its own smoothed, deepened height).
-        let height =
-            if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
-                Some(integrate_normals(planes, &settings.height_params()).map_err(err)?)
-            } else {
-                None
-            };
+        // A given height map (already in texels) replaces the integration.
+        let height = if let Some(given) = given {
+            Some(given.clone())
+        } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
+            Some(integrate_normals(planes, &settings.height_params()).map_err(err)?)
+        } else {
+            None
+        };
         let plain = || height.as_ref().expect("integrated for this method");
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
@@ -211,7 +231,17 @@ fn compute_complete<N: NormalSource>(
                 // normals (see `aomap::combined`); `--height-out` still gets the plain
                 // integration.
                 let params = settings.combined_params();
-                let smooth_height = combined_height(planes, &params).map_err(err)?;
+                let smooth_height = match given {
+                    // A height map holds the steps the normals' integration flattens; the
+                    // combined method deepens it by the same RELIEF_GAIN as the integrated
+                    // height and detrends it the same way (see docs/QUALITY.md, "Height maps").
+                    Some(given) => {
+                        let mut deeper = given.clone();
+                        deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
+                        detrend_height(&deeper, &params.horizon).map_err(err)?
+                    }
+                    None => combined_height(planes, &params).map_err(err)?,
+                };
                 let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
                 combined_from_parts(planes, &smooth_height, &hor, &params).map_err(err)?

@@ -79,10 +79,10 @@ fn copied<T: numpy::Element + Copy>(a: &PyReadonlyArray3<'_, T>) -> Vec<T> {
     }
 }
 
-/// A validity mask (white = valid) as `H × W`: any real dtype, values in `[0, 1]` for floats
-/// and the full range for integers, as a grey image file is read; an `H × W × C` array uses
-/// its first channel.
-pub fn mask(array: &Bound<'_, PyAny>) -> PyResult<ScalarMap> {
+/// A grey map (a validity mask, white = valid; a height map) as `H × W`: any real dtype,
+/// floats as they are and integers over their full range to `[0, 1]`, as a grey image file is
+/// read; an `H × W × C` array uses its first channel. `what` names the argument in errors.
+pub fn grey(array: &Bound<'_, PyAny>, what: &str) -> PyResult<ScalarMap> {
     let np = array.py().import("numpy")?;
     let a = np.call_method1("asarray", (array,))?;
     let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
@@ -94,7 +94,7 @@ pub fn mask(array: &Bound<'_, PyAny>) -> PyResult<ScalarMap> {
         "b" | "f" => 1.0,
         _ => {
             return Err(PyTypeError::new_err(format!(
-                "mask must be a real array, found {}",
+                "{what} must be a real array, found {}",
                 a.getattr("dtype")?.str()?
             )))
         }
@@ -107,7 +107,7 @@ pub fn mask(array: &Bound<'_, PyAny>) -> PyResult<ScalarMap> {
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if shape.len() != 2 {
         return Err(PyValueError::new_err(format!(
-            "mask must be an H×W array, found {} dimensions",
+            "{what} must be an H×W array, found {} dimensions",
             shape.len()
         )));
     }

@@ -1,6 +1,8 @@
 //! The in-memory functions: a normal map as a NumPy array in, the AO (or height, or bent
 //! normals, or the automatic decisions) out, computed by the same calls a file run makes.
 
+use aomap_pipeline::height_map::{Origin, RawHeight};
+use aomap_pipeline::settings::HeightSource;
 use aomap_pipeline::{bake_normals, height_of_normals, Extras, Method};
 use numpy::{PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
@@ -12,21 +14,54 @@ use crate::settings::PySettings;
 
 /// The AO of the normal map `normals` with `settings` (`mask`: white = valid), as an `H × W`
 /// `float32` array in `[0, 1]`: [`bake_normals`], the computation of `aomap INPUT`.
+///
+/// The height map is `height_map` (an array, any size of the same aspect ratio) or, without
+/// one, the settings' `height_map` file.
 #[pyfunction]
-#[pyo3(signature = (normals, settings, mask = None))]
+#[pyo3(signature = (normals, settings, mask = None, height_map = None))]
 pub fn bake<'py>(
     py: Python<'py>,
     normals: &Bound<'py, PyAny>,
     settings: &PySettings,
     mask: Option<&Bound<'py, PyAny>>,
+    height_map: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let settings = settings.inner.clone();
     let packed = arrays::packed_normals(normals, settings.read_options().convention)?;
-    let mask = mask.map(arrays::mask).transpose()?;
+    let mask = mask.map(|m| arrays::grey(m, "mask")).transpose()?;
+    let height = match height_map {
+        Some(array) => Some(RawHeight {
+            map: arrays::grey(array, "height_map")?,
+            origin: Origin::Memory,
+        }),
+        None => match &settings.height_map {
+            HeightSource::None => None,
+            HeightSource::Auto => {
+                return Err(PyValueError::new_err(
+                    "height_map = auto looks for a file next to the normal map's file: give \
+                     an array or a file name here, or use bake_file",
+                ))
+            }
+            HeightSource::File(path) => {
+                let map = aomap_io::read_height_map(path, &settings.read_options())
+                    .map_err(|e| crate::errors::io_error(&e))?;
+                Some(RawHeight {
+                    map,
+                    origin: Origin::Given(path.clone()),
+                })
+            }
+        },
+    };
     let baked = py.detach(|| {
         no_panic(|| {
-            bake_normals(&settings, packed, mask.as_ref(), Extras::default())
-                .map_err(pipeline_error)
+            bake_normals(
+                &settings,
+                packed,
+                mask.as_ref(),
+                height.as_ref(),
+                Extras::default(),
+            )
+            .map_err(pipeline_error)
         })
     })?;
     Ok(arrays::scalar_array(py, baked.outputs.ao))
@@ -69,7 +104,7 @@ pub fn bent_normals<'py>(
         bent_normals: true,
     };
     let baked = py.detach(|| {
-        no_panic(|| bake_normals(&settings, packed, None, extras).map_err(pipeline_error))
+        no_panic(|| bake_normals(&settings, packed, None, None, extras).map_err(pipeline_error))
     })?;
     let bent = baked
         .outputs

@@ -177,6 +177,14 @@ pub fn bake_files(
     })
 }
 
+/// The name the command line gives the output of `input`: its stem without the normal-map
+/// suffix (`_NormalGL`, `_nrm`...), then `suffix`, then `.ext`.
+#[pyfunction]
+#[pyo3(signature = (input, suffix = "_ao", ext = "png"))]
+pub fn output_name(input: PathBuf, suffix: &str, ext: &str) -> String {
+    aomap_pipeline::naming::output_name(&input.to_string_lossy(), suffix, ext)
+}
+
 fn create_out_dir(dir: &Path) -> PyResult<()> {
     if dir.exists() && !dir.is_dir() {
         return Err(PyValueError::new_err(format!(

@@ -159,3 +159,28 @@ def test_a_mask_keeps_the_invalid_region_out(tmp_path):
     np.testing.assert_array_equal(quantise16(ao), expected)
     with pytest.raises(ValueError, match="mask"):
         aomap.bake(normals, mask=np.ones((8, 8)))
+
+
+def test_a_height_map_array_gives_the_command_lines_ao(tmp_path):
+    from conftest import height_and_gradient
+
+    normals = normal_map("waves", 64)
+    h, _, _ = height_and_gradient("waves", 64)
+    unit = (h - h.min()) / (h.max() - h.min())
+    h16 = np.round(unit * 65535).astype(np.uint16)
+    Image.fromarray(h16).save(tmp_path / "w_height.png")
+    png = write_png(tmp_path / "w_normal.png", normals)
+    for method in ("horizon", "combined"):
+        expected = cli_ao16(tmp_path, png, f"--method={method}", "--height", tmp_path / "w_height.png")
+        from_array = aomap.bake(normals, method=method, height_map=h16)
+        from_file = aomap.bake(normals, method=method, height_map=tmp_path / "w_height.png")
+        np.testing.assert_array_equal(quantise16(from_array), expected)
+        np.testing.assert_array_equal(from_array, from_file)
+        assert not np.array_equal(from_array, aomap.bake(normals, method=method))
+    report = aomap.bake_file(png, tmp_path / "r.png", method="horizon", height_map="auto")
+    fit = report["decisions"]["height_map"]
+    assert fit["found"] == "auto" and fit["used"] and fit["r"] > 0.9
+    with pytest.raises(ValueError, match="aspect ratios differ"):
+        aomap.bake(normals, method="horizon", height_map=h16[:32])
+    with pytest.raises(ValueError, match="height_map = auto"):
+        aomap.bake(normals, method="horizon", height_map="auto")

@@ -209,10 +209,13 @@ pub fn combined_from_parts(
 /// of σ = [`HIGH_PASS_PER_RADIUS`] × radius (see the module documentation). An unlimited
 /// radius leaves the height unchanged.
 pub fn detrend_height(height: &ScalarMap, horizon: &HorizonParams) -> Result<ScalarMap> {
-    if !horizon.radius.is_finite() {
+    let sigma = HIGH_PASS_PER_RADIUS * horizon.radius;
+    // An unlimited radius (or one so large that the filter's width overflows) keeps every
+    // frequency.
+    if !sigma.is_finite() {
         return Ok(height.clone());
     }
-    high_pass(height, HIGH_PASS_PER_RADIUS * horizon.radius, horizon.wrap)
+    high_pass(height, sigma, horizon.wrap)
 }
 
 /// Fuses a differential AO, a horizon AO and a cavity depth map of the same size (see the

@@ -19,6 +19,19 @@ pub enum Error {
     #[error("{0} channels per texel cannot be a normal map (expected 2, 3 or 4)")]
     UnsupportedChannels(usize),
 
+    /// Two maps that must have the same size do not (`found` against the `expected` one).
+    #[error(
+        "the maps differ in size: {}x{} against {}x{}",
+        found.0,
+        found.1,
+        expected.0,
+        expected.1
+    )]
+    SizeMismatch {
+        expected: (usize, usize),
+        found: (usize, usize),
+    },
+
     /// A parameter is outside its valid range.
     #[error("invalid {name} = {value}: {reason}")]
     InvalidParameter {

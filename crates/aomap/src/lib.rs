@@ -37,6 +37,7 @@
 pub mod combined;
 pub mod convention;
 pub mod coverage;
+pub mod depth;
 pub mod detect;
 pub mod differential;
 pub mod error;

@@ -163,7 +163,8 @@ def bake_image(
     """Bakes the AO of the normal map ``source`` (a ``bpy.types.Image``) with ``settings``.
 
     Creates or updates the image ``<name>_ao`` (float, Non-Color, the source's size). With
-    ``save_next_to_source`` also writes ``<file>_ao.png`` (16-bit) next to the source's file
+    ``save_next_to_source`` also writes the AO (16-bit PNG) next to the source's file, named as
+    the command line names it (``bricks_normal.png`` → ``bricks_ao.png``),
     and makes the image use it; a file there that this add-on did not write is kept and the
     AO stays packed in the .blend, with a warning. ``wiring`` (NONE, GLTF, MULTIPLY, BOTH)
     connects the AO into ``material``.
@@ -198,7 +199,10 @@ def bake_image(
                 "it is packed into the .blend"
             )
         else:
-            target = convert.ao_file_path(path, requested.get("suffix", "_ao"))
+            # Named as the command line names it: bricks_normal.png → bricks_ao.png.
+            target = os.path.join(
+                os.path.dirname(path), aomap.output_name(path, requested.get("suffix", "_ao"))
+            )
             mark = f"{convert.PNG_MARK_TEXT} (aomap {aomap.__version__}) from {os.path.basename(path)}"
             try:
                 saved_path = convert.save_png16(target, ao, mark)

@@ -179,14 +179,6 @@ def ao_image_name(source_name: str, suffix: str = "_ao") -> str:
     return strip_extension(source_name) + suffix
 
 
-def ao_file_path(source_path: str, suffix: str = "_ao") -> str:
-    """Where "Save next to source" writes: the source's folder, its stem plus ``suffix``,
-    ``.png``."""
-    folder, base = os.path.split(source_path)
-    stem = os.path.splitext(base)[0]
-    return os.path.join(folder, f"{stem}{suffix}.png")
-
-
 def describe_decisions(decisions: Mapping[str, Any], requested: Mapping[str, Any]) -> Optional[str]:
     """The sentence reporting what ``auto`` chose, from ``aomap.decide``'s result; None when
     neither convention nor wrap was automatic."""

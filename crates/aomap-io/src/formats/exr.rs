@@ -124,6 +124,65 @@ pub(crate) fn decode<R: BufRead + Seek>(
     })
 }
 
+/// Decodes one channel of an OpenEXR stream as a scalar map (a height map): the channel aomap
+/// writes ([`EXR_SCALAR_CHANNEL`]), else `Y`, else `R`, else the first one, of the first flat
+/// layer; values as stored.
+pub(crate) fn decode_scalar<R: BufRead + Seek>(
+    mut reader: R,
+    max_pixels: u64,
+) -> Result<(usize, usize, Vec<f32>), IoErrorKind> {
+    let start = reader.stream_position().map_err(IoErrorKind::reading)?;
+    let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false).map_err(exr_error)?;
+    let Some(header) = meta.headers.iter().find(|h| !h.deep) else {
+        return Err(IoErrorKind::UnsupportedFormat(
+            "OpenEXR deep data is not supported".to_string(),
+        ));
+    };
+    let names: Vec<String> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    let channel = [EXR_SCALAR_CHANNEL, "Y", "R"]
+        .iter()
+        .find_map(|want| names.iter().find(|n| last_segment(n) == *want))
+        .or_else(|| names.first())
+        .cloned()
+        .ok_or_else(|| IoErrorKind::Corrupt("an OpenEXR layer without channels".to_string()))?;
+    let (w, h) = (header.layer_size.width(), header.layer_size.height());
+    check_pixels(w as u64, h as u64, max_pixels)?;
+    reader
+        .seek(SeekFrom::Start(start))
+        .map_err(IoErrorKind::reading)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .specific_channels()
+        .required(channel.as_str())
+        .collect_pixels(
+            |size: Vec2<usize>, _| vec![0f32; size.area()],
+            move |buf: &mut Vec<f32>, pos: Vec2<usize>, (v,): (f32,)| {
+                if let Some(px) = buf.get_mut(pos.y() * w + pos.x()) {
+                    *px = v;
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(reader)
+        .map_err(exr_error)?;
+    let size = image.layer_data.size;
+    let data = image.layer_data.channel_data.pixels;
+    if size.width() != w || size.height() != h || data.len() != w * h {
+        return Err(IoErrorKind::Corrupt(
+            "the layer read does not match the header".to_string(),
+        ));
+    }
+    Ok((w, h, data))
+}
+
 /// Picks the channels to read, or says why the file is not a normal map.
 fn select(headers: &[exr::meta::header::Header]) -> Result<Selection, IoErrorKind> {
     let flat: Vec<_> = headers.iter().filter(|h| !h.deep).collect();

@@ -22,7 +22,7 @@ use aomap_io::{BitDepth, Channel, Compression, DdsFormat};
 pub use docs::markdown_table;
 pub(crate) use schema::settings_table;
 pub use schema::{Check, Group, Meta, Page, Spec, Uses};
-pub use value::{or_list, Kind, Named, OrAuto, SettingValue, Value};
+pub use value::{or_list, HeightSource, Kind, Named, OrAuto, SettingValue, Value};
 
 use crate::{Method, PipelineError};
 use Method::{Combined, Differential, Horizon, Raytrace};
@@ -154,6 +154,36 @@ settings_table! {
             check: Check::Unit,
             uses: Uses::Only(&[Combined]),
             page: Page::slider("Mix", 0.0, 1.0, 0.01),
+            ..Meta::DEFAULT
+        };
+        /// The height map the height-based methods use instead of integrating the normals.
+        height_map: HeightSource = HeightSource::None, Meta {
+            help: "A height (displacement) map of the same surface, used by horizon, raytrace and \
+                   combined instead of the height integrated from the normals: FILE, auto (a \
+                   file next to the normal map named like it with _height, _disp, \
+                   _displacement, _bump or _depth) or none.",
+            details: "Any readable format and bit depth, resampled to the normal map's size; its \
+                      depth is fitted to the normals (see --height-depth). The differential \
+                      method ignores it.",
+            flag: Some("height"),
+            value_name: "FILE|auto|none",
+            group: Group::Height,
+            uses: Uses::Only(HEIGHT_METHODS),
+            page: None,
+            ..Meta::DEFAULT
+        };
+        /// Texels of relief per unit of the height map's values, or `auto`.
+        height_depth: OrAuto<f64> = OrAuto::Auto, Meta {
+            help: "Texels of relief per unit of --height's values (negative when white is deep); \
+                   auto fits it to the normals by robust least squares between the height \
+                   map's gradient and the normals' slopes.",
+            details: "Auto falls back to integrating the normals, with a warning, when the fit's \
+                      correlation is below 0.3 (the maps do not describe the same surface). \
+                      --height-scale multiplies the result.",
+            value_name: "D|auto",
+            group: Group::Height,
+            uses: Uses::Only(HEIGHT_METHODS),
+            page: None,
             ..Meta::DEFAULT
         };
     }

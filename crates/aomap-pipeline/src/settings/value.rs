@@ -194,6 +194,75 @@ impl SettingValue for String {
     }
 }
 
+/// Where the height-based methods get their height from: integrated from the normals, a height
+/// map file, or a sibling file found by its name (`--height none|FILE|auto`).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum HeightSource {
+    /// Integrate the normals.
+    #[default]
+    None,
+    /// A file next to the normal map named like it with a height word ([`crate::height_map`]).
+    Auto,
+    /// This file.
+    File(std::path::PathBuf),
+}
+
+impl HeightSource {
+    /// The text presets and flags use: `none`, `auto` or the path.
+    pub fn text(&self) -> String {
+        match self {
+            HeightSource::None => "none".to_owned(),
+            HeightSource::Auto => "auto".to_owned(),
+            HeightSource::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+impl SettingValue for HeightSource {
+    const KIND: Kind = Kind::Text;
+    fn to_value(&self) -> Value {
+        Value::Text(self.text())
+    }
+    fn from_value(v: &Value) -> Result<Self, String> {
+        match v {
+            Value::Text(s) if s.trim().is_empty() || s.eq_ignore_ascii_case("none") => {
+                Ok(HeightSource::None)
+            }
+            Value::Text(s) if s.eq_ignore_ascii_case("auto") => Ok(HeightSource::Auto),
+            Value::Text(s) => Ok(HeightSource::File(s.into())),
+            other => Err(type_error("a file name, auto or none", other)),
+        }
+    }
+}
+
+/// A real number or `auto` (fitted per map): the depth of a height map.
+impl SettingValue for OrAuto<f64> {
+    const KIND: Kind = Kind::Text;
+    fn to_value(&self) -> Value {
+        match self {
+            OrAuto::Auto => Value::Text("auto".to_owned()),
+            OrAuto::Fixed(v) => Value::Float(*v),
+        }
+    }
+    fn from_value(v: &Value) -> Result<Self, String> {
+        let value = match v {
+            Value::Text(s) if s.trim().eq_ignore_ascii_case("auto") => return Ok(OrAuto::Auto),
+            Value::Text(s) => s
+                .trim()
+                .parse::<f64>()
+                .map_err(|_| format!("expected a number or auto, found '{s}'"))?,
+            Value::Float(f) => *f,
+            Value::Int(i) => *i as f64,
+            other => return Err(type_error("a number or auto", other)),
+        };
+        if value.is_finite() && value != 0.0 {
+            Ok(OrAuto::Fixed(value))
+        } else {
+            Err(format!("{value} is not a finite, non-zero number"))
+        }
+    }
+}
+
 /// A choice: a closed set of named values.
 pub trait Named: Copy + PartialEq + 'static {
     /// What one value is called in messages ("method", "wrap").

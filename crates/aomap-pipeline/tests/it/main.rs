@@ -1,5 +1,6 @@
 //! The pipeline's tests, one binary: texels without data, and (ignored unless the materials
 //! folder is given) the real materials end to end.
 
+mod height_map;
 mod materials;
 mod no_data;

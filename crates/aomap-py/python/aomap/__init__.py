@@ -45,6 +45,7 @@ __all__ = [
     "height_file",
     "bake_files",
     "specs",
+    "output_name",
     "__version__",
 ]
 
@@ -56,6 +57,13 @@ def specs() -> List[Dict[str, Any]]:
     key (``key``), command-line flag, kind, default, choices, help, range and the methods that
     read it."""
     return _aomap.specs()
+
+
+def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str:
+    """The file name the command line gives the output of ``input``: its stem without the
+    normal-map suffix (``_NormalGL``, ``_nrm``...), then ``suffix``, then ``.ext``:
+    ``output_name("tex/Rock_NormalGL.jpg") == "Rock_ao.png"``."""
+    return _aomap.output_name(_os.fspath(input), suffix, ext)
 
 
 def _settings(settings: Optional[Settings], keywords: Dict[str, Any]) -> Settings:
@@ -71,7 +79,13 @@ def _path(p: Optional[_Path]) -> Optional[str]:
 
 
 def bake(normals: Any, settings: Optional[Settings] = None, *, mask: Any = None, **keywords: Any):
-    return _aomap.bake(_np.asarray(normals), _settings(settings, keywords), mask)
+    height_map = keywords.get("height_map")
+    array = None
+    if height_map is not None and not isinstance(height_map, (str, _os.PathLike)):
+        array = keywords.pop("height_map")
+    elif height_map is not None:
+        keywords["height_map"] = _os.fspath(height_map)
+    return _aomap.bake(_np.asarray(normals), _settings(settings, keywords), mask, array)
 
 
 def height(normals: Any, settings: Optional[Settings] = None, **keywords: Any):

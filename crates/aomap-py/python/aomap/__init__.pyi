@@ -24,6 +24,8 @@ class Settings:
     height_scale: float
     min_nz: float
     mix: float
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike]
+    height_depth: str
     black: float
     white: float
     gamma: float
@@ -49,6 +51,8 @@ class Settings:
         height_scale: float = 1.0,
         min_nz: float = 0.05,
         mix: float = 0.5,
+        height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+        height_depth: str = 'auto',
         black: float = 0.0,
         white: float = 1.0,
         gamma: float = 1.0,
@@ -71,6 +75,7 @@ class Settings:
     def to_dict(self) -> Dict[str, Any]: ...
 
 def specs() -> List[Dict[str, Any]]: ...
+def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str: ...
 def bake(
     normals: npt.ArrayLike,
     settings: Optional[Settings] = None,
@@ -87,6 +92,8 @@ def bake(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -114,6 +121,8 @@ def height(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -141,6 +150,8 @@ def bent_normals(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -168,6 +179,8 @@ def decide(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -201,6 +214,8 @@ def bake_file(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -230,6 +245,8 @@ def height_file(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,
@@ -261,6 +278,8 @@ def bake_files(
     height_scale: float = 1.0,
     min_nz: float = 0.05,
     mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
     black: float = 0.0,
     white: float = 1.0,
     gamma: float = 1.0,

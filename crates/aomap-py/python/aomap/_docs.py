@@ -29,6 +29,10 @@ settings : Settings, optional
 mask : array_like, optional
     H×W validity mask, white (1.0, or the dtype's maximum) = valid: other texels neither occlude
     nor are occluded and get ``fill``.
+height_map : array_like or str, optional
+    A height (displacement) map of the same surface for horizon, raytrace and combined: an H×W
+    array (integers over their full range, floats as they are; any size of the same aspect
+    ratio) or a file name. Its depth is fitted to the normals unless ``height_depth`` is given.
 
 Returns
 -------
@@ -190,6 +194,9 @@ def _choice(spec: Dict[str, Any], name: str) -> Any:
 
 
 def _annotation(spec: Dict[str, Any]) -> str:
+    if spec["name"] == "height_map":
+        # A file name, auto or none; bake also takes an array.
+        return "Union[str, os.PathLike[str], npt.ArrayLike]"
     if spec["kind"] == "choice":
         return "Literal[" + ", ".join(repr(_choice(spec, c)) for c in spec["choices"]) + "]"
     return {"float": "float", "int": "int", "bool": "bool", "text": "str"}[spec["kind"]]
@@ -245,6 +252,7 @@ class Settings:
     def to_dict(self) -> Dict[str, Any]: ...
 
 def specs() -> List[Dict[str, Any]]: ...
+def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str: ...
 def bake(
     normals: npt.ArrayLike,
     settings: Optional[Settings] = None,
