@@ -136,9 +136,7 @@ fn central_gradient(map: &ScalarMap, wrap: Wrap) -> (ScalarMap, ScalarMap) {
             Wrap::Repeat => 2.0,
             // At a clamped border the neighbour beyond is the texel itself: a one-sided step.
             Wrap::Clamp => {
-                if n == 1 {
-                    1.0
-                } else if i == 0 || i as usize == n - 1 {
+                if i == 0 || i as usize == n - 1 {
                     1.0
                 } else {
                     2.0
