@@ -218,9 +218,49 @@ pub fn run_case(case: &Case) -> Result<CaseScores, PipelineError> {
             let ao = method_ao(method, &normals, case)?;
             Ok((method.name(), score(ao.data(), truth.data(), w, h)))
         })
-        .collect::<Result<_, PipelineError>>()?;
+        .collect::<Result<Vec<_>, PipelineError>>()?;
+    let mut methods = methods;
+    let given = horizon_with_height_map(&surface.height, &normals, case)?;
+    methods.push((HEIGHT_MAP_ROW, score(given.data(), truth.data(), w, h)));
     Ok(CaseScores {
         kind: case.kind,
         methods,
     })
+}
+
+/// The row of [`horizon_with_height_map`] in the tables.
+pub const HEIGHT_MAP_ROW: &str = "horizon, true height as --height (16-bit)";
+
+/// The horizon method given the true height as a height map, as `aomap --height FILE` runs it:
+/// the heights normalised to [0, 1] and stored at 16 bits (what a height file holds), their
+/// depth fitted to the 8-bit `normals` ([`aomap_pipeline::height_map::prepare`]), then the
+/// sweep.
+pub fn horizon_with_height_map(
+    height: &ScalarMap,
+    normals: &NormalMap,
+    case: &Case,
+) -> Result<ScalarMap, PipelineError> {
+    use aomap_pipeline::height_map::{Origin, RawHeight};
+    let mut unit = height.normalized();
+    unit.data_mut()
+        .iter_mut()
+        .for_each(|v| *v = (*v * 65535.0).round() / 65535.0);
+    let raw = RawHeight {
+        map: unit,
+        origin: Origin::Memory,
+    };
+    let settings = Settings {
+        convention: OrAuto::Fixed(Convention::OpenGl),
+        ..method_settings(Method::Horizon, case)
+    };
+    let packed = aomap::PackedNormals::new(
+        normals.width(),
+        normals.height(),
+        3,
+        aomap::PackedData::U8(normals.to_rgb8(Convention::OpenGl)),
+        Convention::OpenGl,
+    )
+    .map_err(PipelineError::Compute)?;
+    let baked = aomap_pipeline::bake_normals(&settings, packed, None, Some(&raw), Extras::default())?;
+    Ok(baked.outputs.ao)
 }
