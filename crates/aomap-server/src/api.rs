@@ -50,6 +50,7 @@ pub(crate) fn router(state: AppState) -> Router {
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn(check_origin))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             check_host,
@@ -90,6 +91,47 @@ async fn check_host(
                 .into_response();
             }
         }
+    }
+    next.run(request).await
+}
+
+/// True when a request that changes state may come from where its headers say it comes from:
+/// its `Origin` is this server's own (`http://` + the `Host` it was sent to), or, without an
+/// `Origin`, its `Sec-Fetch-Site` is `same-origin` or `none` (typed by the user). A request with
+/// neither header comes from a program, not from a web page, and is allowed.
+fn same_origin(headers: &axum::http::HeaderMap) -> bool {
+    let host = headers.get(header::HOST).and_then(|h| h.to_str().ok());
+    if let Some(origin) = headers.get(header::ORIGIN) {
+        let Ok(origin) = origin.to_str() else {
+            return false;
+        };
+        return match (origin.strip_prefix("http://"), host) {
+            (Some(authority), Some(host)) => authority.eq_ignore_ascii_case(host),
+            _ => false,
+        };
+    }
+    match headers.get("sec-fetch-site").map(|v| v.to_str()) {
+        Some(Ok(site)) => matches!(site, "same-origin" | "none"),
+        Some(Err(_)) => false,
+        None => true,
+    }
+}
+
+/// Refuses requests that change state (uploads, computations, deletions) sent by another web
+/// page in the user's browser: a cross-origin `POST` with a `text/plain` or form body is a
+/// "simple" request that browsers send without asking the server first. The server sends no
+/// CORS headers, so other pages cannot read its answers either.
+async fn check_origin(request: Request, next: axum::middleware::Next) -> Response {
+    let changes_state = !matches!(
+        *request.method(),
+        HttpMethod::GET | HttpMethod::HEAD | HttpMethod::OPTIONS
+    );
+    if changes_state && !same_origin(request.headers()) {
+        return ApiError::new(
+            StatusCode::FORBIDDEN,
+            "cross-origin request refused: this server accepts changes only from its own page",
+        )
+        .into_response();
     }
     next.run(request).await
 }

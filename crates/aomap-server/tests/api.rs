@@ -677,6 +677,56 @@ async fn other_host_names_are_refused_on_loopback() {
 }
 
 #[tokio::test]
+async fn other_web_pages_cannot_change_state() {
+    let app = app();
+    let body = || Body::from("text/plain body a page can send without asking");
+    let post = |origin: Option<&str>, site: Option<&str>| {
+        let mut r = Request::post("/api/images")
+            .header("host", "127.0.0.1:8080")
+            .header("content-type", "text/plain");
+        if let Some(o) = origin {
+            r = r.header("origin", o);
+        }
+        if let Some(s) = site {
+            r = r.header("sec-fetch-site", s);
+        }
+        r.body(body()).unwrap()
+    };
+    for (origin, site) in [
+        (Some("http://evil.example"), None),
+        (Some("http://127.0.0.1:9999"), None),
+        (Some("https://127.0.0.1:8080"), None),
+        (Some("null"), None),
+        (None, Some("cross-site")),
+        (None, Some("same-site")),
+    ] {
+        let reply = send(&app, post(origin, site)).await;
+        assert_eq!(reply.status, StatusCode::FORBIDDEN, "{origin:?} {site:?}");
+        assert!(reply.error().contains("cross-origin"));
+        assert!(!reply.headers.contains_key("access-control-allow-origin"));
+    }
+    // The page itself, and programs (no Origin, no Sec-Fetch-Site), get through to the
+    // handler (which refuses this body as not multipart).
+    for (origin, site) in [
+        (Some("http://127.0.0.1:8080"), Some("same-origin")),
+        (None, Some("same-origin")),
+        (None, None),
+    ] {
+        let reply = send(&app, post(origin, site)).await;
+        assert_ne!(reply.status, StatusCode::FORBIDDEN, "{origin:?} {site:?}");
+    }
+    // Reads are not state changes.
+    let read = Request::get("/api/info")
+        .header("host", "127.0.0.1:8080")
+        .header("origin", "http://evil.example")
+        .body(Body::empty())
+        .unwrap();
+    let reply = send(&app, read).await;
+    assert_eq!(reply.status, StatusCode::OK);
+    assert!(!reply.headers.contains_key("access-control-allow-origin"));
+}
+
+#[tokio::test]
 async fn normal_map_is_served_for_display() {
     let app = app();
     let png = normal_png(20, 10);
