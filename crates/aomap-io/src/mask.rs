@@ -26,19 +26,40 @@ pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> 
 /// OpenEXR (one channel, values as stored). The size is checked against the pixel budget before
 /// decoding.
 pub fn read_height_map(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> {
-    let mut reader = BufReader::new(open_input(path)?);
+    let reader = BufReader::new(open_input(path)?);
+    decode_height(reader, opts.max_pixels).map_err(|kind| IoError::new(path, kind))
+}
+
+/// Decodes a height map from in-memory file contents, as [`read_height_map`] reads a file;
+/// `name` is used in error messages.
+pub fn decode_grey_map(
+    bytes: &[u8],
+    name: &Path,
+    opts: &ReadOptions,
+) -> Result<ScalarMap, IoError> {
+    decode_height(std::io::Cursor::new(bytes), opts.max_pixels)
+        .map_err(|kind| IoError::new(name, kind))
+}
+
+fn decode_height<R: BufRead + Seek>(
+    mut reader: R,
+    max_pixels: u64,
+) -> Result<ScalarMap, IoErrorKind> {
     let exr = matches!(
-        detect_reader(&mut reader).map_err(|k| IoError::new(path, IoErrorKind::reading(k)))?,
+        detect_reader(&mut reader).map_err(IoErrorKind::reading)?,
         Detected::Supported(ImageFormat::OpenExr)
     );
-    let decoded = if exr {
-        crate::formats::exr::decode_scalar(reader, opts.max_pixels).and_then(|(w, h, data)| {
-            ScalarMap::from_vec(w, h, data).map_err(|e| IoErrorKind::Corrupt(e.to_string()))
-        })
+    if exr {
+        // The decoder runs under `catch_unwind`, as every decoder does: malformed data is an
+        // error, not a crash.
+        let (w, h, data) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            crate::formats::exr::decode_scalar(reader, max_pixels)
+        }))
+        .map_err(|_| IoErrorKind::Corrupt("the decoder failed on malformed data".to_string()))??;
+        ScalarMap::from_vec(w, h, data).map_err(|e| IoErrorKind::Corrupt(e.to_string()))
     } else {
-        decode_mask(reader, opts.max_pixels)
-    };
-    decoded.map_err(|kind| IoError::new(path, kind))
+        decode_mask(reader, max_pixels)
+    }
 }
 
 fn decode_mask<R: BufRead + Seek>(

@@ -360,3 +360,29 @@ fn pack_into_an_existing_texture_and_a_new_one() {
         "{o:?}"
     );
 }
+
+/// The same input and settings give the same bytes whatever the number of threads, for every
+/// method: the parallel splits never change the arithmetic.
+#[test]
+fn outputs_do_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = cobbles(dir.path(), "c_normal.png", Convention::OpenGl);
+    for method in ["differential", "horizon", "raytrace", "combined"] {
+        let mut outputs = Vec::new();
+        for (jobs, rayon) in [("1", "1"), ("3", "3"), ("2", "5")] {
+            let out = dir.path().join(format!("{method}_{jobs}_{rayon}.png"));
+            aomap()
+                .env("RAYON_NUM_THREADS", rayon)
+                .args([
+                    "-q", "--bits", "16", "--rays", "24", "--method", method, "-j", jobs,
+                ])
+                .arg(&input)
+                .arg("-o")
+                .arg(&out)
+                .assert()
+                .success();
+            outputs.push(std::fs::read(&out).unwrap());
+        }
+        assert!(outputs.windows(2).all(|w| w[0] == w[1]), "{method}");
+    }
+}
