@@ -4,6 +4,8 @@
 use std::io::{IsTerminal, Write};
 use std::path::Path;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use aomap_pipeline::batch::{plan, run_job, Done, Hints, Job, JobOptions, Product};
@@ -146,6 +148,9 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
     if let Err(e) = checked {
         return usage_error(e);
     }
+    // From here on, Ctrl-C stops the batch between files (registered before the output folder
+    // is made, which tells a test the batch has started).
+    let interrupted = stop_on_ctrl_c();
     if let Some(dir) = &batch.out_dir {
         if dir.exists() && !dir.is_dir() {
             return usage_error(format_args!(
@@ -203,33 +208,36 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
 
     silence_panic_messages();
     let start = Instant::now();
-    let (failed, skipped): (usize, usize) = pool.install(|| {
+    let (failed, skipped, not_started): (usize, usize, usize) = pool.install(|| {
         tasks
             .par_iter()
             .with_max_len(1)
             .map(|task| {
+                if interrupted.load(Ordering::Relaxed) {
+                    return (0, 0, 1);
+                }
                 if let Some(name) = task.input.file_name() {
                     bar.set_message(name.to_string_lossy().into_owned());
                 }
                 let outcome = process(task, batch, settings, mode);
                 bar.inc(1);
                 match outcome {
-                    Outcome::Written => (0, 0),
+                    Outcome::Written => (0, 0, 0),
                     Outcome::Skipped(reason) => {
                         if batch.verbose {
                             bar.suspend(|| {
                                 eprintln!("{}: skipped: {reason}", task.input.display())
                             });
                         }
-                        (0, 1)
+                        (0, 1, 0)
                     }
                     Outcome::Failed(line) => {
                         bar.suspend(|| eprintln!("error: {line}"));
-                        (1, 0)
+                        (1, 0, 0)
                     }
                 }
             })
-            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+            .reduce(|| (0, 0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
     });
     bar.finish_and_clear();
 
@@ -240,12 +248,21 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
         } else {
             String::new()
         };
+        let stopped_text = if not_started > 0 {
+            format!(", {not_started} not started (interrupted)")
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} written, {} failed{skipped_text} in {:.2} s",
-            tasks.len() - failed - skipped,
+            "{} written, {} failed{skipped_text}{stopped_text} in {:.2} s",
+            tasks.len() - failed - skipped - not_started,
             failed,
             start.elapsed().as_secs_f64()
         );
+    }
+    if interrupted.load(Ordering::Relaxed) {
+        // 128 + SIGINT, as shells report a command stopped by Ctrl-C.
+        return ExitCode::from(EXIT_INTERRUPTED);
     }
     if failed == 0 {
         ExitCode::SUCCESS
@@ -383,6 +400,26 @@ fn process(task: &Job, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Ou
         Ok(Done::Skipped(skip)) => Outcome::Skipped(skip.reason(&Hints::CLI)),
         Err(e) => Outcome::Failed(e.message(&task.input, &Hints::CLI)),
     }
+}
+
+/// Exit status of a batch stopped by Ctrl-C.
+const EXIT_INTERRUPTED: u8 = 130;
+
+/// Makes the first Ctrl-C (SIGINT) stop the batch from starting more files (those in flight
+/// finish and are written whole; the summary says how many were not started); a second one ends
+/// the process at once (outputs are renamed into place whole, so none is left half-written).
+/// Returns the flag the first one sets.
+fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    use signal_hook::consts::SIGINT;
+    // The order matters: the shutdown checks the flag the second registration sets.
+    let _ = signal_hook::flag::register_conditional_shutdown(
+        SIGINT,
+        i32::from(EXIT_INTERRUPTED),
+        Arc::clone(&flag),
+    );
+    let _ = signal_hook::flag::register(SIGINT, Arc::clone(&flag));
+    flag
 }
 
 /// Keeps a panic inside one file's processing to the one error line that reports it, unless

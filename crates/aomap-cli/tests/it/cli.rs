@@ -888,3 +888,55 @@ fn help_lists_examples_and_options() {
         assert!(text.contains(needle), "{needle} missing from --help");
     }
 }
+
+/// Ctrl-C in a batch: the files in flight finish, no more start, every output present is whole
+/// (no temporary left), the summary says how many were not started, and the status is 130.
+#[test]
+fn ctrl_c_stops_a_batch_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    std::fs::create_dir(&inputs).unwrap();
+    for i in 0..12 {
+        normal_map(&inputs, &format!("m{i:02}_normal.png"), 96, 96);
+    }
+    let out = dir.path().join("out");
+    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("aomap"))
+        .args([
+            "--method", "raytrace", "--rays", "512", "--radius", "48", "-j", "1",
+        ])
+        .arg(&inputs)
+        .arg("--out-dir")
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The output folder is made once Ctrl-C is handled; then the first file is under way.
+    let started = std::time::Instant::now();
+    while !out.exists() && started.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("not started (interrupted)"), "{stderr}");
+    let written: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert!(written.len() < 12, "{written:?}");
+    for path in &written {
+        assert!(
+            path.extension().is_some_and(|e| e == "png"),
+            "a temporary was left: {}",
+            path.display()
+        );
+        image::open(path).expect("every output present is whole");
+    }
+}
