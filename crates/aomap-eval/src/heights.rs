@@ -25,6 +25,8 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
     let mut mae_sums = [0.0f64; 2];
     let mut level_sums = [0.0f64; 3];
     let mut n = 0usize;
+    // Per material, combined's r with the height map at each candidate relief gain.
+    let mut by_gain: Vec<[f64; GAINS.len()]> = Vec::new();
     for m in materials {
         let Some(height_path) = find_sibling(&m.normal_path) else {
             continue;
@@ -81,6 +83,28 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
             }
         }
         let fit = fit.ok_or("no fit")?;
+        let mut row = [0.0; GAINS.len()];
+        for (g, gain) in GAINS.iter().enumerate() {
+            // The combined method deepens a given height by RELIEF_GAIN; the height scale
+            // multiplies it, so `gain / RELIEF_GAIN` as the scale is that gain.
+            let settings = Settings {
+                method: Method::Combined,
+                height_scale: f64::from(*gain / aomap::combined::RELIEF_GAIN),
+                ..base.clone()
+            };
+            let ao = bake_normals(
+                &settings,
+                normals.clone(),
+                None,
+                Some(&raw),
+                Extras::default(),
+            )
+            .map_err(|e| e.to_string())?
+            .outputs
+            .ao;
+            row[g] = pearson(ao.data(), baked.data());
+        }
+        by_gain.push(row);
         println!(
             "| {} | {:.2} | {:.3} | {} |{}",
             m.name,
@@ -108,5 +132,50 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
         level_sums[1] / k,
         level_sums[2] / k
     );
+    println!(
+        "\n| combined with the height map, relief gain | {} |",
+        GAINS.map(|g| g.to_string()).join(" | ")
+    );
+    println!("| --- |{}", " ---: |".repeat(GAINS.len()));
+    let means: Vec<f64> = (0..GAINS.len())
+        .map(|g| by_gain.iter().map(|r| r[g]).sum::<f64>() / k)
+        .collect();
+    println!(
+        "| mean r (in sample) | {} |",
+        means
+            .iter()
+            .map(|m| format!("{m:.3}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    // Leave one out: the gain that is best on the other materials, scored on the one left out.
+    let mut loo = 0.0;
+    let mut chosen = Vec::new();
+    for (i, row) in by_gain.iter().enumerate() {
+        let best = (0..GAINS.len())
+            .max_by(|&a, &b| {
+                let others = |g: usize| -> f64 {
+                    by_gain
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, r)| r[g])
+                        .sum()
+                };
+                others(a).total_cmp(&others(b))
+            })
+            .expect("gains");
+        loo += row[best] / k;
+        chosen.push(GAINS[best].to_string());
+    }
+    println!(
+        "\nLeave-one-out mean r of combined with the height map (gain chosen on the others): \
+         {loo:.3} (gains chosen: {})",
+        chosen.join(", ")
+    );
     Ok(())
 }
+
+/// The relief gains the leave-one-out check chooses from (the combined method's is
+/// [`aomap::combined::RELIEF_GAIN`]).
+const GAINS: [f32; 4] = [1.0, 1.5, 2.0, 3.0];

@@ -25,11 +25,7 @@ fn bumpy(w: usize, h: usize) -> PackedNormals {
     let mut data = Vec::with_capacity(w * h * 3);
     for i in 0..w * h {
         let z = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        data.extend([
-            100 + (z >> 58) as u8,
-            100 + ((z >> 52) & 63) as u8,
-            240,
-        ]);
+        data.extend([100 + (z >> 58) as u8, 100 + ((z >> 52) & 63) as u8, 240]);
     }
     PackedNormals::new(w, h, 3, PackedData::U8(data), Convention::OpenGl).unwrap()
 }
@@ -37,7 +33,9 @@ fn bumpy(w: usize, h: usize) -> PackedNormals {
 fn check(ao: &aomap::ScalarMap, w: usize, h: usize, what: &str) {
     assert_eq!((ao.width(), ao.height()), (w, h), "{what}");
     assert!(
-        ao.data().iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+        ao.data()
+            .iter()
+            .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
         "{what}: {:?}",
         &ao.data()[..ao.data().len().min(8)]
     );
