@@ -173,6 +173,26 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
         suffix,
     );
 
+    // Temporaries that killed runs left where this one writes.
+    let folders: std::collections::BTreeSet<&Path> = tasks
+        .iter()
+        .filter_map(|t| t.output.parent())
+        .map(|p| {
+            if p.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                p
+            }
+        })
+        .collect();
+    let stale: usize = folders
+        .iter()
+        .map(|d| aomap_io::remove_stale_temporaries(d))
+        .sum();
+    if stale > 0 && !batch.quiet {
+        eprintln!("removed {stale} temporary files left by interrupted runs");
+    }
+
     let threads = batch.jobs.map(|j| j as usize).unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())

@@ -74,13 +74,57 @@ pub fn check_destination(path: &Path, replace: bool) -> Result<(), IoError> {
     }
 }
 
+/// The start of the name of aomap's temporary files.
+const TEMP_PREFIX: &str = ".aomap-";
+/// The end of the name of aomap's temporary files.
+const TEMP_SUFFIX: &str = ".tmp";
+
+/// Removes the temporary files that runs of aomap killed before they finished left in `dir`
+/// (`.aomap-<pid>-<random>.tmp`, whose process no longer exists), and returns how many. Files of
+/// running processes, names of any other form and unreadable folders are left alone. Knowing
+/// whether a process exists needs `/proc` (Linux); elsewhere nothing is removed.
+pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let proc = Path::new("/proc/self");
+    if !proc.exists() {
+        return 0;
+    }
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name
+            .strip_prefix(TEMP_PREFIX)
+            .and_then(|r| r.strip_suffix(TEMP_SUFFIX))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new("/proc").join(pid.to_string()).exists();
+        if !alive
+            && entry.file_type().is_ok_and(|t| t.is_file())
+            && fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Writes `bytes` to a new temporary file in `path`'s folder, synced to disk, to be renamed onto
 /// `path` (dropping it deletes it). It gets the mode an ordinary new file gets (0666 less the
 /// umask) rather than the owner-only mode of temporary files.
 pub fn stage_file(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> {
     let not_writable = |source| IoError::new(path, IoErrorKind::OutputNotWritable(source));
     let mut builder = tempfile::Builder::new();
-    builder.prefix(".aomap-").suffix(".tmp");
+    // `.aomap-<pid>-<random>.tmp`: the process id tells a later run whether the writer is gone
+    // ([`remove_stale_temporaries`]).
+    let prefix = format!("{TEMP_PREFIX}{}-", std::process::id());
+    builder.prefix(&prefix).suffix(TEMP_SUFFIX);
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

@@ -68,7 +68,7 @@ mod read;
 mod write;
 
 pub use error::{IoError, IoErrorKind};
-pub use files::{check_destination, stage_file};
+pub use files::{check_destination, remove_stale_temporaries, stage_file};
 pub use formats::dds::encode_bc4_block;
 pub use formats::exr::EXR_SCALAR_CHANNEL;
 pub use mask::{decode_grey_map, read_height_map, read_mask};

@@ -940,3 +940,20 @@ fn ctrl_c_stops_a_batch_cleanly() {
         image::open(path).expect("every output present is whole");
     }
 }
+
+#[test]
+fn a_run_removes_the_temporaries_killed_runs_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = normal_map(dir.path(), "w_normal.png", 16, 12);
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let stale = out.join(".aomap-4294967295-k1ll3d.tmp");
+    std::fs::write(&stale, b"half a file").unwrap();
+    let run = aomap().arg(&input).arg("--out-dir").arg(&out).output().unwrap();
+    assert!(run.status.success());
+    if std::path::Path::new("/proc/self").exists() {
+        assert!(!stale.exists());
+        assert!(String::from_utf8_lossy(&run.stderr).contains("removed 1 temporary files"));
+    }
+    assert!(out.join("w_ao.png").exists());
+}

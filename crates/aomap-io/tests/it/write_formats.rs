@@ -308,3 +308,38 @@ fn tga_packets_never_cross_a_row() {
     assert_eq!((tga.image_type, tga.depth, tga.channels), (10, 24, 3));
     assert_eq!(tga.pixels, flat.to_rgb8(Convention::OpenGl));
 }
+
+/// A killed run leaves its temporary behind; the next run removes the ones whose process is gone
+/// and nothing else.
+#[test]
+fn stale_temporaries_of_dead_runs_are_removed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // No process has this id (beyond the kernel's largest).
+    let dead = d.join(".aomap-4294967295-a1b2c3.tmp");
+    let mine = d.join(format!(".aomap-{}-x.tmp", std::process::id()));
+    let unnamed = d.join(".aomap-QWERTY.tmp");
+    let other = d.join("notes.tmp");
+    for p in [&dead, &mine, &unnamed, &other] {
+        std::fs::write(p, b"partial").unwrap();
+    }
+    if !std::path::Path::new("/proc/self").exists() {
+        assert_eq!(aomap_io::remove_stale_temporaries(d), 0);
+        return;
+    }
+    assert_eq!(aomap_io::remove_stale_temporaries(d), 1);
+    assert!(!dead.exists() && mine.exists() && unnamed.exists() && other.exists());
+    // A write's own temporary carries this process's id, so a later run can tell.
+    let staged = aomap_io::stage_file(&d.join("ao.png"), b"bytes").unwrap();
+    let name = staged
+        .path()
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    assert!(
+        name.starts_with(&format!(".aomap-{}-", std::process::id())),
+        "{name}"
+    );
+    assert!(name.ends_with(".tmp"));
+}
