@@ -177,6 +177,27 @@ pub fn bake_files(
     })
 }
 
+/// Writes the AO map `ao` (an `H × W` array: floats in [0, 1], or integers over their range) to
+/// `path` as `aomap -o` writes its output: the format from the extension, the settings' bit
+/// depth, compression and DDS encoding, the same checks (`bits = 16` refused for TGA...), an
+/// atomic write that replaces an existing file only with `overwrite`.
+#[pyfunction]
+#[pyo3(signature = (ao, path, settings, overwrite = false))]
+pub fn write_ao(
+    py: Python<'_>,
+    ao: &Bound<'_, PyAny>,
+    path: PathBuf,
+    settings: &PySettings,
+    overwrite: bool,
+) -> PyResult<()> {
+    let settings = settings.inner.clone();
+    let map = crate::arrays::grey(ao, "ao")?;
+    aomap_pipeline::check_output_format(&settings, aomap_pipeline::OutputKind::Ao, &path)
+        .map_err(crate::errors::pipeline_error)?;
+    py.detach(|| aomap_pipeline::write_ao(&settings, &map, &path, overwrite))
+        .map_err(crate::errors::pipeline_error)
+}
+
 /// The name the command line gives the output of `input`: its stem without the normal-map
 /// suffix (`_NormalGL`, `_nrm`...), then `suffix`, then `.ext`.
 #[pyfunction]

@@ -37,6 +37,7 @@ fn _aomap(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(files::height_file, m)?)?;
     m.add_function(wrap_pyfunction!(files::bake_files, m)?)?;
     m.add_function(wrap_pyfunction!(files::output_name, m)?)?;
+    m.add_function(wrap_pyfunction!(files::write_ao, m)?)?;
     errors::register(m)?;
     Ok(())
 }

@@ -109,3 +109,20 @@ def test_a_batch_goes_on_past_failures_and_resumes(tmp_path):
     assert [r["output"] for r in heights] == [str(out / "t0_height.png"), str(out / "t1_height.png")]
     with pytest.raises(TypeError, match="list of paths"):
         aomap.bake_files(str(inputs[0]))
+
+
+def test_an_array_written_gives_the_command_lines_file(tmp_path):
+    normals = normal_map("bumps", 48)
+    png = write_png(tmp_path / "b_normal.png", normals)
+    for name, flags in [("a.png", {"bits": 16}), ("a.tga", {}), ("a.dds", {}), ("a.exr", {})]:
+        ao = aomap.bake(normals, method="horizon", **flags)
+        aomap.write_ao(ao, tmp_path / name, **flags)
+        cli = tmp_path / f"cli_{name}"
+        run_cli(png, "-o", cli, "--method=horizon", *[f"--{k}={v}" for k, v in flags.items()])
+        assert (tmp_path / name).read_bytes() == cli.read_bytes(), name
+    with pytest.raises(FileExistsError):
+        aomap.write_ao(ao, tmp_path / "a.png")
+    with pytest.raises(ValueError, match="16"):
+        aomap.write_ao(ao, tmp_path / "b.tga", bits=16)
+    with pytest.raises(ValueError, match="ao must be an H×W array"):
+        aomap.write_ao(np.zeros(4), tmp_path / "c.png")

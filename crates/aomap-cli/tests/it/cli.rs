@@ -949,7 +949,12 @@ fn a_run_removes_the_temporaries_killed_runs_left() {
     std::fs::create_dir(&out).unwrap();
     let stale = out.join(".aomap-4294967295-k1ll3d.tmp");
     std::fs::write(&stale, b"half a file").unwrap();
-    let run = aomap().arg(&input).arg("--out-dir").arg(&out).output().unwrap();
+    let run = aomap()
+        .arg(&input)
+        .arg("--out-dir")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(run.status.success());
     if std::path::Path::new("/proc/self").exists() {
         assert!(!stale.exists());

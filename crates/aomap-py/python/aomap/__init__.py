@@ -46,6 +46,7 @@ __all__ = [
     "bake_files",
     "specs",
     "output_name",
+    "write_ao",
     "__version__",
 ]
 
@@ -57,6 +58,22 @@ def specs() -> List[Dict[str, Any]]:
     key (``key``), command-line flag, kind, default, choices, help, range and the methods that
     read it."""
     return _aomap.specs()
+
+
+def write_ao(
+    ao: Any,
+    path: _Path,
+    *,
+    overwrite: bool = False,
+    settings: Optional[Settings] = None,
+    **keywords: Any,
+) -> None:
+    """Writes an AO array (H×W: floats in [0, 1], or integers over their full range) to ``path``
+    as ``aomap -o PATH`` writes its output: the format from the extension (PNG, TIFF, TGA, EXR,
+    DDS), the ``bits``, ``compression`` and ``dds_format`` settings, the same checks, and an
+    atomic write that replaces an existing file only with ``overwrite=True``. The bytes equal the
+    command line's for the same AO."""
+    _aomap.write_ao(_np.asarray(ao), _os.fspath(path), _settings(settings, keywords), overwrite)
 
 
 def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str:

@@ -76,6 +76,37 @@ class Settings:
 
 def specs() -> List[Dict[str, Any]]: ...
 def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str: ...
+def write_ao(
+    ao: npt.ArrayLike,
+    path: _Path,
+    *,
+    overwrite: bool = False,
+    settings: Optional[Settings] = None,
+    method: Literal['differential', 'horizon', 'raytrace', 'combined'] = 'differential',
+    step: float = 1.0,
+    strength: float = 1.0,
+    wrap: Literal['repeat', 'clamp', 'auto'] = 'repeat',
+    convention: Literal['opengl', 'directx', 'auto'] = 'auto',
+    radius: float = 32.0,
+    directions: int = 16,
+    rays: int = 256,
+    height_scale: float = 1.0,
+    min_nz: float = 0.05,
+    mix: float = 0.5,
+    height_map: Union[str, os.PathLike[str], npt.ArrayLike] = 'none',
+    height_depth: str = 'auto',
+    black: float = 0.0,
+    white: float = 1.0,
+    gamma: float = 1.0,
+    invert: bool = False,
+    fill: float = 1.0,
+    bits: Literal[8, 16] = 8,
+    compression: Literal['fast', 'default', 'best'] = 'fast',
+    suffix: str = '_ao',
+    max_pixels: int = 1073741824,
+    dds_format: Literal['bc4', 'r8', 'r16', 'auto'] = 'auto',
+    pack_channel: Literal['r', 'g', 'b', 'a'] = 'r',
+) -> None: ...
 def bake(
     normals: npt.ArrayLike,
     settings: Optional[Settings] = None,

@@ -253,6 +253,14 @@ class Settings:
 
 def specs() -> List[Dict[str, Any]]: ...
 def output_name(input: _Path, suffix: str = "_ao", ext: str = "png") -> str: ...
+def write_ao(
+    ao: npt.ArrayLike,
+    path: _Path,
+    *,
+    overwrite: bool = False,
+    settings: Optional[Settings] = None,
+{kw}
+) -> None: ...
 def bake(
     normals: npt.ArrayLike,
     settings: Optional[Settings] = None,
