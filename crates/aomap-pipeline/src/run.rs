@@ -190,15 +190,17 @@ fn compute_complete<N: NormalSource>(
         let planes: &NormalMap = planes.as_ref();
         // The plain integration: what horizon and raytrace sweep and `--height-out` writes
         // (the combined method integrates its own smoothed, deepened height).
-        // A given height map (already in texels) replaces the integration.
+        // A given height map (already in texels) replaces the integration, borrowed.
         let height = if let Some(given) = given {
-            Some(given.clone())
+            Some(std::borrow::Cow::Borrowed(given))
         } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
-            Some(integrate_normals(planes, &settings.height_params()).map_err(err)?)
+            Some(std::borrow::Cow::Owned(
+                integrate_normals(planes, &settings.height_params()).map_err(err)?,
+            ))
         } else {
             None
         };
-        let plain = || height.as_ref().expect("integrated for this method");
+        let plain = || height.as_deref().expect("integrated for this method");
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
          -> Result<(ScalarMap, Option<NormalMap>), PipelineError> {
@@ -248,7 +250,7 @@ fn compute_complete<N: NormalSource>(
             }
         };
         if extras.height {
-            height_out = height;
+            height_out = height.map(std::borrow::Cow::into_owned);
         }
         ao
     };

@@ -98,17 +98,23 @@ pub fn fit_depth(
     let texels = pairs.len() / 2;
     let mut weights = vec![1.0f64; pairs.len()];
     let mut scale = weighted_slope(&pairs, &weights);
+    // One residual buffer and one scratch copy for the median, reused by every round.
+    let mut residuals = vec![0.0f64; pairs.len()];
+    let mut scratch = Vec::with_capacity(pairs.len());
     for _ in 0..ROUNDS {
         let Some(s) = scale else { break };
-        let mut residuals: Vec<f64> = pairs.iter().map(|&(g, n)| (n - s * g).abs()).collect();
-        let sigma = 1.4826 * median(&mut residuals.clone());
+        for (r, &(g, n)) in residuals.iter_mut().zip(&pairs) {
+            *r = (n - s * g).abs();
+        }
+        scratch.clear();
+        scratch.extend_from_slice(&residuals);
+        let sigma = 1.4826 * median(&mut scratch);
         if sigma <= 1e-12 {
             break;
         }
         let k = HUBER_K * sigma;
-        for ((wt, &(g, n)), r) in weights.iter_mut().zip(&pairs).zip(residuals.iter_mut()) {
-            *r = (n - s * g).abs();
-            *wt = if *r <= k { 1.0 } else { k / *r };
+        for (wt, &r) in weights.iter_mut().zip(&residuals) {
+            *wt = if r <= k { 1.0 } else { k / r };
         }
         scale = weighted_slope(&pairs, &weights);
     }
