@@ -13,8 +13,16 @@ from typing import Any, Dict, List
 
 from . import _aomap
 
+# Parameter descriptions several functions share.
+_SETTINGS = """settings : Settings, optional
+    A settings object; the keywords below change it.
+"""
+_NORMALS_AS = """normals : array_like
+    The normal map, as for :func:`bake`.
+""" + _SETTINGS
+
 # What each function does and the arguments it has besides the settings, in numpydoc style.
-FUNCTIONS: Dict[str, str] = {
+_FUNCTIONS: Dict[str, str] = {
     "bake": """The ambient occlusion of a normal map, in memory.
 
 Parameters
@@ -24,9 +32,7 @@ normals : array_like
     uint16 (``n = 2v/65535 − 1``), or float32/float64, read as signed vectors in [−1, 1] when
     any value is below 0 and as colours in [0, 1] (``n = 2v − 1``) otherwise. Any memory
     layout; copied once into aomap's compact buffer (float64 narrowed to float32).
-settings : Settings, optional
-    A settings object; the keywords below change it.
-mask : array_like, optional
+{settings}mask : array_like, optional
     H×W validity mask, white (1.0, or the dtype's maximum) = valid: other texels neither occlude
     nor are occluded and get ``fill``.
 height_map : array_like or str, optional
@@ -44,11 +50,7 @@ numpy.ndarray
 
 Parameters
 ----------
-normals : array_like
-    The normal map, as for :func:`bake`.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{normals_as}
 Returns
 -------
 numpy.ndarray
@@ -60,11 +62,7 @@ Needs ``method="horizon"`` or ``"combined"``.
 
 Parameters
 ----------
-normals : array_like
-    The normal map, as for :func:`bake`.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{normals_as}
 Returns
 -------
 numpy.ndarray
@@ -75,11 +73,7 @@ numpy.ndarray
 
 Parameters
 ----------
-normals : array_like
-    The normal map, as for :func:`bake`.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{normals_as}
 Returns
 -------
 dict
@@ -104,9 +98,7 @@ pack_into : str or os.PathLike, optional
     Write the AO into channel ``pack_channel`` of this image (created when missing) instead.
 mask : str or os.PathLike, optional
     A validity mask image, white = valid.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{settings}
 Returns
 -------
 dict
@@ -123,9 +115,7 @@ output : str or os.PathLike, optional
     The height file. Default: next to the input, ``<name>_height.png``.
 overwrite : bool
     Replace an existing output.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{settings}
 Returns
 -------
 dict
@@ -145,15 +135,17 @@ skip_existing : bool
     Skip, not fail, a file whose output exists: the way to resume a batch.
 height : bool
     Write height fields (``aomap height``) instead of AO maps.
-settings : Settings, optional
-    A settings object; the keywords below change it.
-
+{settings}
 Returns
 -------
 list of dict
     One JSON report per input, in order. A failure is a report (``ok`` False, ``error`` the
     sentence), and the batch goes on; Ctrl-C stops it before the next file.
 """,
+}
+FUNCTIONS: Dict[str, str] = {
+    name: text.replace("{normals_as}", _NORMALS_AS).replace("{settings}", _SETTINGS)
+    for name, text in _FUNCTIONS.items()
 }
 
 
