@@ -28,7 +28,7 @@ run() {
     for a in "$@"; do args+=("${a//OUT/$dir}"); done
     (cd "$dir" && "$bin" "${args[@]}" >"$dir/stdout" 2>"$dir/stderr") || echo "exit $?" >>"$dir/stderr"
     # Timings differ from run to run, and each side has its own folder: normalise both.
-    sed -E -i -e 's/"(read|compute|write)":[0-9.e+-]+/"\1":0/g' \
+    sed -E -i -e 's/"(read|compute|write)":[0-9.e+-]+/"\1":0/g' -e 's/"stages":\{[^}]*\}/"stages":{}/g' \
       -e 's/ in [0-9.]+ s$/ in 0 s/' -e "s|$dir|OUT|g" \
       "$dir/stdout" "$dir/stderr"
   done

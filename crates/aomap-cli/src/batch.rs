@@ -236,10 +236,15 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
                 if interrupted.load(Ordering::Relaxed) {
                     return (0, 0, 1);
                 }
-                if let Some(name) = task.input.file_name() {
-                    bar.set_message(name.to_string_lossy().into_owned());
-                }
-                let outcome = process(task, batch, settings, mode);
+                let name = task
+                    .input
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                bar.set_message(name.clone());
+                let watch = Arc::new(StageBar::new(bar.clone(), name));
+                let outcome =
+                    aomap::progress::observe(watch, || process(task, batch, settings, mode));
                 bar.inc(1);
                 match outcome {
                     Outcome::Written => (0, 0, 0),
@@ -288,6 +293,49 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(EXIT_FAILED)
+    }
+}
+
+/// The bar's message for the file a worker computes: its name, the running stage, and for a
+/// stage that reports progress (the horizon sweep, the ray tracer) the percentage done and,
+/// after a few seconds, an estimate of the time left in the stage.
+struct StageBar {
+    bar: ProgressBar,
+    file: String,
+    stage: std::sync::Mutex<(&'static str, Instant)>,
+}
+
+impl StageBar {
+    fn new(bar: ProgressBar, file: String) -> Self {
+        Self {
+            bar,
+            file,
+            stage: std::sync::Mutex::new(("", Instant::now())),
+        }
+    }
+}
+
+impl aomap::progress::Observer for StageBar {
+    fn stage(&self, name: &'static str) {
+        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = (name, Instant::now());
+        self.bar.set_message(format!("{}: {name}", self.file));
+    }
+
+    fn progress(&self, done: f32) {
+        let (name, start) = *self.stage.lock().unwrap_or_else(|e| e.into_inner());
+        let elapsed = start.elapsed().as_secs_f64();
+        let left = if done > 0.01 && elapsed > 2.0 {
+            let s = elapsed * (1.0 - done as f64) / done as f64;
+            if s >= 90.0 {
+                format!(", about {:.0} min left", s / 60.0)
+            } else {
+                format!(", about {s:.0} s left")
+            }
+        } else {
+            String::new()
+        };
+        self.bar
+            .set_message(format!("{}: {name} {:.0}%{left}", self.file, 100.0 * done));
     }
 }
 
@@ -393,6 +441,14 @@ fn process(task: &Job, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Ou
         } else if batch.verbose {
             eprintln!("{}: {note}", task.input.display());
         }
+    }
+    if batch.verbose && !report.stages_ms.is_empty() {
+        let stages: Vec<String> = report
+            .stages_ms
+            .iter()
+            .map(|(name, ms)| format!("{name} {ms:.0} ms"))
+            .collect();
+        eprintln!("{}: {}", task.input.display(), stages.join(", "));
     }
     if batch.verbose && report.no_data > 0 {
         eprintln!(

@@ -415,7 +415,16 @@ pub fn job_report(
         "width": report.width,
         "height": report.height,
         "no_data": report.no_data,
-        "ms": { "read": report.read_ms, "compute": report.compute_ms, "write": report.write_ms },
+        "ms": {
+            "read": report.read_ms,
+            "compute": report.compute_ms,
+            "write": report.write_ms,
+            "stages": report
+                .stages_ms
+                .iter()
+                .map(|&(name, ms)| (name.to_owned(), serde_json::Value::from(ms)))
+                .collect::<serde_json::Map<_, _>>(),
+        },
     })
 }
 

@@ -68,6 +68,7 @@ pub fn resolve_wrap<R: aomap::NormalRows + ?Sized>(
     if let Some(w) = setting.fixed() {
         return (w, None);
     }
+    aomap::progress::stage("wrap");
     let e = aomap::detect::detect_tiling(normals);
     let detected = if e.tiles() { Wrap::Repeat } else { Wrap::Clamp };
     let decision = WrapDecision {
@@ -154,6 +155,7 @@ pub fn convention_for(
         return (c, None);
     }
     let (c, d) = *cache.convention.get_or_init(|| {
+        aomap::progress::stage("convention");
         let (c, d) = decide_convention(settings.convention, normals);
         (c, d.expect("auto always decides"))
     });

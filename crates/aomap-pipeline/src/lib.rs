@@ -39,6 +39,7 @@ pub mod outputs;
 pub mod process;
 pub mod run;
 pub mod settings;
+pub mod stages;
 
 pub use decide::{
     decide_convention, resolve_convention, resolve_wrap, AxisDecision, ConventionDecision,

@@ -55,6 +55,8 @@ pub struct RunReport {
     pub compute_ms: f64,
     /// Milliseconds spent encoding and writing the outputs.
     pub write_ms: f64,
+    /// Milliseconds of each computing stage, in order (they add up to `compute_ms`).
+    pub stages_ms: crate::stages::StageTimes,
 }
 
 /// Reads the normal map at `input`, computes its AO (and the extra maps `paths` asks for) and
@@ -131,18 +133,22 @@ pub fn process_file_checked(
         height: paths.height.is_some(),
         bent_normals: paths.bent_normals.is_some(),
     };
+    let (baked, stages) = crate::stages::timed(|| {
+        bake_normals(
+            settings,
+            normals,
+            mask.as_ref(),
+            raw_height.as_ref(),
+            extras,
+        )
+    });
+    report.stages_ms = stages;
     let Baked {
         outputs: out,
         convention,
         convention_decision,
         height_map,
-    } = bake_normals(
-        settings,
-        normals,
-        mask.as_ref(),
-        raw_height.as_ref(),
-        extras,
-    )?;
+    } = baked?;
     report.convention = convention_decision;
     if let Some(h) = &height_map {
         if report.height_note.is_none() {
@@ -246,6 +252,7 @@ pub fn bake_normals(
             // The fit only looks at the borders through the wrap: a fixed one is used, `auto`
             // fits with clamped borders.
             let wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
+            aomap::progress::stage("height map");
             let (given, report) = crate::height_map::prepare(settings, raw, &planes, wrap)?;
             height_map = Some(report);
             outputs =
@@ -335,7 +342,9 @@ pub fn process_height_report(
     };
     check_output_sizes(settings, &paths, normals.width(), normals.height())?;
     let t = std::time::Instant::now();
-    let (height, convention, wrap) = height_of_normals(settings, normals)?;
+    let (result, stages) = crate::stages::timed(|| height_of_normals(settings, normals));
+    report.stages_ms = stages;
+    let (height, convention, wrap) = result?;
     report.convention = convention;
     report.wrap = wrap;
     report.compute_ms = ms(t);

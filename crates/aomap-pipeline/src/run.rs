@@ -183,7 +183,9 @@ fn compute_complete<N: NormalSource>(
     }
     let mut height_out = None;
     let mut bent_out = None;
+    let stage = aomap::progress::stage;
     let mut ao = if settings.method == Method::Differential && !extras.height {
+        stage("differential");
         differential_ao(normals, &settings.differential_params()).map_err(err)?
     } else {
         let planes = normals.planes();
@@ -194,6 +196,7 @@ fn compute_complete<N: NormalSource>(
         let height = if let Some(given) = given {
             Some(std::borrow::Cow::Borrowed(given))
         } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
+            stage("integrate");
             Some(std::borrow::Cow::Owned(
                 integrate_normals(planes, &settings.height_params()).map_err(err)?,
             ))
@@ -204,6 +207,7 @@ fn compute_complete<N: NormalSource>(
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
          -> Result<(ScalarMap, Option<NormalMap>), PipelineError> {
+            stage("horizon");
             if want_bent {
                 let (ao, bent) =
                     horizon_ao_with_bent_normals(height, planes, &settings.horizon_params())
@@ -218,6 +222,7 @@ fn compute_complete<N: NormalSource>(
         };
         let ao = match settings.method {
             Method::Differential => {
+                stage("differential");
                 differential_ao(planes, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
@@ -226,6 +231,7 @@ fn compute_complete<N: NormalSource>(
                 ao
             }
             Method::Raytrace => {
+                stage("raytrace");
                 raytrace_ao(plain(), planes, &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
@@ -238,6 +244,7 @@ fn compute_complete<N: NormalSource>(
                     // combined method deepens it by the same RELIEF_GAIN as the integrated
                     // height and detrends it the same way (see docs/QUALITY.md, "Height maps").
                     Some(given) => {
+                        stage("detrend");
                         let mut deeper = given.clone();
                         deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
                         detrend_height(&deeper, &params.horizon).map_err(err)?
@@ -254,6 +261,7 @@ fn compute_complete<N: NormalSource>(
         }
         ao
     };
+    stage("post");
     settings.post.post_process().apply(&mut ao).map_err(err)?;
     Ok(Outputs {
         ao,
@@ -286,6 +294,7 @@ pub fn compute_height_report(
     Coverage::of_normals(normals)
         .flatten(&mut planes)
         .map_err(PipelineError::Compute)?;
+    aomap::progress::stage("integrate");
     let height = integrate_normals(&planes, &settings.with_wrap(wrap).height_params())
         .map_err(PipelineError::Compute)?;
     Ok((height, decision))

@@ -26,7 +26,10 @@ def test_bake_file_writes_the_command_lines_bytes_and_report(tmp_path):
     assert report["ok"] and report["error"] is None and report["method"] == "combined"
     cli["output"] = report["output"]
     assert without_times(report) == without_times(cli)
-    assert set(report["ms"]) == {"read", "compute", "write"}
+    assert set(report["ms"]) == {"read", "compute", "write", "stages"}
+    stages = report["ms"]["stages"]
+    assert {"smooth normals", "integrate", "horizon", "differential", "fuse"} <= set(stages)
+    assert sum(stages.values()) <= report["ms"]["compute"] + 1e-6
 
 
 def test_default_output_names_and_extra_outputs(tmp_path):

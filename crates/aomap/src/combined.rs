@@ -144,6 +144,7 @@ impl CombinedParams {
 pub fn combined_ao(normals: &NormalMap, params: &CombinedParams) -> Result<ScalarMap> {
     params.validate()?;
     let height = combined_height(normals, params)?;
+    crate::progress::stage("horizon");
     let horizon = horizon_ao(&height, normals, &params.horizon)?;
     combined_from_parts(normals, &height, &horizon, params)
 }
@@ -153,12 +154,16 @@ pub fn combined_ao(normals: &NormalMap, params: &CombinedParams) -> Result<Scala
 /// [`detrend_height`]. Callers that want the bent normals run
 /// [`horizon_ao_with_bent_normals`](crate::horizon) on it with the full-resolution normals.
 pub fn combined_height(normals: &NormalMap, params: &CombinedParams) -> Result<ScalarMap> {
+    crate::progress::stage("smooth normals");
     let smooth = blur_normals(normals, NORMAL_SMOOTHING, params.height.wrap)?;
     let hp = HeightParams {
         height_scale: params.height.height_scale * RELIEF_GAIN,
         ..params.height
     };
+    crate::progress::stage("integrate");
     let height = integrate_normals(&smooth, &hp)?;
+    drop(smooth);
+    crate::progress::stage("detrend");
     detrend_height(&height, &params.horizon)
 }
 
@@ -200,8 +205,11 @@ pub fn combined_from_parts(
     params: &CombinedParams,
 ) -> Result<ScalarMap> {
     params.validate()?;
+    crate::progress::stage("differential");
     let differential = multiscale_differential(normals, &params.differential)?;
+    crate::progress::stage("cavity");
     let cav = cavity(height, params.horizon.wrap)?;
+    crate::progress::stage("fuse");
     Ok(fuse(&differential, horizon, &cav, params.mix))
 }
 

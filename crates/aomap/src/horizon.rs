@@ -266,7 +266,8 @@ fn compute(
         },
     );
     let pool = ScratchPool::default();
-    for dir in &dirs {
+    for (done, dir) in dirs.iter().enumerate() {
+        crate::progress::report(done as f32 / dirs.len() as f32);
         let l = if dir.steep {
             image.as_mut().expect("steep layout")
         } else {

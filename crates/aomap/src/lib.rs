@@ -18,6 +18,7 @@
 //! * [`detect`] — the green-channel convention and tiling of a map, told from its normals.
 //! * [`filter`] — separable box and Gaussian blur, high-pass.
 //! * [`post`] — levels, gamma and invert: the post-processing artists apply to any AO.
+//! * [`progress`] — the stage a long computation is in and how far it is, for front ends.
 //! * [`simd`] — the instruction-set level of the kernels (`AOMAP_SIMD`), and the crate's only
 //!   unsafe code.
 //!
@@ -48,6 +49,7 @@ pub mod normal_map;
 pub mod normals;
 pub mod packed;
 pub mod post;
+pub mod progress;
 pub mod raytrace;
 pub mod rows;
 pub mod sample;

@@ -148,6 +148,7 @@ pub fn raytrace_ao(
     let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
     let rows = params.rays.div_ceil(cols);
     let mut out = vec![0.0f32; w * h];
+    let rows_done = crate::progress::Counter::new(h);
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let idx = (y * w + x) as u64;
@@ -177,6 +178,7 @@ pub fn raytrace_ao(
             }
             *o = free as f32 / params.rays as f32;
         }
+        rows_done.add(1);
     });
     ScalarMap::from_vec(w, h, out)
 }

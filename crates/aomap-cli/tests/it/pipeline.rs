@@ -255,6 +255,13 @@ fn json_report_holds_every_field_and_errors() {
         for stage in ["read", "compute", "write"] {
             assert!(r["ms"][stage].as_f64().is_some(), "{r}");
         }
+        if r["ok"] == true {
+            // The computing stages, timed: they add up to at most the compute time.
+            let stages = r["ms"]["stages"].as_object().unwrap();
+            assert!(stages["differential"].as_f64().is_some(), "{r}");
+            let sum: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
+            assert!(sum <= r["ms"]["compute"].as_f64().unwrap() + 1e-6, "{r}");
+        }
         assert_eq!(r["method"], "differential");
         assert_eq!(r["settings"]["strength"], 2.0);
         assert_eq!(r["settings"]["convention"], "auto");
