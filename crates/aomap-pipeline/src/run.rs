@@ -188,8 +188,8 @@ fn compute_complete<N: NormalSource>(
         stage("differential");
         differential_ao(normals, &settings.differential_params()).map_err(err)?
     } else {
-        let planes = normals.planes();
-        let planes: &NormalMap = planes.as_ref();
+        // The methods read the normals row by row (packed maps are unpacked as they go);
+        // only the ray tracer takes them as planes.
         // The plain integration: what horizon and raytrace sweep and `--height-out` writes
         // (the combined method integrates its own smoothed, deepened height).
         // A given height map (already in texels) replaces the integration, borrowed.
@@ -198,7 +198,7 @@ fn compute_complete<N: NormalSource>(
         } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
             stage("integrate");
             Some(std::borrow::Cow::Owned(
-                integrate_normals(planes, &settings.height_params()).map_err(err)?,
+                integrate_normals(normals, &settings.height_params()).map_err(err)?,
             ))
         } else {
             None
@@ -210,12 +210,12 @@ fn compute_complete<N: NormalSource>(
             stage("horizon");
             if want_bent {
                 let (ao, bent) =
-                    horizon_ao_with_bent_normals(height, planes, &settings.horizon_params())
+                    horizon_ao_with_bent_normals(height, normals, &settings.horizon_params())
                         .map_err(err)?;
                 Ok((ao, Some(bent)))
             } else {
                 Ok((
-                    horizon_ao(height, planes, &settings.horizon_params()).map_err(err)?,
+                    horizon_ao(height, normals, &settings.horizon_params()).map_err(err)?,
                     None,
                 ))
             }
@@ -223,7 +223,7 @@ fn compute_complete<N: NormalSource>(
         let ao = match settings.method {
             Method::Differential => {
                 stage("differential");
-                differential_ao(planes, &settings.differential_params()).map_err(err)?
+                differential_ao(normals, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
                 let (ao, bent) = horizon(plain(), extras.bent_normals)?;
@@ -232,7 +232,7 @@ fn compute_complete<N: NormalSource>(
             }
             Method::Raytrace => {
                 stage("raytrace");
-                raytrace_ao(plain(), planes, &settings.raytrace_params()).map_err(err)?
+                raytrace_ao(plain(), &normals.planes(), &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
                 // The horizon and cavity terms see the deepened height of the smoothed
@@ -249,11 +249,11 @@ fn compute_complete<N: NormalSource>(
                         deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
                         detrend_height(&deeper, &params.horizon).map_err(err)?
                     }
-                    None => combined_height(planes, &params).map_err(err)?,
+                    None => combined_height(normals, &params).map_err(err)?,
                 };
                 let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
-                combined_from_parts(planes, &smooth_height, &hor, &params).map_err(err)?
+                combined_from_parts(normals, &smooth_height, &hor, &params).map_err(err)?
             }
         };
         if extras.height {

@@ -62,7 +62,9 @@ use crate::error::{Error, Result};
 use crate::filter::{blur_normals, high_pass};
 use crate::height::{integrate_normals, HeightParams};
 use crate::horizon::{horizon_ao, HorizonParams};
+#[cfg(test)]
 use crate::normal_map::NormalMap;
+use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 
@@ -141,7 +143,10 @@ impl CombinedParams {
 }
 
 /// Computes the combined AO of `normals` (see the module documentation).
-pub fn combined_ao(normals: &NormalMap, params: &CombinedParams) -> Result<ScalarMap> {
+pub fn combined_ao<N: NormalRows + ?Sized>(
+    normals: &N,
+    params: &CombinedParams,
+) -> Result<ScalarMap> {
     params.validate()?;
     let height = combined_height(normals, params)?;
     crate::progress::stage("horizon");
@@ -153,7 +158,10 @@ pub fn combined_ao(normals: &NormalMap, params: &CombinedParams) -> Result<Scala
 /// blurred by [`NORMAL_SMOOTHING`], integrated with `params.height` and [`RELIEF_GAIN`], then
 /// [`detrend_height`]. Callers that want the bent normals run
 /// [`horizon_ao_with_bent_normals`](crate::horizon) on it with the full-resolution normals.
-pub fn combined_height(normals: &NormalMap, params: &CombinedParams) -> Result<ScalarMap> {
+pub fn combined_height<N: NormalRows + ?Sized>(
+    normals: &N,
+    params: &CombinedParams,
+) -> Result<ScalarMap> {
     crate::progress::stage("smooth normals");
     let smooth = blur_normals(normals, NORMAL_SMOOTHING, params.height.wrap)?;
     let hp = HeightParams {
@@ -169,11 +177,11 @@ pub fn combined_height(normals: &NormalMap, params: &CombinedParams) -> Result<S
 
 /// The differential term of the combined method: the mean differential AO over the steps
 /// `s, 2s, …` ([`DIFFERENTIAL_OCTAVES`] of them).
-pub fn multiscale_differential(
-    normals: &NormalMap,
+pub fn multiscale_differential<N: NormalRows + ?Sized>(
+    normals: &N,
     params: &DifferentialParams,
 ) -> Result<ScalarMap> {
-    let mut acc = vec![0.0f32; normals.len()];
+    let mut acc = vec![0.0f32; normals.width() * normals.height()];
     for octave in 0..DIFFERENTIAL_OCTAVES {
         let p = DifferentialParams {
             step: params.step * (1u32 << octave) as f32,
@@ -198,8 +206,8 @@ pub fn cavity(height: &ScalarMap, wrap: Wrap) -> Result<ScalarMap> {
 /// The combined AO from the normals, [`combined_height`] and a horizon AO already computed on
 /// it (for callers that also want the bent normals of that sweep): runs the multi-scale
 /// differential and the cavity terms and fuses.
-pub fn combined_from_parts(
-    normals: &NormalMap,
+pub fn combined_from_parts<N: NormalRows + ?Sized>(
+    normals: &N,
     height: &ScalarMap,
     horizon: &ScalarMap,
     params: &CombinedParams,

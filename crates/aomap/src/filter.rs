@@ -17,6 +17,7 @@
 
 use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
+use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 use rayon::prelude::*;
@@ -79,14 +80,32 @@ pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
 
 /// The normal map with each plane Gaussian-blurred (`sigma` texels) and every normal
 /// renormalised (a zero result becomes `(0, 0, 1)`).
-pub fn blur_normals(map: &NormalMap, sigma: f32, wrap: Wrap) -> Result<NormalMap> {
+pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32, wrap: Wrap) -> Result<NormalMap> {
     let (w, h) = (map.width(), map.height());
-    let plane = |p: &[f32]| -> Result<Vec<f32>> {
-        let m = ScalarMap::from_vec(w, h, p.to_vec())?;
+    // One plane at a time: decoded from the rows, blurred, kept.
+    let plane = |k: usize| -> Result<Vec<f32>> {
+        let mut p = vec![0.0f32; w * h];
+        p.par_chunks_mut(w.max(1)).enumerate().for_each_init(
+            || vec![0.0f32; 3 * w],
+            |buf, (y, out)| {
+                let (xs, rest) = buf.split_at_mut(w);
+                let (ys, zs) = rest.split_at_mut(w);
+                map.decode_row_into(y, xs, ys, zs);
+                out.copy_from_slice([&*xs, &*ys, &*zs][k]);
+            },
+        );
+        let m = ScalarMap::from_vec(w, h, p)?;
         Ok(gaussian_blur(&m, sigma, wrap)?.into_vec())
     };
-    let (x, y, z) = (plane(map.x())?, plane(map.y())?, plane(map.z())?);
-    Ok(NormalMap::from_planes(w, h, x, y, z)?.normalized())
+    let (mut x, mut y, mut z) = (plane(0)?, plane(1)?, plane(2)?);
+    // Renormalised in place (as [`NormalMap::normalized`]).
+    x.par_iter_mut()
+        .zip(y.par_iter_mut())
+        .zip(z.par_iter_mut())
+        .for_each(|((x, y), z)| {
+            [*x, *y, *z] = crate::normal_map::unit_or([*x, *y, *z], [0.0, 0.0, 1.0]);
+        });
+    NormalMap::from_planes(w, h, x, y, z)
 }
 
 /// Radii of the three boxes whose variances add up to `sigma²` as closely as odd widths allow.

@@ -71,7 +71,9 @@
 //! over three runs on a shared machine, so the DCT is built on `rustfft` directly.
 
 use crate::error::{require_finite, Error, Result};
+#[cfg(test)]
 use crate::normal_map::NormalMap;
+use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
 use rayon::prelude::*;
@@ -143,7 +145,10 @@ fn texel_gradient(nx: f32, ny: f32, nz: f32, min_nz: f32, cap: f32) -> (f32, f32
 
 /// The gradient maps `(p, q)` of a normal map, with the normalisation, `nz` clamp and slope cap
 /// described in the module documentation.
-pub fn gradients_from_normals(map: &NormalMap, min_nz: f32) -> Result<(ScalarMap, ScalarMap)> {
+pub fn gradients_from_normals<N: NormalRows + ?Sized>(
+    map: &N,
+    min_nz: f32,
+) -> Result<(ScalarMap, ScalarMap)> {
     HeightParams {
         min_nz,
         ..HeightParams::default()
@@ -156,18 +161,23 @@ pub fn gradients_from_normals(map: &NormalMap, min_nz: f32) -> Result<(ScalarMap
     p.par_chunks_mut(w)
         .zip(q.par_chunks_mut(w))
         .enumerate()
-        .for_each(|(row, (pr, qr))| {
-            let s = row * w..(row + 1) * w;
-            let (xs, ys, zs) = (&map.x()[s.clone()], &map.y()[s.clone()], &map.z()[s]);
-            for i in 0..w {
-                (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
-            }
-        });
+        .for_each_init(
+            || vec![0.0f32; 3 * w],
+            |buf, (row, (pr, qr))| {
+                let [xs, ys, zs] = row_of(map, row, buf);
+                for i in 0..w {
+                    (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+                }
+            },
+        );
     Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
 }
 
 /// Integrates a normal map into a height map (texel units × `height_scale`, mean zero).
-pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<ScalarMap> {
+pub fn integrate_normals<N: NormalRows + ?Sized>(
+    map: &N,
+    params: &HeightParams,
+) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
     let out = match params.wrap {
@@ -175,8 +185,8 @@ pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<Scala
             let cap = params.slope_cap();
             let min_nz = params.min_nz;
             solve_periodic(w, h, params.height_scale, |row, dst| {
-                let s = row * w..(row + 1) * w;
-                let (xs, ys, zs) = (&map.x()[s.clone()], &map.y()[s.clone()], &map.z()[s]);
+                let mut buf = Vec::new();
+                let [xs, ys, zs] = row_of(map, row, &mut buf);
                 for (i, d) in dst.iter_mut().enumerate() {
                     let (p, q) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
                     *d = C32::new(p, q);
@@ -189,6 +199,24 @@ pub fn integrate_normals(map: &NormalMap, params: &HeightParams) -> Result<Scala
         }
     };
     ScalarMap::from_vec(w, h, out)
+}
+
+/// Row `y` of `map` as `[x, y, z]` slices: borrowed when the source stores planes, else
+/// decoded into `buf`.
+fn row_of<'a, N: NormalRows + ?Sized>(
+    map: &'a N,
+    y: usize,
+    buf: &'a mut Vec<f32>,
+) -> [&'a [f32]; 3] {
+    if let Some(row) = map.borrowed_row(y) {
+        return row;
+    }
+    let w = map.width();
+    buf.resize(3 * w, 0.0);
+    let (xs, rest) = buf.split_at_mut(w);
+    let (ys, zs) = rest.split_at_mut(w);
+    map.decode_row_into(y, xs, ys, zs);
+    [&*xs, &*ys, &*zs]
 }
 
 /// Integrates gradient maps `p = ∂h/∂x`, `q = ∂h/∂row` (texel units, given at texel centres) into

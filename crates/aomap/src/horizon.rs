@@ -81,12 +81,13 @@ mod visibility;
 
 use crate::error::{Error, Result};
 use crate::normal_map::{unit_or, NormalMap};
+use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::simd::Isa;
 use crate::wrap::Wrap;
 use direction::Direction;
 use driver::{run_direction, ScratchPool, Sink};
-use layout::{from_strips, to_strips, Strips};
+use layout::{from_strips, Strips};
 use memory::zeroed;
 use sweep::LANES;
 
@@ -136,7 +137,7 @@ impl HorizonParams {
 }
 
 /// Checks that the normal map matches the height field and every height is finite.
-pub(crate) fn check_inputs(height: &ScalarMap, normals: &NormalMap) -> Result<()> {
+pub(crate) fn check_inputs<N: NormalRows + ?Sized>(height: &ScalarMap, normals: &N) -> Result<()> {
     if normals.width() != height.width() {
         return Err(Error::InvalidParameter {
             name: "normals.width",
@@ -168,9 +169,9 @@ pub(crate) fn check_inputs(height: &ScalarMap, normals: &NormalMap) -> Result<()
 /// Exact-horizon AO of `height` (texel units, +height out of the surface), with the cosine term
 /// taken around the (renormalised) normals of `normals`: one value in `[0, 1]` per texel,
 /// 1 = unoccluded.
-pub fn horizon_ao(
+pub fn horizon_ao<N: NormalRows + ?Sized>(
     height: &ScalarMap,
-    normals: &NormalMap,
+    normals: &N,
     params: &HorizonParams,
 ) -> Result<ScalarMap> {
     let (ao, _) = compute(height, normals, params, false)?;
@@ -179,9 +180,9 @@ pub fn horizon_ao(
 
 /// [`horizon_ao`] and, from the same pass, the bent normals: the cosine-weighted mean visible
 /// direction of every texel (unit length, OpenGL frame).
-pub fn horizon_ao_with_bent_normals(
+pub fn horizon_ao_with_bent_normals<N: NormalRows + ?Sized>(
     height: &ScalarMap,
-    normals: &NormalMap,
+    normals: &N,
     params: &HorizonParams,
 ) -> Result<(ScalarMap, NormalMap)> {
     let (ao, bent) = compute(height, normals, params, true)?;
@@ -196,19 +197,57 @@ struct Layout {
     bent: Option<[Vec<f32>; 3]>,
 }
 
+/// The input planes of a layout that is done, to build the next one in (no fresh pages).
+type Spare = (Vec<f32>, [Vec<f32>; 3]);
+
+/// What a layout leaves when its directions are swept: the accumulator, the bent-normal
+/// planes, and whether it is the transposed (shallow) layout.
+type Swept = (Vec<f32>, Option<[Vec<f32>; 3]>, bool);
+
 impl Layout {
     /// The heights and the unit normals (renormalised on the way, `(0, 0, 1)` where a normal
-    /// has no direction) in the layout of steep or `shallow` directions, and zeroed
-    /// accumulators.
-    fn new(height: &ScalarMap, normals: &NormalMap, shallow: bool, bent: bool) -> Self {
+    /// has no direction) in the layout of steep or `shallow` directions, written into `spare`
+    /// when given, and zeroed accumulators.
+    fn new<N: NormalRows + ?Sized>(
+        height: &ScalarMap,
+        normals: &N,
+        shallow: bool,
+        bent: bool,
+        spare: Option<Spare>,
+    ) -> Self {
         let (w, h) = (height.width(), height.height());
+        let (spare_heights, spare_normals) = match spare {
+            Some((a, b)) => (Some([a]), Some(b)),
+            None => (None, None),
+        };
         let ((heights, normals), (acc, bent)) = rayon::join(
             || {
                 rayon::join(
-                    || layout::plane_to_strips(height.data(), w, h, shallow, 0.0),
                     || {
-                        let planes = [normals.x(), normals.y(), normals.z()];
-                        to_strips(planes, w, h, shallow, [0.0, 0.0, 1.0], unit_normals)
+                        let [p] = layout::rows_to_strips(
+                            w,
+                            h,
+                            shallow,
+                            [0.0],
+                            |y, out| out[0].copy_from_slice(height.row(y)),
+                            |_| {},
+                            spare_heights,
+                        );
+                        p
+                    },
+                    || {
+                        layout::rows_to_strips(
+                            w,
+                            h,
+                            shallow,
+                            [0.0, 0.0, 1.0],
+                            |y, out| match out {
+                                [xs, ys, zs] => normals.decode_row_into(y, xs, ys, zs),
+                                _ => unreachable!("three planes"),
+                            },
+                            unit_normals,
+                            spare_normals,
+                        )
                     },
                 )
             },
@@ -239,9 +278,9 @@ fn unit_normals([x, y, z]: &mut [[f32; LANES]; 3]) {
 /// The normal of a flat surface.
 const UP: [f32; 3] = [0.0, 0.0, 1.0];
 
-fn compute(
+fn compute<N: NormalRows + ?Sized>(
     height: &ScalarMap,
-    normals: &NormalMap,
+    normals: &N,
     params: &HorizonParams,
     bent: bool,
 ) -> Result<(ScalarMap, Option<NormalMap>)> {
@@ -252,75 +291,77 @@ fn compute(
     let dirs: Vec<Direction> = (0..params.directions)
         .map(|k| Direction::new(k, params.directions, w, h, params.wrap, params.radius))
         .collect();
-    // Steep directions run in the image's layout, shallow ones in the transpose.
-    let (mut image, mut transposed) = rayon::join(
-        || {
-            dirs.iter()
-                .any(|d| d.steep)
-                .then(|| Layout::new(height, normals, false, bent))
-        },
-        || {
-            dirs.iter()
-                .any(|d| !d.steep)
-                .then(|| Layout::new(height, normals, true, bent))
-        },
-    );
+    // Steep directions run in the image's layout, shallow ones in the transpose: one layout
+    // at a time (the second one built in the first one's input planes), so that only the
+    // first one's accumulators stay while the second one runs.
     let pool = ScratchPool::default();
-    for (done, dir) in dirs.iter().enumerate() {
-        crate::progress::report(done as f32 / dirs.len() as f32);
-        let l = if dir.steep {
-            image.as_mut().expect("steep layout")
-        } else {
-            transposed.as_mut().expect("shallow layout")
-        };
+    let mut spare: Option<Spare> = None;
+    let mut done: Vec<Swept> = Vec::with_capacity(2);
+    let mut swept = 0;
+    for shallow in [false, true] {
+        let these: Vec<&Direction> = dirs.iter().filter(|d| d.steep != shallow).collect();
+        if these.is_empty() {
+            continue;
+        }
         let Layout {
             heights,
-            normals,
-            acc,
-            bent,
-        } = l;
-        let sink = Sink::Visibility {
-            normals: [&normals[0], &normals[1], &normals[2]],
-            bent: bent.is_some(),
-            d: dir.d,
-        };
-        // The accumulator, then the bent-normal planes (see `Sink::Visibility`).
-        let mut planes: Vec<&mut [f32]> = vec![acc];
-        if let Some(b) = bent {
-            planes.extend(b.iter_mut().map(|p| &mut p[..]));
+            normals: unit,
+            mut acc,
+            mut bent,
+        } = Layout::new(height, normals, shallow, bent, spare.take());
+        for dir in these {
+            crate::progress::report(swept as f32 / dirs.len() as f32);
+            swept += 1;
+            let sink = Sink::Visibility {
+                normals: [&unit[0], &unit[1], &unit[2]],
+                bent: bent.is_some(),
+                d: dir.d,
+            };
+            // The accumulator, then the bent-normal planes (see `Sink::Visibility`).
+            let mut planes: Vec<&mut [f32]> = vec![&mut acc];
+            if let Some(b) = &mut bent {
+                planes.extend(b.iter_mut().map(|p| &mut p[..]));
+            }
+            run_direction(isa, &heights, dir, sink, &mut planes, &pool);
         }
-        run_direction(isa, heights, dir, sink, &mut planes, &pool);
+        spare = Some((heights, unit));
+        done.push((acc, bent, shallow));
     }
     drop(pool);
-    let layouts: Vec<(&Layout, bool)> = [(&image, false), (&transposed, true)]
-        .into_iter()
-        .filter_map(|(l, shallow)| l.as_ref().map(|l| (l, shallow)))
-        .collect();
-    let plane = |f: &dyn Fn(&Layout) -> &[f32]| -> Vec<(&[f32], bool)> {
-        layouts
-            .iter()
-            .map(|&(l, shallow)| (f(l), shallow))
-            .collect()
+    drop(spare);
+    let plane = |f: &dyn Fn(&Swept) -> &[f32]| {
+        done.iter()
+            .map(|l| (f(l), l.2))
+            .collect::<Vec<(&[f32], bool)>>()
     };
     let inv = 1.0 / params.directions as f32;
-    let acc = plane(&|l| &l.acc);
+    let acc = plane(&|l| &l.0);
     let ao = from_strips(&acc, w, h, |a| (a * inv).clamp(0.0, 1.0));
     let ao = ScalarMap::from_vec(w, h, ao)?;
     if !bent {
         return Ok((ao, None));
     }
     let [mut bx, mut by, mut bz] = [0, 1, 2].map(|c| {
-        let parts = plane(&|l| &l.bent.as_ref().expect("bent normals were requested")[c]);
+        let parts = plane(&|l| &l.1.as_ref().expect("bent normals were requested")[c]);
         from_strips(&parts, w, h, |v| v)
     });
     // Where no direction is visible at all, the bent normal is the texel's own normal.
-    for i in 0..w * h {
-        let b = unit_or([bx[i], by[i], bz[i]], [0.0; 3]);
-        [bx[i], by[i], bz[i]] = if b == [0.0; 3] {
-            unit_or(normals.get(i % w, i / w), UP)
-        } else {
-            b
-        };
+    let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+    for y in 0..h {
+        let mut decoded = false;
+        for x in 0..w {
+            let i = y * w + x;
+            let b = unit_or([bx[i], by[i], bz[i]], [0.0; 3]);
+            [bx[i], by[i], bz[i]] = if b == [0.0; 3] {
+                if !decoded {
+                    normals.decode_row_into(y, &mut xs, &mut ys, &mut zs);
+                    decoded = true;
+                }
+                unit_or([xs[x], ys[x], zs[x]], UP)
+            } else {
+                b
+            };
+        }
     }
     Ok((ao, Some(NormalMap::from_planes(w, h, bx, by, bz)?)))
 }

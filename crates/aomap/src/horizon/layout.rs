@@ -69,6 +69,7 @@ impl Strips {
 /// shallow directions, every run of `LANES` texels' values (`run[k][lane]`, plane `k`) passed
 /// through `f` on the way (which may change them in place), the padding filled with `pad`.
 /// The strips are built in parallel.
+#[cfg(test)]
 pub(crate) fn to_strips<const K: usize>(
     src: [&[f32]; K],
     w: usize,
@@ -112,7 +113,114 @@ pub(crate) fn to_strips<const K: usize>(
     dst
 }
 
+/// [`to_strips`] for `K` planes delivered row by row: `row(y, planes)` writes image row `y` of
+/// each plane (`w` values each). The rows are read once, in bands of [`LANES`] rows decoded in
+/// parallel, so the source never needs to exist as planes (a packed 8-bit normal map is
+/// unpacked band by band). `reuse` are buffers of an earlier layout to write into instead of
+/// fresh memory (their contents do not matter: every value is written). The values stored are
+/// those [`to_strips`] stores for the same planes.
+pub(crate) fn rows_to_strips<const K: usize>(
+    w: usize,
+    h: usize,
+    shallow: bool,
+    pad: [f32; K],
+    row: impl Fn(usize, &mut [&mut [f32]]) + Sync,
+    f: impl Fn(&mut [[f32; LANES]; K]) + Sync,
+    reuse: Option<[Vec<f32>; K]>,
+) -> [Vec<f32>; K] {
+    use rayon::prelude::*;
+    let s = Strips::of_image(w, h, shallow);
+    let n = s.len();
+    let mut dst: [Vec<f32>; K] = match reuse {
+        Some(mut planes) => {
+            for p in &mut planes {
+                if p.len() < n {
+                    p.resize(n, 0.0);
+                } else {
+                    p.truncate(n);
+                }
+            }
+            planes
+        }
+        None => std::array::from_fn(|_| zeroed(n)),
+    };
+    if n == 0 {
+        return dst;
+    }
+    // What each band of LANES image rows writes: in the shallow layout (major = column) band
+    // `b` is strip `b`; in the steep one (major = row) it is the run of its rows in every
+    // strip.
+    let bands = h.div_ceil(LANES);
+    let mut pieces: Vec<[Vec<&mut [f32]>; K]> = (0..bands)
+        .map(|_| std::array::from_fn(|_| Vec::new()))
+        .collect();
+    for (k, plane) in dst.iter_mut().enumerate() {
+        for (a, strip) in plane.chunks_exact_mut(s.strip_len()).enumerate() {
+            if shallow {
+                pieces[a][k].push(strip);
+            } else {
+                for (b, piece) in strip.chunks_mut(LANES * LANES).enumerate() {
+                    pieces[b][k].push(piece);
+                }
+            }
+        }
+    }
+    pieces.into_par_iter().enumerate().for_each_init(
+        || vec![0.0f32; K * LANES * w],
+        |buf, (b, mut piece)| {
+            let y0 = b * LANES;
+            let rows = (h - y0).min(LANES);
+            for r in 0..rows {
+                let mut planes: Vec<&mut [f32]> = buf
+                    .chunks_exact_mut(LANES * w)
+                    .map(|p| &mut p[r * w..(r + 1) * w])
+                    .collect();
+                row(y0 + r, &mut planes);
+            }
+            // buf[k][r][x] is plane k's texel (x, y0 + r).
+            let at = |k: usize, r: usize, x: usize| buf[(k * LANES + r) * w + x];
+            let mut run = [[0.0f32; LANES]; K];
+            if shallow {
+                for m in 0..w {
+                    for (k, r_k) in run.iter_mut().enumerate() {
+                        for (o, v) in r_k.iter_mut().enumerate().take(rows) {
+                            *v = at(k, o, m);
+                        }
+                    }
+                    f(&mut run);
+                    for k in 0..K {
+                        run[k][rows..].fill(pad[k]);
+                        piece[k][0][m * LANES..(m + 1) * LANES].copy_from_slice(&run[k]);
+                    }
+                }
+            } else {
+                // `piece[k][a]` is strip a's run of this band, for every plane k.
+                #[allow(clippy::needless_range_loop)]
+                for a in 0..piece[0].len() {
+                    let first = a * LANES;
+                    let valid = (w - first).min(LANES);
+                    for r in 0..rows {
+                        for (k, r_k) in run.iter_mut().enumerate() {
+                            for (o, v) in r_k.iter_mut().enumerate().take(valid) {
+                                *v = at(k, r, first + o);
+                            }
+                        }
+                        f(&mut run);
+                        for k in 0..K {
+                            run[k][valid..].fill(pad[k]);
+                            let strip: &mut [f32] = piece[k][a];
+                            strip[r * LANES..(r + 1) * LANES].copy_from_slice(&run[k]);
+                        }
+                    }
+                }
+            }
+        },
+    );
+    dst
+}
+
 /// One plane in the strip layout, unchanged (see [`to_strips`]).
+#[cfg(test)]
 pub(crate) fn plane_to_strips(
     src: &[f32],
     w: usize,
@@ -225,7 +333,14 @@ mod tests {
 
     #[test]
     fn strips_round_trip_and_index() {
-        for (w, h) in [(1usize, 1usize), (17, 3), (5, 40), (33, 35)] {
+        for (w, h) in [
+            (1usize, 1usize),
+            (17, 3),
+            (5, 40),
+            (33, 35),
+            (40, 16),
+            (16, 33),
+        ] {
             let src: Vec<f32> = (0..w * h).map(|i| i as f32 + 1.0).collect();
             for shallow in [false, true] {
                 let s = Strips::of_image(w, h, shallow);
@@ -266,6 +381,26 @@ mod tests {
                         continue;
                     }
                     assert_eq!(Isa::new(level).run(Runs { l: &l, s }), expected, "{level}");
+                }
+                // Row by row, into fresh or reused (wrong-sized, dirty) buffers: the same values.
+                for reuse in [None, Some([vec![9.0; 3], vec![9.0; s.len() + 40]])] {
+                    let by_rows = rows_to_strips(
+                        w,
+                        h,
+                        shallow,
+                        [0.0, 7.0],
+                        |y, planes| {
+                            planes[0].copy_from_slice(&src[y * w..(y + 1) * w]);
+                            planes[1].copy_from_slice(&neg[y * w..(y + 1) * w]);
+                        },
+                        |[a, b]| {
+                            for l in 0..LANES {
+                                (a[l], b[l]) = (a[l] - b[l], 3.0 * b[l]);
+                            }
+                        },
+                        reuse,
+                    );
+                    assert_eq!(by_rows, [p.clone(), q.clone()], "{w}x{h} shallow {shallow}");
                 }
                 let back = from_strips(&[(&l, shallow), (&l, shallow)], w, h, |v| v + 0.5);
                 assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));

@@ -2,11 +2,14 @@
 //! spread over the workers, and (on Linux) backed by transparent huge pages where the system
 //! allows them.
 //!
-//! A 2048² call holds about 170 MB of strip layouts and accumulators (ten planes of 16 MiB),
-//! some 43 000 pages of 4 KiB, each a fault on first touch. Advising the kernel
-//! (`madvise(MADV_HUGEPAGE)`, honoured when `/sys/kernel/mm/transparent_hugepage/enabled` is
-//! `always` or `madvise`) maps them 2 MiB at a time: `perf stat -e page-faults` on
-//! `aomap-eval horizon-time` (2048², three calls, whole process) went from 140 000 to 38 000
+//! A call holds one strip layout at a time (heights, three normal components and the
+//! accumulator: five planes of `f32`, three more for bent normals) besides the first layout's
+//! accumulators, the second layout being built in the first one's input planes; at 2048² a
+//! layout is about 84 MB, some 20 000 pages of 4 KiB, each a fault on first touch. Advising the
+//! kernel (`madvise(MADV_HUGEPAGE)`, honoured when `/sys/kernel/mm/transparent_hugepage/enabled`
+//! is `always` or `madvise`) maps them 2 MiB at a time: `perf stat -e page-faults` on
+//! `aomap-eval horizon-time` (2048², three calls, whole process, when both layouts were held
+//! at once) went from 140 000 to 38 000
 //! faults, the time change within the noise. Where the advice is refused or unknown the planes
 //! are ordinary memory: results never depend on it.
 
