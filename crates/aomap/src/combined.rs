@@ -67,6 +67,7 @@ use crate::normal_map::NormalMap;
 use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
+use rayon::prelude::*;
 
 /// Default occluder radius of the horizon term, texels: the high-pass of the height is tied to
 /// it, so the combined method needs a finite one.
@@ -188,10 +189,12 @@ pub fn multiscale_differential<N: NormalRows + ?Sized>(
             ..*params
         };
         let d = differential_ao(normals, &p)?;
-        acc.iter_mut().zip(d.data()).for_each(|(a, v)| *a += v);
+        acc.par_iter_mut()
+            .zip(d.data().par_iter())
+            .for_each(|(a, v)| *a += v);
     }
     let inv = 1.0 / DIFFERENTIAL_OCTAVES as f32;
-    acc.iter_mut().for_each(|a| *a *= inv);
+    acc.par_iter_mut().for_each(|a| *a *= inv);
     ScalarMap::from_vec(normals.width(), normals.height(), acc)
 }
 
@@ -273,9 +276,9 @@ pub fn fuse_weighted(
     let kc = if sc > 0.0 { w[2] * sh / sc } else { 0.0 };
     let data = differential
         .data()
-        .iter()
-        .zip(horizon.data())
-        .zip(cavity.data())
+        .par_iter()
+        .zip(horizon.data().par_iter())
+        .zip(cavity.data().par_iter())
         .map(|((&d, &h), &cv)| {
             let o = kd * (1.0 - d as f64) + kh * (1.0 - h as f64) + kc * cv as f64;
             (1.0 - o).clamp(0.0, 1.0) as f32

@@ -50,12 +50,17 @@ pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMa
     let total: f32 = k.iter().sum();
     let k: Vec<f32> = k.iter().map(|v| v / total).collect();
     let (w, h) = (map.width(), map.height());
+    let r = r as usize;
     let conv = |data: &mut [f32], n: usize| {
         data.par_chunks_mut(n).for_each_init(Vec::new, |ext, row| {
-            ext.clear();
-            ext.extend((0..n as isize + 2 * r).map(|i| row[wrap.index(i - r, n)]));
-            for (x, out) in row.iter_mut().enumerate() {
-                *out = k.iter().zip(&ext[x..]).map(|(a, b)| a * b).sum();
+            extended(row, r, wrap, ext);
+            // out[x] = Σ_t k[t]·ext[x + t], summed in the order of t from −0.0 (as
+            // `Iterator::sum` does), one tap at a time over the whole row so that it vectorises.
+            row.fill(-0.0);
+            for (t, &kt) in k.iter().enumerate() {
+                for (o, &v) in row.iter_mut().zip(&ext[t..t + n]) {
+                    *o += kt * v;
+                }
             }
         })
     };
@@ -82,22 +87,23 @@ pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
 /// renormalised (a zero result becomes `(0, 0, 1)`).
 pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32, wrap: Wrap) -> Result<NormalMap> {
     let (w, h) = (map.width(), map.height());
-    // One plane at a time: decoded from the rows, blurred, kept.
-    let plane = |k: usize| -> Result<Vec<f32>> {
-        let mut p = vec![0.0f32; w * h];
-        p.par_chunks_mut(w.max(1)).enumerate().for_each_init(
-            || vec![0.0f32; 3 * w],
-            |buf, (y, out)| {
-                let (xs, rest) = buf.split_at_mut(w);
-                let (ys, zs) = rest.split_at_mut(w);
-                map.decode_row_into(y, xs, ys, zs);
-                out.copy_from_slice([&*xs, &*ys, &*zs][k]);
-            },
-        );
+    // The planes, decoded from the rows in one pass, then each blurred in turn.
+    let (mut x, mut y, mut z) = (
+        vec![0.0f32; w * h],
+        vec![0.0f32; w * h],
+        vec![0.0f32; w * h],
+    );
+    let row = w.max(1);
+    x.par_chunks_mut(row)
+        .zip(y.par_chunks_mut(row))
+        .zip(z.par_chunks_mut(row))
+        .enumerate()
+        .for_each(|(r, ((xs, ys), zs))| map.decode_row_into(r, xs, ys, zs));
+    let blur = |p: Vec<f32>| -> Result<Vec<f32>> {
         let m = ScalarMap::from_vec(w, h, p)?;
         Ok(gaussian_blur(&m, sigma, wrap)?.into_vec())
     };
-    let (mut x, mut y, mut z) = (plane(0)?, plane(1)?, plane(2)?);
+    let (mut x, mut y, mut z) = (blur(x)?, blur(y)?, blur(z)?);
     // Renormalised in place (as [`NormalMap::normalized`]).
     x.par_iter_mut()
         .zip(y.par_iter_mut())
@@ -158,9 +164,7 @@ fn rows_pass(data: &mut [f32], w: usize, radii: &[usize], wrap: Wrap) {
 
 /// One box pass of radius `r` over `row`, in place. `ext` and `acc` are scratch buffers.
 fn box_row(row: &mut [f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>, acc: &mut Vec<f64>) {
-    let n = row.len();
-    ext.clear();
-    ext.extend((0..n + 2 * r).map(|i| row[wrap.index(i as isize - r as isize, n)]));
+    extended(row, r, wrap, ext);
     // Prefix sums in f64: exact enough for any row length, and no drift along the row.
     acc.clear();
     acc.push(0.0);
@@ -172,6 +176,29 @@ fn box_row(row: &mut [f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>, acc: &mut 
     let inv = 1.0 / (2 * r + 1) as f64;
     for (x, out) in row.iter_mut().enumerate() {
         *out = ((acc[x + 2 * r + 1] - acc[x]) * inv) as f32;
+    }
+}
+
+/// `ext[i] = row[wrap.index(i − r, n)]` for `i` in `0 .. n + 2r`: the row with `r` samples
+/// beyond each end, copied in runs where the row is at least `r` long.
+fn extended(row: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
+    let n = row.len();
+    ext.clear();
+    if n == 0 || r > n {
+        ext.extend((0..n + 2 * r).map(|i| row[wrap.index(i as isize - r as isize, n)]));
+        return;
+    }
+    match wrap {
+        Wrap::Repeat => {
+            ext.extend_from_slice(&row[n - r..]);
+            ext.extend_from_slice(row);
+            ext.extend_from_slice(&row[..r]);
+        }
+        Wrap::Clamp => {
+            ext.extend(std::iter::repeat_n(row[0], r));
+            ext.extend_from_slice(row);
+            ext.extend(std::iter::repeat_n(row[n - 1], r));
+        }
     }
 }
 
@@ -204,6 +231,69 @@ mod tests {
 
     fn ramp(w: usize, h: usize) -> ScalarMap {
         ScalarMap::from_fn(w, h, |x, y| ((x * 7 + y * 13) % 17) as f32 / 17.0).unwrap()
+    }
+
+    #[test]
+    fn extended_rows_match_the_wrap_index() {
+        for n in [1usize, 2, 3, 7, 20] {
+            let row: Vec<f32> = (0..n).map(|i| i as f32 * 1.5 - 2.0).collect();
+            for r in [0usize, 1, 2, 3, 7, 25] {
+                for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                    let mut ext = vec![99.0; 3];
+                    extended(&row, r, wrap, &mut ext);
+                    let expected: Vec<f32> = (0..n + 2 * r)
+                        .map(|i| row[wrap.index(i as isize - r as isize, n)])
+                        .collect();
+                    assert_eq!(ext, expected, "n {n} r {r} {wrap:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_gaussians_are_the_sampled_kernel_bit_for_bit() {
+        // The direct form: each output the kernel's dot product with its window, summed in
+        // tap order.
+        let naive = |m: &ScalarMap, sigma: f32, wrap: Wrap| -> Vec<f32> {
+            let r = (3.0 * sigma).ceil() as isize;
+            let k: Vec<f32> = (-r..=r)
+                .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+                .collect();
+            let total: f32 = k.iter().sum();
+            let k: Vec<f32> = k.iter().map(|v| v / total).collect();
+            let (w, h) = (m.width() as isize, m.height() as isize);
+            let pass = |src: &[f32], horizontal: bool| -> Vec<f32> {
+                let mut out = vec![0.0; src.len()];
+                for y in 0..h {
+                    for x in 0..w {
+                        let at = |t: isize| {
+                            let (xx, yy) = if horizontal {
+                                (wrap.index(x + t, w as usize) as isize, y)
+                            } else {
+                                (x, wrap.index(y + t, h as usize) as isize)
+                            };
+                            src[(yy * w + xx) as usize]
+                        };
+                        out[(y * w + x) as usize] = k
+                            .iter()
+                            .enumerate()
+                            .map(|(i, kv)| kv * at(i as isize - r))
+                            .sum();
+                    }
+                }
+                out
+            };
+            pass(&pass(m.data(), true), false)
+        };
+        let m = ramp(23, 9);
+        for sigma in [0.5f32, 0.75, 1.9] {
+            for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                let fast = gaussian_blur(&m, sigma, wrap).unwrap();
+                let slow = naive(&m, sigma, wrap);
+                let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(fast.data()), bits(&slow), "sigma {sigma} {wrap:?}");
+            }
+        }
     }
 
     #[test]

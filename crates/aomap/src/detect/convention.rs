@@ -103,33 +103,61 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
     rows: &R,
     decoded_as: Convention,
 ) -> ConventionEstimate {
+    use rayon::prelude::*;
     let (w, h) = (rows.width(), rows.height());
     let (hw, hh) = (w / 2, h / 2);
-    // Half-resolution slope planes, built while streaming the rows.
+    // Half-resolution slope planes, built while streaming the rows: bands of BAND rows in
+    // parallel, each with the sums of its cells row by row; the rows' sums are then added in
+    // order, as a single pass down the map would.
+    const BAND: usize = 32;
     let mut half_p = vec![0.0f32; hw * hh];
     let mut half_t = vec![0.0f32; hw * hh];
-    let mut sums = [Sums::default(); 4];
-    let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
-    let (mut p_prev, mut t_prev) = (vec![0.0f32; w], vec![0.0f32; w]);
-    let (mut p_cur, mut t_cur) = (vec![0.0f32; w], vec![0.0f32; w]);
-    for r in 0..h {
-        rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
-        for c in 0..w {
-            (p_cur[c], t_cur[c]) = slopes(xs[c], ys[c], zs[c]);
-        }
-        if r > 0 {
-            add_cells(&mut sums[0], &p_prev, &p_cur, &t_prev, &t_cur);
-        }
-        if r / 2 < hh {
-            let row = &mut half_p[(r / 2) * hw..(r / 2 + 1) * hw];
-            let trow = &mut half_t[(r / 2) * hw..(r / 2 + 1) * hw];
-            for c in 0..hw {
-                row[c] += 0.25 * (p_cur[2 * c] + p_cur[2 * c + 1]);
-                trow[c] += 0.25 * (t_cur[2 * c] + t_cur[2 * c + 1]);
+    let bands = h.div_ceil(BAND);
+    let half_rows = (BAND / 2) * hw.max(1);
+    let mut half_bands: Vec<(&mut [f32], &mut [f32])> = half_p
+        .chunks_mut(half_rows)
+        .zip(half_t.chunks_mut(half_rows))
+        .collect();
+    half_bands.resize_with(bands, || (&mut [][..], &mut [][..]));
+    let row_sums: Vec<Vec<Sums>> = half_bands
+        .into_par_iter()
+        .enumerate()
+        .map(|(band, (hp, ht))| {
+            let (r0, r1) = (band * BAND, ((band + 1) * BAND).min(h));
+            let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+            let (mut p_prev, mut t_prev) = (vec![0.0f32; w], vec![0.0f32; w]);
+            let (mut p_cur, mut t_cur) = (vec![0.0f32; w], vec![0.0f32; w]);
+            let mut sums = Vec::with_capacity(r1 - r0);
+            for r in r0.saturating_sub(1)..r1 {
+                rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
+                for c in 0..w {
+                    (p_cur[c], t_cur[c]) = slopes(xs[c], ys[c], zs[c]);
+                }
+                if r >= r0 {
+                    if r > 0 {
+                        let mut s = Sums::default();
+                        add_cells(&mut s, &p_prev, &p_cur, &t_prev, &t_cur);
+                        sums.push(s);
+                    }
+                    if r / 2 < hh {
+                        let o = (r / 2 - r0 / 2) * hw;
+                        let (row, trow) = (&mut hp[o..o + hw], &mut ht[o..o + hw]);
+                        for c in 0..hw {
+                            row[c] += 0.25 * (p_cur[2 * c] + p_cur[2 * c + 1]);
+                            trow[c] += 0.25 * (t_cur[2 * c] + t_cur[2 * c + 1]);
+                        }
+                    }
+                }
+                std::mem::swap(&mut p_prev, &mut p_cur);
+                std::mem::swap(&mut t_prev, &mut t_cur);
             }
-        }
-        std::mem::swap(&mut p_prev, &mut p_cur);
-        std::mem::swap(&mut t_prev, &mut t_cur);
+            sums
+        })
+        .collect();
+    let mut sums = [Sums::default(); 4];
+    for s in row_sums.iter().flatten() {
+        sums[0].ab += s.ab;
+        sums[0].energy += s.energy;
     }
     let (mut p, mut t, mut lw, mut lh) = (half_p, half_t, hw, hh);
     for s in sums.iter_mut().skip(1) {
