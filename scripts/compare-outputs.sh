@@ -27,9 +27,10 @@ run() {
     local args=()
     for a in "$@"; do args+=("${a//OUT/$dir}"); done
     (cd "$dir" && "$bin" "${args[@]}" >"$dir/stdout" 2>"$dir/stderr") || echo "exit $?" >>"$dir/stderr"
-    # Timings differ from run to run, and each side has its own folder: normalise both.
-    sed -E -i -e 's/"(read|compute|write)":[0-9.e+-]+/"\1":0/g' -e 's/"stages":\{[^}]*\}/"stages":{}/g' \
-      -e 's/ in [0-9.]+ s$/ in 0 s/' -e "s|$dir|OUT|g" \
+    # Timings differ from run to run, and each side has its own folder: normalise both (the
+    # per-stage times, in the JSON report and in -v's stage line, are dropped).
+    sed -E -i -e 's/"(read|compute|write)":[0-9.e+-]+/"\1":0/g' -e 's/,"stages":\{[^}]*\}//g' \
+      -e 's/ in [0-9.]+ s$/ in 0 s/' -e "s|$dir|OUT|g" -e '/^[^ ]+: ([a-z ]+ [0-9]+ ms(, )?)+$/d' \
       "$dir/stdout" "$dir/stderr"
   done
 }
