@@ -26,7 +26,7 @@ echo "| size | method | median wall | ÷ differential | peak RSS | bytes per tex
 echo "| ---: | --- | ---: | ---: | ---: | ---: |"
 for size in $sizes; do
   input=$work/normal_$size.png
-  target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null
+  target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null 2>&1
   declare -A walls=() peaks=()
   for ((r = 0; r < runs; r++)); do
     for m in $methods; do

@@ -9,6 +9,10 @@ Generates a 2048² synthetic bricks height field with `aomap-eval sample`, times
 a small warm-up call first, so compilation is not timed) and then aomap's horizon stage with 8
 slices (the same 16 azimuths: each slice has two sides) and 16 slices (the default, 32 azimuths).
 Both use every core they can; the medians of a few runs are printed with the ratio.
+
+Last, the whole `aomap` command as a user runs it (`target/release/aomap`: decode the 2048²
+normal map of the same sample, detect its convention, integrate its height, sweep 8 slices,
+encode the PNG) against the same snowy sweep, which is given the height field in memory.
 """
 import os
 import subprocess
@@ -22,6 +26,7 @@ import snowy
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 EVAL = os.path.join(ROOT, "target", "release", "aomap-eval")
+AOMAP = os.path.join(ROOT, "target", "release", "aomap")
 SIZE = 2048
 RELIEF = 64.0  # texels between black and white
 
@@ -49,6 +54,17 @@ def main():
         print(out)
         aomap_s = float(out.split("median ")[1].split(" s")[0])
         print(f"  ratio snowy / aomap ({2 * slices} azimuths): {snowy_s / aomap_s:.1f}x")
+
+    whole = []
+    for _ in range(5):
+        t = time.perf_counter()
+        subprocess.run([AOMAP, os.path.join(tmp, "n.png"), "-o", os.path.join(tmp, "ao.png"),
+                        "--method", "horizon", "--directions", "8", "--overwrite", "-q"],
+                       check=True)
+        whole.append(time.perf_counter() - t)
+    whole_s = sorted(whole)[len(whole) // 2]
+    print(f"aomap, whole command, horizon, 8 slices (16 azimuths): median {whole_s:.3f} s")
+    print(f"  ratio snowy sweep / aomap whole command: {snowy_s / whole_s:.1f}x")
 
 if __name__ == "__main__":
     sys.exit(main())

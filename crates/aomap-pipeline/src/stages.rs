@@ -34,6 +34,10 @@ impl Observer for Clock {
             p.progress(done);
         }
     }
+
+    fn cancelled(&self) -> bool {
+        self.parent.as_ref().is_some_and(|p| p.cancelled())
+    }
 }
 
 /// Runs `f` and returns its result with the time of each stage it named. Time before the

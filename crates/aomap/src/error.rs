@@ -39,6 +39,10 @@ pub enum Error {
         value: f64,
         reason: &'static str,
     },
+
+    /// The observer of the computation asked it to stop ([`crate::progress::Observer::cancelled`]).
+    #[error("the computation was cancelled")]
+    Cancelled,
 }
 
 /// `Result` with the core library's [`Error`].

@@ -310,6 +310,9 @@ fn compute<N: NormalRows + ?Sized>(
             mut bent,
         } = Layout::new(height, normals, shallow, bent, spare.take());
         for dir in these {
+            if crate::progress::cancelled() {
+                return Err(Error::Cancelled);
+            }
             crate::progress::report(swept as f32 / dirs.len() as f32);
             swept += 1;
             let sink = Sink::Visibility {

@@ -9,7 +9,9 @@
 //! The observer is scoped to the calling thread, like [`crate::simd::with_level`]: calls made
 //! on that thread inside [`observe`] reach it, and the library forwards it to the workers it
 //! starts itself. Without an observer every call here is a thread-local read and nothing else,
-//! and observing never changes a result.
+//! and observing never changes a result. An observer can also ask a computation to stop
+//! ([`Observer::cancelled`]): the long loops then end early with
+//! [`Error::Cancelled`](crate::Error::Cancelled).
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -23,6 +25,12 @@ pub trait Observer: Send + Sync {
     /// The running stage has done the fraction `done` (`0.0 ..= 1.0`) of its work.
     fn progress(&self, done: f32) {
         let _ = done;
+    }
+    /// True when the computation should stop: the horizon sweep and the ray tracer then
+    /// return [`Error::Cancelled`](crate::Error::Cancelled) at their next check (between two
+    /// directions, or two rows of rays), without a result.
+    fn cancelled(&self) -> bool {
+        false
     }
 }
 
@@ -66,6 +74,11 @@ pub fn report(done: f32) {
     }
 }
 
+/// True when this thread's observer asks the computation to stop.
+pub fn cancelled() -> bool {
+    current().is_some_and(|o| o.cancelled())
+}
+
 /// Counts finished units of work (rows, directions) from any thread and reports the fraction
 /// done to the observer that was current where the counter was made.
 pub(crate) struct Counter {
@@ -82,6 +95,11 @@ impl Counter {
             done: 0.into(),
             total: total.max(1),
         }
+    }
+
+    /// True when the observer asks the computation to stop.
+    pub(crate) fn cancelled(&self) -> bool {
+        self.observer.as_ref().is_some_and(|o| o.cancelled())
     }
 
     /// `units` more are done.
@@ -138,6 +156,49 @@ mod tests {
         assert!(current().is_none());
         assert_eq!(*outer.0.lock().unwrap(), ["a", "0.25", "0.50"]);
         assert_eq!(*inner.0.lock().unwrap(), ["b", "1.00"]);
+    }
+
+    /// Cancels once `after` progress reports have arrived.
+    struct CancelAfter {
+        after: usize,
+        seen: std::sync::atomic::AtomicUsize,
+    }
+
+    impl Observer for CancelAfter {
+        fn progress(&self, _: f32) {
+            self.seen.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        fn cancelled(&self) -> bool {
+            self.seen.load(std::sync::atomic::Ordering::Relaxed) >= self.after
+        }
+    }
+
+    #[test]
+    fn cancelled_sweeps_and_rays_stop_without_a_result() {
+        use crate::horizon::{horizon_ao, HorizonParams};
+        use crate::raytrace::{raytrace_ao, RaytraceParams};
+        let height = crate::ScalarMap::from_fn(24, 20, |x, y| ((x * y) % 7) as f32).unwrap();
+        let normals = crate::normals_from_height(&height, crate::Wrap::Repeat);
+        let cancel = |after| {
+            Arc::new(CancelAfter {
+                after,
+                seen: 0.into(),
+            })
+        };
+        let params = HorizonParams::default();
+        let r = observe(cancel(3), || horizon_ao(&height, &normals, &params));
+        assert_eq!(r, Err(crate::Error::Cancelled));
+        let rays = RaytraceParams {
+            rays: 4,
+            ..RaytraceParams::default()
+        };
+        let r = observe(cancel(5), || raytrace_ao(&height, &normals, &rays));
+        assert_eq!(r, Err(crate::Error::Cancelled));
+        // An observer that never cancels changes nothing.
+        let watched = observe(cancel(usize::MAX), || {
+            horizon_ao(&height, &normals, &params)
+        });
+        assert_eq!(watched, horizon_ao(&height, &normals, &params));
     }
 
     #[test]

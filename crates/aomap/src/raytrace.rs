@@ -150,6 +150,10 @@ pub fn raytrace_ao(
     let mut out = vec![0.0f32; w * h];
     let rows_done = crate::progress::Counter::new(h);
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        // A cancelled computation skips the rows it has not started.
+        if rows_done.cancelled() {
+            return;
+        }
         for (x, o) in row.iter_mut().enumerate() {
             let idx = (y * w + x) as u64;
             let mut rng = SplitMix(params.seed ^ idx.wrapping_mul(0xD6E8_FEB8_6659_FD93));
@@ -180,6 +184,9 @@ pub fn raytrace_ao(
         }
         rows_done.add(1);
     });
+    if rows_done.cancelled() {
+        return Err(Error::Cancelled);
+    }
     ScalarMap::from_vec(w, h, out)
 }
 
