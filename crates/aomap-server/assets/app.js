@@ -293,6 +293,17 @@
     let query = "?lane=" + LANE;
     if (kind === "proxy") query += "&proxy=" + $("proxy-size").value;
     setStatus(kind === "proxy" ? "Previewing…" : "Computing…", true);
+    // A full-resolution computation can take a while (ray tracing, large maps): show its
+    // stage and percentage, as the server reports them, until it answers.
+    const poll = kind === "proxy" ? null : setInterval(async () => {
+      try {
+        const r = await fetch("/api/images/" + image.id + "/progress");
+        const p = await r.json();
+        if (state.inflight !== me || !p.stage || p.lane !== LANE) return;
+        const pct = p.done == null ? "" : " " + Math.round(100 * p.done) + "%";
+        setStatus("Computing… " + p.stage + pct + " · " + Math.round(p.seconds) + " s", true);
+      } catch (_) { /* the answer itself reports errors */ }
+    }, 500);
     try {
       const response = await api("/api/images/" + image.id + "/ao" + query, {
         method: "POST",
@@ -327,6 +338,8 @@
       if (e.name === "AbortError" || e.status === 409) return;
       setStatus("", false);
       showError(sentence(e.message));
+    } finally {
+      if (poll) clearInterval(poll);
     }
   }
 

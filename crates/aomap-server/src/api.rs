@@ -44,6 +44,7 @@ pub(crate) fn router(state: AppState) -> Router {
         .route("/api/images/{id}", get(image_info).delete(delete_image))
         .route("/api/images/{id}/normal.png", get(normal_png))
         .route("/api/images/{id}/ao", post(preview_ao))
+        .route("/api/images/{id}/progress", get(image_progress))
         .route("/api/images/{id}/download", post(download_ao))
         .route("/api/presets/export", post(export_preset))
         .route("/api/presets/import", post(import_preset))
@@ -177,8 +178,9 @@ async fn methods() -> Json<Value> {
 }
 
 /// Runs `job` on a blocking thread while holding a computation slot. Waits at most
-/// `queue_wait` for the slot (then 503) and `timeout` for the result (then 503; the work
-/// finishes in the background and keeps its slot until then, so abandoned work is counted).
+/// `queue_wait` for the slot (then 503) and `timeout` for the result (then 503; the work is
+/// asked to stop, see [`crate::watch`], and keeps its slot until it has, so abandoned work is
+/// counted).
 async fn compute<T: Send + 'static>(
     inner: &Inner,
     job: impl FnOnce() -> ApiResult<T> + Send + 'static,
@@ -193,11 +195,19 @@ async fn compute<T: Send + 'static>(
             }
         }
     };
+    // Set when the request stops waiting: the computation then stops at its next check
+    // (see `crate::watch`) and gives its slot back.
+    let abandoned = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let watch = Arc::new(crate::watch::Abandon(abandoned.clone()));
     let handle = tokio::task::spawn_blocking(move || {
         let _slot = permit;
-        job()
+        aomap::progress::observe(watch, job)
     });
-    match tokio::time::timeout(inner.timeout, handle).await {
+    let result = tokio::time::timeout(inner.timeout, handle).await;
+    if result.is_err() {
+        abandoned.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    match result {
         Ok(Ok(result)) => result,
         Ok(Err(_)) => Err(ApiError::internal(
             "the computation failed unexpectedly; please report this image and settings",
@@ -570,6 +580,28 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
     Ok(ao)
 }
 
+/// `GET /api/images/{id}/progress`: the stage of the image's running full-resolution
+/// computation (`stage`, `done` for the stages that report a fraction, `seconds`, `lane`), or
+/// `{"stage": null}` when none runs.
+async fn image_progress(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<Value>> {
+    let entry = find_image(&state, &id)?;
+    let progress = entry
+        .progress
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .clone();
+    Ok(Json(match progress {
+        Some(mut p) => {
+            p.seconds = p.started.elapsed().as_secs_f64();
+            serde_json::to_value(p).unwrap_or(Value::Null)
+        }
+        None => json!({ "stage": null }),
+    }))
+}
+
 #[derive(Debug, Deserialize)]
 struct PreviewQuery {
     /// Longest side of the preview proxy; absent for full resolution.
@@ -604,6 +636,7 @@ async fn preview_ao(
         .lane
         .map(|l| l.chars().take(MAX_LANE).collect::<String>());
     let ticket = lane.as_ref().map(|l| (l.clone(), entry.enter_lane(l)));
+    let ticket_lane = lane.clone();
     let is_stale = {
         let entry = entry.clone();
         move || {
@@ -632,7 +665,22 @@ async fn preview_ao(
             let normals = entry.proxy(convention, f);
             Arc::new(aomap_pipeline::run::run_decided(&scaled, &*normals, wrap)?)
         } else {
-            full_ao(&entry, &settings, compute_key(&complete))?
+            // Watched: the page shows its progress, and a newer request in the lane stops it.
+            let watch = Arc::new(crate::watch::Watch {
+                parent: aomap::progress::current(),
+                stale: Box::new(is_stale.clone()),
+                slot: entry.progress.clone(),
+                lane: ticket_lane.clone(),
+                id: crate::watch::next_id(),
+            });
+            let result = aomap::progress::observe(watch.clone(), || {
+                full_ao(&entry, &settings, compute_key(&complete))
+            });
+            watch.finish();
+            match result {
+                Err(_) if is_stale() => return Err(superseded_error()),
+                other => other?,
+            }
         };
         if is_stale() {
             return Err(superseded_error());
@@ -732,7 +780,18 @@ async fn download_ao(
         format.extension(),
     );
     let bytes = compute(&state.inner, move || {
-        let ao = full_ao(&entry, &settings, compute_key(&complete))?;
+        let watch = Arc::new(crate::watch::Watch {
+            parent: aomap::progress::current(),
+            stale: Box::new(|| false),
+            slot: entry.progress.clone(),
+            lane: None,
+            id: crate::watch::next_id(),
+        });
+        let ao = aomap::progress::observe(watch.clone(), || {
+            full_ao(&entry, &settings, compute_key(&complete))
+        });
+        watch.finish();
+        let ao = ao?;
         Ok(aomap_pipeline::encode_ao(&settings, &ao, format)?)
     })
     .await?;

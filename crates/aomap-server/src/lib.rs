@@ -27,6 +27,7 @@ mod error;
 mod methods;
 mod proxy;
 mod state;
+mod watch;
 
 pub use error::ApiError;
 pub use methods::{method_catalog, MethodSpec, ParamSpec};

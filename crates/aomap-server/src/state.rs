@@ -118,6 +118,8 @@ pub(crate) struct ImageEntry {
     pub decisions: aomap_pipeline::decide::DecisionCache,
     /// Per-lane request counters: a newer request in the same lane supersedes older ones.
     lanes: Mutex<HashMap<String, u64>>,
+    /// The stage and progress of the running full-resolution computation, if any.
+    pub progress: Arc<Mutex<Option<crate::watch::Progress>>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -133,6 +135,7 @@ impl ImageEntry {
             last_full: Mutex::new(None),
             decisions: Default::default(),
             lanes: Mutex::new(HashMap::new()),
+            progress: Arc::new(Mutex::new(None)),
         }
     }
 

@@ -799,3 +799,51 @@ async fn image_memory_is_bounded() {
     assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
     reply.error();
 }
+
+#[tokio::test]
+async fn a_superseded_full_computation_stops_and_shows_its_progress_meanwhile() {
+    // Long enough to run for minutes if nothing stopped it; the server's timeout would then
+    // answer 503 instead of the 409 of a cancelled computation.
+    let (app, _) = app_with(ServeConfig {
+        max_concurrent: 2,
+        timeout: Duration::from_secs(60),
+        ..ServeConfig::default()
+    });
+    let id = upload(&app, normal_png(160, 160)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let idle = get(&app, &format!("/api/images/{id}/progress")).await;
+    assert_eq!(idle.status, StatusCode::OK);
+    assert!(idle.json()["stage"].is_null());
+    let uri = format!("/api/images/{id}/ao?lane=page");
+    let slow = json!({"method": "raytrace", "rays": 1024, "radius": 64.0});
+    let older = {
+        let (app, uri) = (app.clone(), uri.clone());
+        tokio::spawn(async move { post_json(&app, &uri, &slow).await })
+    };
+    // The page polls the progress while it waits.
+    let mut seen = Value::Null;
+    for _ in 0..400 {
+        let p = get(&app, &format!("/api/images/{id}/progress"))
+            .await
+            .json();
+        if p["stage"] == "raytrace" {
+            seen = p;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    assert_eq!(seen["stage"], "raytrace", "{seen}");
+    assert_eq!(seen["lane"], "page");
+    assert!(seen["seconds"].as_f64().unwrap() >= 0.0);
+    let newer = post_json(&app, &format!("{uri}&proxy=8"), &json!({})).await;
+    assert_eq!(newer.status, StatusCode::OK);
+    let older = older.await.unwrap();
+    assert_eq!(older.status, StatusCode::CONFLICT, "{:?}", older.json());
+    assert!(older.error().contains("superseded"));
+    let done = get(&app, &format!("/api/images/{id}/progress"))
+        .await
+        .json();
+    assert!(done["stage"].is_null(), "{done}");
+}
