@@ -18,13 +18,14 @@ use crate::settings::PySettings;
 /// The height map is `height_map` (an array, any size of the same aspect ratio) or, without
 /// one, the settings' `height_map` file.
 #[pyfunction]
-#[pyo3(signature = (normals, settings, mask = None, height_map = None))]
+#[pyo3(signature = (normals, settings, mask = None, height_map = None, progress = None))]
 pub fn bake<'py>(
     py: Python<'py>,
     normals: &Bound<'py, PyAny>,
     settings: &PySettings,
     mask: Option<&Bound<'py, PyAny>>,
     height_map: Option<&Bound<'py, PyAny>>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let settings = settings.inner.clone();
     let packed = arrays::packed_normals(normals, settings.read_options().convention)?;
@@ -52,7 +53,7 @@ pub fn bake<'py>(
             }
         },
     };
-    let baked = py.detach(|| {
+    let baked = crate::watch::PyWatch::new(progress).run(py, || {
         no_panic(|| {
             bake_normals(
                 &settings,
@@ -63,7 +64,7 @@ pub fn bake<'py>(
             )
             .map_err(pipeline_error)
         })
-    })?;
+    })??;
     Ok(arrays::scalar_array(py, baked.outputs.ao))
 }
 

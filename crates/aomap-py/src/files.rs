@@ -24,6 +24,7 @@ fn run_single(
     output: Option<PathBuf>,
     product: Product,
     overwrite: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<String> {
     let suffix = match product {
         Product::Ao { .. } => settings.output.suffix.clone(),
@@ -34,11 +35,11 @@ fn run_single(
         overwrite,
         ..JobOptions::default()
     };
-    let (result, report) = py.detach(|| {
+    let (result, report) = crate::watch::PyWatch::new(progress).run(py, || {
         let mut report = RunReport::default();
         let result = run_job(&job, &settings, product, options, &mut report);
         (result, report)
-    });
+    })?;
     match &result {
         Ok(_) => Ok(job_report(&job, product, &settings, &report, &result, &HINTS).to_string()),
         Err(e) => Err(job_error(e, &job.input)),
@@ -49,7 +50,7 @@ fn run_single(
 /// (default: next to the input, named like the command line names it) and the extra outputs
 /// asked for, all or none; returns the JSON report as text.
 #[pyfunction]
-#[pyo3(signature = (input, output, settings, overwrite = false, height_out = None, bent_normals_out = None, pack_into = None, mask = None))]
+#[pyo3(signature = (input, output, settings, overwrite = false, height_out = None, bent_normals_out = None, pack_into = None, mask = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bake_file(
     py: Python<'_>,
@@ -61,6 +62,7 @@ pub fn bake_file(
     bent_normals_out: Option<PathBuf>,
     pack_into: Option<PathBuf>,
     mask: Option<PathBuf>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<String> {
     let settings = settings.inner.clone();
     if bent_normals_out.is_some() && !matches!(settings.method, Method::Horizon | Method::Combined)
@@ -85,18 +87,27 @@ pub fn bake_file(
         pack_into: pack_into.as_deref(),
         mask: mask.as_deref(),
     };
-    run_single(py, settings.clone(), input, output, product, overwrite)
+    run_single(
+        py,
+        settings.clone(),
+        input,
+        output,
+        product,
+        overwrite,
+        progress,
+    )
 }
 
 /// `aomap height INPUT [-o OUTPUT]`: the height field of the normal map at `input`.
 #[pyfunction]
-#[pyo3(signature = (input, output, settings, overwrite = false))]
+#[pyo3(signature = (input, output, settings, overwrite = false, progress = None))]
 pub fn height_file(
     py: Python<'_>,
     input: PathBuf,
     output: Option<PathBuf>,
     settings: &PySettings,
     overwrite: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<String> {
     run_single(
         py,
@@ -105,6 +116,7 @@ pub fn height_file(
         output,
         Product::Height,
         overwrite,
+        progress,
     )
 }
 

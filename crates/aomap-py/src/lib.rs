@@ -20,6 +20,7 @@ mod compute;
 mod errors;
 mod files;
 mod settings;
+mod watch;
 
 use pyo3::prelude::*;
 

@@ -63,3 +63,62 @@ def test_python_threads_run_while_aomap_computes():
         sys.setswitchinterval(interval)
     print(f"main-thread turns during one bake: {ticks}")
     assert ticks > 0
+
+
+def test_ctrl_c_stops_one_long_bake():
+    script = textwrap.dedent(
+        """
+        import os, signal, threading
+        import numpy as np
+        import aomap
+        rng = np.random.default_rng(1)
+        normals = rng.integers(0, 256, (192, 192, 3), dtype=np.uint8)
+        normals[..., 2] = 255
+        # Minutes of ray tracing; Ctrl-C comes after a fraction of a second.
+        threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+        try:
+            aomap.bake(normals, method="raytrace", rays=4096, radius=96)
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted")
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=600)
+    assert done.stdout.split() == ["interrupted"], done.stdout + done.stderr
+
+
+def test_progress_reports_stages_and_fractions():
+    seen = []
+    ao = aomap.bake(normal_map("waves", 96), method="horizon",
+                    progress=lambda stage, done: seen.append((stage, done)))
+    assert ao.shape == (96, 96)
+    stages = [s for s, _ in seen]
+    assert "integrate" in stages and "horizon" in stages
+    fractions = [d for s, d in seen if s == "horizon" and d is not None]
+    assert fractions and fractions == sorted(fractions) and 0.0 <= fractions[0] <= fractions[-1] <= 1.0
+    # The same result as without a callback.
+    assert np.array_equal(ao, aomap.bake(normal_map("waves", 96), method="horizon"))
+
+
+def test_an_exception_in_the_callback_stops_the_bake(tmp_path):
+    class Stop(Exception):
+        pass
+
+    def stop(stage, done):
+        if stage == "raytrace":
+            raise Stop(stage)
+
+    try:
+        aomap.bake(normal_map("waves", 128), method="raytrace", rays=2048, progress=stop)
+        raise AssertionError("the bake did not stop")
+    except Stop as e:
+        assert str(e) == "raytrace"
+    png = write_png(tmp_path / "w_normal.png", normal_map("waves", 64))
+    out = tmp_path / "w_ao.png"
+    try:
+        aomap.bake_file(png, out, method="raytrace", rays=2048, progress=stop)
+        raise AssertionError("the bake did not stop")
+    except Stop:
+        pass
+    assert not out.exists(), "nothing is written"

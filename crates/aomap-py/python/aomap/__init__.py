@@ -26,7 +26,7 @@ from __future__ import annotations
 import copyreg as _copyreg
 import json as _json
 import os as _os
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 import numpy as _np
 
@@ -95,14 +95,21 @@ def _path(p: Optional[_Path]) -> Optional[str]:
     return None if p is None else _os.fspath(p)
 
 
-def bake(normals: Any, settings: Optional[Settings] = None, *, mask: Any = None, **keywords: Any):
+def bake(
+    normals: Any,
+    settings: Optional[Settings] = None,
+    *,
+    mask: Any = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
+    **keywords: Any,
+):
     height_map = keywords.get("height_map")
     array = None
     if height_map is not None and not isinstance(height_map, (str, _os.PathLike)):
         array = keywords.pop("height_map")
     elif height_map is not None:
         keywords["height_map"] = _os.fspath(height_map)
-    return _aomap.bake(_np.asarray(normals), _settings(settings, keywords), mask, array)
+    return _aomap.bake(_np.asarray(normals), _settings(settings, keywords), mask, array, progress)
 
 
 def height(normals: Any, settings: Optional[Settings] = None, **keywords: Any):
@@ -126,6 +133,7 @@ def bake_file(
     bent_normals_out: Optional[_Path] = None,
     pack_into: Optional[_Path] = None,
     mask: Optional[_Path] = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
     **keywords: Any,
 ) -> Dict[str, Any]:
@@ -138,6 +146,7 @@ def bake_file(
         _path(bent_normals_out),
         _path(pack_into),
         _path(mask),
+        progress,
     )
     return _json.loads(report)
 
@@ -147,11 +156,12 @@ def height_file(
     output: Optional[_Path] = None,
     *,
     overwrite: bool = False,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
     **keywords: Any,
 ) -> Dict[str, Any]:
     report = _aomap.height_file(
-        _os.fspath(input), _path(output), _settings(settings, keywords), overwrite
+        _os.fspath(input), _path(output), _settings(settings, keywords), overwrite, progress
     )
     return _json.loads(report)
 

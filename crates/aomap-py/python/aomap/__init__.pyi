@@ -1,6 +1,6 @@
 # Generated from the settings schema by `python -m aomap._stubgen`; do not edit.
 import os
-from typing import Any, Dict, List, Literal, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Literal, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -112,6 +112,7 @@ def bake(
     settings: Optional[Settings] = None,
     *,
     mask: Optional[npt.ArrayLike] = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     method: Literal['differential', 'horizon', 'raytrace', 'combined'] = 'differential',
     step: float = 1.0,
     strength: float = 1.0,
@@ -233,6 +234,7 @@ def bake_file(
     bent_normals_out: Optional[_Path] = None,
     pack_into: Optional[_Path] = None,
     mask: Optional[_Path] = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
     method: Literal['differential', 'horizon', 'raytrace', 'combined'] = 'differential',
     step: float = 1.0,
@@ -264,6 +266,7 @@ def height_file(
     output: Optional[_Path] = None,
     *,
     overwrite: bool = False,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
     method: Literal['differential', 'horizon', 'raytrace', 'combined'] = 'differential',
     step: float = 1.0,

@@ -17,6 +17,13 @@ from . import _aomap
 _SETTINGS = """settings : Settings, optional
     A settings object; the keywords below change it.
 """
+_PROGRESS = """progress : callable, optional
+    Called as ``progress(stage, done)`` while the computation runs (from aomap's threads, with
+    the GIL): ``stage`` names what runs (``"integrate"``, ``"horizon"``, ``"raytrace"``, …) and
+    ``done`` is the fraction of it done, or None where the stage reports none. An exception it
+    raises stops the computation and is raised by the call; so does Ctrl-C
+    (``KeyboardInterrupt``), with or without a callback.
+"""
 _NORMALS_AS = """normals : array_like
     The normal map, as for :func:`bake`.
 """ + _SETTINGS
@@ -39,7 +46,7 @@ height_map : array_like or str, optional
     A height (displacement) map of the same surface for horizon, raytrace and combined: an H×W
     array (integers over their full range, floats as they are; any size of the same aspect
     ratio) or a file name. Its depth is fitted to the normals unless ``height_depth`` is given.
-
+{progress}
 Returns
 -------
 numpy.ndarray
@@ -98,7 +105,7 @@ pack_into : str or os.PathLike, optional
     Write the AO into channel ``pack_channel`` of this image (created when missing) instead.
 mask : str or os.PathLike, optional
     A validity mask image, white = valid.
-{settings}
+{progress}{settings}
 Returns
 -------
 dict
@@ -115,7 +122,7 @@ output : str or os.PathLike, optional
     The height file. Default: next to the input, ``<name>_height.png``.
 overwrite : bool
     Replace an existing output.
-{settings}
+{progress}{settings}
 Returns
 -------
 dict
@@ -145,6 +152,7 @@ list of dict
 }
 FUNCTIONS: Dict[str, str] = {
     name: text.replace("{normals_as}", _NORMALS_AS).replace("{settings}", _SETTINGS)
+    .replace("{progress}", _PROGRESS)
     for name, text in _FUNCTIONS.items()
 }
 
@@ -215,7 +223,7 @@ def stub_text() -> str:
     init_kw = "\n".join(_keywords("        "))
     return f'''# Generated from the settings schema by `python -m aomap._stubgen`; do not edit.
 import os
-from typing import Any, Dict, List, Literal, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Literal, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -258,6 +266,7 @@ def bake(
     settings: Optional[Settings] = None,
     *,
     mask: Optional[npt.ArrayLike] = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
 {kw}
 ) -> npt.NDArray[np.float32]: ...
 def height(
@@ -287,6 +296,7 @@ def bake_file(
     bent_normals_out: Optional[_Path] = None,
     pack_into: Optional[_Path] = None,
     mask: Optional[_Path] = None,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
 {kw}
 ) -> Dict[str, Any]: ...
@@ -295,6 +305,7 @@ def height_file(
     output: Optional[_Path] = None,
     *,
     overwrite: bool = False,
+    progress: Optional[Callable[[str, Optional[float]], Any]] = None,
     settings: Optional[Settings] = None,
 {kw}
 ) -> Dict[str, Any]: ...
