@@ -1,9 +1,12 @@
 //! The format tests, one binary: reading every supported format, writing and round trips
-//! through independent decoders, DDS, channel packing, error reports and hostile inputs.
+//! through independent decoders, DDS, channel packing, error reports, hostile inputs and headers
+//! claiming enormous sizes (with a counting allocator measuring what decoding them takes).
 
+mod alloc_count;
 mod common;
 mod dds;
 mod errors;
+mod huge_headers;
 mod pack;
 mod read_formats;
 mod robustness;
