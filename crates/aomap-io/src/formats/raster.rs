@@ -52,10 +52,25 @@ pub(crate) fn decode_limits(max_pixels: u64) -> Limits {
 /// Decodes PNG, JPEG, TGA, TIFF, BMP or WebP data with the `image` crate. Single-channel images
 /// are refused from the header, before decoding.
 pub(crate) fn decode<R: BufRead + Seek>(
-    reader: R,
+    mut reader: R,
     format: ImageFormat,
     max_pixels: u64,
 ) -> Result<RawImage, IoErrorKind> {
+    if format == ImageFormat::Png {
+        // The PNG decoder checks its memory limit before it tells the size: read the size
+        // from the IHDR chunk (bytes 16..24, big-endian), without consuming it, so that a
+        // header claiming too many texels is refused with its size.
+        if let Ok(head) = reader.fill_buf() {
+            if head.len() >= 24 && &head[12..16] == b"IHDR" {
+                let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+                check_pixels(
+                    be(&head[16..20]).into(),
+                    be(&head[20..24]).into(),
+                    max_pixels,
+                )?;
+            }
+        }
+    }
     let mut image_reader = ImageReader::with_format(reader, format);
     image_reader.limits(decode_limits(max_pixels));
     // Building the decoder reads the header only.

@@ -83,13 +83,12 @@ fn defaults() -> ReadOptions {
 
 #[test]
 fn huge_png() {
-    // PNG sizes are at most 2³¹ − 1 a side. The `png` decoder refuses the header itself, as
-    // needing more memory than the decoder limits derived from the budget allow, before the
-    // reader sees the dimensions (a smaller PNG over the budget gets `TooManyPixels`: see
-    // `errors::too_many_pixels_from_the_header`).
+    // PNG sizes are at most 2³¹ − 1 a side. The `png` decoder would refuse the header itself
+    // (more memory than its limits allow) before telling the size; the reader reads the size
+    // from the IHDR chunk first, so the refusal names it.
     let side = (1u32 << 31) - 1;
     let file = png_header_only(side, side);
-    let expect = Expect::Corrupt("more memory than the pixel budget allows");
+    let expect = Expect::TooMany(u64::from(side), u64::from(side));
     refused("x.png", &file, &defaults(), expect);
 }
 
