@@ -401,6 +401,8 @@
       state.zoom.fit = true;
       $("image-info").textContent = describe(info);
       $("image-info").title = describe(info);
+      showHeight(null);
+      $("height-button").disabled = false;
       $("dropzone").hidden = true;
       $("download-ao").disabled = false;
       if (viewer) viewer.setNormalMap(img);
@@ -408,6 +410,51 @@
       requestAo("full");
     } catch (e) {
       setStatus("", false);
+      showError(sentence(e.message));
+    }
+  }
+
+  /** Shows the uploaded height map (the server's answer), or none. */
+  function showHeight(info) {
+    $("height-clear").hidden = !info;
+    if (!info) {
+      $("height-info").textContent = "Optional: horizon, raytrace and combined then use its depth, fitted to the normals.";
+      $("height-info").title = "";
+      return;
+    }
+    const fit = info.fit || {};
+    const text = info.name + " · depth " + Number(fit.depth).toFixed(2) + " · fit r " + Number(fit.r).toFixed(2)
+      + (fit.used ? "" : " · not used");
+    $("height-info").textContent = text;
+    $("height-info").title = fit.note || "Used by horizon, raytrace and combined; the depth is fitted to the normals";
+  }
+
+  async function openHeight(file) {
+    if (!file || !state.image) return;
+    setStatus("Fitting the height map…", true);
+    try {
+      const response = await api("/api/images/" + state.image.id + "/height?name=" + encodeURIComponent(file.name), {
+        method: "POST",
+        headers: { "content-type": "application/octet-stream" },
+        body: file,
+      });
+      const info = await response.json();
+      showHeight(info);
+      if (info.fit && info.fit.note) showError(sentence(info.fit.note));
+      requestAo("full");
+    } catch (e) {
+      setStatus("", false);
+      showError(sentence(e.message));
+    }
+  }
+
+  async function clearHeight() {
+    if (!state.image) return;
+    try {
+      await api("/api/images/" + state.image.id + "/height", { method: "DELETE" });
+      showHeight(null);
+      requestAo("full");
+    } catch (e) {
       showError(sentence(e.message));
     }
   }
@@ -709,6 +756,12 @@
       openFile(e.target.files[0]);
       e.target.value = "";
     });
+    $("height-button").addEventListener("click", () => $("height-input").click());
+    $("height-input").addEventListener("change", (e) => {
+      openHeight(e.target.files[0]);
+      e.target.value = "";
+    });
+    $("height-clear").addEventListener("click", clearHeight);
     $("download-ao").addEventListener("click", downloadAo);
     $("save-preset").addEventListener("click", savePreset);
     $("load-preset").addEventListener("click", () => $("preset-input").click());

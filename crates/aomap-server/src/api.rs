@@ -21,7 +21,7 @@ use serde_json::{json, Value};
 
 use crate::error::{human_bytes, ApiError};
 use crate::methods::method_catalog;
-use crate::state::{AppState, ImageEntry, ImageInfo, Inner};
+use crate::state::{AppState, ImageEntry, ImageInfo, Inner, UploadedHeight};
 
 /// Largest preset or settings body accepted (they are a few hundred bytes).
 const MAX_SETTINGS_BYTES: usize = 1 << 20;
@@ -45,6 +45,10 @@ pub(crate) fn router(state: AppState) -> Router {
         .route("/api/images/{id}/normal.png", get(normal_png))
         .route("/api/images/{id}/ao", post(preview_ao))
         .route("/api/images/{id}/progress", get(image_progress))
+        .route(
+            "/api/images/{id}/height",
+            post(upload_height).delete(delete_height),
+        )
         .route("/api/images/{id}/download", post(download_ao))
         .route("/api/presets/export", post(export_preset))
         .route("/api/presets/import", post(import_preset))
@@ -535,12 +539,13 @@ fn proxy_settings(settings: &Settings, f: usize) -> ApiResult<Settings> {
 }
 
 /// The key under which a full-resolution AO is cached: the settings without the output table.
-fn compute_key(complete: &Value) -> String {
+fn compute_key(complete: &Value, entry: &ImageEntry) -> String {
     let mut v = complete.clone();
     if let Some(obj) = v.as_object_mut() {
         obj.remove("output");
     }
-    v.to_string()
+    let height = entry.height().map_or(0, |h| h.revision);
+    format!("{v} height {height}")
 }
 
 /// The pipeline's decisions for this image and `settings` ([`aomap_pipeline::decide::decide`]),
@@ -549,6 +554,44 @@ fn compute_key(complete: &Value) -> String {
 fn decisions_for(entry: &ImageEntry, settings: &Settings) -> Decisions {
     let normals = entry.normals(settings.read_options().convention);
     aomap_pipeline::decide::decide(settings, Extras::default(), &normals, &entry.decisions)
+}
+
+/// The AO of `normals` (in their decided convention) with the decided `wrap`: with the image's
+/// uploaded height map when the method uses one (fitted to these normals, resampled to their
+/// size, as `aomap --height FILE` does), else the plain run phase. Returns the height map's
+/// report when one was used.
+fn ao_of(
+    settings: &Settings,
+    normals: &aomap::PackedNormals,
+    wrap: aomap::Wrap,
+    height: Option<&aomap_pipeline::height_map::RawHeight>,
+) -> ApiResult<(
+    ScalarMap,
+    Option<aomap_pipeline::height_map::HeightMapReport>,
+)> {
+    match height {
+        Some(h) if settings.uses_height() => {
+            // As `aomap_pipeline::bake_normals` fits: with the fixed wrap, clamped for `auto`.
+            let fit_wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
+            let settings = settings.with_wrap(wrap);
+            let planes = normals.to_normal_map();
+            aomap::progress::stage("height map");
+            let (given, report) =
+                aomap_pipeline::height_map::prepare(&settings, h, &planes, fit_wrap)?;
+            let out = aomap_pipeline::run::compute_with_height(
+                &settings,
+                &planes,
+                None,
+                given.as_ref(),
+                Extras::default(),
+            )?;
+            Ok((out.ao, Some(report)))
+        }
+        _ => Ok((
+            aomap_pipeline::run::run_decided(settings, normals, wrap)?,
+            None,
+        )),
+    }
 }
 
 /// The full-resolution AO for `settings`, exactly what `aomap` computes, reusing the last one when
@@ -571,13 +614,69 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
     }
     let decided = decisions_for(entry, settings);
     let normals = entry.normals(decided.convention);
-    let ao = Arc::new(aomap_pipeline::run::run_decided(
+    let height = entry.height();
+    let (ao, _) = ao_of(
         settings,
-        &*normals,
+        &normals,
         decided.wrap,
-    )?);
+        height.as_ref().map(|h| &h.raw),
+    )?;
+    let ao = Arc::new(ao);
     *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
     Ok(ao)
+}
+
+/// `POST /api/images/{id}/height?name=FILE`: a height (displacement) map of the same surface
+/// as the raw body, in any supported format and bit depth (any size of the same aspect ratio).
+/// The height-based methods then use it as `aomap --height FILE` does. Answers the map's size
+/// and the depth fit against this image's normals (`depth` in texels per unit, negative when
+/// white is deep, `r` the fit's correlation, `note` when the fit is poor).
+async fn upload_height(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<UploadQuery>, QueryRejection>,
+    body: Bytes,
+) -> ApiResult<Json<Value>> {
+    let entry = find_image(&state, &id)?;
+    let name = display_name(query.ok().and_then(|q| q.0.name).as_deref());
+    let max_pixels = state.inner.max_pixels;
+    let report = compute(&state.inner, move || {
+        let options = ReadOptions {
+            max_pixels,
+            ..ReadOptions::default()
+        };
+        let map = aomap_io::decode_grey_map(&body, FsPath::new(&name), &options)?;
+        let raw = aomap_pipeline::height_map::RawHeight {
+            map,
+            origin: aomap_pipeline::height_map::Origin::Given(name.clone().into()),
+        };
+        // The fit with the default settings on the full normals, to report; every AO fits
+        // again with its own settings.
+        let settings = Settings::default();
+        let planes = entry.normals(aomap::Convention::OpenGl).to_normal_map();
+        let (_, report) =
+            aomap_pipeline::height_map::prepare(&settings, &raw, &planes, aomap::Wrap::Clamp)?;
+        let (width, height) = (raw.map.width(), raw.map.height());
+        let revision = crate::watch::next_id();
+        *entry.height.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(UploadedHeight {
+            name: name.clone(),
+            raw,
+            revision,
+        }));
+        Ok(json!({ "name": name, "width": width, "height": height, "fit": report }))
+    })
+    .await?;
+    Ok(Json(report))
+}
+
+/// `DELETE /api/images/{id}/height`: forgets the image's height map (`204`).
+async fn delete_height(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<StatusCode> {
+    let entry = find_image(&state, &id)?;
+    *entry.height.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    Ok(StatusCode::NO_CONTENT)
 }
 
 /// `GET /api/images/{id}/progress`: the stage of the image's running full-resolution
@@ -637,6 +736,12 @@ async fn preview_ao(
         .map(|l| l.chars().take(MAX_LANE).collect::<String>());
     let ticket = lane.as_ref().map(|l| (l.clone(), entry.enter_lane(l)));
     let ticket_lane = lane.clone();
+    // The uploaded height map this AO uses, named in a header (empty when none).
+    let height_used = entry
+        .height()
+        .filter(|_| settings.uses_height())
+        .map(|h| h.name.clone())
+        .unwrap_or_default();
     let is_stale = {
         let entry = entry.clone();
         move || {
@@ -663,7 +768,22 @@ async fn preview_ao(
         let ao = if f > 1 {
             let scaled = proxy_settings(&settings, f)?;
             let normals = entry.proxy(convention, f);
-            Arc::new(aomap_pipeline::run::run_decided(&scaled, &*normals, wrap)?)
+            // The height map brought to the proxy's size directly (its aspect ratio was
+            // checked against the full image; the proxy's rounds a little).
+            let height = match entry.height() {
+                Some(h) if scaled.uses_height() => Some(aomap_pipeline::height_map::RawHeight {
+                    map: aomap::depth::resample(
+                        &h.raw.map,
+                        normals.width(),
+                        normals.height(),
+                        aomap::Wrap::Clamp,
+                    )
+                    .map_err(|e| ApiError::unprocessable(e.to_string()))?,
+                    origin: h.raw.origin.clone(),
+                }),
+                _ => None,
+            };
+            Arc::new(ao_of(&scaled, &normals, wrap, height.as_ref())?.0)
         } else {
             // Watched: the page shows its progress, and a newer request in the lane stops it.
             let watch = Arc::new(crate::watch::Watch {
@@ -674,7 +794,7 @@ async fn preview_ao(
                 id: crate::watch::next_id(),
             });
             let result = aomap::progress::observe(watch.clone(), || {
-                full_ao(&entry, &settings, compute_key(&complete))
+                full_ao(&entry, &settings, compute_key(&complete, &entry))
             });
             watch.finish();
             match result {
@@ -714,6 +834,7 @@ async fn preview_ao(
             ("x-aomap-height", h.to_string()),
             ("x-aomap-scale", f.to_string()),
             ("x-aomap-millis", format!("{millis:.1}")),
+            ("x-aomap-height", height_used),
         ],
     ))
 }
@@ -788,7 +909,7 @@ async fn download_ao(
             id: crate::watch::next_id(),
         });
         let ao = aomap::progress::observe(watch.clone(), || {
-            full_ao(&entry, &settings, compute_key(&complete))
+            full_ao(&entry, &settings, compute_key(&complete, &entry))
         });
         watch.finish();
         let ao = ao?;

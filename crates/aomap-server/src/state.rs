@@ -120,6 +120,16 @@ pub(crate) struct ImageEntry {
     lanes: Mutex<HashMap<String, u64>>,
     /// The stage and progress of the running full-resolution computation, if any.
     pub progress: Arc<Mutex<Option<crate::watch::Progress>>>,
+    /// The height map uploaded for this image, if any (used by the height-based methods).
+    pub height: Mutex<Option<Arc<UploadedHeight>>>,
+}
+
+/// A height (displacement) map uploaded for an image: its values as decoded, and a revision
+/// number that changes with every upload (part of the cache key of the full-resolution AO).
+pub(crate) struct UploadedHeight {
+    pub name: String,
+    pub raw: aomap_pipeline::height_map::RawHeight,
+    pub revision: u64,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -136,6 +146,7 @@ impl ImageEntry {
             decisions: Default::default(),
             lanes: Mutex::new(HashMap::new()),
             progress: Arc::new(Mutex::new(None)),
+            height: Mutex::new(None),
         }
     }
 
@@ -184,6 +195,11 @@ impl ImageEntry {
         }
         proxies.push((convention, f, built.clone()));
         built
+    }
+
+    /// The uploaded height map, if any.
+    pub fn height(&self) -> Option<Arc<UploadedHeight>> {
+        lock(&self.height).clone()
     }
 
     /// Registers a request in `lane` and returns its ticket.

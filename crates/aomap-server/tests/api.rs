@@ -847,3 +847,100 @@ async fn a_superseded_full_computation_stops_and_shows_its_progress_meanwhile() 
         .json();
     assert!(done["stage"].is_null(), "{done}");
 }
+
+#[tokio::test]
+async fn an_uploaded_height_map_is_used_as_the_command_line_uses_it() {
+    let app = app();
+    // Bumps of a few texels' relief: the normal map and, at half the size (the same aspect
+    // ratio: resampled to the normal map's), its height map as 8-bit grey.
+    let bumps = |x: f32, y: f32| 3.0 * (x * 0.35).sin() * (y * 0.3).cos();
+    let surface = aomap::ScalarMap::from_fn(48, 32, |x, y| bumps(x as f32, y as f32)).unwrap();
+    let rgb =
+        aomap::normals_from_height(&surface, aomap::Wrap::Clamp).to_rgb8(aomap::Convention::OpenGl);
+    let mut png = Vec::new();
+    image::RgbImage::from_raw(48, 32, rgb)
+        .unwrap()
+        .write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let grey = image::GrayImage::from_fn(24, 16, |x, y| {
+        let v = bumps(2.0 * x as f32 + 0.5, 2.0 * y as f32 + 0.5);
+        image::Luma([(127.5 + 40.0 * v).round() as u8])
+    });
+    let mut height = Vec::new();
+    grey.write_to(&mut Cursor::new(&mut height), image::ImageFormat::Png)
+        .unwrap();
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let uri = format!("/api/images/{id}/height?name=wall_height.png");
+    let reply = post(&app, &uri, height.clone()).await;
+    assert_eq!(reply.status, StatusCode::OK, "{:?}", reply.json());
+    let info = reply.json();
+    assert_eq!(
+        (info["width"].as_u64(), info["height"].as_u64()),
+        (Some(24), Some(16))
+    );
+    assert_eq!(info["name"], "wall_height.png");
+    assert!(info["fit"]["r"].as_f64().unwrap() > 0.5, "{info}");
+    assert_eq!(info["fit"]["resampled"], true);
+    assert_eq!(info["fit"]["used"], true);
+
+    for method in ["horizon", "combined"] {
+        let body = json!({ "method": method });
+        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+        assert_eq!(reply.status, StatusCode::OK);
+        // What `aomap --height wall_height.png` writes.
+        let settings: Settings = serde_json::from_value(body.clone()).unwrap();
+        let normals =
+            aomap_io::decode_packed_normals(&png, Path::new("x.png"), &settings.read_options())
+                .unwrap();
+        let raw = aomap_pipeline::height_map::RawHeight {
+            map: aomap_io::decode_grey_map(&height, Path::new("h.png"), &Default::default())
+                .unwrap(),
+            origin: aomap_pipeline::height_map::Origin::Memory,
+        };
+        let baked =
+            aomap_pipeline::bake_normals(&settings, normals, None, Some(&raw), Extras::default())
+                .unwrap();
+        let expected = aomap_io::encode_scalar_map(
+            &baked.outputs.ao,
+            OutputFormat::Png,
+            &settings.write_options(false),
+        )
+        .unwrap();
+        assert_eq!(reply.body, expected, "{method}");
+        let shown = post_json(&app, &format!("/api/images/{id}/ao"), &body).await;
+        assert_eq!(shown.headers["x-aomap-height"], "wall_height.png");
+        assert_ne!(
+            reply.body,
+            expected_file(&png, &settings, OutputFormat::Png),
+            "{method}: the height map changes the AO"
+        );
+    }
+    // Differential ignores it; a proxy uses it too; removing it restores the plain AO.
+    let shown = post_json(&app, &format!("/api/images/{id}/ao"), &json!({})).await;
+    assert_eq!(shown.headers["x-aomap-height"], "");
+    let proxy = post_json(
+        &app,
+        &format!("/api/images/{id}/ao?proxy=16"),
+        &json!({"method": "horizon"}),
+    )
+    .await;
+    assert_eq!(proxy.status, StatusCode::OK);
+    assert_eq!(proxy.headers["x-aomap-height"], "wall_height.png");
+    let gone = send(
+        &app,
+        Request::delete(format!("/api/images/{id}/height"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(gone.status, StatusCode::NO_CONTENT);
+    let body = json!({ "method": "horizon" });
+    assert_download_is_the_cli_file(&app, &id, &png, &body).await;
+    // Not an image: a clear refusal.
+    let bad = post(&app, &uri, b"not an image".to_vec()).await;
+    assert!(bad.status.is_client_error(), "{}", bad.status);
+    assert!(bad.error().contains("wall_height.png"), "{}", bad.error());
+}
