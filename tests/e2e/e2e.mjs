@@ -244,6 +244,26 @@ try {
     await page.click("#error-close");
   });
 
+  await step("a height map is fitted and used by the horizon method", async () => {
+    // The sample's own height field, as `aomap height` writes it (16-bit PNG).
+    const heightPath = path.join(ART, "bricks_height.png");
+    execFileSync(AOMAP, ["height", SAMPLE, "-o", heightPath, "--overwrite", "--quiet"], { stdio: "inherit" });
+    await page.selectOption("#method", "horizon");
+    await page.waitForFunction(() => !document.querySelector("#status.busy"));
+    const before = await revision();
+    await page.setInputFiles("#height-input", heightPath);
+    await waitForRevision(before, "full");
+    const info = (await page.textContent("#height-info")).trim();
+    check(/bricks_height\.png · depth -?[0-9.]+ · fit r (0\.9[0-9]|1\.00)/.test(info), `height info: ${info}`);
+    check(await page.isVisible("#height-clear"), "the height map can be removed");
+    const cleared = await revision();
+    await page.click("#height-clear");
+    await waitForRevision(cleared, "full");
+    check(await page.isHidden("#height-clear"), "removed");
+    await page.selectOption("#method", "differential");
+    await page.waitForFunction(() => !document.querySelector("#status.busy"));
+  });
+
   await step("without WebGL2 the 3D view says so instead of a blank canvas", async () => {
     const p = await context.newPage();
     await p.addInitScript(() => {
