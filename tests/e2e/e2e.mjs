@@ -260,6 +260,14 @@ try {
     await page.click("#height-clear");
     await waitForRevision(cleared, "full");
     check(await page.isHidden("#height-clear"), "removed");
+    // A mask must have the normal map's size: a screenshot does not, and is refused in one
+    // sentence.
+    await page.setInputFiles("#mask-input", { name: "tiny.png", mimeType: "image/png", buffer: fs.readFileSync(path.join(ART, "01-empty.png")) });
+    await page.waitForSelector("#error:not([hidden])");
+    const err = (await page.textContent("#error-text")).trim();
+    check(/tiny\.png: the mask is 1280x720 but the normal map is 512x512/i.test(err), `mask error: ${err}`);
+    check(!err.includes("\n"), "one line");
+    await page.click("#error-close");
     await page.selectOption("#method", "differential");
     await page.waitForFunction(() => !document.querySelector("#status.busy"));
   });

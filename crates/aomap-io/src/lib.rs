@@ -71,7 +71,7 @@ pub use error::{IoError, IoErrorKind};
 pub use files::{check_destination, remove_stale_temporaries, stage_file};
 pub use formats::dds::encode_bc4_block;
 pub use formats::exr::EXR_SCALAR_CHANNEL;
-pub use mask::{decode_grey_map, read_height_map, read_mask};
+pub use mask::{decode_grey_map, decode_mask_bytes, read_height_map, read_mask};
 pub use options::{
     BitDepth, Channel, Compression, DdsFormat, ReadOptions, WriteOptions, DEFAULT_MAX_PIXELS,
 };

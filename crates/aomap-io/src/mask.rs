@@ -21,6 +21,17 @@ pub fn read_mask(path: &Path, opts: &ReadOptions) -> Result<ScalarMap, IoError> 
     decode_mask(reader, opts.max_pixels).map_err(|kind| IoError::new(path, kind))
 }
 
+/// Decodes a mask from in-memory file contents, as [`read_mask`] reads a file; `name` is used
+/// in error messages.
+pub fn decode_mask_bytes(
+    bytes: &[u8],
+    name: &Path,
+    opts: &ReadOptions,
+) -> Result<ScalarMap, IoError> {
+    decode_mask(std::io::Cursor::new(bytes), opts.max_pixels)
+        .map_err(|kind| IoError::new(name, kind))
+}
+
 /// Reads the height (displacement) map at `path`: the formats of [`read_mask`] (integer
 /// images as values in [0, 1], colour ones by their luminance, float TIFF as stored) and
 /// OpenEXR (one channel, values as stored). The size is checked against the pixel budget before

@@ -402,7 +402,9 @@
       $("image-info").textContent = describe(info);
       $("image-info").title = describe(info);
       showHeight(null);
+      showMask(null);
       $("height-button").disabled = false;
+      $("mask-button").disabled = false;
       $("dropzone").hidden = true;
       $("download-ao").disabled = false;
       if (viewer) viewer.setNormalMap(img);
@@ -444,6 +446,43 @@
       requestAo("full");
     } catch (e) {
       setStatus("", false);
+      showError(sentence(e.message));
+    }
+  }
+
+  const MASK_HINT = "Optional: texels outside it neither occlude nor are occluded and get the no-data fill.";
+
+  /** Shows the uploaded mask (the server's answer), or none. */
+  function showMask(info) {
+    $("mask-clear").hidden = !info;
+    $("mask-info").textContent = info
+      ? info.name + " · " + Math.round(100 * info.valid) + "% of the texels valid"
+      : MASK_HINT;
+  }
+
+  async function openMask(file) {
+    if (!file || !state.image) return;
+    try {
+      const response = await api("/api/images/" + state.image.id + "/mask?name=" + encodeURIComponent(file.name), {
+        method: "POST",
+        headers: { "content-type": "application/octet-stream" },
+        body: file,
+      });
+      showMask(await response.json());
+      requestAo("full");
+    } catch (e) {
+      setStatus("", false);
+      showError(sentence(e.message));
+    }
+  }
+
+  async function clearMask() {
+    if (!state.image) return;
+    try {
+      await api("/api/images/" + state.image.id + "/mask", { method: "DELETE" });
+      showMask(null);
+      requestAo("full");
+    } catch (e) {
       showError(sentence(e.message));
     }
   }
@@ -762,6 +801,12 @@
       e.target.value = "";
     });
     $("height-clear").addEventListener("click", clearHeight);
+    $("mask-button").addEventListener("click", () => $("mask-input").click());
+    $("mask-input").addEventListener("change", (e) => {
+      openMask(e.target.files[0]);
+      e.target.value = "";
+    });
+    $("mask-clear").addEventListener("click", clearMask);
     $("download-ao").addEventListener("click", downloadAo);
     $("save-preset").addEventListener("click", savePreset);
     $("load-preset").addEventListener("click", () => $("preset-input").click());

@@ -21,7 +21,7 @@ use serde_json::{json, Value};
 
 use crate::error::{human_bytes, ApiError};
 use crate::methods::method_catalog;
-use crate::state::{AppState, ImageEntry, ImageInfo, Inner, UploadedHeight};
+use crate::state::{AppState, ImageEntry, ImageInfo, Inner, UploadedHeight, UploadedMask};
 
 /// Largest preset or settings body accepted (they are a few hundred bytes).
 const MAX_SETTINGS_BYTES: usize = 1 << 20;
@@ -48,6 +48,10 @@ pub(crate) fn router(state: AppState) -> Router {
         .route(
             "/api/images/{id}/height",
             post(upload_height).delete(delete_height),
+        )
+        .route(
+            "/api/images/{id}/mask",
+            post(upload_mask).delete(delete_mask),
         )
         .route("/api/images/{id}/download", post(download_ao))
         .route("/api/presets/export", post(export_preset))
@@ -545,7 +549,8 @@ fn compute_key(complete: &Value, entry: &ImageEntry) -> String {
         obj.remove("output");
     }
     let height = entry.height().map_or(0, |h| h.revision);
-    format!("{v} height {height}")
+    let mask = entry.mask().map_or(0, |m| m.revision);
+    format!("{v} height {height} mask {mask}")
 }
 
 /// The pipeline's decisions for this image and `settings` ([`aomap_pipeline::decide::decide`]),
@@ -565,6 +570,7 @@ fn ao_of(
     normals: &aomap::PackedNormals,
     wrap: aomap::Wrap,
     height: Option<&aomap_pipeline::height_map::RawHeight>,
+    mask: Option<&ScalarMap>,
 ) -> ApiResult<(
     ScalarMap,
     Option<aomap_pipeline::height_map::HeightMapReport>,
@@ -581,11 +587,24 @@ fn ao_of(
             let out = aomap_pipeline::run::compute_with_height(
                 &settings,
                 &planes,
-                None,
+                mask,
                 given.as_ref(),
                 Extras::default(),
             )?;
             Ok((out.ao, Some(report)))
+        }
+        // Texels outside the mask neither occlude nor are occluded and get `fill`, as with
+        // `aomap --mask`.
+        _ if mask.is_some() => {
+            let settings = settings.with_wrap(wrap);
+            let out = aomap_pipeline::run::compute_with_height(
+                &settings,
+                normals,
+                mask,
+                None,
+                Extras::default(),
+            )?;
+            Ok((out.ao, None))
         }
         _ => Ok((
             aomap_pipeline::run::run_decided(settings, normals, wrap)?,
@@ -615,11 +634,13 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
     let decided = decisions_for(entry, settings);
     let normals = entry.normals(decided.convention);
     let height = entry.height();
+    let mask = entry.mask();
     let (ao, _) = ao_of(
         settings,
         &normals,
         decided.wrap,
         height.as_ref().map(|h| &h.raw),
+        mask.as_ref().map(|m| &m.map),
     )?;
     let ao = Arc::new(ao);
     *entry.last_full.lock().unwrap_or_else(|p| p.into_inner()) = Some((key, ao.clone()));
@@ -667,6 +688,57 @@ async fn upload_height(
     })
     .await?;
     Ok(Json(report))
+}
+
+/// `POST /api/images/{id}/mask?name=FILE`: a validity mask (white = the surface is there) of
+/// the normal map's size as the raw body. Every AO of the image then treats the texels outside
+/// it as `aomap --mask FILE` does: they neither occlude nor are occluded, and get `fill`.
+/// Answers the mask's name, size and share of valid texels.
+async fn upload_mask(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<UploadQuery>, QueryRejection>,
+    body: Bytes,
+) -> ApiResult<Json<Value>> {
+    let entry = find_image(&state, &id)?;
+    let name = display_name(query.ok().and_then(|q| q.0.name).as_deref());
+    let max_pixels = state.inner.max_pixels;
+    let info = compute(&state.inner, move || {
+        let options = ReadOptions {
+            max_pixels,
+            ..ReadOptions::default()
+        };
+        let map = aomap_io::decode_mask_bytes(&body, FsPath::new(&name), &options)?;
+        let (w, h) = (entry.info.width, entry.info.height);
+        if (map.width(), map.height()) != (w, h) {
+            return Err(ApiError::unprocessable(format!(
+                "{name}: the mask is {}x{} but the normal map is {w}x{h}: they must have the \
+                 same size",
+                map.width(),
+                map.height()
+            )));
+        }
+        let valid = map.data().iter().filter(|&&v| v > 0.5).count();
+        let share = valid as f64 / (w * h).max(1) as f64;
+        *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(UploadedMask {
+            name: name.clone(),
+            map,
+            revision: crate::watch::next_id(),
+        }));
+        Ok(json!({ "name": name, "width": w, "height": h, "valid": share }))
+    })
+    .await?;
+    Ok(Json(info))
+}
+
+/// `DELETE /api/images/{id}/mask`: forgets the image's mask (`204`).
+async fn delete_mask(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<StatusCode> {
+    let entry = find_image(&state, &id)?;
+    *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    Ok(StatusCode::NO_CONTENT)
 }
 
 /// `DELETE /api/images/{id}/height`: forgets the image's height map (`204`).
@@ -742,6 +814,7 @@ async fn preview_ao(
         .filter(|_| settings.uses_height())
         .map(|h| h.name.clone())
         .unwrap_or_default();
+    let mask_used = entry.mask().map(|m| m.name.clone()).unwrap_or_default();
     let is_stale = {
         let entry = entry.clone();
         move || {
@@ -783,7 +856,21 @@ async fn preview_ao(
                 }),
                 _ => None,
             };
-            Arc::new(ao_of(&scaled, &normals, wrap, height.as_ref())?.0)
+            // The mask brought to the proxy's size the same way (a texel of the proxy is valid
+            // where the resampled mask is above one half).
+            let mask = match entry.mask() {
+                Some(m) => Some(
+                    aomap::depth::resample(
+                        &m.map,
+                        normals.width(),
+                        normals.height(),
+                        aomap::Wrap::Clamp,
+                    )
+                    .map_err(|e| ApiError::unprocessable(e.to_string()))?,
+                ),
+                None => None,
+            };
+            Arc::new(ao_of(&scaled, &normals, wrap, height.as_ref(), mask.as_ref())?.0)
         } else {
             // Watched: the page shows its progress, and a newer request in the lane stops it.
             let watch = Arc::new(crate::watch::Watch {
@@ -835,6 +922,7 @@ async fn preview_ao(
             ("x-aomap-scale", f.to_string()),
             ("x-aomap-millis", format!("{millis:.1}")),
             ("x-aomap-height", height_used),
+            ("x-aomap-mask", mask_used),
         ],
     ))
 }

@@ -122,6 +122,16 @@ pub(crate) struct ImageEntry {
     pub progress: Arc<Mutex<Option<crate::watch::Progress>>>,
     /// The height map uploaded for this image, if any (used by the height-based methods).
     pub height: Mutex<Option<Arc<UploadedHeight>>>,
+    /// The validity mask uploaded for this image, if any (white = the surface is there).
+    pub mask: Mutex<Option<Arc<UploadedMask>>>,
+}
+
+/// A validity mask uploaded for an image, the normal map's size, with a revision number as
+/// [`UploadedHeight`]'s.
+pub(crate) struct UploadedMask {
+    pub name: String,
+    pub map: aomap::ScalarMap,
+    pub revision: u64,
 }
 
 /// A height (displacement) map uploaded for an image: its values as decoded, and a revision
@@ -147,6 +157,7 @@ impl ImageEntry {
             lanes: Mutex::new(HashMap::new()),
             progress: Arc::new(Mutex::new(None)),
             height: Mutex::new(None),
+            mask: Mutex::new(None),
         }
     }
 
@@ -195,6 +206,11 @@ impl ImageEntry {
         }
         proxies.push((convention, f, built.clone()));
         built
+    }
+
+    /// The uploaded mask, if any.
+    pub fn mask(&self) -> Option<Arc<UploadedMask>> {
+        lock(&self.mask).clone()
     }
 
     /// The uploaded height map, if any.

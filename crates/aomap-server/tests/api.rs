@@ -944,3 +944,76 @@ async fn an_uploaded_height_map_is_used_as_the_command_line_uses_it() {
     assert!(bad.status.is_client_error(), "{}", bad.status);
     assert!(bad.error().contains("wall_height.png"), "{}", bad.error());
 }
+
+#[tokio::test]
+async fn an_uploaded_mask_is_used_as_the_command_line_uses_it() {
+    let app = app();
+    let png = normal_png(40, 24);
+    let id = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // The left half is the surface.
+    let mask_img =
+        image::GrayImage::from_fn(40, 24, |x, _| image::Luma([if x < 20 { 255 } else { 0 }]));
+    let mut mask = Vec::new();
+    mask_img
+        .write_to(&mut Cursor::new(&mut mask), image::ImageFormat::Png)
+        .unwrap();
+    let uri = format!("/api/images/{id}/mask?name=wall_mask.png");
+    let reply = post(&app, &uri, mask.clone()).await;
+    assert_eq!(reply.status, StatusCode::OK, "{:?}", reply.json());
+    assert_eq!(reply.json()["valid"], 0.5);
+    for body in [
+        json!({}),
+        json!({"method": "horizon", "post": {"fill": 0.25}}),
+    ] {
+        let reply = post_json(&app, &format!("/api/images/{id}/download"), &body).await;
+        assert_eq!(
+            reply.status,
+            StatusCode::OK,
+            "{:?}",
+            String::from_utf8_lossy(&reply.body)
+        );
+        // What `aomap --mask wall_mask.png` writes.
+        let settings: Settings = serde_json::from_value(body.clone()).unwrap();
+        let normals =
+            aomap_io::decode_packed_normals(&png, Path::new("x.png"), &settings.read_options())
+                .unwrap();
+        let normals = if settings.convention_matters(Extras::default()) {
+            aomap_pipeline::resolve_convention(settings.convention, normals).0
+        } else {
+            normals
+        };
+        let m =
+            aomap_io::decode_mask_bytes(&mask, Path::new("m.png"), &Default::default()).unwrap();
+        let out =
+            aomap_pipeline::run::compute_covered(&settings, &normals, Some(&m), Extras::default())
+                .unwrap();
+        let expected =
+            aomap_io::encode_scalar_map(&out.ao, OutputFormat::Png, &settings.write_options(false))
+                .unwrap();
+        assert_eq!(reply.body, expected, "{body}");
+        let shown = post_json(&app, &format!("/api/images/{id}/ao?proxy=16"), &body).await;
+        assert_eq!(shown.status, StatusCode::OK);
+        assert_eq!(shown.headers["x-aomap-mask"], "wall_mask.png");
+    }
+    // A mask of another size is refused with a sentence naming it.
+    let small = grey_png(20, 12);
+    let bad = post(&app, &uri, small).await;
+    assert_eq!(bad.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(
+        bad.error().contains("wall_mask.png: the mask is 20x12"),
+        "{}",
+        bad.error()
+    );
+    let gone = send(
+        &app,
+        Request::delete(format!("/api/images/{id}/mask"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(gone.status, StatusCode::NO_CONTENT);
+    assert_download_is_the_cli_file(&app, &id, &png, &json!({})).await;
+}
