@@ -272,6 +272,27 @@ try {
     await page.waitForFunction(() => !document.querySelector("#status.busy"));
   });
 
+  await step("a long ray-traced computation shows its progress and can be cancelled", async () => {
+    await page.selectOption("#method", "raytrace");
+    await page.fill("#param-rays", "4096");
+    await page.locator("#param-rays").blur(); // the change event, as a user leaving the field
+    await page.waitForSelector("#cancel-compute:not([hidden])");
+    try {
+      await page.waitForFunction(() => /raytrace \d+%/.test(document.querySelector("#status").textContent), null, { timeout: 60000 });
+    } catch (e) {
+      throw new Error("no progress shown; the status says: " + (await page.textContent("#status")));
+    }
+    await page.click("#cancel-compute");
+    await page.waitForFunction(() => /Cancelled/.test(document.querySelector("#status").textContent));
+    check(await page.isHidden("#cancel-compute"), "the button is gone");
+    // The server stopped the work: the next full computation is answered at once.
+    await page.fill("#param-rays", "16");
+    await page.locator("#param-rays").blur(); // the change event, as a user leaving the field
+    const before = await revision();
+    await page.selectOption("#method", "differential");
+    await waitForRevision(before, "full");
+  });
+
   await step("without WebGL2 the 3D view says so instead of a blank canvas", async () => {
     const p = await context.newPage();
     await p.addInitScript(() => {

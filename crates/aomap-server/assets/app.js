@@ -295,6 +295,7 @@
     setStatus(kind === "proxy" ? "Previewing…" : "Computing…", true);
     // A full-resolution computation can take a while (ray tracing, large maps): show its
     // stage and percentage, as the server reports them, until it answers.
+    $("cancel-compute").hidden = kind === "proxy";
     const poll = kind === "proxy" ? null : setInterval(async () => {
       try {
         const r = await fetch("/api/images/" + image.id + "/progress");
@@ -340,7 +341,20 @@
       showError(sentence(e.message));
     } finally {
       if (poll) clearInterval(poll);
+      if (state.inflight === me || !state.inflight) $("cancel-compute").hidden = true;
     }
+  }
+
+  /** Stops the running full-resolution computation: the request is aborted, and the server,
+   *  seeing its client gone, stops the work. The preview stays on screen. */
+  function cancelCompute() {
+    const f = state.inflight;
+    if (!f || f.kind === "proxy") return;
+    state.inflight = null;
+    state.pendingKind = null;
+    f.controller.abort();
+    $("cancel-compute").hidden = true;
+    setStatus("Cancelled: showing the preview", false);
   }
 
   /** True while a pointer is down on a slider (its release asks for the full resolution). */
@@ -807,6 +821,7 @@
       e.target.value = "";
     });
     $("mask-clear").addEventListener("click", clearMask);
+    $("cancel-compute").addEventListener("click", cancelCompute);
     $("download-ao").addEventListener("click", downloadAo);
     $("save-preset").addEventListener("click", savePreset);
     $("load-preset").addEventListener("click", () => $("preset-input").click());

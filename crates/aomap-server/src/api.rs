@@ -207,6 +207,9 @@ async fn compute<T: Send + 'static>(
     // (see `crate::watch`) and gives its slot back.
     let abandoned = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let watch = Arc::new(crate::watch::Abandon(abandoned.clone()));
+    // A client that goes away (the page's Cancel, a closed tab) drops this future: the guard
+    // then asks the work to stop as a timeout does. After a normal answer it changes nothing.
+    let _gone = crate::watch::StopOnDrop(abandoned.clone());
     let handle = tokio::task::spawn_blocking(move || {
         let _slot = permit;
         aomap::progress::observe(watch, job)

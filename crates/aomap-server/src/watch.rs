@@ -42,6 +42,15 @@ impl Observer for Abandon {
     }
 }
 
+/// Sets the flag of an [`Abandon`] when dropped: held by the request that waits for the work.
+pub(crate) struct StopOnDrop(pub Arc<AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 /// The observer of one full-resolution computation (see the module documentation).
 pub(crate) struct Watch {
     /// The observer that was current (the request's [`Abandon`]).

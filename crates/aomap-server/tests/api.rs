@@ -1017,3 +1017,41 @@ async fn an_uploaded_mask_is_used_as_the_command_line_uses_it() {
     assert_eq!(gone.status, StatusCode::NO_CONTENT);
     assert_download_is_the_cli_file(&app, &id, &png, &json!({})).await;
 }
+
+#[tokio::test]
+async fn a_request_whose_client_goes_away_gives_its_slot_back() {
+    // One slot; the first request would hold it for minutes. Its client goes away (the task
+    // that waits is aborted, as a closed connection drops the handler): the computation stops
+    // and the next request gets the slot within the queue wait, instead of a 503.
+    let (app, _) = app_with(ServeConfig {
+        max_concurrent: 1,
+        queue_wait: Duration::from_secs(3),
+        ..ServeConfig::default()
+    });
+    let id = upload(&app, normal_png(160, 160)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let slow = json!({"method": "raytrace", "rays": 4096, "radius": 96.0});
+    let waiting = {
+        let (app, uri) = (app.clone(), format!("/api/images/{id}/ao"));
+        tokio::spawn(async move { post_json(&app, &uri, &slow).await })
+    };
+    for _ in 0..400 {
+        let p = get(&app, &format!("/api/images/{id}/progress"))
+            .await
+            .json();
+        if p["stage"] == "raytrace" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    waiting.abort();
+    let next = post_json(&app, &format!("/api/images/{id}/ao?proxy=8"), &json!({})).await;
+    assert_eq!(
+        next.status,
+        StatusCode::OK,
+        "{:?}",
+        String::from_utf8_lossy(&next.body)
+    );
+}
