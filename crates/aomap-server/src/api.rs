@@ -876,13 +876,12 @@ async fn preview_ao(
             Arc::new(ao_of(&scaled, &normals, wrap, height.as_ref(), mask.as_ref())?.0)
         } else {
             // Watched: the page shows its progress, and a newer request in the lane stops it.
-            let watch = Arc::new(crate::watch::Watch {
-                parent: aomap::progress::current(),
-                stale: Box::new(is_stale.clone()),
-                slot: entry.progress.clone(),
-                lane: ticket_lane.clone(),
-                id: crate::watch::next_id(),
-            });
+            let watch = Arc::new(crate::watch::Watch::new(
+                aomap::progress::current(),
+                Box::new(is_stale.clone()),
+                entry.progress.clone(),
+                ticket_lane.clone(),
+            ));
             let result = aomap::progress::observe(watch.clone(), || {
                 full_ao(&entry, &settings, compute_key(&complete, &entry))
             });
@@ -992,13 +991,12 @@ async fn download_ao(
         format.extension(),
     );
     let bytes = compute(&state.inner, move || {
-        let watch = Arc::new(crate::watch::Watch {
-            parent: aomap::progress::current(),
-            stale: Box::new(|| false),
-            slot: entry.progress.clone(),
-            lane: None,
-            id: crate::watch::next_id(),
-        });
+        let watch = Arc::new(crate::watch::Watch::new(
+            aomap::progress::current(),
+            Box::new(|| false),
+            entry.progress.clone(),
+            None,
+        ));
         let ao = aomap::progress::observe(watch.clone(), || {
             full_ao(&entry, &settings, compute_key(&complete, &entry))
         });

@@ -62,6 +62,9 @@ pub(crate) struct Watch {
     pub lane: Option<String>,
     /// This computation's number, unique in the process.
     pub id: u64,
+    /// The stage it runs, kept here: another computation of the image may have written the
+    /// slot since.
+    pub stage: Mutex<&'static str>,
 }
 
 /// A fresh computation number for [`Watch::id`].
@@ -71,7 +74,30 @@ pub(crate) fn next_id() -> u64 {
 }
 
 impl Watch {
-    fn update(&self, f: impl FnOnce(&mut Progress)) {
+    /// A watch of computation `id` for `lane`, writing to `slot`.
+    pub fn new(
+        parent: Option<Arc<dyn Observer>>,
+        stale: Box<dyn Fn() -> bool + Send + Sync>,
+        slot: Arc<Mutex<Option<Progress>>>,
+        lane: Option<String>,
+    ) -> Self {
+        Self {
+            parent,
+            stale,
+            slot,
+            lane,
+            id: next_id(),
+            stage: Mutex::new("prepare"),
+        }
+    }
+
+    /// Writes this computation's stage and `done` to the slot, unless a newer request has
+    /// superseded it (it is about to stop; the slot is the newer one's).
+    fn update(&self, done: Option<f32>) {
+        if (self.stale)() {
+            return;
+        }
+        let stage = *self.stage.lock().unwrap_or_else(|e| e.into_inner());
         let mut slot = self.slot.lock().unwrap_or_else(|e| e.into_inner());
         let fresh = slot.as_ref().is_none_or(|p| p.id != self.id);
         if fresh {
@@ -85,7 +111,8 @@ impl Watch {
             });
         }
         if let Some(p) = slot.as_mut() {
-            f(p);
+            p.stage = stage;
+            p.done = done;
             p.seconds = p.started.elapsed().as_secs_f64();
         }
     }
@@ -101,17 +128,57 @@ impl Watch {
 
 impl Observer for Watch {
     fn stage(&self, name: &'static str) {
-        self.update(|p| {
-            p.stage = name;
-            p.done = None;
-        });
+        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = name;
+        self.update(None);
     }
 
     fn progress(&self, done: f32) {
-        self.update(|p| p.done = Some(done));
+        self.update(Some(done));
     }
 
     fn cancelled(&self) -> bool {
         (self.stale)() || self.parent.as_ref().is_some_and(|p| p.cancelled())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicBool;
+
+    #[test]
+    fn a_superseded_computation_leaves_the_slot_to_the_newer_one() {
+        let slot = Arc::new(Mutex::new(None));
+        let old_stale = Arc::new(AtomicBool::new(false));
+        let flag = old_stale.clone();
+        let old = Watch::new(
+            None,
+            Box::new(move || flag.load(Ordering::Relaxed)),
+            slot.clone(),
+            Some("page".into()),
+        );
+        old.stage("raytrace");
+        old.progress(0.5);
+        let shown = |s: &Arc<Mutex<Option<Progress>>>| {
+            let p = s.lock().unwrap().clone().unwrap();
+            (p.stage, p.done, p.id)
+        };
+        assert_eq!(shown(&slot), ("raytrace", Some(0.5), old.id));
+        // A newer request arrives: the older one is stale and stops writing.
+        old_stale.store(true, Ordering::Relaxed);
+        let new = Watch::new(None, Box::new(|| false), slot.clone(), Some("page".into()));
+        new.stage("integrate");
+        new.stage("raytrace");
+        new.progress(0.1);
+        old.progress(0.6);
+        assert!(old.cancelled());
+        assert_eq!(shown(&slot), ("raytrace", Some(0.1), new.id));
+        old.finish();
+        assert!(
+            slot.lock().unwrap().is_some(),
+            "the older one does not clear the newer one"
+        );
+        new.finish();
+        assert!(slot.lock().unwrap().is_none());
     }
 }
