@@ -230,7 +230,8 @@
     select.addEventListener("change", () => {
       state.settings.method = select.value;
       buildMethodParams();
-      requestAo("full");
+      // A preview first (ray tracing at full resolution can take minutes), then the full map.
+      requestAo("proxy");
     });
     for (const spec of state.catalog.common) {
       const c = makeControl(spec);
