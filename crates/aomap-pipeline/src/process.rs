@@ -242,24 +242,8 @@ pub fn bake_normals(
         convention_for(settings, extras, &normals, &DecisionCache::default());
     let normals = normals.with_convention(convention);
     let convention = normals.convention();
-    let outputs;
-    let mut height_map = None;
-    match height {
-        Some(raw) if settings.uses_height() => {
-            // The planes are unpacked once, for the fit and for the method.
-            let planes = normals.to_normal_map();
-            drop(normals);
-            // The fit only looks at the borders through the wrap: a fixed one is used, `auto`
-            // fits with clamped borders.
-            let wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
-            aomap::progress::stage("height map");
-            let (given, report) = crate::height_map::prepare(settings, raw, &planes, wrap)?;
-            height_map = Some(report);
-            outputs =
-                crate::run::compute_with_height(settings, &planes, mask, given.as_ref(), extras)?;
-        }
-        _ => outputs = crate::run::compute_covered(settings, &normals, mask, extras)?,
-    }
+    let (outputs, height_map) =
+        crate::run::run_with_maps(settings, &normals, None, mask, height, extras)?;
     Ok(Baked {
         outputs,
         convention,

@@ -84,6 +84,35 @@ pub fn compute_with_height<N: NormalSource>(
     covered(settings, normals, mask, extras, None, height)
 }
 
+/// The *run* phase with a file run's optional maps: the validity `mask` and a raw height map
+/// `height`, fitted here to `normals` (in their decided convention) as `aomap --height` fits
+/// it — its depth by [`crate::height_map::prepare`], over the fixed wrap or, for `auto`,
+/// clamped borders — and used by the height-based methods (differential ignores it). `wrap`
+/// is the decided wrap, or `None` to resolve the settings' own. Returns the outputs and, when
+/// a height map was fitted, its report.
+pub fn run_with_maps(
+    settings: &Settings,
+    normals: &PackedNormals,
+    wrap: Option<Wrap>,
+    mask: Option<&ScalarMap>,
+    height: Option<&crate::height_map::RawHeight>,
+    extras: Extras,
+) -> Result<(Outputs, Option<crate::height_map::HeightMapReport>), PipelineError> {
+    match height {
+        Some(raw) if settings.uses_height() => {
+            // The planes are unpacked once, for the fit and for the method.
+            let planes = normals.to_normal_map();
+            // The fit only looks at the borders through the wrap.
+            let fit_wrap = settings.wrap.fixed().unwrap_or(Wrap::Clamp);
+            aomap::progress::stage("height map");
+            let (given, report) = crate::height_map::prepare(settings, raw, &planes, fit_wrap)?;
+            let outputs = covered(settings, &planes, mask, extras, wrap, given.as_ref())?;
+            Ok((outputs, Some(report)))
+        }
+        _ => Ok((covered(settings, normals, mask, extras, wrap, None)?, None)),
+    }
+}
+
 /// The *run* phase on decided inputs: the AO of `normals` (already in their decided
 /// convention) with the decided `wrap` (nothing is detected here), post-processed, texels
 /// without data handled as in [`compute_covered`].
@@ -132,7 +161,7 @@ fn covered<N: NormalSource>(
 }
 
 /// Checks that a validity mask has the normal map's size; the error is the sentence to report.
-pub(crate) fn mask_fits(mask: &ScalarMap, width: usize, height: usize) -> Result<(), String> {
+pub fn mask_fits(mask: &ScalarMap, width: usize, height: usize) -> Result<(), String> {
     if (mask.width(), mask.height()) == (width, height) {
         return Ok(());
     }

@@ -564,56 +564,25 @@ fn decisions_for(entry: &ImageEntry, settings: &Settings) -> Decisions {
     aomap_pipeline::decide::decide(settings, Extras::default(), &normals, &entry.decisions)
 }
 
-/// The AO of `normals` (in their decided convention) with the decided `wrap`: with the image's
-/// uploaded height map when the method uses one (fitted to these normals, resampled to their
-/// size, as `aomap --height FILE` does), else the plain run phase. Returns the height map's
-/// report when one was used.
+/// The AO of `normals` (in their decided convention) with the decided `wrap` and the image's
+/// uploaded height map and mask, as `aomap --height FILE --mask FILE` computes it
+/// ([`aomap_pipeline::run::run_with_maps`]).
 fn ao_of(
     settings: &Settings,
     normals: &aomap::PackedNormals,
     wrap: aomap::Wrap,
     height: Option<&aomap_pipeline::height_map::RawHeight>,
     mask: Option<&ScalarMap>,
-) -> ApiResult<(
-    ScalarMap,
-    Option<aomap_pipeline::height_map::HeightMapReport>,
-)> {
-    match height {
-        Some(h) if settings.uses_height() => {
-            // As `aomap_pipeline::bake_normals` fits: with the fixed wrap, clamped for `auto`.
-            let fit_wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
-            let settings = settings.with_wrap(wrap);
-            let planes = normals.to_normal_map();
-            aomap::progress::stage("height map");
-            let (given, report) =
-                aomap_pipeline::height_map::prepare(&settings, h, &planes, fit_wrap)?;
-            let out = aomap_pipeline::run::compute_with_height(
-                &settings,
-                &planes,
-                mask,
-                given.as_ref(),
-                Extras::default(),
-            )?;
-            Ok((out.ao, Some(report)))
-        }
-        // Texels outside the mask neither occlude nor are occluded and get `fill`, as with
-        // `aomap --mask`.
-        _ if mask.is_some() => {
-            let settings = settings.with_wrap(wrap);
-            let out = aomap_pipeline::run::compute_with_height(
-                &settings,
-                normals,
-                mask,
-                None,
-                Extras::default(),
-            )?;
-            Ok((out.ao, None))
-        }
-        _ => Ok((
-            aomap_pipeline::run::run_decided(settings, normals, wrap)?,
-            None,
-        )),
-    }
+) -> ApiResult<ScalarMap> {
+    let (outputs, _) = aomap_pipeline::run::run_with_maps(
+        settings,
+        normals,
+        Some(wrap),
+        mask,
+        height,
+        Extras::default(),
+    )?;
+    Ok(outputs.ao)
 }
 
 /// The full-resolution AO for `settings`, exactly what `aomap` computes, reusing the last one when
@@ -638,7 +607,7 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
     let normals = entry.normals(decided.convention);
     let height = entry.height();
     let mask = entry.mask();
-    let (ao, _) = ao_of(
+    let ao = ao_of(
         settings,
         &normals,
         decided.wrap,
@@ -650,47 +619,76 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
     Ok(ao)
 }
 
+/// An extra map uploaded for an image (`POST /api/images/{id}/height` or `/mask`): the raw
+/// body decoded by `decode` (named after `?name=`, under the server's pixel budget) and kept by
+/// `keep`, on a computation slot; answers what `keep` returns.
+async fn upload_map(
+    state: &AppState,
+    id: &str,
+    query: Result<Query<UploadQuery>, QueryRejection>,
+    body: Bytes,
+    decode: fn(&[u8], &FsPath, &ReadOptions) -> Result<ScalarMap, aomap_io::IoError>,
+    keep: impl FnOnce(&ImageEntry, String, ScalarMap) -> ApiResult<Value> + Send + 'static,
+) -> ApiResult<Json<Value>> {
+    let entry = find_image(state, id)?;
+    let name = display_name(query.ok().and_then(|q| q.0.name).as_deref());
+    let options = ReadOptions {
+        max_pixels: state.inner.max_pixels,
+        ..ReadOptions::default()
+    };
+    let answer = compute(&state.inner, move || {
+        let map = decode(&body, FsPath::new(&name), &options)?;
+        keep(&entry, name, map)
+    })
+    .await?;
+    Ok(Json(answer))
+}
+
 /// `POST /api/images/{id}/height?name=FILE`: a height (displacement) map of the same surface
 /// as the raw body, in any supported format and bit depth (any size of the same aspect ratio).
 /// The height-based methods then use it as `aomap --height FILE` does. Answers the map's size
-/// and the depth fit against this image's normals (`depth` in texels per unit, negative when
-/// white is deep, `r` the fit's correlation, `note` when the fit is poor).
+/// and the depth fit against this image's normals with the default settings (`depth` in
+/// texels per unit, negative when white is deep, `r` the fit's correlation, `note` when the fit
+/// is poor); every AO fits again with its own settings.
 async fn upload_height(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<UploadQuery>, QueryRejection>,
     body: Bytes,
 ) -> ApiResult<Json<Value>> {
-    let entry = find_image(&state, &id)?;
-    let name = display_name(query.ok().and_then(|q| q.0.name).as_deref());
-    let max_pixels = state.inner.max_pixels;
-    let report = compute(&state.inner, move || {
-        let options = ReadOptions {
-            max_pixels,
-            ..ReadOptions::default()
-        };
-        let map = aomap_io::decode_grey_map(&body, FsPath::new(&name), &options)?;
-        let raw = aomap_pipeline::height_map::RawHeight {
-            map,
-            origin: aomap_pipeline::height_map::Origin::Given(name.clone().into()),
-        };
-        // The fit with the default settings on the full normals, to report; every AO fits
-        // again with its own settings.
-        let settings = Settings::default();
-        let planes = entry.normals(aomap::Convention::OpenGl).to_normal_map();
-        let (_, report) =
-            aomap_pipeline::height_map::prepare(&settings, &raw, &planes, aomap::Wrap::Clamp)?;
-        let (width, height) = (raw.map.width(), raw.map.height());
-        let revision = crate::watch::next_id();
-        *entry.height.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(UploadedHeight {
-            name: name.clone(),
-            raw,
-            revision,
-        }));
-        Ok(json!({ "name": name, "width": width, "height": height, "fit": report }))
-    })
-    .await?;
-    Ok(Json(report))
+    upload_map(
+        &state,
+        &id,
+        query,
+        body,
+        aomap_io::decode_grey_map,
+        |entry, name, map| {
+            let raw = aomap_pipeline::height_map::RawHeight {
+                map,
+                origin: aomap_pipeline::height_map::Origin::Given(name.clone().into()),
+            };
+            let settings = Settings::default();
+            let decided = decisions_for(entry, &settings);
+            let planes = entry.normals(decided.convention).to_normal_map();
+            let fit_wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
+            let (_, report) =
+                aomap_pipeline::height_map::prepare(&settings, &raw, &planes, fit_wrap)?;
+            let answer = json!({
+                "name": name,
+                "width": raw.map.width(),
+                "height": raw.map.height(),
+                "fit": report,
+            });
+            *entry.height.lock().unwrap_or_else(|p| p.into_inner()) =
+                Some(Arc::new(UploadedHeight {
+                    name,
+                    raw,
+                    revision: crate::watch::next_id(),
+                }));
+            Ok(answer)
+        },
+    )
+    .await
 }
 
 /// `POST /api/images/{id}/mask?name=FILE`: a validity mask (white = the surface is there) of
@@ -703,35 +701,28 @@ async fn upload_mask(
     query: Result<Query<UploadQuery>, QueryRejection>,
     body: Bytes,
 ) -> ApiResult<Json<Value>> {
-    let entry = find_image(&state, &id)?;
-    let name = display_name(query.ok().and_then(|q| q.0.name).as_deref());
-    let max_pixels = state.inner.max_pixels;
-    let info = compute(&state.inner, move || {
-        let options = ReadOptions {
-            max_pixels,
-            ..ReadOptions::default()
-        };
-        let map = aomap_io::decode_mask_bytes(&body, FsPath::new(&name), &options)?;
-        let (w, h) = (entry.info.width, entry.info.height);
-        if (map.width(), map.height()) != (w, h) {
-            return Err(ApiError::unprocessable(format!(
-                "{name}: the mask is {}x{} but the normal map is {w}x{h}: they must have the \
-                 same size",
-                map.width(),
-                map.height()
-            )));
-        }
-        let valid = map.data().iter().filter(|&&v| v > 0.5).count();
-        let share = valid as f64 / (w * h).max(1) as f64;
-        *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(UploadedMask {
-            name: name.clone(),
-            map,
-            revision: crate::watch::next_id(),
-        }));
-        Ok(json!({ "name": name, "width": w, "height": h, "valid": share }))
-    })
-    .await?;
-    Ok(Json(info))
+    upload_map(
+        &state,
+        &id,
+        query,
+        body,
+        aomap_io::decode_mask_bytes,
+        |entry, name, map| {
+            let (w, h) = (entry.info.width, entry.info.height);
+            aomap_pipeline::run::mask_fits(&map, w, h)
+                .map_err(|m| ApiError::unprocessable(format!("{name}: {m}")))?;
+            let valid = aomap::coverage::Coverage::from_mask(&map).missing();
+            let share = 1.0 - valid as f64 / (w * h).max(1) as f64;
+            let answer = json!({ "name": name, "width": w, "height": h, "valid": share });
+            *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(UploadedMask {
+                name,
+                map,
+                revision: crate::watch::next_id(),
+            }));
+            Ok(answer)
+        },
+    )
+    .await
 }
 
 /// `DELETE /api/images/{id}/mask`: forgets the image's mask (`204`).
@@ -739,8 +730,10 @@ async fn delete_mask(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<StatusCode> {
-    let entry = find_image(&state, &id)?;
-    *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    *find_image(&state, &id)?
+        .mask
+        .lock()
+        .unwrap_or_else(|p| p.into_inner()) = None;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -749,8 +742,10 @@ async fn delete_height(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<StatusCode> {
-    let entry = find_image(&state, &id)?;
-    *entry.height.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    *find_image(&state, &id)?
+        .height
+        .lock()
+        .unwrap_or_else(|p| p.into_inner()) = None;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -873,7 +868,13 @@ async fn preview_ao(
                 ),
                 None => None,
             };
-            Arc::new(ao_of(&scaled, &normals, wrap, height.as_ref(), mask.as_ref())?.0)
+            Arc::new(ao_of(
+                &scaled,
+                &normals,
+                wrap,
+                height.as_ref(),
+                mask.as_ref(),
+            )?)
         } else {
             // Watched: the page shows its progress, and a newer request in the lane stops it.
             let watch = Arc::new(crate::watch::Watch::new(
