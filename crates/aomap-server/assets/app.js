@@ -446,21 +446,35 @@
     $("height-info").title = fit.note || "Used by horizon, raytrace and combined; the depth is fitted to the normals";
   }
 
-  async function openHeight(file) {
+  /** Uploads `file` as the image's `kind` map ("height" or "mask"), shows the server's
+   *  answer with `show`, and recomputes. */
+  async function openExtra(kind, file, show) {
     if (!file || !state.image) return;
-    setStatus("Fitting the height map…", true);
+    if (kind === "height") setStatus("Fitting the height map…", true);
     try {
-      const response = await api("/api/images/" + state.image.id + "/height?name=" + encodeURIComponent(file.name), {
+      const response = await api("/api/images/" + state.image.id + "/" + kind + "?name=" + encodeURIComponent(file.name), {
         method: "POST",
         headers: { "content-type": "application/octet-stream" },
         body: file,
       });
       const info = await response.json();
-      showHeight(info);
+      show(info);
       if (info.fit && info.fit.note) showError(sentence(info.fit.note));
       requestAo("full");
     } catch (e) {
       setStatus("", false);
+      showError(sentence(e.message));
+    }
+  }
+
+  /** Forgets the image's `kind` map and recomputes. */
+  async function clearExtra(kind, show) {
+    if (!state.image) return;
+    try {
+      await api("/api/images/" + state.image.id + "/" + kind, { method: "DELETE" });
+      show(null);
+      requestAo("full");
+    } catch (e) {
       showError(sentence(e.message));
     }
   }
@@ -473,44 +487,6 @@
     $("mask-info").textContent = info
       ? info.name + " · " + Math.round(100 * info.valid) + "% of the texels valid"
       : MASK_HINT;
-  }
-
-  async function openMask(file) {
-    if (!file || !state.image) return;
-    try {
-      const response = await api("/api/images/" + state.image.id + "/mask?name=" + encodeURIComponent(file.name), {
-        method: "POST",
-        headers: { "content-type": "application/octet-stream" },
-        body: file,
-      });
-      showMask(await response.json());
-      requestAo("full");
-    } catch (e) {
-      setStatus("", false);
-      showError(sentence(e.message));
-    }
-  }
-
-  async function clearMask() {
-    if (!state.image) return;
-    try {
-      await api("/api/images/" + state.image.id + "/mask", { method: "DELETE" });
-      showMask(null);
-      requestAo("full");
-    } catch (e) {
-      showError(sentence(e.message));
-    }
-  }
-
-  async function clearHeight() {
-    if (!state.image) return;
-    try {
-      await api("/api/images/" + state.image.id + "/height", { method: "DELETE" });
-      showHeight(null);
-      requestAo("full");
-    } catch (e) {
-      showError(sentence(e.message));
-    }
   }
 
   function saveBlob(blob, name) {
@@ -812,16 +788,16 @@
     });
     $("height-button").addEventListener("click", () => $("height-input").click());
     $("height-input").addEventListener("change", (e) => {
-      openHeight(e.target.files[0]);
+      openExtra("height", e.target.files[0], showHeight);
       e.target.value = "";
     });
-    $("height-clear").addEventListener("click", clearHeight);
+    $("height-clear").addEventListener("click", () => clearExtra("height", showHeight));
     $("mask-button").addEventListener("click", () => $("mask-input").click());
     $("mask-input").addEventListener("change", (e) => {
-      openMask(e.target.files[0]);
+      openExtra("mask", e.target.files[0], showMask);
       e.target.value = "";
     });
-    $("mask-clear").addEventListener("click", clearMask);
+    $("mask-clear").addEventListener("click", () => clearExtra("mask", showMask));
     $("cancel-compute").addEventListener("click", cancelCompute);
     $("download-ao").addEventListener("click", downloadAo);
     $("save-preset").addEventListener("click", savePreset);

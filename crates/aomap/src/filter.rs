@@ -43,14 +43,8 @@ pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMa
     if sigma <= 0.0 {
         return Ok(map.clone());
     }
-    let r = (3.0 * sigma).ceil() as isize;
-    let k: Vec<f32> = (-r..=r)
-        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-        .collect();
-    let total: f32 = k.iter().sum();
-    let k: Vec<f32> = k.iter().map(|v| v / total).collect();
+    let (r, k) = sampled_kernel(sigma);
     let (w, h) = (map.width(), map.height());
-    let r = r as usize;
     let conv = |data: &mut [f32], n: usize| {
         data.par_chunks_mut(n).for_each_init(Vec::new, |ext, row| {
             extended(row, r, wrap, ext);
@@ -179,6 +173,17 @@ fn box_row(row: &mut [f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>, acc: &mut 
     }
 }
 
+/// The Gaussian of standard deviation `sigma` sampled at the integers `−r ..= r`,
+/// `r = ⌈3σ⌉`, normalised to sum 1: `(r, kernel)`.
+fn sampled_kernel(sigma: f32) -> (usize, Vec<f32>) {
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f32 = k.iter().sum();
+    (r as usize, k.iter().map(|v| v / total).collect())
+}
+
 /// `ext[i] = row[wrap.index(i − r, n)]` for `i` in `0 .. n + 2r`: the row with `r` samples
 /// beyond each end, copied in runs where the row is at least `r` long.
 fn extended(row: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
@@ -253,14 +258,10 @@ mod tests {
     #[test]
     fn small_gaussians_are_the_sampled_kernel_bit_for_bit() {
         // The direct form: each output the kernel's dot product with its window, summed in
-        // tap order.
+        // tap order (the kernel is the production one: what is checked is the convolution).
         let naive = |m: &ScalarMap, sigma: f32, wrap: Wrap| -> Vec<f32> {
-            let r = (3.0 * sigma).ceil() as isize;
-            let k: Vec<f32> = (-r..=r)
-                .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-                .collect();
-            let total: f32 = k.iter().sum();
-            let k: Vec<f32> = k.iter().map(|v| v / total).collect();
+            let (r, k) = sampled_kernel(sigma);
+            let r = r as isize;
             let (w, h) = (m.width() as isize, m.height() as isize);
             let pass = |src: &[f32], horizontal: bool| -> Vec<f32> {
                 let mut out = vec![0.0; src.len()];
