@@ -53,7 +53,7 @@ impl HorizonVariant {
             ..Default::default()
         };
         let src = if self.smooth > 0.0 {
-            blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?
+            blur_normals(normals, self.smooth).map_err(e)?
         } else {
             normals.clone()
         };
@@ -64,7 +64,6 @@ impl HorizonVariant {
         let p = HorizonParams {
             radius: self.radius,
             directions: self.directions,
-            ..Default::default()
         };
         horizon_ao(&height, normals, &p).map_err(e)
     }
@@ -90,7 +89,7 @@ impl DiffVariant {
     pub fn compute(&self, normals: &NormalMap) -> Result<ScalarMap, String> {
         let e = |e: aomap::Error| e.to_string();
         let src = if self.smooth > 0.0 {
-            blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?
+            blur_normals(normals, self.smooth).map_err(e)?
         } else {
             normals.clone()
         };
@@ -123,7 +122,7 @@ impl CavityVariant {
 
     pub fn compute(&self, normals: &NormalMap) -> Result<ScalarMap, String> {
         let e = |e: aomap::Error| e.to_string();
-        let src = blur_normals(normals, self.smooth, Wrap::Repeat).map_err(e)?;
+        let src = blur_normals(normals, self.smooth).map_err(e)?;
         let height = integrate_normals(&src, &HeightParams::default()).map_err(e)?;
         let mut c = high_pass(&height, self.sigma, Wrap::Repeat).map_err(e)?;
         c.data_mut().iter_mut().for_each(|v| *v = -*v);

@@ -278,7 +278,6 @@ fn horizon_time(
     let params = HorizonParams {
         directions,
         radius: f32::INFINITY,
-        wrap: Wrap::Repeat,
     };
     let mut times = Vec::new();
     for _ in 0..runs.max(1) {

@@ -167,7 +167,6 @@ pub fn ground_truth(surface: &Surface, case: &Case) -> aomap::Result<ScalarMap> 
     let p = RaytraceParams {
         rays: case.truth_rays,
         radius: case.radius,
-        wrap: Wrap::Repeat,
         seed: 12345,
     };
     raytrace_ao(&surface.height, &surface.normals, &p)

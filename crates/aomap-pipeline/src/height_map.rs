@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use aomap::depth::{calibrated, fit_depth, resample, DepthFit};
-use aomap::{NormalMap, ScalarMap, Wrap};
+use aomap::{NormalMap, ScalarMap};
 use serde::Serialize;
 
 use crate::naming::{strip_normal_suffix, strip_resolution};
@@ -172,17 +172,23 @@ pub fn read_for(
     Ok((Some(RawHeight { map, origin }), None))
 }
 
+/// The wrap a height map is resampled and fitted with: the settings' fixed wrap, or for `auto`
+/// (decided later, on the normals) clamped borders, which read no texel across a seam.
+pub fn fit_wrap(settings: &Settings) -> aomap::Wrap {
+    settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp)
+}
+
 /// Brings `raw` to the size of `normals` (bilinear, refused when the aspect ratios differ),
 /// fits its depth against them and returns the height in texels for the methods
 /// (`height_scale · depth · (H − mean)`), or `None` when the fit says the maps do not match and
-/// the depth was left to `auto`. `wrap` is the border handling used for both.
+/// the depth was left to `auto`. Both address the borders with the normals' wrap.
 pub fn prepare(
     settings: &Settings,
     raw: &RawHeight,
     normals: &NormalMap,
-    wrap: Wrap,
 ) -> Result<(Option<ScalarMap>, HeightMapReport), PipelineError> {
     let (nw, nh) = (normals.width(), normals.height());
+    let wrap = normals.wrap();
     let (hw, hh) = (raw.map.width(), raw.map.height());
     let name = match &raw.origin {
         Origin::Given(p) | Origin::Found(p) => p.display().to_string(),
@@ -199,7 +205,7 @@ pub fn prepare(
     let resampled = (hw, hh) != (nw, nh);
     let map = resample(&raw.map, nw, nh, wrap).map_err(PipelineError::Compute)?;
     let fit: DepthFit =
-        fit_depth(&map, normals, settings.min_nz as f32, wrap).map_err(PipelineError::Compute)?;
+        fit_depth(&map, normals, settings.min_nz as f32).map_err(PipelineError::Compute)?;
     let (depth, fitted) = match settings.height_depth {
         OrAuto::Fixed(d) => (d as f32, false),
         OrAuto::Auto => (fit.scale, true),

@@ -7,7 +7,7 @@ use aomap::differential::differential_ao;
 use aomap::height::integrate_normals;
 use aomap::horizon::{horizon_ao, horizon_ao_with_bent_normals};
 use aomap::raytrace::raytrace_ao;
-use aomap::{NormalMap, PackedNormals, ScalarMap, Wrap};
+use aomap::{NormalMap, NormalRows, PackedNormals, ScalarMap, WithWrap, Wrap};
 
 use crate::decide::{resolve_wrap, WrapDecision};
 use crate::{Method, PipelineError, Settings};
@@ -100,12 +100,12 @@ pub fn run_with_maps(
 ) -> Result<(Outputs, Option<crate::height_map::HeightMapReport>), PipelineError> {
     match height {
         Some(raw) if settings.uses_height() => {
-            // The planes are unpacked once, for the fit and for the method.
-            let planes = normals.to_normal_map();
-            // The fit only looks at the borders through the wrap.
-            let fit_wrap = settings.wrap.fixed().unwrap_or(Wrap::Clamp);
+            // The planes are unpacked once, for the fit and for the method (whose own wrap is
+            // decided below, on the same planes).
+            let fit_wrap = crate::height_map::fit_wrap(settings);
+            let planes = normals.to_normal_map().with_wrap(fit_wrap);
             aomap::progress::stage("height map");
-            let (given, report) = crate::height_map::prepare(settings, raw, &planes, fit_wrap)?;
+            let (given, report) = crate::height_map::prepare(settings, raw, &planes)?;
             let outputs = covered(settings, &planes, mask, extras, wrap, given.as_ref())?;
             Ok((outputs, Some(report)))
         }
@@ -190,6 +190,19 @@ impl NormalSource for NormalMap {
     }
 }
 
+/// A source lent under another wrap: its planes carry that wrap (copied only when it differs
+/// from the planes' own).
+impl<N: NormalSource + ?Sized> NormalSource for WithWrap<'_, N> {
+    fn planes(&self) -> std::borrow::Cow<'_, NormalMap> {
+        let planes = self.inner().planes();
+        if planes.wrap() == self.wrap() {
+            planes
+        } else {
+            std::borrow::Cow::Owned(planes.into_owned().with_wrap(self.wrap()))
+        }
+    }
+}
+
 /// The method and post-processing on a map whose every texel holds data.
 fn compute_complete<N: NormalSource>(
     settings: &Settings,
@@ -202,7 +215,8 @@ fn compute_complete<N: NormalSource>(
         Some(w) => (w, None),
         None => resolve_wrap(settings.wrap, normals),
     };
-    let settings = &settings.with_wrap(wrap);
+    // From here on the wrap is the normals' own: every method reads it from them.
+    let normals = &WithWrap::new(normals, wrap);
     let err = PipelineError::Compute;
     if extras.bent_normals && !matches!(settings.method, Method::Horizon | Method::Combined) {
         return Err(PipelineError::InvalidSetting(format!(
@@ -276,7 +290,7 @@ fn compute_complete<N: NormalSource>(
                         stage("detrend");
                         let mut deeper = given.clone();
                         deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
-                        detrend_height(&deeper, &params.horizon).map_err(err)?
+                        detrend_height(&deeper, &params.horizon, wrap).map_err(err)?
                     }
                     None => combined_height(normals, &params).map_err(err)?,
                 };
@@ -319,13 +333,13 @@ pub fn compute_height_report(
     settings.height_params().validate().map_err(invalid)?;
     let (wrap, decision) = resolve_wrap(settings.wrap, normals);
     // Texels without data integrate as flat, as in every AO method (see [`compute_covered`]).
-    let mut planes = normals.to_normal_map();
+    let mut planes = normals.to_normal_map().with_wrap(wrap);
     Coverage::of_normals(normals)
         .flatten(&mut planes)
         .map_err(PipelineError::Compute)?;
     aomap::progress::stage("integrate");
-    let height = integrate_normals(&planes, &settings.with_wrap(wrap).height_params())
-        .map_err(PipelineError::Compute)?;
+    let height =
+        integrate_normals(&planes, &settings.height_params()).map_err(PipelineError::Compute)?;
     Ok((height, decision))
 }
 

@@ -669,10 +669,11 @@ async fn upload_height(
             };
             let settings = Settings::default();
             let decided = decisions_for(entry, &settings);
-            let planes = entry.normals(decided.convention).to_normal_map();
-            let fit_wrap = settings.wrap.fixed().unwrap_or(aomap::Wrap::Clamp);
-            let (_, report) =
-                aomap_pipeline::height_map::prepare(&settings, &raw, &planes, fit_wrap)?;
+            let planes = entry
+                .normals(decided.convention)
+                .to_normal_map()
+                .with_wrap(aomap_pipeline::height_map::fit_wrap(&settings));
+            let (_, report) = aomap_pipeline::height_map::prepare(&settings, &raw, &planes)?;
             let answer = json!({
                 "name": name,
                 "width": raw.map.width(),

@@ -7,7 +7,7 @@
 //! write (one `f32`, 4 bytes per texel), on the same threads.
 
 use aomap::differential::{differential_ao, DifferentialParams};
-use aomap::{Convention, PackedData, PackedNormals, Wrap};
+use aomap::{Convention, PackedData, PackedNormals};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rayon::prelude::*;
 use std::hint::black_box;
@@ -72,7 +72,6 @@ fn bench(c: &mut Criterion) {
         let p = DifferentialParams {
             step,
             strength: 1.0,
-            wrap: Wrap::Repeat,
         };
         g.bench_function(name, |b| {
             b.iter(|| differential_ao(black_box(&planes), &p).unwrap())

@@ -27,10 +27,8 @@ fn bench(c: &mut Criterion) {
         })
     });
     for wrap in [Wrap::Repeat, Wrap::Clamp] {
-        let params = HeightParams {
-            wrap,
-            ..HeightParams::default()
-        };
+        let params = HeightParams::default();
+        let normals = aomap::WithWrap::new(&normals, wrap);
         g.bench_function(format!("integrate_{wrap}"), |b| {
             b.iter(|| integrate_normals(black_box(&normals), &params).unwrap())
         });

@@ -55,8 +55,8 @@ fn bench(c: &mut Criterion) {
         let p = HorizonParams {
             directions: DIRECTIONS,
             radius,
-            wrap,
         };
+        let n = aomap::WithWrap::new(&n, wrap);
         g.bench_function(name, |b| {
             b.iter(|| black_box(horizon_ao(&h, &n, &p).unwrap()))
         });

@@ -164,7 +164,7 @@ pub fn combined_height<N: NormalRows + ?Sized>(
     params: &CombinedParams,
 ) -> Result<ScalarMap> {
     crate::progress::stage("smooth normals");
-    let smooth = blur_normals(normals, NORMAL_SMOOTHING, params.height.wrap)?;
+    let smooth = blur_normals(normals, NORMAL_SMOOTHING)?;
     let hp = HeightParams {
         height_scale: params.height.height_scale * RELIEF_GAIN,
         ..params.height
@@ -173,7 +173,7 @@ pub fn combined_height<N: NormalRows + ?Sized>(
     let height = integrate_normals(&smooth, &hp)?;
     drop(smooth);
     crate::progress::stage("detrend");
-    detrend_height(&height, &params.horizon)
+    detrend_height(&height, &params.horizon, normals.wrap())
 }
 
 /// The differential term of the combined method: the mean differential AO over the steps
@@ -219,22 +219,26 @@ pub fn combined_from_parts<N: NormalRows + ?Sized>(
     crate::progress::stage("differential");
     let differential = multiscale_differential(normals, &params.differential)?;
     crate::progress::stage("cavity");
-    let cav = cavity(height, params.horizon.wrap)?;
+    let cav = cavity(height, normals.wrap())?;
     crate::progress::stage("fuse");
     Ok(fuse(&differential, horizon, &cav, params.mix))
 }
 
 /// The height the horizon term of the combined method sees: `height` minus its Gaussian blur
-/// of σ = [`HIGH_PASS_PER_RADIUS`] × radius (see the module documentation). An unlimited
-/// radius leaves the height unchanged.
-pub fn detrend_height(height: &ScalarMap, horizon: &HorizonParams) -> Result<ScalarMap> {
+/// of σ = [`HIGH_PASS_PER_RADIUS`] × radius, addressed with `wrap` beyond the borders (see the
+/// module documentation). An unlimited radius leaves the height unchanged.
+pub fn detrend_height(
+    height: &ScalarMap,
+    horizon: &HorizonParams,
+    wrap: Wrap,
+) -> Result<ScalarMap> {
     let sigma = HIGH_PASS_PER_RADIUS * horizon.radius;
     // An unlimited radius (or one so large that the filter's width overflows) keeps every
     // frequency.
     if !sigma.is_finite() {
         return Ok(height.clone());
     }
-    high_pass(height, sigma, horizon.wrap)
+    high_pass(height, sigma, wrap)
 }
 
 /// Fuses a differential AO, a horizon AO and a cavity depth map of the same size (see the
@@ -384,12 +388,16 @@ mod tests {
         let height = ridges(64, 64);
         let normals = crate::normals_from_height(&height, crate::Wrap::Repeat);
         let p = CombinedParams::default();
-        let smooth = blur_normals(&normals, NORMAL_SMOOTHING, Wrap::Repeat).unwrap();
+        let smooth = blur_normals(&normals, NORMAL_SMOOTHING).unwrap();
         let hp = HeightParams {
             height_scale: RELIEF_GAIN,
             ..p.height
         };
-        let expected = detrend_height(&integrate_normals(&smooth, &hp).unwrap(), &p.horizon);
+        let expected = detrend_height(
+            &integrate_normals(&smooth, &hp).unwrap(),
+            &p.horizon,
+            Wrap::Repeat,
+        );
         assert_eq!(combined_height(&normals, &p).unwrap(), expected.unwrap());
     }
 
@@ -399,14 +407,17 @@ mod tests {
         let (w, h) = (1024, 4);
         let k = 2.0 * std::f32::consts::PI / w as f32;
         let height = ScalarMap::from_fn(w, h, |x, _| 8.0 * (k * x as f32).sin()).unwrap();
-        let hp = detrend_height(&height, &CombinedParams::default().horizon).unwrap();
+        let hp = detrend_height(&height, &CombinedParams::default().horizon, Wrap::Repeat).unwrap();
         let (lo, hi) = hp.min_max();
         assert!(hi - lo < 0.1 * 16.0, "swell left: {lo}..{hi}");
         let unlimited = HorizonParams {
             radius: f32::INFINITY,
             ..HorizonParams::default()
         };
-        assert_eq!(detrend_height(&height, &unlimited).unwrap(), height);
+        assert_eq!(
+            detrend_height(&height, &unlimited, Wrap::Repeat).unwrap(),
+            height
+        );
     }
 
     #[test]

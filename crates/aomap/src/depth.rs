@@ -55,15 +55,11 @@ const HUBER_K: f64 = 1.345;
 const ROUNDS: usize = 6;
 
 /// Fits the depth of `height` (the normal map's size; any units) against `normals` (OpenGL
-/// frame), with the slope cap of `min_nz` and the border handling of `wrap`. See the module
-/// documentation for the model.
-pub fn fit_depth(
-    height: &ScalarMap,
-    normals: &NormalMap,
-    min_nz: f32,
-    wrap: Wrap,
-) -> Result<DepthFit> {
+/// frame), with the slope cap of `min_nz` and the border handling of the normals'
+/// [`NormalMap::wrap`]. See the module documentation for the model.
+pub fn fit_depth(height: &ScalarMap, normals: &NormalMap, min_nz: f32) -> Result<DepthFit> {
     let (w, h) = (normals.width(), normals.height());
+    let wrap = normals.wrap();
     if (height.width(), height.height()) != (w, h) {
         return Err(Error::SizeMismatch {
             expected: (w, h),
@@ -335,7 +331,7 @@ mod tests {
                 -1.0,
             ),
         ] {
-            let fit = fit_depth(&h, &normals, 0.05, Wrap::Repeat).unwrap();
+            let fit = fit_depth(&h, &normals, 0.05).unwrap();
             let error = (fit.scale - sign * truth).abs() / truth;
             assert!(
                 error < 0.02,
@@ -354,16 +350,25 @@ mod tests {
             ((x as f32 * 0.7).sin() * (y as f32 * 0.3).cos()) * 0.5 + 0.5
         })
         .unwrap();
-        let fit = fit_depth(&other, &normals, 0.05, Wrap::Repeat).unwrap();
+        let fit = fit_depth(&other, &normals, 0.05).unwrap();
         assert!(fit.r.abs() < 0.3, "{fit:?}");
         let flat = ScalarMap::filled(64, 64, 0.5).unwrap();
-        let fit = fit_depth(&flat, &normals, 0.05, Wrap::Repeat).unwrap();
+        let fit = fit_depth(&flat, &normals, 0.05).unwrap();
         assert_eq!((fit.scale, fit.r), (0.0, 0.0));
         let small = ScalarMap::filled(32, 32, 0.5).unwrap();
-        let fit = fit_depth(&small, &NormalMap::flat(32, 32).unwrap(), 0.05, Wrap::Clamp).unwrap();
+        let fit = fit_depth(
+            &small,
+            &NormalMap::flat(32, 32).unwrap().with_wrap(Wrap::Clamp),
+            0.05,
+        )
+        .unwrap();
         assert_eq!(fit.scale, 0.0);
         assert!(matches!(
-            fit_depth(&flat, &NormalMap::flat(32, 16).unwrap(), 0.05, Wrap::Clamp),
+            fit_depth(
+                &flat,
+                &NormalMap::flat(32, 16).unwrap().with_wrap(Wrap::Clamp),
+                0.05
+            ),
             Err(Error::SizeMismatch { .. })
         ));
     }

@@ -40,8 +40,6 @@ pub struct DifferentialParams {
     /// measures the tangents in texels; the paper's listing corresponds to `k = 1024` on a
     /// 1024² map.
     pub strength: f32,
-    /// Addressing of samples beyond the image border.
-    pub wrap: Wrap,
 }
 
 impl Default for DifferentialParams {
@@ -49,7 +47,6 @@ impl Default for DifferentialParams {
         Self {
             step: 1.0,
             strength: 1.0,
-            wrap: Wrap::Repeat,
         }
     }
 }
@@ -63,6 +60,7 @@ impl DifferentialParams {
 }
 
 /// Computes the differential AO of `map`: one value in `[0, 1]` per texel, 1 = unoccluded.
+/// Samples beyond the borders are addressed with the map's [`NormalRows::wrap`].
 ///
 /// `map` is a [`crate::NormalMap`] (planes read in place) or a [`crate::PackedNormals`] image (rows
 /// unpacked on demand, so the `f32` planes never exist in full).
@@ -72,7 +70,7 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
 ) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
-    let geometry = Geometry::new(params, w, h);
+    let geometry = Geometry::new(params, map.wrap(), w, h);
     let mut out = vec![0.0f32; w * h];
     let rows_per_task = (16384 / w).clamp(1, 64);
     out.par_chunks_mut(w * rows_per_task)
@@ -130,13 +128,13 @@ struct Geometry {
 }
 
 impl Geometry {
-    fn new(p: &DifferentialParams, w: usize, h: usize) -> Self {
+    fn new(p: &DifferentialParams, wrap: Wrap, w: usize, h: usize) -> Self {
         let whole = (p.step as f64).floor();
         let frac = (p.step as f64 - whole) as f32;
         // Offsets beyond the image repeat (Repeat) or saturate at the edge (Clamp), so reduce
         // them: the samples are identical and the padded rows stay small.
         let reduce = |n: usize| -> usize {
-            match p.wrap {
+            match wrap {
                 Wrap::Repeat => (whole % n as f64) as usize,
                 Wrap::Clamp => whole.min(n as f64) as usize,
             }
@@ -149,7 +147,7 @@ impl Geometry {
             pad: ix + 1,
             step: p.step,
             strength: p.strength,
-            wrap: p.wrap,
+            wrap,
             isa: Isa::current(),
         }
     }

@@ -77,10 +77,12 @@ pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
     ScalarMap::from_vec(map.width(), map.height(), data)
 }
 
-/// The normal map with each plane Gaussian-blurred (`sigma` texels) and every normal
-/// renormalised (a zero result becomes `(0, 0, 1)`).
-pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32, wrap: Wrap) -> Result<NormalMap> {
+/// The normal map with each plane Gaussian-blurred (`sigma` texels, addressed with the map's
+/// [`NormalRows::wrap`]) and every normal renormalised (a zero result becomes `(0, 0, 1)`); the
+/// result keeps the wrap.
+pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32) -> Result<NormalMap> {
     let (w, h) = (map.width(), map.height());
+    let wrap = map.wrap();
     // The planes, decoded from the rows in one pass, then each blurred in turn.
     let (mut x, mut y, mut z) = (
         vec![0.0f32; w * h],
@@ -105,7 +107,7 @@ pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32, wrap: Wrap) -> 
         .for_each(|((x, y), z)| {
             [*x, *y, *z] = crate::normal_map::unit_or([*x, *y, *z], [0.0, 0.0, 1.0]);
         });
-    NormalMap::from_planes(w, h, x, y, z)
+    Ok(NormalMap::from_planes(w, h, x, y, z)?.with_wrap(wrap))
 }
 
 /// Radii of the three boxes whose variances add up to `sigma²` as closely as odd widths allow.
@@ -363,14 +365,16 @@ mod tests {
     #[test]
     fn blurred_normals_are_unit_and_flat_stays_flat() {
         let flat = NormalMap::flat(12, 7).unwrap();
-        let b = blur_normals(&flat, 2.0, Wrap::Repeat).unwrap();
+        let b = blur_normals(&flat, 2.0).unwrap();
         assert!(b.z().iter().all(|&z| (z - 1.0).abs() < 1e-6));
         let tilted = NormalMap::from_fn(12, 7, |x, _| {
             let a = x as f32 * 0.3;
             [a.sin() * 0.5, 0.0, 1.0]
         })
-        .unwrap();
-        let b = blur_normals(&tilted, 1.5, Wrap::Clamp).unwrap();
+        .unwrap()
+        .with_wrap(Wrap::Clamp);
+        let b = blur_normals(&tilted, 1.5).unwrap();
+        assert_eq!(b.wrap(), Wrap::Clamp, "the blurred map keeps the wrap");
         for i in 0..b.len() {
             let l = b.x()[i].powi(2) + b.y()[i].powi(2) + b.z()[i].powi(2);
             assert!((l - 1.0).abs() < 1e-5);

@@ -92,8 +92,6 @@ pub struct HeightParams {
     pub min_nz: f32,
     /// Multiplier of the result (finite; 1 = consistent with the normals, in texels).
     pub height_scale: f32,
-    /// Boundary handling: `Repeat` = periodic (FFT), `Clamp` = Neumann (DCT).
-    pub wrap: Wrap,
 }
 
 impl Default for HeightParams {
@@ -101,7 +99,6 @@ impl Default for HeightParams {
         Self {
             min_nz: 0.05,
             height_scale: 1.0,
-            wrap: Wrap::Repeat,
         }
     }
 }
@@ -173,14 +170,16 @@ pub fn gradients_from_normals<N: NormalRows + ?Sized>(
     Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
 }
 
-/// Integrates a normal map into a height map (texel units × `height_scale`, mean zero).
+/// Integrates a normal map into a height map (texel units × `height_scale`, mean zero), with
+/// the boundary handling of the map's [`NormalRows::wrap`]: `Repeat` = periodic (FFT), `Clamp`
+/// = Neumann (DCT).
 pub fn integrate_normals<N: NormalRows + ?Sized>(
     map: &N,
     params: &HeightParams,
 ) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
-    let out = match params.wrap {
+    let out = match map.wrap() {
         Wrap::Repeat => {
             let cap = params.slope_cap();
             let min_nz = params.min_nz;
@@ -873,11 +872,11 @@ mod tests {
                 [(-p / l) as f32, (q / l) as f32, (1.0 / l) as f32]
             })
             .unwrap();
-            let params = HeightParams {
-                wrap: Wrap::Clamp,
-                ..HeightParams::default()
-            };
-            let got = integrate_normals(&normals, &params).unwrap();
+            let got = integrate_normals(
+                &normals.clone().with_wrap(Wrap::Clamp),
+                &HeightParams::default(),
+            )
+            .unwrap();
             let (rms, range) = rms_error(&got, &truth);
             assert!(rms <= 1e-3 * range, "{w}x{h}: rms {rms} of range {range}");
         }
@@ -887,11 +886,8 @@ mod tests {
     fn flat_map_gives_zero_height() {
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
             let flat = NormalMap::flat(33, 20).unwrap();
-            let params = HeightParams {
-                wrap,
-                ..HeightParams::default()
-            };
-            let got = integrate_normals(&flat, &params).unwrap();
+            let got =
+                integrate_normals(&flat.clone().with_wrap(wrap), &HeightParams::default()).unwrap();
             assert!(got.data().iter().all(|v| v.abs() < 1e-6), "{wrap}");
         }
     }
@@ -910,11 +906,9 @@ mod tests {
         ] {
             let normals = normals_from_height(&sample(w, h, sines(w, h)), Wrap::Repeat);
             for wrap in [Wrap::Repeat, Wrap::Clamp] {
-                let params = HeightParams {
-                    wrap,
-                    ..HeightParams::default()
-                };
-                let got = integrate_normals(&normals, &params).unwrap();
+                let got =
+                    integrate_normals(&normals.clone().with_wrap(wrap), &HeightParams::default())
+                        .unwrap();
                 assert_eq!((got.width(), got.height()), (w, h));
                 assert!(got.data().iter().all(|v| v.is_finite()), "{w}x{h} {wrap}");
                 assert!(got.mean().abs() < 1e-4, "{w}x{h} {wrap}");
@@ -941,11 +935,8 @@ mod tests {
             .chain(q.data())
             .all(|v| v.is_finite() && v.abs() <= cap));
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
-            let params = HeightParams {
-                wrap,
-                ..HeightParams::default()
-            };
-            let got = integrate_normals(&map, &params).unwrap();
+            let got =
+                integrate_normals(&map.clone().with_wrap(wrap), &HeightParams::default()).unwrap();
             assert!(got.data().iter().all(|v| v.is_finite()));
         }
     }
@@ -1003,11 +994,8 @@ mod tests {
         let (p, q) = gradients_from_normals(&normals, 0.05).unwrap();
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
             let a = integrate_gradients(&p, &q, wrap).unwrap();
-            let params = HeightParams {
-                wrap,
-                ..HeightParams::default()
-            };
-            let b = integrate_normals(&normals, &params).unwrap();
+            let b = integrate_normals(&normals.clone().with_wrap(wrap), &HeightParams::default())
+                .unwrap();
             for (x, y) in a.data().iter().zip(b.data()) {
                 assert!((x - y).abs() < 1e-4);
             }

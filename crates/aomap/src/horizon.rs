@@ -16,11 +16,11 @@
 //! minor indices, so the lines of a direction cover the image exactly once. Consecutive samples
 //! are `step = √(1 + s²)` texels apart.
 //!
-//! * [`Wrap::Repeat`]: the minor index wraps, and every line starts one full period (`M`
+//! * [`Wrap::Repeat`](crate::Wrap::Repeat): the minor index wraps, and every line starts one full period (`M`
 //!   samples, the major size) before the image, so the first texels see the far side (and ends
 //!   one period after it, for the other side). With a finite radius the warm-up shrinks to the
 //!   `⌊R/step⌋` samples that can still occlude, when that is shorter: the same result.
-//! * [`Wrap::Clamp`]: a line holds only the samples whose texel is inside the image; nothing
+//! * [`Wrap::Clamp`](crate::Wrap::Clamp): a line holds only the samples whose texel is inside the image; nothing
 //!   outside occludes (interpolation at the very edge reads the edge texel twice).
 //!
 //! The sweep forwards along the line gives the horizon behind (side `−d`), the sweep backwards
@@ -62,7 +62,7 @@
 //! ```
 //!
 //! ## Modules
-//! * `direction`: the lines of one direction ([`Wrap`], warm-up, interpolation, texels).
+//! * `direction`: the lines of one direction ([`Wrap`](crate::Wrap), warm-up, interpolation, texels).
 //! * `layout`: the strip layout of the planes the sweeps read and write.
 //! * `sweep`: the convex-hull sweep along a group of lines (kernels in [`crate::simd`]).
 //! * `driver`: one direction's line groups swept in parallel, the horizons handed on.
@@ -84,7 +84,6 @@ use crate::normal_map::{unit_or, NormalMap};
 use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
 use crate::simd::Isa;
-use crate::wrap::Wrap;
 use direction::Direction;
 use driver::{run_direction, ScratchPool, Sink};
 use layout::{from_strips, Strips};
@@ -101,8 +100,6 @@ pub struct HorizonParams {
     /// The default is 32, as for [`crate::raytrace::RaytraceParams`] and
     /// [`crate::combined::CombinedParams`].
     pub radius: f32,
-    /// Addressing beyond the border: tiling or nothing beyond the border.
-    pub wrap: Wrap,
 }
 
 impl Default for HorizonParams {
@@ -110,7 +107,6 @@ impl Default for HorizonParams {
         Self {
             directions: 16,
             radius: 32.0,
-            wrap: Wrap::Repeat,
         }
     }
 }
@@ -168,7 +164,8 @@ pub(crate) fn check_inputs<N: NormalRows + ?Sized>(height: &ScalarMap, normals: 
 
 /// Exact-horizon AO of `height` (texel units, +height out of the surface), with the cosine term
 /// taken around the (renormalised) normals of `normals`: one value in `[0, 1]` per texel,
-/// 1 = unoccluded.
+/// 1 = unoccluded. Beyond the borders the height is addressed with the normals'
+/// [`NormalRows::wrap`]: the height is the surface the normals describe.
 pub fn horizon_ao<N: NormalRows + ?Sized>(
     height: &ScalarMap,
     normals: &N,
@@ -289,7 +286,7 @@ fn compute<N: NormalRows + ?Sized>(
     let isa = Isa::current();
     let (w, h) = (height.width(), height.height());
     let dirs: Vec<Direction> = (0..params.directions)
-        .map(|k| Direction::new(k, params.directions, w, h, params.wrap, params.radius))
+        .map(|k| Direction::new(k, params.directions, w, h, normals.wrap(), params.radius))
         .collect();
     // Steep directions run in the image's layout, shallow ones in the transpose: one layout
     // at a time (the second one built in the first one's input planes), so that only the

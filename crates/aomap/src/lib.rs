@@ -7,7 +7,8 @@
 //! * [`NormalMap`] — decoded tangent-space normals, stored as three `f32` planes.
 //! * [`ScalarMap`] — a single-channel `f32` image: AO, height, masks.
 //! * [`coverage`] — which texels carry a surface: the gaps of atlas bakes and masks.
-//! * [`Wrap`] — how samples outside the image are addressed (tiling or clamped).
+//! * [`Wrap`] — how samples outside the image are addressed (tiling or clamped): a property of
+//!   each normal map ([`NormalRows::wrap`]), read by every method from the normals it is given.
 //! * [`sample`] — bilinear sampling at texel-centre coordinates.
 //! * [`differential`] — the differential AO method of Li (see `docs/differential.md`).
 //! * [`height`] — height reconstructed from the normals by least-squares integration.
@@ -65,6 +66,6 @@ pub use error::{Error, Result};
 pub use normal_map::NormalMap;
 pub use normals::normals_from_height;
 pub use packed::{PackedData, PackedNormals};
-pub use rows::NormalRows;
+pub use rows::{NormalRows, WithWrap};
 pub use scalar_map::ScalarMap;
 pub use wrap::Wrap;

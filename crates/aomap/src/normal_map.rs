@@ -7,12 +7,17 @@
 use crate::convention::Convention;
 use crate::error::{Error, Result};
 use crate::scalar_map::check_size;
+use crate::wrap::Wrap;
 
 /// A tangent-space normal map in the OpenGL frame (+x right, +y up the image, +z out).
 ///
 /// Components are stored as decoded (`n = 2c − 1` for integer data), **not renormalised**: the
 /// differential method is specified on the raw decoded vectors, and methods that need unit
 /// normals normalise them themselves.
+///
+/// The map also knows how it is addressed beyond its borders, its [`Wrap`] ([`Wrap::Repeat`]
+/// unless set with [`NormalMap::with_wrap`]): it is a property of the surface, so every method
+/// run on the map, and every map derived from it, uses the same one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NormalMap {
     width: usize,
@@ -20,6 +25,7 @@ pub struct NormalMap {
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
+    wrap: Wrap,
 }
 
 impl NormalMap {
@@ -48,6 +54,7 @@ impl NormalMap {
             x,
             y,
             z,
+            wrap: Wrap::default(),
         })
     }
 
@@ -78,6 +85,7 @@ impl NormalMap {
             x: xs,
             y: ys,
             z: zs,
+            wrap: Wrap::default(),
         })
     }
 
@@ -91,7 +99,19 @@ impl NormalMap {
             x: vec![0.0; n],
             y: vec![0.0; n],
             z: vec![1.0; n],
+            wrap: Wrap::default(),
         })
+    }
+
+    /// How texels beyond the borders are addressed.
+    pub fn wrap(&self) -> Wrap {
+        self.wrap
+    }
+
+    /// The same map addressed with `wrap` beyond its borders (the texels are not touched).
+    pub fn with_wrap(mut self, wrap: Wrap) -> Self {
+        self.wrap = wrap;
+        self
     }
 
     /// Width in texels.

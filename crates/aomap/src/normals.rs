@@ -16,7 +16,7 @@ use rayon::prelude::*;
 /// The surface is `z = h(x, row)`; its upward normal is `(−∂h/∂x, −∂h/∂y, 1)` with `y` pointing up
 /// the image, i.e. `y = −row`, hence `+q` in the y component. Out-of-range neighbours are
 /// addressed with `wrap` (`Repeat` for tiling textures; `Clamp` repeats the edge texel, which
-/// halves the difference on the border).
+/// halves the difference on the border), and the map returned is addressed with it.
 pub fn normals_from_height(height: &ScalarMap, wrap: Wrap) -> NormalMap {
     let (w, h) = (height.width(), height.height());
     let n = w * h;
@@ -40,5 +40,7 @@ pub fn normals_from_height(height: &ScalarMap, wrap: Wrap) -> NormalMap {
                 zr[x] = inv;
             }
         });
-    NormalMap::from_planes(w, h, xs, ys, zs).expect("sizes come from a valid ScalarMap")
+    NormalMap::from_planes(w, h, xs, ys, zs)
+        .expect("sizes come from a valid ScalarMap")
+        .with_wrap(wrap)
 }

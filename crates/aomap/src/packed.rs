@@ -9,6 +9,7 @@ use crate::convention::Convention;
 use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
 use crate::scalar_map::check_size;
+use crate::wrap::Wrap;
 
 /// The interleaved texel data of a decoded image.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +37,9 @@ impl PackedData {
 /// Decoding rules (the same as [`NormalMap::from_interleaved_u8`] and friends): `n = 2c − 1`,
 /// not renormalised; DirectX maps have y negated; two channels (RG) get
 /// `z = sqrt(max(0, 1 − x² − y²))`; alpha is ignored; non-finite floats decode as 0.
+///
+/// Like [`NormalMap`], it carries its [`Wrap`] ([`Wrap::Repeat`] unless set with
+/// [`PackedNormals::with_wrap`]), which [`PackedNormals::to_normal_map`] keeps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PackedNormals {
     width: usize,
@@ -44,6 +48,7 @@ pub struct PackedNormals {
     data: PackedData,
     convention: Convention,
     signed: bool,
+    wrap: Wrap,
 }
 
 impl PackedNormals {
@@ -83,6 +88,7 @@ impl PackedNormals {
             data,
             convention,
             signed,
+            wrap: Wrap::default(),
         })
     }
 
@@ -114,6 +120,17 @@ impl PackedNormals {
     /// The same data decoded with another convention (the texels are not touched).
     pub fn with_convention(mut self, convention: Convention) -> Self {
         self.convention = convention;
+        self
+    }
+
+    /// How texels beyond the borders are addressed.
+    pub fn wrap(&self) -> Wrap {
+        self.wrap
+    }
+
+    /// The same data addressed with `wrap` beyond its borders.
+    pub fn with_wrap(mut self, wrap: Wrap) -> Self {
+        self.wrap = wrap;
         self
     }
 
@@ -156,6 +173,7 @@ impl PackedNormals {
         }
         NormalMap::from_planes(self.width, self.height, xs, ys, zs)
             .expect("sizes checked on construction")
+            .with_wrap(self.wrap)
     }
 }
 

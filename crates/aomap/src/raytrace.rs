@@ -53,8 +53,6 @@ pub struct RaytraceParams {
     /// Horizontal reach of a ray, texels (> 0; `f32::INFINITY` = unlimited, see
     /// [the module docs](self#unlimited-radius)).
     pub radius: f32,
-    /// Addressing beyond the border.
-    pub wrap: Wrap,
     /// Seed of the random jitter and rotations.
     pub seed: u64,
 }
@@ -64,7 +62,6 @@ impl Default for RaytraceParams {
         Self {
             rays: 256,
             radius: 32.0,
-            wrap: Wrap::Repeat,
             seed: 0,
         }
     }
@@ -129,7 +126,9 @@ fn basis(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
 }
 
 /// Ray-traced AO of `height` around the normals of `normals`: the fraction of unoccluded
-/// cosine-weighted rays per texel, in `[0, 1]`.
+/// cosine-weighted rays per texel, in `[0, 1]`. Rays leave the image as the normals'
+/// [`NormalMap::wrap`] says: they re-enter across the opposite border (`Repeat`) or escape
+/// (`Clamp`).
 pub fn raytrace_ao(
     height: &ScalarMap,
     normals: &NormalMap,
@@ -139,11 +138,12 @@ pub fn raytrace_ao(
     check_inputs(height, normals)?;
     let (w, h) = (height.width(), height.height());
     let unit = normals.normalized();
+    let wrap = normals.wrap();
     let (_, top) = height.min_max();
     let reach = if params.radius.is_finite() {
         params.radius
     } else {
-        unlimited_reach(w, h, params.wrap)
+        unlimited_reach(w, h, wrap)
     };
     let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
     let rows = params.rays.div_ceil(cols);
@@ -176,7 +176,7 @@ pub fn raytrace_ao(
                     l0 * t[2] + l1 * b[2] + l2 * n[2],
                 ];
                 let step_dir = [wd[0], -wd[1], wd[2]];
-                if !occluded(height, origin, step_dir, top, reach, params.wrap) {
+                if !occluded(height, origin, step_dir, top, reach, wrap) {
                     free += 1;
                 }
             }
@@ -272,10 +272,9 @@ mod tests {
             let p = RaytraceParams {
                 rays: 64,
                 radius,
-                wrap,
                 seed: 7,
             };
-            raytrace_ao(&height, &normals, &p).unwrap()
+            raytrace_ao(&height, &normals.clone().with_wrap(wrap), &p).unwrap()
         };
         for wrap in [Wrap::Clamp, Wrap::Repeat] {
             let unlimited = run(f32::INFINITY, wrap);

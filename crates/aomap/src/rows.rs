@@ -3,9 +3,15 @@
 //! Methods that stream over an image (the differential stencil) only ever need a few rows at a
 //! time. [`NormalRows`] lets them read [`NormalMap`]'s `f32` planes in place, or unpack rows of a
 //! [`PackedNormals`] image on demand, with one implementation of the method.
+//!
+//! A source also says how it is addressed beyond its borders ([`NormalRows::wrap`]): the wrap
+//! is a property of the surface, read by every method from the normals it is given, not a
+//! parameter repeated in each method's settings. [`WithWrap`] lends a borrowed map under
+//! another wrap without copying it.
 
 use crate::normal_map::NormalMap;
 use crate::packed::PackedNormals;
+use crate::wrap::Wrap;
 
 /// A source of normal-map rows in the OpenGL frame.
 pub trait NormalRows: Sync {
@@ -13,6 +19,8 @@ pub trait NormalRows: Sync {
     fn width(&self) -> usize;
     /// Height in texels.
     fn height(&self) -> usize;
+    /// How texels beyond the borders are addressed.
+    fn wrap(&self) -> Wrap;
     /// Row `y` as borrowed `[x, y, z]` component slices, when the source stores planes.
     fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]>;
     /// Unpacks row `y` into the three component slices (each `width` long).
@@ -25,6 +33,9 @@ impl NormalRows for NormalMap {
     }
     fn height(&self) -> usize {
         NormalMap::height(self)
+    }
+    fn wrap(&self) -> Wrap {
+        NormalMap::wrap(self)
     }
     fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]> {
         let w = NormalMap::width(self);
@@ -46,11 +57,54 @@ impl NormalRows for PackedNormals {
     fn height(&self) -> usize {
         PackedNormals::height(self)
     }
+    fn wrap(&self) -> Wrap {
+        PackedNormals::wrap(self)
+    }
     fn borrowed_row(&self, _y: usize) -> Option<[&[f32]; 3]> {
         None
     }
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         self.decode_row(y, xs, ys, zs)
+    }
+}
+
+/// A borrowed normal source addressed with another [`Wrap`]: its rows, lent as they are.
+///
+/// What a caller uses once it has decided the wrap of a map it does not own (a map detected to
+/// tile, say), instead of copying the map to set it.
+#[derive(Debug, Clone, Copy)]
+pub struct WithWrap<'a, N: ?Sized> {
+    rows: &'a N,
+    wrap: Wrap,
+}
+
+impl<'a, N: NormalRows + ?Sized> WithWrap<'a, N> {
+    /// `rows` addressed with `wrap`.
+    pub fn new(rows: &'a N, wrap: Wrap) -> Self {
+        Self { rows, wrap }
+    }
+
+    /// The source lent.
+    pub fn inner(&self) -> &'a N {
+        self.rows
+    }
+}
+
+impl<N: NormalRows + ?Sized> NormalRows for WithWrap<'_, N> {
+    fn width(&self) -> usize {
+        self.rows.width()
+    }
+    fn height(&self) -> usize {
+        self.rows.height()
+    }
+    fn wrap(&self) -> Wrap {
+        self.wrap
+    }
+    fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]> {
+        self.rows.borrowed_row(y)
+    }
+    fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+        self.rows.decode_row_into(y, xs, ys, zs)
     }
 }
 
@@ -109,5 +163,40 @@ impl RowCache {
             .find(|s| s.row == r)
             .expect("row was ensured before use");
         [&s.x, &s.y, &s.z]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::differential::{differential_ao, DifferentialParams};
+    use crate::{Convention, PackedData};
+
+    #[test]
+    fn the_wrap_travels_with_the_map_and_a_lent_map_takes_its_own() {
+        let bytes: Vec<u8> = (0..9 * 7 * 3).map(|i| (i * 53 % 251) as u8).collect();
+        let packed = PackedNormals::new(9, 7, 3, PackedData::U8(bytes), Convention::OpenGl)
+            .unwrap()
+            .with_wrap(Wrap::Clamp);
+        assert_eq!(NormalRows::wrap(&packed), Wrap::Clamp);
+        let planes = packed.to_normal_map();
+        assert_eq!(planes.wrap(), Wrap::Clamp, "unpacking keeps the wrap");
+        let p = DifferentialParams {
+            step: 2.0,
+            ..DifferentialParams::default()
+        };
+        let clamped = differential_ao(&planes, &p).unwrap();
+        let repeated = differential_ao(&planes.clone().with_wrap(Wrap::Repeat), &p).unwrap();
+        assert_ne!(
+            clamped, repeated,
+            "the border rule changes the border texels"
+        );
+        let lent = WithWrap::new(&planes, Wrap::Repeat);
+        assert_eq!(lent.wrap(), Wrap::Repeat);
+        assert_eq!(differential_ao(&lent, &p).unwrap(), repeated);
+        assert_eq!(
+            differential_ao(&WithWrap::new(&packed, Wrap::Repeat), &p).unwrap(),
+            repeated
+        );
     }
 }

@@ -51,9 +51,10 @@ fn blend(plane: &[f32], width: usize, f: &Footprint) -> f32 {
     top + (bottom - top) * f.ty
 }
 
-/// Bilinear sample of a normal map at `(u, v)` (column, row), not renormalised.
-pub fn sample_normal(map: &NormalMap, u: f32, v: f32, wrap: Wrap) -> [f32; 3] {
-    let f = footprint(u, v, map.width(), map.height(), wrap);
+/// Bilinear sample of a normal map at `(u, v)` (column, row), not renormalised, the neighbours
+/// beyond the borders addressed with the map's [`NormalMap::wrap`].
+pub fn sample_normal(map: &NormalMap, u: f32, v: f32) -> [f32; 3] {
+    let f = footprint(u, v, map.width(), map.height(), map.wrap());
     let w = map.width();
     [
         blend(map.x(), w, &f),

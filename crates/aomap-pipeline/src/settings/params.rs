@@ -43,22 +43,20 @@ impl Settings {
         self.wrap.fixed().unwrap_or(Wrap::Repeat)
     }
 
-    /// Parameters of the differential method (with [`Settings::fixed_wrap`]).
+    /// Parameters of the differential method. The wrap is not among them: it belongs to the
+    /// normal map the method runs on ([`aomap::NormalRows::wrap`]).
     pub fn differential_params(&self) -> DifferentialParams {
         DifferentialParams {
             step: self.step as f32,
             strength: self.strength as f32,
-            wrap: self.fixed_wrap(),
         }
     }
 
-    /// Parameters of the height integration (horizon, raytrace, combined, `aomap height`), with
-    /// [`Settings::fixed_wrap`].
+    /// Parameters of the height integration (horizon, raytrace, combined, `aomap height`).
     pub fn height_params(&self) -> HeightParams {
         HeightParams {
             min_nz: self.min_nz as f32,
             height_scale: self.height_scale as f32,
-            wrap: self.fixed_wrap(),
         }
     }
 
@@ -67,7 +65,6 @@ impl Settings {
         HorizonParams {
             directions: self.directions,
             radius: self.radius as f32,
-            wrap: self.fixed_wrap(),
         }
     }
 
@@ -76,7 +73,6 @@ impl Settings {
         RaytraceParams {
             rays: self.rays,
             radius: self.radius as f32,
-            wrap: self.fixed_wrap(),
             ..RaytraceParams::default()
         }
     }

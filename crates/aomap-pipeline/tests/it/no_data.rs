@@ -117,7 +117,7 @@ fn a_complete_map_is_unchanged() {
 fn aomap_height_integrates_the_gaps_as_flat() {
     let s = settings(Method::Horizon);
     let black = aomap_pipeline::compute_height(&s, &half_map(Some([0, 0, 0]))).unwrap();
-    let mut planes = half_map(None).to_normal_map();
+    let mut planes = half_map(None).to_normal_map().with_wrap(s.fixed_wrap());
     let (xs, ys, zs) = planes.planes_mut();
     for y in 0..H {
         for x in W / 2..W {

@@ -5,6 +5,7 @@ use super::sweep::{NO_HORIZON, SENTINEL};
 use super::visibility::{fast_atan2_right, side, slice_visibility_bent};
 use super::*;
 use crate::simd::{Isa, Portable, SimdLevel};
+use crate::Wrap;
 use std::f32::consts::FRAC_PI_2;
 
 /// Runs `f` with every level this CPU supports (a note for each one it lacks).
@@ -281,8 +282,8 @@ fn fused_visibility_matches_the_planes() {
             let params = HorizonParams {
                 directions: 7,
                 radius,
-                wrap,
             };
+            let normals = normals.clone().with_wrap(wrap);
             let mut acc = vec![0.0f32; w * h];
             let mut bent = [
                 vec![0.0f32; w * h],

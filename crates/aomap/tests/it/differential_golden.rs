@@ -3,7 +3,7 @@
 //! no code shared with the library).
 
 use aomap::differential::{differential_ao, DifferentialParams};
-use aomap::{Convention, NormalMap, PackedData, PackedNormals, Wrap};
+use aomap::{Convention, NormalMap, PackedData, PackedNormals, WithWrap, Wrap};
 
 /// Deterministic pseudo-random numbers (SplitMix64), so failures reproduce.
 struct Rng(u64);
@@ -104,12 +104,8 @@ fn reference_ao(map: &NormalMap, step: f64, strength: f64, wrap: Wrap) -> Vec<f6
 }
 
 fn assert_matches_reference(map: &NormalMap, step: f32, strength: f32, wrap: Wrap) {
-    let params = DifferentialParams {
-        step,
-        strength,
-        wrap,
-    };
-    let got = differential_ao(map, &params).unwrap();
+    let params = DifferentialParams { step, strength };
+    let got = differential_ao(&WithWrap::new(map, wrap), &params).unwrap();
     let want = reference_ao(map, step as f64, strength as f64, wrap);
     assert_eq!(got.data().len(), want.len());
     for (i, (&g, &r)) in got.data().iter().zip(&want).enumerate() {
@@ -191,11 +187,10 @@ fn packed_rows_give_exactly_the_plane_result() {
                     let p = DifferentialParams {
                         step,
                         strength: 1.0,
-                        wrap,
                     };
                     assert_eq!(
-                        differential_ao(&packed, &p).unwrap(),
-                        differential_ao(&planes, &p).unwrap(),
+                        differential_ao(&packed.clone().with_wrap(wrap), &p).unwrap(),
+                        differential_ao(&planes.clone().with_wrap(wrap), &p).unwrap(),
                         "{channels} channels, {conv}, step {step}, {wrap}"
                     );
                 }
@@ -217,12 +212,11 @@ fn every_simd_level_matches_the_scalar_level_bit_for_bit() {
         for step in [1.0f32, 2.5, 7.0] {
             let p = DifferentialParams {
                 step,
-                wrap,
                 ..DifferentialParams::default()
             };
             let run = || {
-                let a = differential_ao(&map, &p).unwrap();
-                let b = differential_ao(&packed, &p).unwrap();
+                let a = differential_ao(&WithWrap::new(&map, wrap), &p).unwrap();
+                let b = differential_ao(&WithWrap::new(&packed, wrap), &p).unwrap();
                 let bits =
                     |m: &aomap::ScalarMap| m.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
                 (bits(&a), bits(&b))

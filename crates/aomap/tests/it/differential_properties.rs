@@ -4,9 +4,15 @@ use aomap::differential::{differential_ao, DifferentialParams};
 use aomap::{Error, NormalMap, Wrap};
 use proptest::prelude::*;
 
-/// A random normal map of 1..=12 × 1..=12 texels, components in [−1, 1] (z in [0, 1]).
+/// Either wrap: the border rule is a property of the map.
+fn wrap() -> impl Strategy<Value = Wrap> {
+    prop_oneof![Just(Wrap::Repeat), Just(Wrap::Clamp)]
+}
+
+/// A random normal map of 1..=12 × 1..=12 texels, components in [−1, 1] (z in [0, 1]), with
+/// either wrap.
 fn normal_map() -> impl Strategy<Value = NormalMap> {
-    (1usize..=12, 1usize..=12).prop_flat_map(|(w, h)| {
+    (1usize..=12, 1usize..=12, wrap()).prop_flat_map(|(w, h, wrap)| {
         prop::collection::vec((-1.0f32..=1.0, -1.0f32..=1.0, 0.0f32..=1.0), w * h).prop_map(
             move |v| {
                 NormalMap::from_fn(w, h, |x, y| {
@@ -14,19 +20,15 @@ fn normal_map() -> impl Strategy<Value = NormalMap> {
                     [a, b, c]
                 })
                 .unwrap()
+                .with_wrap(wrap)
             },
         )
     })
 }
 
 fn params() -> impl Strategy<Value = DifferentialParams> {
-    (0.05f32..20.0, -50.0f32..50.0, prop::bool::ANY).prop_map(|(step, strength, repeat)| {
-        DifferentialParams {
-            step,
-            strength,
-            wrap: if repeat { Wrap::Repeat } else { Wrap::Clamp },
-        }
-    })
+    (0.05f32..20.0, -50.0f32..50.0)
+        .prop_map(|(step, strength)| DifferentialParams { step, strength })
 }
 
 fn transpose(map: &NormalMap) -> NormalMap {
@@ -36,12 +38,13 @@ fn transpose(map: &NormalMap) -> NormalMap {
         [-ny, -nx, nz]
     })
     .unwrap()
+    .with_wrap(map.wrap())
 }
 
 proptest! {
     #[test]
-    fn flat_map_gives_one(w in 1usize..20, h in 1usize..20, p in params()) {
-        let ao = differential_ao(&NormalMap::flat(w, h).unwrap(), &p).unwrap();
+    fn flat_map_gives_one(w in 1usize..20, h in 1usize..20, p in params(), wrap in wrap()) {
+        let ao = differential_ao(&NormalMap::flat(w, h).unwrap().with_wrap(wrap), &p).unwrap();
         prop_assert!(ao.data().iter().all(|&v| (v - 1.0).abs() < 1e-6));
     }
 
@@ -57,7 +60,7 @@ proptest! {
         let flipped = NormalMap::from_fn(map.width(), map.height(), |x, y| {
             let [a, b, c] = map.get(x, y);
             [a, -b, c]
-        }).unwrap();
+        }).unwrap().with_wrap(map.wrap());
         let a = differential_ao(&map, &p).unwrap();
         let b = differential_ao(&flipped, &p).unwrap();
         for (u, v) in a.data().iter().zip(b.data()) {

@@ -75,11 +75,11 @@ fn flat_field_is_unoccluded_by_both_methods() {
         let h = ScalarMap::filled(19, 11, 3.5).unwrap();
         let n = NormalMap::flat(19, 11).unwrap();
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let n = n.clone().with_wrap(wrap);
             for radius in [f32::INFINITY, 4.0] {
                 let p = HorizonParams {
                     directions: 12,
                     radius,
-                    wrap,
                 };
                 let ao = horizon_ao(&h, &n, &p).unwrap();
                 assert!(
@@ -97,7 +97,6 @@ fn flat_field_is_unoccluded_by_both_methods() {
             let rp = RaytraceParams {
                 rays: 16,
                 radius: 8.0,
-                wrap,
                 seed: 1,
             };
             let ao = raytrace_ao(&h, &n, &rp).unwrap();
@@ -123,13 +122,13 @@ fn a_pit_is_darker_inside_and_values_stay_in_range() {
         .unwrap();
         let n = NormalMap::flat(size, size).unwrap();
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let n = n.clone().with_wrap(wrap);
             let ao = horizon_ao(
                 &h,
                 &n,
                 &HorizonParams {
                     directions: 16,
                     radius: 10.0,
-                    wrap,
                 },
             )
             .unwrap();
@@ -143,7 +142,6 @@ fn a_pit_is_darker_inside_and_values_stay_in_range() {
                 &RaytraceParams {
                     rays: 64,
                     radius: 10.0,
-                    wrap,
                     seed: 5,
                 },
             )
@@ -187,7 +185,6 @@ fn horizon_agrees_with_ray_tracing() {
             &HorizonParams {
                 directions: 16,
                 radius,
-                wrap: Wrap::Repeat,
             },
         )
         .unwrap();
@@ -197,7 +194,6 @@ fn horizon_agrees_with_ray_tracing() {
             &RaytraceParams {
                 rays: 64,
                 radius,
-                wrap: Wrap::Repeat,
                 seed: 11,
             },
         )
@@ -224,22 +220,12 @@ fn accuracy_report() {
             &RaytraceParams {
                 rays: 1024,
                 radius,
-                wrap: Wrap::Repeat,
                 seed: 3,
             },
         )
         .unwrap();
         for directions in [8, 16, 24, 32, 64] {
-            let ao = horizon_ao(
-                &h,
-                &n,
-                &HorizonParams {
-                    directions,
-                    radius,
-                    wrap: Wrap::Repeat,
-                },
-            )
-            .unwrap();
+            let ao = horizon_ao(&h, &n, &HorizonParams { directions, radius }).unwrap();
             println!(
                 "128², radius {radius}, {directions} directions vs 1024 rays: r = {:.4}, MAE = {:.4}, mean {:.4} vs {:.4}",
                 pearson(ao.data(), rt.data()),
@@ -304,10 +290,10 @@ fn tiny_images_do_not_panic() {
             let h = ScalarMap::from_fn(w, ht, |x, y| (x * 3 + y) as f32).unwrap();
             let n = normals_of(&h);
             for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                let n = n.clone().with_wrap(wrap);
                 let p = HorizonParams {
                     directions: 7,
                     radius: 3.0,
-                    wrap,
                 };
                 let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
                 assert!(ao.data().iter().all(|v| (0.0..=1.0).contains(v)));
@@ -318,7 +304,6 @@ fn tiny_images_do_not_panic() {
                     &RaytraceParams {
                         rays: 5,
                         radius: 3.0,
-                        wrap,
                         seed: 0,
                     },
                 )
@@ -335,11 +320,10 @@ fn bent_normals_lean_away_from_a_wall() {
         println!("{level}");
         // A step up towards +x: the texels at its foot see more of the sky towards −x.
         let h = ScalarMap::from_fn(32, 8, |x, _| if x >= 16 { 6.0 } else { 0.0 }).unwrap();
-        let n = NormalMap::flat(32, 8).unwrap();
+        let n = NormalMap::flat(32, 8).unwrap().with_wrap(Wrap::Clamp);
         let p = HorizonParams {
             directions: 16,
             radius: f32::INFINITY,
-            wrap: Wrap::Clamp,
         };
         let (ao, bent) = horizon_ao_with_bent_normals(&h, &n, &p).unwrap();
         let i = 3 * 32 + 14;
@@ -367,12 +351,9 @@ fn every_level_matches_the_scalar_level_bit_for_bit() {
     for h in &fields {
         let n = normals_of(h);
         for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            let n = n.clone().with_wrap(wrap);
             for (directions, radius) in [(16, 32.0), (7, f32::INFINITY), (5, 5.5)] {
-                let p = HorizonParams {
-                    directions,
-                    radius,
-                    wrap,
-                };
+                let p = HorizonParams { directions, radius };
                 let run = || horizon_ao_with_bent_normals(h, &n, &p).unwrap();
                 let scalar = bits(&with_level(SimdLevel::Scalar, run));
                 on_every_level(|level| {
