@@ -435,7 +435,8 @@ fn process(task: &Job, batch: &BatchArgs, settings: &Settings, mode: Mode) -> Ou
         let refused = report
             .height_map
             .as_ref()
-            .is_some_and(|h| !h.used || h.note.is_some());
+            .is_some_and(|h| !h.used || h.note.is_some())
+            || note.ends_with(aomap_pipeline::height_map::FALLBACK);
         if refused {
             eprintln!("warning: {}: {note}", task.input.display());
         } else if batch.verbose {

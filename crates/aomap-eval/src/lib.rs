@@ -4,7 +4,9 @@
 pub mod cache;
 pub mod explore;
 pub mod heights;
+pub mod level;
 pub mod metrics;
 pub mod real;
+pub mod sheet;
 pub mod synthetic;
 pub mod tiling;

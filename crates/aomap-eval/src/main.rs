@@ -82,6 +82,13 @@ enum Command {
         #[arg(default_value = "../shared/testdata/materials")]
         dir: PathBuf,
     },
+    /// The combined method's level (MAE, mean AO) against the baked AO, and the occlusion gain
+    /// chosen by leave-one-out, without and with the materials' height maps.
+    Level {
+        /// Folder with index.tsv and one sub-folder per material.
+        #[arg(default_value = "../shared/testdata/materials")]
+        dir: PathBuf,
+    },
     /// Score every method against the baked AO of real materials (Pearson r per material).
     Real {
         /// Folder with index.tsv and one sub-folder per material.
@@ -90,6 +97,10 @@ enum Command {
         /// Score a grid of parameter variants instead of the defaults.
         #[arg(long)]
         explore: bool,
+        /// Write a contact sheet per material into this folder instead (normal map, baked AO,
+        /// each method with its scores, the error of the best).
+        #[arg(long, value_name = "DIR", conflicts_with = "explore")]
+        sheet: Option<PathBuf>,
         /// Cache computed terms here ("none" to disable).
         #[arg(long, default_value = "target/aomap-eval-cache")]
         cache: PathBuf,
@@ -107,9 +118,19 @@ fn main() -> ExitCode {
         } => sample(&out, size, seed, height_out.as_deref()),
         Command::Real {
             dir,
+            sheet: Some(out),
+            ..
+        } => aomap_eval::real::list_materials(&dir)
+            .and_then(|m| aomap_eval::sheet::write_all(&m, &out)),
+        Command::Real {
+            dir,
             explore,
             cache,
+            sheet: None,
         } => real(&dir, explore, &cache),
+        Command::Level { dir } => {
+            aomap_eval::real::list_materials(&dir).and_then(|m| aomap_eval::level::table(&m))
+        }
         Command::Heights { dir } => {
             aomap_eval::real::list_materials(&dir).and_then(|m| aomap_eval::heights::table(&m))
         }

@@ -141,6 +141,16 @@ pub struct RawHeight {
     pub origin: Origin,
 }
 
+impl RawHeight {
+    /// How messages name the map: its file, or "the height map" for one given in memory.
+    pub fn name(&self) -> String {
+        match &self.origin {
+            Origin::Given(p) | Origin::Found(p) => p.display().to_string(),
+            Origin::Memory => "the height map".to_owned(),
+        }
+    }
+}
+
 /// Locates and reads the settings' height map for the normal map at `input` (`Ok(None)` for
 /// `none`, and for `auto` when no sibling exists: the note says so).
 pub fn read_for(
@@ -168,8 +178,36 @@ pub fn read_for(
         Origin::Given(p) | Origin::Found(p) => p.clone(),
         Origin::Memory => unreachable!("files only"),
     };
-    let map = aomap_io::read_height_map(&path, &settings.read_options())?;
-    Ok((Some(RawHeight { map, origin }), None))
+    match aomap_io::read_height_map(&path, &settings.read_options()) {
+        Ok(map) => Ok((Some(RawHeight { map, origin }), None)),
+        // A file the user named must be read; one `auto` found only beside the normal map
+        // must not stop the run (auto is the default).
+        Err(e) if matches!(origin, Origin::Found(_)) => {
+            Ok((None, Some(format!("{e}: {FALLBACK}"))))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// The end of every note saying a height map found by `auto` is not used.
+pub const FALLBACK: &str = "integrating the normals instead";
+
+/// Checks that a height map of `hw × hh` can be resampled to a normal map of `nw × nh`: the
+/// same aspect ratio within 1% (a 2K height beside a 4K normal map is common). The error is
+/// the sentence to report, naming the height map as `name`.
+pub fn aspect_fits(
+    name: &str,
+    (hw, hh): (usize, usize),
+    (nw, nh): (usize, usize),
+) -> Result<(), String> {
+    let differs = ((hw as f64 / hh as f64) / (nw as f64 / nh as f64) - 1.0).abs() > 0.01;
+    if differs {
+        return Err(format!(
+            "{name}: the height map is {hw}x{hh} and the normal map {nw}x{nh}: their aspect \
+             ratios differ, so one cannot be resampled to the other"
+        ));
+    }
+    Ok(())
 }
 
 /// The wrap a height map is resampled and fitted with: the settings' fixed wrap, or for `auto`
@@ -190,18 +228,8 @@ pub fn prepare(
     let (nw, nh) = (normals.width(), normals.height());
     let wrap = normals.wrap();
     let (hw, hh) = (raw.map.width(), raw.map.height());
-    let name = match &raw.origin {
-        Origin::Given(p) | Origin::Found(p) => p.display().to_string(),
-        Origin::Memory => "the height map".to_owned(),
-    };
-    // The same aspect ratio, within 1% (a 2K height beside a 4K normal map is common).
-    let aspect_differs = ((hw as f64 / hh as f64) / (nw as f64 / nh as f64) - 1.0).abs() > 0.01;
-    if aspect_differs {
-        return Err(PipelineError::InvalidSetting(format!(
-            "{name}: the height map is {hw}x{hh} and the normal map {nw}x{nh}: their aspect \
-             ratios differ, so one cannot be resampled to the other"
-        )));
-    }
+    let name = raw.name();
+    aspect_fits(&name, (hw, hh), (nw, nh)).map_err(PipelineError::InvalidSetting)?;
     let resampled = (hw, hh) != (nw, nh);
     let map = resample(&raw.map, nw, nh, wrap).map_err(PipelineError::Compute)?;
     let fit: DepthFit =

@@ -121,7 +121,23 @@ pub fn process_file_checked(
     let raw_height = if settings.uses_height() {
         let (raw, note) = crate::height_map::read_for(settings, input)?;
         report.height_note = note;
-        raw
+        match raw {
+            // A map `auto` found whose shape cannot match the normal map is passed over
+            // (a named one is refused by the run, in one sentence).
+            Some(raw) if matches!(raw.origin, crate::height_map::Origin::Found(_)) => {
+                let name = raw.name();
+                let size = (raw.map.width(), raw.map.height());
+                match crate::height_map::aspect_fits(&name, size, (report.width, report.height)) {
+                    Ok(()) => Some(raw),
+                    Err(why) => {
+                        report.height_note =
+                            Some(format!("{why}: {}", crate::height_map::FALLBACK));
+                        None
+                    }
+                }
+            }
+            raw => raw,
+        }
     } else {
         if settings.height_map != crate::settings::HeightSource::None {
             report.height_note = Some("the differential method ignores the height map".to_owned());

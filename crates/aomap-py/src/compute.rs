@@ -36,13 +36,9 @@ pub fn bake<'py>(
             origin: Origin::Memory,
         }),
         None => match &settings.height_map {
-            HeightSource::None => None,
-            HeightSource::Auto => {
-                return Err(PyValueError::new_err(
-                    "height_map = auto looks for a file next to the normal map's file: give \
-                     an array or a file name here, or use bake_file",
-                ))
-            }
+            // An array lies next to no file: `auto` (the default) integrates the normals, as
+            // the command line does when no height map is found (bake_file looks).
+            HeightSource::None | HeightSource::Auto => None,
             HeightSource::File(path) => {
                 let map = aomap_io::read_height_map(path, &settings.read_options())
                     .map_err(|e| crate::errors::io_error(&e))?;

@@ -182,5 +182,8 @@ def test_a_height_map_array_gives_the_command_lines_ao(tmp_path):
     assert fit["found"] == "auto" and fit["used"] and fit["r"] > 0.9
     with pytest.raises(ValueError, match="aspect ratios differ"):
         aomap.bake(normals, method="horizon", height_map=h16[:32])
-    with pytest.raises(ValueError, match="height_map = auto"):
-        aomap.bake(normals, method="horizon", height_map="auto")
+    # An array lies next to no file: auto (the default) integrates the normals.
+    np.testing.assert_array_equal(
+        aomap.bake(normals, method="horizon", height_map="auto"),
+        aomap.bake(normals, method="horizon", height_map="none"),
+    )

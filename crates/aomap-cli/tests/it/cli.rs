@@ -17,7 +17,11 @@ use predicates::prelude::*;
 fn single_file_is_written_next_to_the_input() {
     let t = tempfile::tempdir().unwrap();
     let input = normal_map(t.path(), "Bricks_NormalGL.png", 16, 12);
-    let out = aomap().arg(&input).output().unwrap();
+    let out = aomap()
+        .args(["--method", "differential"])
+        .arg(&input)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{out:?}");
     assert_eq!(
         entries(t.path()),
@@ -291,6 +295,7 @@ fn directory_inputs_take_image_files_and_r_descends() {
     put(&d, "readme.txt", b"not an image, not an input");
 
     aomap()
+        .args(["--method", "differential"])
         .arg(&d)
         .assert()
         .success()
@@ -331,6 +336,7 @@ fn glob_patterns_expand() {
     normal_map(d, "c_n.tga", 8, 8);
     let pattern = format!("{}/*_n.png", d.display());
     aomap()
+        .args(["--method", "differential"])
         .arg(&pattern)
         .assert()
         .success()
@@ -351,6 +357,7 @@ fn repeated_inputs_are_processed_once() {
     let t = tempfile::tempdir().unwrap();
     let a = normal_map(t.path(), "a_n.png", 8, 8);
     aomap()
+        .args(["--method", "differential"])
         .arg(&a)
         .arg(t.path())
         .arg(format!("{}/*.png", t.path().display()))
@@ -579,6 +586,7 @@ fn quiet_prints_only_errors() {
     let t = tempfile::tempdir().unwrap();
     let a = normal_map(t.path(), "a_n.png", 8, 8);
     aomap()
+        .args(["--method", "differential"])
         .arg(&a)
         .arg("-q")
         .assert()

@@ -262,7 +262,7 @@ fn json_report_holds_every_field_and_errors() {
             let sum: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
             assert!(sum <= r["ms"]["compute"].as_f64().unwrap() + 1e-6, "{r}");
         }
-        assert_eq!(r["method"], "differential");
+        assert_eq!(r["method"], "combined", "the default method");
         assert_eq!(r["settings"]["strength"], 2.0);
         assert_eq!(r["settings"]["convention"], "auto");
         assert_eq!(r["settings"]["output"]["dds_format"], "auto");

@@ -42,6 +42,7 @@ fn a_scan_takes_the_normal_maps_and_counts_the_others() {
     materials(&mats);
     let out_dir = t.path().join("batch");
     let out = aomap()
+        .args(["--method", "differential"])
         .arg(&mats)
         .arg("-r")
         .arg("--out-dir")
@@ -75,6 +76,7 @@ fn a_scan_takes_the_normal_maps_and_counts_the_others() {
 
     // Without -v the skipped files are only counted.
     let out = aomap()
+        .args(["--method", "differential"])
         .arg(&mats)
         .arg("-r")
         .arg("--out-dir")

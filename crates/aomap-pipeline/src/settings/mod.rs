@@ -33,7 +33,7 @@ settings_table! {
     /// Every setting of an AO run. The default is the recommended starting point.
     pub struct Settings at () {
         /// The AO method.
-        method: Method = Method::Differential, Meta {
+        method: Method = Method::Combined, Meta {
             help: "AO method: differential, horizon, raytrace or combined.",
             value_name: "M",
             page: None,
@@ -157,7 +157,7 @@ settings_table! {
             ..Meta::DEFAULT
         };
         /// The height map the height-based methods use instead of integrating the normals.
-        height_map: HeightSource = HeightSource::None, Meta {
+        height_map: HeightSource = HeightSource::Auto, Meta {
             help: "A height (displacement) map of the same surface, used by horizon, raytrace and \
                    combined instead of the height integrated from the normals: FILE, auto (a \
                    file next to the normal map named like it with _height, _disp, \

@@ -144,6 +144,39 @@ fn unusable_height_maps_fail_with_one_sentence_and_no_output() {
     assert!(!dir.path().join("rock_ao.png").exists());
 }
 
+/// `auto` is the default, so a sibling it finds but cannot use (another shape, an unreadable
+/// file) must not fail the run: the normals are integrated instead, with a warning, and the AO
+/// is the one without a height map.
+#[test]
+fn a_found_height_map_that_cannot_be_used_is_passed_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let h = normal_map(dir.path());
+    let (result, _) = run(&horizon(HeightSource::None), dir.path());
+    result.unwrap();
+    let without = std::fs::read(dir.path().join("rock_ao.png")).unwrap();
+    let sibling = dir.path().join("rock_height.png");
+    for (why, write) in [("aspect ratios differ", true), ("rock_height.png", false)] {
+        std::fs::remove_file(dir.path().join("rock_ao.png")).unwrap();
+        if write {
+            height_file(&sibling, &h, (N, N / 2));
+        } else {
+            std::fs::write(&sibling, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+        }
+        let (result, report) = run(&horizon(HeightSource::Auto), dir.path());
+        result.unwrap();
+        assert!(report.height_map.is_none());
+        let note = report.height_note.unwrap();
+        assert!(
+            note.contains(why) && note.ends_with(aomap_pipeline::height_map::FALLBACK),
+            "{note}"
+        );
+        assert_eq!(
+            std::fs::read(dir.path().join("rock_ao.png")).unwrap(),
+            without
+        );
+    }
+}
+
 #[test]
 fn an_unrelated_map_falls_back_and_differential_ignores_it() {
     let dir = tempfile::tempdir().unwrap();
