@@ -488,7 +488,7 @@ mod tests {
         let json = job_report(&job, Product::AO, &settings, &report, &result, &Hints::CLI);
         assert_eq!(json["ok"], false);
         assert_eq!(json["error"], "in.png: no");
-        assert_eq!(json["method"], "differential");
+        assert_eq!(json["method"], "combined");
         assert_eq!(json["output"], "in_ao.png");
     }
 }

@@ -471,6 +471,7 @@ mod tests {
     fn compute_ao_is_the_method_then_post() {
         let normals = bumpy(9, 7);
         let mut s = Settings {
+            method: Method::Differential,
             strength: 3.0,
             ..Settings::default()
         };

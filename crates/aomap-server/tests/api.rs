@@ -919,7 +919,12 @@ async fn an_uploaded_height_map_is_used_as_the_command_line_uses_it() {
         );
     }
     // Differential ignores it; a proxy uses it too; removing it restores the plain AO.
-    let shown = post_json(&app, &format!("/api/images/{id}/ao"), &json!({})).await;
+    let shown = post_json(
+        &app,
+        &format!("/api/images/{id}/ao"),
+        &json!({"method": "differential"}),
+    )
+    .await;
     assert_eq!(shown.headers["x-aomap-height"], "");
     let proxy = post_json(
         &app,

@@ -30,7 +30,8 @@ fn setting_names_parse_in_any_case_and_errors_list_them() {
 #[test]
 fn defaults_match_the_documented_values() {
     let s = Settings::default();
-    assert_eq!(s.method, Method::Differential);
+    assert_eq!(s.method, Method::Combined);
+    assert_eq!(s.height_map, HeightSource::Auto);
     assert_eq!((s.step, s.strength), (1.0, 1.0));
     assert_eq!(s.wrap, OrAuto::Fixed(Wrap::Repeat));
     assert_eq!(s.convention, OrAuto::Auto);
