@@ -101,6 +101,12 @@ pub struct ServeArgs {
     /// Computations running at once [default: number of cores].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
+
+    /// Memory for uploaded images and what is derived from them, in MiB; the least recently
+    /// used images are dropped beyond it.
+    #[arg(long, value_name = "MIB", default_value_t = 2048,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_memory: u64,
 }
 
 /// Arguments of `aomap height`.

@@ -60,6 +60,7 @@ fn serve(args: &cli::ServeArgs) -> ExitCode {
         open: args.open,
         max_upload: args.max_upload.saturating_mul(1 << 20),
         max_pixels: args.max_pixels,
+        cache_bytes: args.max_memory.saturating_mul(1 << 20),
         ..Default::default()
     };
     if let Some(n) = args.jobs {

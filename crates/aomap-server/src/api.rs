@@ -21,7 +21,9 @@ use serde_json::{json, Value};
 
 use crate::error::{human_bytes, ApiError};
 use crate::methods::method_catalog;
-use crate::state::{AppState, ImageEntry, ImageInfo, Inner, UploadedHeight, UploadedMask};
+use crate::state::{
+    plane_bytes, AppState, ImageEntry, ImageInfo, Inner, Upload, UploadedHeight, UploadedMask,
+};
 
 /// Largest preset or settings body accepted (they are a few hundred bytes).
 const MAX_SETTINGS_BYTES: usize = 1 << 20;
@@ -30,6 +32,57 @@ const MAX_SETTINGS_BYTES: usize = 1 << 20;
 const MAX_LANE: usize = 64;
 
 type ApiResult<T> = Result<T, ApiError>;
+
+/// A settings or preset body: at most [`MAX_SETTINGS_BYTES`], refused with `413` as soon as its
+/// declared length or the bytes read pass it (a huge body is not read into memory first).
+struct SettingsBody(Bytes);
+
+impl<S: Send + Sync> FromRequest<S> for SettingsBody {
+    type Rejection = ApiError;
+
+    async fn from_request(request: Request, _: &S) -> ApiResult<Self> {
+        limited_body(
+            request,
+            MAX_SETTINGS_BYTES,
+            "the body is larger than 1 MiB (settings and presets are a few hundred bytes)",
+        )
+        .await
+        .map(SettingsBody)
+    }
+}
+
+/// An uploaded file as the raw body: at most the server's upload limit.
+struct UploadBody(Bytes);
+
+impl FromRequest<AppState> for UploadBody {
+    type Rejection = ApiError;
+
+    async fn from_request(request: Request, state: &AppState) -> ApiResult<Self> {
+        let max = state.inner.max_upload;
+        let too_large = ApiError::upload_too_large(max).message;
+        limited_body(request, max, &too_large).await.map(UploadBody)
+    }
+}
+
+/// The body of `request`, refused with `413` and `too_large` beyond `limit` bytes (declared in
+/// `Content-Length` or read).
+async fn limited_body(request: Request, limit: usize, too_large: &str) -> ApiResult<Bytes> {
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    let refuse = || ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, too_large);
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(refuse());
+    }
+    axum::body::to_bytes(request.into_body(), limit)
+        .await
+        .map_err(|e| match body_error(&e, limit) {
+            ApiError { status, .. } if status == StatusCode::PAYLOAD_TOO_LARGE => refuse(),
+            other => other,
+        })
+}
 
 pub(crate) fn router(state: AppState) -> Router {
     // Multipart framing adds a little to the file itself; the file is checked on its own.
@@ -63,6 +116,10 @@ pub(crate) fn router(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             check_host,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            crate::conn::body_deadline,
         ))
         .with_state(state)
 }
@@ -174,6 +231,11 @@ async fn info(State(state): State<AppState>) -> Json<Value> {
             "queue_wait_seconds": s.queue_wait.as_secs_f64(),
             "timeout_seconds": s.timeout.as_secs_f64(),
             "cache_bytes": s.images().capacity(),
+            "max_images": s.max_images,
+            "max_connections": s.max_connections,
+            "max_header_bytes": s.max_header_bytes,
+            "header_timeout_seconds": s.header_timeout.as_secs_f64(),
+            "body_timeout_seconds": s.body_timeout.as_secs_f64(),
         },
         "input_extensions": aomap_io::INPUT_EXTENSIONS,
         "output_formats": ["png", "exr", "tif", "tga", "dds"],
@@ -412,7 +474,10 @@ async fn list_images(State(state): State<AppState>) -> Json<Value> {
     let mut entries: Vec<_> = images.entries.values().collect();
     entries.sort_by_key(|(_, _, tick)| *tick);
     let infos: Vec<&ImageInfo> = entries.iter().map(|(e, _, _)| &e.info).collect();
-    Json(json!({ "images": infos }))
+    Json(json!({
+        "images": infos,
+        "memory": { "used": images.used(), "capacity": images.capacity() },
+    }))
 }
 
 /// `GET /api/images/{id}`.
@@ -621,12 +686,15 @@ fn full_ao(entry: &ImageEntry, settings: &Settings, key: String) -> ApiResult<Ar
 
 /// An extra map uploaded for an image (`POST /api/images/{id}/height` or `/mask`): the raw
 /// body decoded by `decode` (named after `?name=`, under the server's pixel budget) and kept by
-/// `keep`, on a computation slot; answers what `keep` returns.
+/// `keep`, on a computation slot; answers what `keep` returns. The image's memory is then
+/// counted again with the map (an `f32` plane), which may drop older images; an image whose
+/// pixels, AO and maps would need more than the whole image memory is refused with 413.
 async fn upload_map(
     state: &AppState,
     id: &str,
     query: Result<Query<UploadQuery>, QueryRejection>,
     body: Bytes,
+    kind: Upload,
     decode: fn(&[u8], &FsPath, &ReadOptions) -> Result<ScalarMap, aomap_io::IoError>,
     keep: impl FnOnce(&ImageEntry, String, ScalarMap) -> ApiResult<Value> + Send + 'static,
 ) -> ApiResult<Json<Value>> {
@@ -636,12 +704,38 @@ async fn upload_map(
         max_pixels: state.inner.max_pixels,
         ..ReadOptions::default()
     };
+    let capacity = state.inner.images().capacity();
     let answer = compute(&state.inner, move || {
         let map = decode(&body, FsPath::new(&name), &options)?;
+        let needed = entry.budget_bytes() - entry.upload_bytes(kind) + plane_bytes(&map);
+        if needed > capacity {
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                format!(
+                    "{name}: the image with this map needs {}, more than this server's image \
+                     memory of {}",
+                    human_bytes(needed),
+                    human_bytes(capacity)
+                ),
+            ));
+        }
         keep(&entry, name, map)
     })
     .await?;
+    state.inner.images().refresh(id);
     Ok(Json(answer))
+}
+
+/// Forgets the image's uploaded height map or mask (`204`) and gives its bytes back to the
+/// image memory.
+fn clear_upload(state: &AppState, id: &str, kind: Upload) -> ApiResult<StatusCode> {
+    let entry = find_image(state, id)?;
+    match kind {
+        Upload::Height => *entry.height.lock().unwrap_or_else(|p| p.into_inner()) = None,
+        Upload::Mask => *entry.mask.lock().unwrap_or_else(|p| p.into_inner()) = None,
+    }
+    state.inner.images().refresh(id);
+    Ok(StatusCode::NO_CONTENT)
 }
 
 /// `POST /api/images/{id}/height?name=FILE`: a height (displacement) map of the same surface
@@ -654,13 +748,14 @@ async fn upload_height(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<UploadQuery>, QueryRejection>,
-    body: Bytes,
+    UploadBody(body): UploadBody,
 ) -> ApiResult<Json<Value>> {
     upload_map(
         &state,
         &id,
         query,
         body,
+        Upload::Height,
         aomap_io::decode_grey_map,
         |entry, name, map| {
             let raw = aomap_pipeline::height_map::RawHeight {
@@ -699,13 +794,14 @@ async fn upload_mask(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<UploadQuery>, QueryRejection>,
-    body: Bytes,
+    UploadBody(body): UploadBody,
 ) -> ApiResult<Json<Value>> {
     upload_map(
         &state,
         &id,
         query,
         body,
+        Upload::Mask,
         aomap_io::decode_mask_bytes,
         |entry, name, map| {
             let (w, h) = (entry.info.width, entry.info.height);
@@ -730,11 +826,7 @@ async fn delete_mask(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<StatusCode> {
-    *find_image(&state, &id)?
-        .mask
-        .lock()
-        .unwrap_or_else(|p| p.into_inner()) = None;
-    Ok(StatusCode::NO_CONTENT)
+    clear_upload(&state, &id, Upload::Mask)
 }
 
 /// `DELETE /api/images/{id}/height`: forgets the image's height map (`204`).
@@ -742,11 +834,7 @@ async fn delete_height(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<StatusCode> {
-    *find_image(&state, &id)?
-        .height
-        .lock()
-        .unwrap_or_else(|p| p.into_inner()) = None;
-    Ok(StatusCode::NO_CONTENT)
+    clear_upload(&state, &id, Upload::Height)
 }
 
 /// `GET /api/images/{id}/progress`: the stage of the image's running full-resolution
@@ -792,7 +880,7 @@ async fn preview_ao(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<PreviewQuery>, QueryRejection>,
-    body: Bytes,
+    SettingsBody(body): SettingsBody,
 ) -> ApiResult<Response> {
     let Query(query) =
         query.map_err(|e| ApiError::bad_request(format!("invalid query: {}", e.body_text())))?;
@@ -821,7 +909,7 @@ async fn preview_ao(
                 .is_some_and(|(lane, t)| entry.superseded(lane, *t))
         }
     };
-    let (png, w, h, f, millis, used) = compute(&state.inner, move || {
+    let computed = compute(&state.inner, move || {
         if is_stale() {
             return Err(superseded_error());
         }
@@ -913,7 +1001,12 @@ async fn preview_ao(
         };
         Ok((png, ao.width(), ao.height(), f, millis, (used, wrap_used)))
     })
-    .await?;
+    .await;
+    if query.proxy.is_some() {
+        // A preview may have built a proxy: the image holds more now.
+        state.inner.images().refresh(&id);
+    }
+    let (png, w, h, f, millis, used) = computed?;
     let (used, wrap_used) = used;
     Ok(png_response(
         png,
@@ -961,7 +1054,7 @@ async fn download_ao(
     State(state): State<AppState>,
     Path(id): Path<String>,
     query: Result<Query<DownloadQuery>, QueryRejection>,
-    body: Bytes,
+    SettingsBody(body): SettingsBody,
 ) -> ApiResult<Response> {
     let Query(query) =
         query.map_err(|e| ApiError::bad_request(format!("invalid query: {}", e.body_text())))?;
@@ -1025,7 +1118,7 @@ async fn download_ao(
 }
 
 /// `POST /api/presets/export` with a settings JSON body: the TOML preset.
-async fn export_preset(body: Bytes) -> ApiResult<Response> {
+async fn export_preset(SettingsBody(body): SettingsBody) -> ApiResult<Response> {
     let (settings, _) = parse_settings(&body)?;
     Ok((
         [
@@ -1041,7 +1134,7 @@ async fn export_preset(body: Bytes) -> ApiResult<Response> {
 }
 
 /// `POST /api/presets/import` with a TOML preset body: the complete settings JSON.
-async fn import_preset(body: Bytes) -> ApiResult<Json<Value>> {
+async fn import_preset(SettingsBody(body): SettingsBody) -> ApiResult<Json<Value>> {
     if body.len() > MAX_SETTINGS_BYTES {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,

@@ -23,6 +23,7 @@ use std::time::Duration;
 
 mod api;
 mod assets;
+mod conn;
 mod error;
 mod methods;
 mod proxy;
@@ -55,6 +56,21 @@ pub struct ServeConfig {
     /// Bytes of decoded images (and their latest full-resolution AO) kept in memory; the least
     /// recently used images are dropped beyond it (default 2 GiB).
     pub cache_bytes: u64,
+    /// Images kept in memory at most, whatever their size; the least recently used are dropped
+    /// beyond it (default 1024).
+    pub max_images: usize,
+    /// Connections served at once (default 256); one more is answered 503 and closed.
+    pub max_connections: usize,
+    /// Largest request head (request line and headers) in bytes (default 64 KiB); a larger
+    /// one is answered 431.
+    pub max_header_bytes: usize,
+    /// How long a client may take to send a request head, counted from when the connection is
+    /// ready for it (new, or kept alive after an answer); the connection is then closed, which
+    /// also closes idle kept-alive connections (default 10 s).
+    pub header_timeout: Duration,
+    /// How long a client may take to send a request body, counted from when its head arrived;
+    /// the request is then answered 408 (default 120 s).
+    pub body_timeout: Duration,
     /// Open the page in the default browser once the server listens.
     pub open: bool,
 }
@@ -72,6 +88,11 @@ impl Default for ServeConfig {
             queue_wait: Duration::from_secs(30),
             timeout: Duration::from_secs(120),
             cache_bytes: 2 << 30,
+            max_images: 1024,
+            max_connections: 256,
+            max_header_bytes: 64 << 10,
+            header_timeout: Duration::from_secs(10),
+            body_timeout: Duration::from_secs(120),
             open: false,
         }
     }
@@ -133,15 +154,14 @@ pub fn run(config: ServeConfig) -> Result<(), ServeError> {
 }
 
 /// Serves the application on an already bound `listener` until `shutdown` completes, then
-/// finishes the requests in progress. Tests use it with an ephemeral port.
+/// finishes the requests in progress. Tests use it with an ephemeral port. The connection
+/// limits of `state` apply (connections at once, request head size and time).
 pub async fn serve_on(
     listener: tokio::net::TcpListener,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<(), ServeError> {
-    axum::serve(listener, router(state))
-        .with_graceful_shutdown(shutdown)
-        .await?;
+    conn::serve(listener, router(state.clone()), state, shutdown).await?;
     Ok(())
 }
 
@@ -225,6 +245,11 @@ mod tests {
         assert!(c.bind.is_loopback());
         assert_eq!(c.max_upload, 256 << 20);
         assert!(c.max_concurrent >= 1);
+        assert_eq!(c.max_images, 1024);
+        assert_eq!(c.max_connections, 256);
+        assert_eq!(c.max_header_bytes, 64 << 10);
+        assert_eq!(c.header_timeout, Duration::from_secs(10));
+        assert_eq!(c.body_timeout, Duration::from_secs(120));
         assert!(!c.open);
     }
 }

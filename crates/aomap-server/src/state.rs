@@ -28,6 +28,13 @@ pub(crate) struct Inner {
     pub loopback_only: bool,
     pub slots: Arc<Semaphore>,
     pub images: Mutex<ImageStore>,
+    /// Connections served at once (see [`crate::conn`]).
+    pub connections: Arc<Semaphore>,
+    pub max_connections: usize,
+    pub max_images: usize,
+    pub max_header_bytes: usize,
+    pub header_timeout: Duration,
+    pub body_timeout: Duration,
     /// Source of image ids: a per-process random key hashed with a counter.
     ids: (std::collections::hash_map::RandomState, AtomicU64),
 }
@@ -40,9 +47,16 @@ impl AppState {
                 "max_concurrent must be at least 1".to_owned(),
             ));
         }
-        if config.max_upload == 0 || config.max_pixels == 0 || config.cache_bytes == 0 {
+        if config.max_upload == 0
+            || config.max_pixels == 0
+            || config.cache_bytes == 0
+            || config.max_images == 0
+            || config.max_connections == 0
+        {
             return Err(ServeError::Config(
-                "max_upload, max_pixels and cache_bytes must be greater than zero".to_owned(),
+                "max_upload, max_pixels, cache_bytes, max_images and max_connections must be \
+                 greater than zero"
+                    .to_owned(),
             ));
         }
         Ok(Self {
@@ -54,7 +68,13 @@ impl AppState {
                 timeout: config.timeout,
                 loopback_only: config.bind.is_loopback(),
                 slots: Arc::new(Semaphore::new(config.max_concurrent)),
-                images: Mutex::new(ImageStore::new(config.cache_bytes)),
+                images: Mutex::new(ImageStore::new(config.cache_bytes, config.max_images)),
+                connections: Arc::new(Semaphore::new(config.max_connections)),
+                max_connections: config.max_connections,
+                max_images: config.max_images,
+                max_header_bytes: config.max_header_bytes,
+                header_timeout: config.header_timeout,
+                body_timeout: config.body_timeout,
                 ids: (Default::default(), AtomicU64::new(1)),
             }),
         })
@@ -69,6 +89,13 @@ impl AppState {
     /// Number of images currently held in memory.
     pub fn cached_images(&self) -> usize {
         self.inner.images().entries.len()
+    }
+
+    /// Bytes the images in memory are counted for (their pixels, AO, preview proxies, uploaded
+    /// height maps and masks, and a fixed overhead each), at most the configured image memory
+    /// but for one image that alone grew past it.
+    pub fn cached_bytes(&self) -> u64 {
+        self.inner.images().used()
     }
 }
 
@@ -142,6 +169,32 @@ pub(crate) struct UploadedHeight {
     pub revision: u64,
 }
 
+/// The two maps a client can upload for an image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Upload {
+    Height,
+    Mask,
+}
+
+/// What an image costs besides its pixels: its information, locks, lanes and the store's
+/// bookkeeping, rounded up. Counted so that a flood of tiny images is bounded by the image
+/// memory too, not only by the image count.
+pub(crate) const ENTRY_OVERHEAD: u64 = 4 << 10;
+
+/// Bytes of a packed normal map's samples.
+fn packed_bytes(n: &PackedNormals) -> u64 {
+    match n.data() {
+        PackedData::U8(v) => v.len() as u64,
+        PackedData::U16(v) => v.len() as u64 * 2,
+        PackedData::F32(v) => v.len() as u64 * 4,
+    }
+}
+
+/// Bytes of a plane of `f32`s.
+pub(crate) fn plane_bytes(m: &ScalarMap) -> u64 {
+    (m.width() * m.height() * 4) as u64
+}
+
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -161,15 +214,29 @@ impl ImageEntry {
         }
     }
 
-    /// Bytes the entry may hold: the decoded pixels plus one full-resolution AO.
+    /// Bytes the entry may hold: a fixed overhead, the decoded pixels, one full-resolution AO,
+    /// the preview proxies built so far and the uploaded height map and mask.
     pub fn budget_bytes(&self) -> u64 {
-        let normals = lock(&self.normals).clone();
-        let pixels = match normals.data() {
-            PackedData::U8(v) => v.len() as u64,
-            PackedData::U16(v) => v.len() as u64 * 2,
-            PackedData::F32(v) => v.len() as u64 * 4,
-        };
-        pixels + (self.info.width * self.info.height * 4) as u64
+        let normals = packed_bytes(&lock(&self.normals).clone());
+        let ao = (self.info.width * self.info.height * 4) as u64;
+        let proxies: u64 = lock(&self.proxies)
+            .iter()
+            .map(|(_, _, p)| packed_bytes(p))
+            .sum();
+        ENTRY_OVERHEAD
+            + normals
+            + ao
+            + proxies
+            + self.upload_bytes(Upload::Height)
+            + self.upload_bytes(Upload::Mask)
+    }
+
+    /// Bytes the uploaded height map or mask holds (0 when there is none).
+    pub fn upload_bytes(&self, kind: Upload) -> u64 {
+        match kind {
+            Upload::Height => self.height().map_or(0, |h| plane_bytes(&h.raw.map)),
+            Upload::Mask => self.mask().map_or(0, |m| plane_bytes(&m.map)),
+        }
     }
 
     /// The normals decoded with `convention` (the same as decoding the file with it).
@@ -237,18 +304,21 @@ impl ImageEntry {
     }
 }
 
-/// Uploaded images, least recently used dropped first, bounded in bytes.
+/// Uploaded images, least recently used dropped first, bounded in bytes and in number.
 pub(crate) struct ImageStore {
     capacity: u64,
+    max_images: usize,
     used: u64,
     tick: u64,
+    /// Each image with the bytes it is counted for and when it was last used.
     pub entries: HashMap<String, (Arc<ImageEntry>, u64, u64)>,
 }
 
 impl ImageStore {
-    fn new(capacity: u64) -> Self {
+    fn new(capacity: u64, max_images: usize) -> Self {
         Self {
             capacity,
+            max_images,
             used: 0,
             tick: 0,
             entries: HashMap::new(),
@@ -260,22 +330,56 @@ impl ImageStore {
         self.capacity
     }
 
+    /// Bytes the stored images are counted for.
+    pub fn used(&self) -> u64 {
+        self.used
+    }
+
     /// Adds an entry, dropping the least recently used ones to make room. Entries larger than
     /// the whole capacity are refused (the caller checks [`Self::capacity`] first).
     pub fn insert(&mut self, id: String, entry: Arc<ImageEntry>) {
         let size = entry.budget_bytes();
-        while self.used + size > self.capacity && !self.entries.is_empty() {
-            let oldest = self
-                .entries
-                .iter()
-                .min_by_key(|(_, (_, _, t))| *t)
-                .map(|(k, _)| k.clone())
-                .expect("not empty");
-            self.remove(&oldest);
+        while !self.entries.is_empty()
+            && (self.used + size > self.capacity || self.entries.len() >= self.max_images)
+        {
+            if !self.drop_oldest_but(None) {
+                break;
+            }
         }
         self.tick += 1;
         self.used += size;
         self.entries.insert(id, (entry, size, self.tick));
+    }
+
+    /// Counts `id` again after what it holds changed (a height map or mask uploaded or
+    /// cleared, a preview proxy built), dropping the least recently used other images while the
+    /// store is over its capacity. Nothing happens when `id` is no longer stored.
+    pub fn refresh(&mut self, id: &str) {
+        let Some((entry, size, _)) = self.entries.get_mut(id) else {
+            return;
+        };
+        let now = entry.budget_bytes();
+        self.used = self.used - *size + now;
+        *size = now;
+        while self.used > self.capacity {
+            if !self.drop_oldest_but(Some(id)) {
+                break;
+            }
+        }
+    }
+
+    /// Drops the least recently used image other than `keep`; false when there is none.
+    fn drop_oldest_but(&mut self, keep: Option<&str>) -> bool {
+        let oldest = self
+            .entries
+            .iter()
+            .filter(|(k, _)| Some(k.as_str()) != keep)
+            .min_by_key(|(_, (_, _, t))| *t)
+            .map(|(k, _)| k.clone());
+        match oldest {
+            Some(k) => self.remove(&k),
+            None => false,
+        }
     }
 
     /// The entry for `id`, marked as just used.
@@ -320,10 +424,12 @@ mod tests {
         Arc::new(ImageEntry::new(info, normals))
     }
 
+    /// What a 10×10 RGB8 entry is counted for: overhead, 300 bytes of pixels, 400 of AO.
+    const SMALL: u64 = ENTRY_OVERHEAD + 300 + 400;
+
     #[test]
     fn least_recently_used_images_go_first() {
-        // Each 10×10 entry budgets 300 + 400 bytes.
-        let mut store = ImageStore::new(1500);
+        let mut store = ImageStore::new(2 * SMALL + 100, 100);
         store.insert("a".into(), entry(10, 10));
         store.insert("b".into(), entry(10, 10));
         assert!(store.get("a").is_some());
@@ -333,7 +439,83 @@ mod tests {
         assert!(store.get("c").is_some());
         assert!(store.remove("a"));
         assert!(!store.remove("a"));
-        assert_eq!(store.used, 700);
+        assert_eq!(store.used, SMALL);
+    }
+
+    #[test]
+    fn the_image_count_is_capped_too() {
+        let mut store = ImageStore::new(u64::MAX / 2, 3);
+        for id in ["a", "b", "c", "d", "e"] {
+            store.insert(id.into(), entry(1, 1));
+        }
+        assert_eq!(store.entries.len(), 3);
+        assert!(store.get("b").is_none());
+        assert!(store.get("c").is_some());
+        assert_eq!(store.used, 3 * (ENTRY_OVERHEAD + 3 + 4));
+    }
+
+    fn height_of(w: usize, h: usize) -> Arc<UploadedHeight> {
+        Arc::new(UploadedHeight {
+            name: "h.png".into(),
+            raw: aomap_pipeline::height_map::RawHeight {
+                map: ScalarMap::filled(w, h, 0.5).unwrap(),
+                origin: aomap_pipeline::height_map::Origin::Memory,
+            },
+            revision: 1,
+        })
+    }
+
+    #[test]
+    fn uploads_push_old_images_out_and_clearing_gives_the_bytes_back() {
+        // Room for three plain images; a 10×10 height map (400 bytes) and mask (400) on the
+        // newest push the store over, so the least recently used image goes.
+        let mut store = ImageStore::new(3 * SMALL + 500, 100);
+        for id in ["a", "b", "c"] {
+            store.insert(id.into(), entry(10, 10));
+        }
+        assert_eq!(store.used, 3 * SMALL);
+        let c = store.get("c").unwrap();
+        *lock(&c.height) = Some(height_of(10, 10));
+        assert_eq!(c.upload_bytes(Upload::Height), 400);
+        store.refresh("c");
+        assert_eq!(store.entries.len(), 3, "400 more bytes still fit");
+        assert_eq!(store.used, 3 * SMALL + 400);
+        *lock(&c.mask) = Some(Arc::new(UploadedMask {
+            name: "m.png".into(),
+            map: ScalarMap::filled(10, 10, 1.0).unwrap(),
+            revision: 2,
+        }));
+        store.refresh("c");
+        assert!(store.get("a").is_none(), "the oldest image was dropped");
+        assert!(store.get("b").is_some());
+        assert_eq!(store.used, 2 * SMALL + 800);
+        assert_eq!(store.entries["c"].1, SMALL + 800);
+
+        // Clearing both gives their bytes back.
+        *lock(&c.height) = None;
+        store.refresh("c");
+        assert_eq!(store.used, 2 * SMALL + 400);
+        *lock(&c.mask) = None;
+        store.refresh("c");
+        assert_eq!(store.used, 2 * SMALL);
+        assert_eq!(c.budget_bytes(), SMALL);
+
+        // An image dropped meanwhile is not counted again.
+        assert!(store.remove("c"));
+        store.refresh("c");
+        assert_eq!(store.used, SMALL);
+    }
+
+    #[test]
+    fn preview_proxies_are_counted() {
+        let mut store = ImageStore::new(u64::MAX / 2, 100);
+        store.insert("a".into(), entry(10, 10));
+        let a = store.get("a").unwrap();
+        // A 5×5 proxy of encoded floats: 75 samples of 4 bytes.
+        let proxy = a.proxy(Convention::OpenGl, 2);
+        assert_eq!((proxy.width(), proxy.height()), (5, 5));
+        store.refresh("a");
+        assert_eq!(store.used, SMALL + 300);
     }
 
     #[test]

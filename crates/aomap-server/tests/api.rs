@@ -775,9 +775,9 @@ fn a_real_socket_serves_and_shuts_down() {
 
 #[tokio::test]
 async fn image_memory_is_bounded() {
-    // Each 32×32 RGB8 image budgets 3 KiB of pixels and 4 KiB of AO.
+    // Each 32×32 RGB8 image is counted for 4 KiB of overhead, 3 KiB of pixels and 4 KiB of AO.
     let (app, state) = app_with(ServeConfig {
-        cache_bytes: 16 << 10,
+        cache_bytes: 24 << 10,
         ..ServeConfig::default()
     });
     let mut ids = Vec::new();
@@ -798,6 +798,118 @@ async fn image_memory_is_bounded() {
     let reply = post(&app, "/api/images", normal_png(64, 64)).await;
     assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
     reply.error();
+}
+
+#[tokio::test]
+async fn the_number_of_images_is_bounded() {
+    let (app, state) = app_with(ServeConfig {
+        max_images: 2,
+        ..ServeConfig::default()
+    });
+    let mut ids = Vec::new();
+    for _ in 0..3 {
+        ids.push(upload(&app, flat_png(4, 4)).await["id"].clone());
+    }
+    assert_eq!(state.cached_images(), 2);
+    let first = ids[0].as_str().unwrap();
+    let reply = get(&app, &format!("/api/images/{first}")).await;
+    assert_eq!(reply.status, StatusCode::NOT_FOUND);
+    reply.error();
+    let info = get(&app, "/api/info").await.json();
+    assert_eq!(info["limits"]["max_images"], 2);
+}
+
+#[tokio::test]
+async fn uploaded_height_maps_and_masks_count_in_the_image_memory() {
+    // Each 32×32 RGB8 image is counted for 11 KiB (4 KiB of overhead, 3 KiB of pixels, 4 KiB
+    // of AO); a 32×32 height map or mask for 4 KiB more (one f32 plane).
+    let (app, state) = app_with(ServeConfig {
+        cache_bytes: 28 << 10,
+        ..ServeConfig::default()
+    });
+    let png = normal_png(32, 32);
+    let first = upload(&app, png.clone()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let second = upload(&app, png).await["id"].as_str().unwrap().to_owned();
+    assert_eq!(state.cached_bytes(), 22 << 10);
+
+    let reply = post(
+        &app,
+        &format!("/api/images/{second}/height?name=h.png"),
+        grey_png(32, 32),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::OK, "{:?}", reply.json());
+    assert_eq!(state.cached_bytes(), 26 << 10);
+    assert_eq!(state.cached_images(), 2);
+
+    // The mask does not fit beside both images: the least recently used one is dropped.
+    let reply = post(
+        &app,
+        &format!("/api/images/{second}/mask?name=m.png"),
+        grey_png(32, 32),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::OK, "{:?}", reply.json());
+    assert_eq!(state.cached_images(), 1);
+    assert_eq!(state.cached_bytes(), 19 << 10);
+    let gone = get(&app, &format!("/api/images/{first}")).await;
+    assert_eq!(gone.status, StatusCode::NOT_FOUND);
+
+    // Clearing them gives their bytes back.
+    for (kind, left) in [("height", 15 << 10), ("mask", 11 << 10)] {
+        let reply = send(
+            &app,
+            Request::delete(format!("/api/images/{second}/{kind}"))
+                .body(Body::empty())
+                .unwrap(),
+        )
+        .await;
+        assert_eq!(reply.status, StatusCode::NO_CONTENT);
+        assert_eq!(state.cached_bytes(), left, "{kind}");
+    }
+
+    // A height map that cannot fit beside its image even alone is refused.
+    let reply = post(
+        &app,
+        &format!("/api/images/{second}/height?name=big.png"),
+        grey_png(80, 80),
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE);
+    assert!(reply.error().contains("image memory"), "{}", reply.error());
+    assert_eq!(state.cached_bytes(), 11 << 10);
+}
+
+#[tokio::test]
+async fn huge_settings_bodies_are_refused_before_they_are_read() {
+    let app = app();
+    let id = upload(&app, flat_png(8, 8)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let huge = format!("{{\"step\": 1.0, \"pad\": \"{}\"}}", "x".repeat(2 << 20));
+    for uri in [
+        format!("/api/images/{id}/ao"),
+        format!("/api/images/{id}/download"),
+        "/api/presets/export".to_owned(),
+        "/api/presets/import".to_owned(),
+    ] {
+        // Declared in Content-Length, and streamed without one.
+        let declared = Request::post(&uri)
+            .header("content-type", "application/json")
+            .header("content-length", huge.len().to_string())
+            .body(Body::from(huge.clone()))
+            .unwrap();
+        let reply = send(&app, declared).await;
+        assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE, "{uri}");
+        assert!(reply.error().contains("1 MiB"), "{uri}: {}", reply.error());
+        let reply = post(&app, &uri, huge.clone()).await;
+        assert_eq!(reply.status, StatusCode::PAYLOAD_TOO_LARGE, "{uri}");
+        reply.error();
+    }
 }
 
 #[tokio::test]
