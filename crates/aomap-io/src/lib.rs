@@ -30,8 +30,10 @@
 //!   files with only R and G) are RG normal maps with `z = sqrt(max(0, 1 − x² − y²))`.
 //!   Single-channel images, and RGB images whose channels are equal in every texel, are grey
 //!   maps and are refused with [`IoErrorKind::SingleChannel`].
-//! * Float data with any negative component is taken as signed `[−1, 1]`, otherwise as encoded
-//!   like integer data (`n = 2c − 1`).
+//! * Float data with any finite negative component is taken as signed `[−1, 1]`, otherwise as
+//!   encoded like integer data (`n = 2c − 1`). NaN and ±∞ components decode as 0 (and do not
+//!   count for that choice); a texel left with no direction is treated as facing straight out
+//!   of the surface by the AO methods.
 //! * The header's dimensions are checked against [`ReadOptions::max_pixels`] before the pixel
 //!   buffer is allocated, and decoder allocations are capped in proportion to that budget.
 //! * A truncated file is refused with [`IoErrorKind::Corrupt`]. For JPEG, whose decoder fills a cut

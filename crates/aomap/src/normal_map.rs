@@ -235,6 +235,20 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_floats_do_not_decide_the_encoding() {
+        // A map encoded in [0, 1] with one −∞ texel is still read as encoded (n = 2c − 1), and
+        // every non-finite component decodes as 0.
+        let data = [0.5, 0.5, 1.0, f32::NEG_INFINITY, f32::NAN, f32::INFINITY];
+        let m = NormalMap::from_interleaved_f32(2, 1, 3, &data, Convention::OpenGl).unwrap();
+        assert_eq!(m.get(0, 0), [0.0, 0.0, 1.0]);
+        assert_eq!(m.get(1, 0), [0.0, 0.0, 0.0]);
+        let signed = [-0.5, 0.0, 0.8, f32::NEG_INFINITY, 0.0, 1.0];
+        let m = NormalMap::from_interleaved_f32(2, 1, 3, &signed, Convention::OpenGl).unwrap();
+        assert_eq!(m.get(0, 0), [-0.5, 0.0, 0.8]);
+        assert_eq!(m.get(1, 0), [0.0, 0.0, 1.0]);
+    }
+
+    #[test]
     fn single_channel_is_refused() {
         assert_eq!(
             NormalMap::from_interleaved_u8(2, 2, 1, &[0; 4], Convention::OpenGl),

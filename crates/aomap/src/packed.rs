@@ -17,7 +17,8 @@ pub enum PackedData {
     U8(Vec<u8>),
     /// 16-bit channels, `c = v / 65535`.
     U16(Vec<u16>),
-    /// Float channels; signed (`n = c`) when any used value is negative, else `n = 2c − 1`.
+    /// Float channels; signed (`n = c`) when any used finite value is negative, else
+    /// `n = 2c − 1`.
     F32(Vec<f32>),
 }
 
@@ -71,8 +72,10 @@ impl PackedNormals {
         let signed = match &data {
             PackedData::F32(v) => {
                 let used = channels.min(3);
+                // −∞ is below zero but decodes as 0 like every non-finite value: it must not
+                // make a map encoded in [0, 1] read as signed.
                 v.chunks_exact(channels)
-                    .any(|px| px[..used].iter().any(|&c| c < 0.0))
+                    .any(|px| px[..used].iter().any(|&c| c < 0.0 && c.is_finite()))
             }
             _ => false,
         };
@@ -243,9 +246,9 @@ impl NormalMap {
 
     /// Decodes interleaved float data; channels as for 8-bit.
     ///
-    /// If any value (over the channels used) is below zero the data is taken as stored signed in
-    /// `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`). Non-finite
-    /// values decode as 0.
+    /// If any finite value (over the channels used) is below zero the data is taken as stored
+    /// signed in `[−1, 1]` (`n = c`); otherwise it is encoded like integer data (`n = 2c − 1`).
+    /// Non-finite values decode as 0 and do not count for the choice.
     pub fn from_interleaved_f32(
         width: usize,
         height: usize,

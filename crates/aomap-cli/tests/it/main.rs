@@ -3,6 +3,7 @@
 
 mod cli;
 mod common;
+mod odd_inputs;
 mod options;
 mod outputs;
 mod pipeline;

@@ -7,6 +7,7 @@ mod common;
 mod dds;
 mod errors;
 mod huge_headers;
+mod odd_inputs;
 mod pack;
 mod read_formats;
 mod robustness;
