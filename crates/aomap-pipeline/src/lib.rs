@@ -19,7 +19,7 @@
 //! ```
 //! use aomap_pipeline::{Settings, Method};
 //! let s = Settings::from_toml("strength = 4.0\n[post]\ngamma = 2.2").unwrap();
-//! assert_eq!(s.method, Method::Differential);
+//! assert_eq!(s.method, Method::Combined);
 //! assert_eq!(s.strength, 4.0);
 //! assert_eq!(s.post.gamma, 2.2);
 //! assert_eq!(s.step, 1.0);
