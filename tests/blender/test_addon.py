@@ -148,10 +148,11 @@ def test_panel_draws_every_setting():
 
     log = []
     group = bpy.context.scene.aomap_bake
+    group.method = "differential"
     ui.draw_settings(Recorder(log), group)
     drawn = dict(log)
     assert list(drawn) == schema.MAIN_SETTINGS + properties.OPTION_NAMES
-    assert drawn["radius"] is False and drawn["strength"] is True  # method differential
+    assert drawn["radius"] is False and drawn["strength"] is True
     group.method = "horizon"
     log.clear()
     ui.draw_settings(Recorder(log), group)

@@ -121,7 +121,7 @@ def test_bent_normals_are_the_files_and_unit_length(tmp_path):
     # 8-bit encoding: within half a step (1/255) of the float vectors.
     assert np.abs(written - bent).max() <= 1 / 255 + 1e-6
     with pytest.raises(ValueError, match="bent normals need method horizon or combined"):
-        aomap.bent_normals(normals)
+        aomap.bent_normals(normals, method="differential")
 
 
 def test_decisions_report_their_evidence(tmp_path):

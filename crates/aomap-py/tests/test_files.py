@@ -82,7 +82,9 @@ def test_file_errors_are_the_right_exceptions(tmp_path):
     with pytest.raises(aomap.DecodeError, match=r"too many pixels.*see the max_pixels setting"):
         aomap.bake_file(png, tmp_path / "p.png", max_pixels=100)
     with pytest.raises(ValueError, match="bent_normals_out needs method horizon"):
-        aomap.bake_file(png, tmp_path / "q.png", bent_normals_out=tmp_path / "b.png")
+        aomap.bake_file(
+            png, tmp_path / "q.png", method="differential", bent_normals_out=tmp_path / "b.png"
+        )
     with pytest.raises(ValueError, match="would replace an input"):
         aomap.bake_file(png, png)
     with pytest.raises(FileNotFoundError):
