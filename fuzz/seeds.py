@@ -2,7 +2,8 @@
 """Writes the seed corpora of the fuzz targets: a few small files of each format.
 
 Run from anywhere: `python3 fuzz/seeds.py` (needs Pillow). It fills `fuzz/corpus/<target>/`
-with files named `seed-*`, leaving whatever the fuzzer has added. Pillow writes PNG, JPEG, BMP,
+with files named `seed-*`, leaving whatever the fuzzer has added; `decode` gets every format's
+seeds, `settings` two presets and a JSON object, `pipeline` none (it starts empty). Pillow writes PNG, JPEG, BMP,
 WebP, TGA and the integer TIFFs; float TIFF, OpenEXR and DDS, which Pillow does not write (or
 not as normal maps), are written here byte by byte.
 """
@@ -221,6 +222,21 @@ def main():
             "y-float": exr(4, 4, "Y", 2),
         },
         "dds": dds_seeds(),
+    }
+    # `decode` sniffs the format itself: every format's seeds (the DDS short forms excepted).
+    seeds["decode"] = {
+        f"{fmt}-{name}": data
+        for fmt, files in seeds.items()
+        for name, data in files.items()
+        if not name.startswith("short-")
+    }
+    seeds["settings"] = {
+        "preset": b'method = "horizon"\nradius = 24.0\ndirections = 12\n\n'
+        b"[post]\ngamma = 1.5\ninvert = false\n\n[output]\nbits = 16\n",
+        "preset-combined": b'method = "combined"\nmix = 0.25\nwrap = "clamp"\n',
+        "json": json.dumps(
+            {"method": "raytrace", "rays": 64, "post": {"black": 0.1}, "output": {"bits": 8}}
+        ).encode(),
     }
     png = seeds["png"]["rgb8"]
     seeds["server"] = {
