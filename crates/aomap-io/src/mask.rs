@@ -9,7 +9,7 @@ use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 use crate::detect::{detect_reader, format_name, Detected};
 use crate::error::{IoError, IoErrorKind};
 use crate::files::open_input;
-use crate::formats::raster::{decode_limits, image_error};
+use crate::formats::raster::{check_png_palette, decode_limits, image_error};
 use crate::options::ReadOptions;
 use crate::raw::check_pixels;
 
@@ -94,6 +94,9 @@ fn decode_mask<R: BufRead + Seek>(
         }
         Detected::Unknown => return Err(IoErrorKind::NotAnImage),
     };
+    if format == ImageFormat::Png {
+        check_png_palette(&mut reader)?;
+    }
     let mut image_reader = ImageReader::with_format(reader, format);
     image_reader.limits(decode_limits(max_pixels));
     let decoder = image_reader.into_decoder().map_err(image_error)?;

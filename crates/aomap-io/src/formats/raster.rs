@@ -9,7 +9,7 @@
 //! * Packing edits an existing PNG, TGA or TIFF by decoding it, replacing one channel and
 //!   encoding it again with the `image` crate's default settings.
 
-use std::io::{BufRead, Cursor, Seek};
+use std::io::{self, BufRead, Cursor, Read, Seek, SeekFrom};
 
 use aomap::{PackedData, ScalarMap};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
@@ -70,6 +70,7 @@ pub(crate) fn decode<R: BufRead + Seek>(
                 )?;
             }
         }
+        check_png_palette(&mut reader)?;
     }
     let mut image_reader = ImageReader::with_format(reader, format);
     image_reader.limits(decode_limits(max_pixels));
@@ -115,6 +116,48 @@ pub(crate) fn decode<R: BufRead + Seek>(
         channels,
         data,
     })
+}
+
+/// Refuses a PNG whose palette (PLTE chunk) is not a whole number of RGB entries, which the
+/// PNG specification forbids and the `png` crate's palette expansion does not check (it
+/// panics). Reads the chunks before the first IDAT, then returns the reader to where it was.
+pub(crate) fn check_png_palette<R: Read + Seek>(reader: &mut R) -> Result<(), IoErrorKind> {
+    let start = reader.stream_position().map_err(IoErrorKind::reading)?;
+    let bad = uneven_palette(reader);
+    reader
+        .seek(SeekFrom::Start(start))
+        .map_err(IoErrorKind::reading)?;
+    match bad {
+        Some(len) => Err(IoErrorKind::Corrupt(format!(
+            "the PNG palette (PLTE chunk) has {len} bytes, not a whole number of RGB entries"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The length of the PNG's palette chunk when it is not a multiple of 3. Only the first
+/// palette counts (the decoder refuses a second one), and only before the image data; a file
+/// that ends early is left to the decoder.
+fn uneven_palette<R: Read>(reader: &mut R) -> Option<u32> {
+    let mut head = [0u8; 8];
+    // The signature.
+    reader.read_exact(&mut head).ok()?;
+    loop {
+        reader.read_exact(&mut head).ok()?;
+        let len = u32::from_be_bytes([head[0], head[1], head[2], head[3]]);
+        match &head[4..] {
+            b"PLTE" => return (len % 3 != 0).then_some(len),
+            b"IDAT" | b"IEND" => return None,
+            // The chunk's data and CRC, read rather than skipped: no seek empties a buffer.
+            _ => {
+                io::copy(
+                    &mut reader.by_ref().take(u64::from(len) + 4),
+                    &mut io::sink(),
+                )
+                .ok()?;
+            }
+        }
+    }
 }
 
 /// The reason for an `image` decoding error.
@@ -257,6 +300,9 @@ pub(crate) fn pack(
     format: ImageFormat,
     channel: Channel,
 ) -> Result<Vec<u8>, IoErrorKind> {
+    if format == ImageFormat::Png {
+        check_png_palette(&mut Cursor::new(bytes))?;
+    }
     let img = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| IoErrorKind::Corrupt(e.to_string()))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
