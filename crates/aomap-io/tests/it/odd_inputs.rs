@@ -179,3 +179,52 @@ fn bgr_of(rgb: &[f32]) -> Vec<f32> {
         .flat_map(|p| [p[2], p[1], p[0]])
         .collect()
 }
+
+/// An OpenEXR file with many layers of many small tiles (64 layers of 64 × 64 texels in 2 × 2
+/// tiles: 65,536 tiles) decodes without trouble, as its first layer (the part the reader
+/// takes from a multi-part file), exactly.
+#[test]
+fn an_exr_of_many_tiled_layers_reads_its_first_layer() {
+    use exr::prelude::*;
+    let n = 64usize;
+    let texel = |k: usize, x: usize, y: usize| {
+        let (a, b) = (
+            (x as f32 * 0.2 + k as f32).sin() * 0.4,
+            (y as f32 * 0.3).cos() * 0.3,
+        );
+        let l = (a * a + b * b + 1.0).sqrt();
+        [a / l, b / l, 1.0 / l]
+    };
+    let encoding = Encoding {
+        blocks: Blocks::Tiles(Vec2(2, 2)),
+        ..Encoding::FAST_LOSSLESS
+    };
+    let layers: Vec<_> = (0..64)
+        .map(|k| {
+            let plane = |c: usize| {
+                FlatSamples::F32((0..n * n).map(|i| texel(k, i % n, i / n)[c]).collect())
+            };
+            Layer::new(
+                (n, n),
+                LayerAttributes::named(format!("pass{k:02}").as_str()),
+                encoding,
+                AnyChannels::sort(SmallVec::from_vec(vec![
+                    AnyChannel::new("B", plane(2)),
+                    AnyChannel::new("G", plane(1)),
+                    AnyChannel::new("R", plane(0)),
+                ])),
+            )
+        })
+        .collect();
+    let mut out = std::io::Cursor::new(Vec::new());
+    Image::from_layers(
+        ImageAttributes::new(IntegerBounds::from_dimensions((n, n))),
+        layers,
+    )
+    .write()
+    .to_buffered(&mut out)
+    .unwrap();
+    let map = decode("many.exr", &out.into_inner()).unwrap();
+    let expected = NormalMap::from_fn(n, n, |x, y| texel(0, x, y)).unwrap();
+    assert!(map == expected, "the first layer, decoded exactly");
+}
