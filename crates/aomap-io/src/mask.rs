@@ -9,7 +9,7 @@ use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 use crate::detect::{detect_reader, format_name, Detected};
 use crate::error::{IoError, IoErrorKind};
 use crate::files::open_input;
-use crate::formats::raster::{check_png_palette, decode_limits, image_error};
+use crate::formats::raster::{check_png, decode_limits, image_error};
 use crate::options::ReadOptions;
 use crate::raw::check_pixels;
 
@@ -95,7 +95,7 @@ fn decode_mask<R: BufRead + Seek>(
         Detected::Unknown => return Err(IoErrorKind::NotAnImage),
     };
     if format == ImageFormat::Png {
-        check_png_palette(&mut reader)?;
+        check_png(&mut reader, max_pixels)?;
     }
     let mut image_reader = ImageReader::with_format(reader, format);
     image_reader.limits(decode_limits(max_pixels));

@@ -57,20 +57,7 @@ pub(crate) fn decode<R: BufRead + Seek>(
     max_pixels: u64,
 ) -> Result<RawImage, IoErrorKind> {
     if format == ImageFormat::Png {
-        // The PNG decoder checks its memory limit before it tells the size: read the size
-        // from the IHDR chunk (bytes 16..24, big-endian), without consuming it, so that a
-        // header claiming too many texels is refused with its size.
-        if let Ok(head) = reader.fill_buf() {
-            if head.len() >= 24 && &head[12..16] == b"IHDR" {
-                let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
-                check_pixels(
-                    be(&head[16..20]).into(),
-                    be(&head[20..24]).into(),
-                    max_pixels,
-                )?;
-            }
-        }
-        check_png_palette(&mut reader)?;
+        check_png(&mut reader, max_pixels)?;
     }
     let mut image_reader = ImageReader::with_format(reader, format);
     image_reader.limits(decode_limits(max_pixels));
@@ -118,10 +105,31 @@ pub(crate) fn decode<R: BufRead + Seek>(
     })
 }
 
-/// Refuses a PNG whose palette (PLTE chunk) is not a whole number of RGB entries, which the
-/// PNG specification forbids and the `png` crate's palette expansion does not check (it
-/// panics). Reads the chunks before the first IDAT, then returns the reader to where it was.
-pub(crate) fn check_png_palette<R: Read + Seek>(reader: &mut R) -> Result<(), IoErrorKind> {
+/// What the `png` crate checks too late or not at all, read from the chunks before the image
+/// data (the reader is returned to where it was), for every path that decodes a PNG:
+/// * the size in the IHDR chunk against `max_pixels`: the decoder checks its memory limit
+///   before it tells the size, so a header claiming too many texels is refused with its size;
+/// * a palette (PLTE chunk) that is not a whole number of RGB entries, which the PNG
+///   specification forbids and the crate's palette expansion does not check (it panics).
+pub(crate) fn check_png<R: BufRead + Seek>(
+    reader: &mut R,
+    max_pixels: u64,
+) -> Result<(), IoErrorKind> {
+    if let Ok(head) = reader.fill_buf() {
+        if head.len() >= 24 && &head[12..16] == b"IHDR" {
+            let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+            check_pixels(
+                be(&head[16..20]).into(),
+                be(&head[20..24]).into(),
+                max_pixels,
+            )?;
+        }
+    }
+    check_png_palette(reader)
+}
+
+/// The palette half of [`check_png`].
+fn check_png_palette<R: Read + Seek>(reader: &mut R) -> Result<(), IoErrorKind> {
     let start = reader.stream_position().map_err(IoErrorKind::reading)?;
     let bad = uneven_palette(reader);
     reader
@@ -301,7 +309,7 @@ pub(crate) fn pack(
     channel: Channel,
 ) -> Result<Vec<u8>, IoErrorKind> {
     if format == ImageFormat::Png {
-        check_png_palette(&mut Cursor::new(bytes))?;
+        check_png(&mut Cursor::new(bytes), u64::MAX)?;
     }
     let img = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| IoErrorKind::Corrupt(e.to_string()))?;
