@@ -28,7 +28,7 @@ def test_bake_file_writes_the_command_lines_bytes_and_report(tmp_path):
     assert without_times(report) == without_times(cli)
     assert set(report["ms"]) == {"read", "compute", "write", "stages"}
     stages = report["ms"]["stages"]
-    assert {"smooth normals", "integrate", "horizon", "differential", "fuse"} <= set(stages)
+    assert {"smooth and integrate", "horizon", "differential", "fuse"} <= set(stages)
     assert sum(stages.values()) <= report["ms"]["compute"] + 1e-6
 
 

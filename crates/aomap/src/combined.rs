@@ -59,7 +59,7 @@
 
 use crate::differential::{differential_ao, DifferentialParams};
 use crate::error::{Error, Result};
-use crate::filter::{blur_normals, high_pass};
+use crate::filter::{blur_normals, high_pass, SmoothedNormals};
 use crate::height::{integrate_normals, HeightParams};
 use crate::horizon::{horizon_ao, HorizonParams};
 #[cfg(test)]
@@ -163,15 +163,17 @@ pub fn combined_height<N: NormalRows + ?Sized>(
     normals: &N,
     params: &CombinedParams,
 ) -> Result<ScalarMap> {
-    crate::progress::stage("smooth normals");
-    let smooth = blur_normals(normals, NORMAL_SMOOTHING)?;
     let hp = HeightParams {
         height_scale: params.height.height_scale * RELIEF_GAIN,
         ..params.height
     };
-    crate::progress::stage("integrate");
-    let height = integrate_normals(&smooth, &hp)?;
-    drop(smooth);
+    // The blurred normals are computed band by band as the integration reads them (the same
+    // values as `blur_normals`, never stored).
+    crate::progress::stage("smooth and integrate");
+    let height = match SmoothedNormals::new(normals, NORMAL_SMOOTHING)? {
+        Some(smooth) => integrate_normals(&smooth, &hp)?,
+        None => integrate_normals(&blur_normals(normals, NORMAL_SMOOTHING)?, &hp)?,
+    };
     crate::progress::stage("detrend");
     detrend_height(&height, &params.horizon, normals.wrap())
 }

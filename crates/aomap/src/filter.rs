@@ -46,17 +46,8 @@ pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMa
     let (r, k) = sampled_kernel(sigma);
     let (w, h) = (map.width(), map.height());
     let conv = |data: &mut [f32], n: usize| {
-        data.par_chunks_mut(n).for_each_init(Vec::new, |ext, row| {
-            extended(row, r, wrap, ext);
-            // out[x] = Σ_t k[t]·ext[x + t], summed in the order of t from −0.0 (as
-            // `Iterator::sum` does), one tap at a time over the whole row so that it vectorises.
-            row.fill(-0.0);
-            for (t, &kt) in k.iter().enumerate() {
-                for (o, &v) in row.iter_mut().zip(&ext[t..t + n]) {
-                    *o += kt * v;
-                }
-            }
-        })
+        data.par_chunks_mut(n)
+            .for_each_init(Vec::new, |ext, row| convolve_row(row, &k, r, wrap, ext))
     };
     let mut data = map.data().to_vec();
     conv(&mut data, w);
@@ -80,9 +71,26 @@ pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
 /// The normal map with each plane Gaussian-blurred (`sigma` texels, addressed with the map's
 /// [`NormalRows::wrap`]) and every normal renormalised (a zero result becomes `(0, 0, 1)`); the
 /// result keeps the wrap.
+///
+/// Below σ = 2 the blur is computed band by band ([`SmoothedNormals`]), so no full-size
+/// temporary exists beside the result.
 pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32) -> Result<NormalMap> {
     let (w, h) = (map.width(), map.height());
     let wrap = map.wrap();
+    if let Some(smooth) = SmoothedNormals::new(map, sigma)? {
+        let (mut x, mut y, mut z) = (
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+        );
+        let band = w.max(1) * BAND_ROWS;
+        x.par_chunks_mut(band)
+            .zip(y.par_chunks_mut(band))
+            .zip(z.par_chunks_mut(band))
+            .enumerate()
+            .for_each(|(b, ((xs, ys), zs))| smooth.decode_rows_into(b * BAND_ROWS, xs, ys, zs));
+        return Ok(NormalMap::from_planes(w, h, x, y, z)?.with_wrap(wrap));
+    }
     // The planes, decoded from the rows in one pass, then each blurred in turn.
     let (mut x, mut y, mut z) = (
         vec![0.0f32; w * h],
@@ -100,14 +108,134 @@ pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32) -> Result<Norma
         Ok(gaussian_blur(&m, sigma, wrap)?.into_vec())
     };
     let (mut x, mut y, mut z) = (blur(x)?, blur(y)?, blur(z)?);
-    // Renormalised in place (as [`NormalMap::normalized`]).
     x.par_iter_mut()
         .zip(y.par_iter_mut())
         .zip(z.par_iter_mut())
-        .for_each(|((x, y), z)| {
-            [*x, *y, *z] = crate::normal_map::unit_or([*x, *y, *z], [0.0, 0.0, 1.0]);
-        });
+        .for_each(|((x, y), z)| [*x, *y, *z] = unit_normal([*x, *y, *z]));
     Ok(NormalMap::from_planes(w, h, x, y, z)?.with_wrap(wrap))
+}
+
+/// Rows a band of [`SmoothedNormals`] covers when a whole map is made from it.
+const BAND_ROWS: usize = 64;
+
+/// The renormalisation of a blurred normal (as [`NormalMap::normalized`]).
+fn unit_normal(n: [f32; 3]) -> [f32; 3] {
+    crate::normal_map::unit_or(n, [0.0, 0.0, 1.0])
+}
+
+/// A normal source blurred by the sampled Gaussian of σ < 2 texels and renormalised, computed
+/// as it is read: [`blur_normals`]'s values (bit for bit), without storing them.
+///
+/// A band of rows `y0 .. y0 + n` is made from the `n + 2r` source rows around it (`r = ⌈3σ⌉`,
+/// addressed with the source's wrap), each convolved along the row, then the column sums
+/// taken row against row, in the same order as [`gaussian_blur`] takes them:
+///
+/// ```text
+/// b(x, y) = Σ_j k_j Σ_i k_i n(x + i − r, y + j − r),   n' = b / |b|
+/// ```
+///
+/// So a consumer that reads the map in bands (the integration of the normals reads bands of
+/// up to 64 rows) pays `2r / n` extra row passes, and holds `(n + 2r)` rows of scratch instead
+/// of 12 bytes per texel.
+pub struct SmoothedNormals<'a, N: ?Sized> {
+    map: &'a N,
+    r: usize,
+    kernel: Vec<f32>,
+}
+
+impl<'a, N: NormalRows + ?Sized> SmoothedNormals<'a, N> {
+    /// `map` blurred by `sigma`, or `None` for σ ≥ 2 (the three-box blur, which needs whole
+    /// columns: [`blur_normals`] stores it). σ ≤ 0 is no blur (the normals renormalised);
+    /// non-finite σ is an error.
+    pub fn new(map: &'a N, sigma: f32) -> Result<Option<Self>> {
+        if !sigma.is_finite() {
+            return Err(Error::InvalidParameter {
+                name: "sigma",
+                value: sigma as f64,
+                reason: "must be finite",
+            });
+        }
+        if sigma >= 2.0 {
+            return Ok(None);
+        }
+        let (r, kernel) = if sigma > 0.0 {
+            sampled_kernel(sigma)
+        } else {
+            (0, vec![1.0])
+        };
+        Ok(Some(Self { map, r, kernel }))
+    }
+}
+
+impl<N: NormalRows + ?Sized> NormalRows for SmoothedNormals<'_, N> {
+    fn width(&self) -> usize {
+        self.map.width()
+    }
+    fn height(&self) -> usize {
+        self.map.height()
+    }
+    fn wrap(&self) -> Wrap {
+        self.map.wrap()
+    }
+    fn borrowed_row(&self, _y: usize) -> Option<[&[f32]; 3]> {
+        None
+    }
+    fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+        self.decode_rows_into(y, xs, ys, zs)
+    }
+    fn decode_rows_into(&self, y0: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+        let (w, h, wrap, r) = (self.width(), self.height(), self.wrap(), self.r);
+        if w == 0 || h == 0 {
+            return;
+        }
+        let n = xs.len() / w;
+        let span = n + 2 * r;
+        // Source rows y0 − r .. y0 + n + r, each convolved along the row.
+        let mut rows = vec![0.0f32; 3 * span * w];
+        let (rx, rest) = rows.split_at_mut(span * w);
+        let (ry, rz) = rest.split_at_mut(span * w);
+        let mut ext = Vec::new();
+        for (j, ((x, y), z)) in rx
+            .chunks_exact_mut(w)
+            .zip(ry.chunks_exact_mut(w))
+            .zip(rz.chunks_exact_mut(w))
+            .enumerate()
+        {
+            let src = wrap.index(y0 as isize + j as isize - r as isize, h);
+            self.map.decode_row_into(src, x, y, z);
+            for plane in [x, y, z] {
+                convolve_row(plane, &self.kernel, r, wrap, &mut ext);
+            }
+        }
+        // Down the columns: output row i sums source rows i .. i + 2r of the band, tap by tap.
+        for (out, src) in [(&mut *xs, &*rx), (&mut *ys, &*ry), (&mut *zs, &*rz)] {
+            for (i, o) in out.chunks_exact_mut(w).enumerate() {
+                o.fill(-0.0);
+                for (t, &kt) in self.kernel.iter().enumerate() {
+                    let row = &src[(i + t) * w..(i + t + 1) * w];
+                    for (o, &v) in o.iter_mut().zip(row) {
+                        *o += kt * v;
+                    }
+                }
+            }
+        }
+        for ((x, y), z) in xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()) {
+            [*x, *y, *z] = unit_normal([*x, *y, *z]);
+        }
+    }
+}
+
+/// `row[x] = Σ_t k[t]·row[x + t − r]` (addressed with `wrap`), summed in the order of `t` from
+/// −0.0 (as `Iterator::sum` does), one tap at a time over the whole row so that it vectorises.
+fn convolve_row(row: &mut [f32], k: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
+    let n = row.len();
+    extended(row, r, wrap, ext);
+    row.fill(-0.0);
+    for (t, &kt) in k.iter().enumerate() {
+        for (o, &v) in row.iter_mut().zip(&ext[t..t + n]) {
+            *o += kt * v;
+        }
+    }
 }
 
 /// Radii of the three boxes whose variances add up to `sigma²` as closely as odd widths allow.
@@ -297,6 +425,72 @@ mod tests {
                 assert_eq!(bits(fast.data()), bits(&slow), "sigma {sigma} {wrap:?}");
             }
         }
+    }
+
+    #[test]
+    fn streamed_normal_blur_is_the_planes_blurred_one_by_one() {
+        // The reference: each plane through `gaussian_blur` (checked against the direct form
+        // above), then every normal renormalised.
+        let reference = |m: &NormalMap, sigma: f32| -> Vec<[u32; 3]> {
+            let (w, h) = (m.width(), m.height());
+            let plane = |p: &[f32]| {
+                let s = ScalarMap::from_vec(w, h, p.to_vec()).unwrap();
+                gaussian_blur(&s, sigma, m.wrap()).unwrap().into_vec()
+            };
+            let (x, y, z) = (plane(m.x()), plane(m.y()), plane(m.z()));
+            (0..w * h)
+                .map(|i| unit_normal([x[i], y[i], z[i]]).map(f32::to_bits))
+                .collect()
+        };
+        let bits = |m: &NormalMap| -> Vec<[u32; 3]> {
+            (0..m.x().len())
+                .map(|i| [m.x()[i], m.y()[i], m.z()[i]].map(f32::to_bits))
+                .collect()
+        };
+        for (w, h) in [(23usize, 9usize), (5, 2), (70, 131)] {
+            let normals = NormalMap::from_fn(w, h, |x, y| {
+                let a = ((x * 7 + y * 13) % 17) as f32 / 17.0 - 0.5;
+                let b = ((x * 3 + y * 5) % 11) as f32 / 11.0 - 0.5;
+                [a, b, 0.6]
+            })
+            .unwrap();
+            for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                let m = normals.clone().with_wrap(wrap);
+                for sigma in [0.0f32, 0.5, 0.75, 1.9] {
+                    let want = reference(&m, sigma);
+                    assert_eq!(
+                        bits(&blur_normals(&m, sigma).unwrap()),
+                        want,
+                        "{w}x{h} {sigma}"
+                    );
+                    // Read in uneven bands, and a row at a time: the same values.
+                    let smooth = SmoothedNormals::new(&m, sigma).unwrap().unwrap();
+                    let (mut x, mut y, mut z) =
+                        (vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]);
+                    let mut y0 = 0;
+                    for band in [1usize, 3, 7, 1000].iter().cycle() {
+                        if y0 >= h {
+                            break;
+                        }
+                        let n = (*band).min(h - y0);
+                        let r = y0 * w..(y0 + n) * w;
+                        smooth.decode_rows_into(
+                            y0,
+                            &mut x[r.clone()],
+                            &mut y[r.clone()],
+                            &mut z[r],
+                        );
+                        y0 += n;
+                    }
+                    let banded = NormalMap::from_planes(w, h, x, y, z).unwrap();
+                    assert_eq!(bits(&banded), want, "{w}x{h} {sigma} in bands");
+                }
+            }
+        }
+        assert!(SmoothedNormals::new(&NormalMap::flat(2, 2).unwrap(), 2.0)
+            .unwrap()
+            .is_none());
+        assert!(SmoothedNormals::new(&NormalMap::flat(2, 2).unwrap(), f32::NAN).is_err());
     }
 
     #[test]

@@ -155,18 +155,13 @@ pub fn gradients_from_normals<N: NormalRows + ?Sized>(
     let (w, h) = (map.width(), map.height());
     let mut p = vec![0.0f32; w * h];
     let mut q = vec![0.0f32; w * h];
-    p.par_chunks_mut(w)
-        .zip(q.par_chunks_mut(w))
+    let band = w.max(1) * rows_per_task(h);
+    p.par_chunks_mut(band)
+        .zip(q.par_chunks_mut(band))
         .enumerate()
-        .for_each_init(
-            || vec![0.0f32; 3 * w],
-            |buf, (row, (pr, qr))| {
-                let [xs, ys, zs] = row_of(map, row, buf);
-                for i in 0..w {
-                    (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
-                }
-            },
-        );
+        .for_each_init(Vec::new, |buf, (b, (pr, qr))| {
+            gradient_rows(map, b * rows_per_task(h), min_nz, cap, buf, pr, qr)
+        });
     Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
 }
 
@@ -179,42 +174,62 @@ pub fn integrate_normals<N: NormalRows + ?Sized>(
 ) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
+    let (cap, min_nz) = (params.slope_cap(), params.min_nz);
     let out = match map.wrap() {
-        Wrap::Repeat => {
-            let cap = params.slope_cap();
-            let min_nz = params.min_nz;
-            solve_periodic(w, h, params.height_scale, |row, dst| {
-                let mut buf = Vec::new();
-                let [xs, ys, zs] = row_of(map, row, &mut buf);
-                for (i, d) in dst.iter_mut().enumerate() {
-                    let (p, q) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
-                    *d = C32::new(p, q);
-                }
-            })
-        }
+        Wrap::Repeat => solve_periodic(w, h, params.height_scale, |y0, dst| {
+            let mut buf = Vec::new();
+            let rows = rows_of(map, y0, dst.len() / w.max(1), &mut buf);
+            for (i, d) in dst.iter_mut().enumerate() {
+                let (p, q) = texel_gradient(rows[0][i], rows[1][i], rows[2][i], min_nz, cap);
+                *d = C32::new(p, q);
+            }
+        }),
         Wrap::Clamp => {
-            let (p, q) = gradients_from_normals(map, params.min_nz)?;
-            solve_poisson_neumann(w, h, neumann_divergence(&p, &q), params.height_scale)
+            let div = neumann_divergence(w, h, |y0, pr, qr| {
+                let mut buf = Vec::new();
+                gradient_rows(map, y0, min_nz, cap, &mut buf, pr, qr)
+            });
+            solve_poisson_neumann(w, h, div, params.height_scale)
         }
     };
     ScalarMap::from_vec(w, h, out)
 }
 
-/// Row `y` of `map` as `[x, y, z]` slices: borrowed when the source stores planes, else
-/// decoded into `buf`.
-fn row_of<'a, N: NormalRows + ?Sized>(
+/// The gradients `(p, q)` of the band of rows of `map` from `y0` (as many as `pr` holds).
+fn gradient_rows<N: NormalRows + ?Sized>(
+    map: &N,
+    y0: usize,
+    min_nz: f32,
+    cap: f32,
+    buf: &mut Vec<f32>,
+    pr: &mut [f32],
+    qr: &mut [f32],
+) {
+    let [xs, ys, zs] = rows_of(map, y0, pr.len() / map.width().max(1), buf);
+    for i in 0..pr.len() {
+        (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+    }
+}
+
+/// Rows `y0 .. y0 + n` of `map` as `[x, y, z]` slices (row after row): borrowed when it is one
+/// row of a source that stores planes, else decoded into `buf` ([`NormalRows::decode_rows_into`],
+/// so a source that filters its rows does the band at once).
+fn rows_of<'a, N: NormalRows + ?Sized>(
     map: &'a N,
-    y: usize,
+    y0: usize,
+    n: usize,
     buf: &'a mut Vec<f32>,
 ) -> [&'a [f32]; 3] {
-    if let Some(row) = map.borrowed_row(y) {
-        return row;
+    if n == 1 {
+        if let Some(row) = map.borrowed_row(y0) {
+            return row;
+        }
     }
     let w = map.width();
-    buf.resize(3 * w, 0.0);
-    let (xs, rest) = buf.split_at_mut(w);
-    let (ys, zs) = rest.split_at_mut(w);
-    map.decode_row_into(y, xs, ys, zs);
+    buf.resize(3 * n * w, 0.0);
+    let (xs, rest) = buf.split_at_mut(n * w);
+    let (ys, zs) = rest.split_at_mut(n * w);
+    map.decode_rows_into(y0, xs, ys, zs);
     [&*xs, &*ys, &*zs]
 }
 
@@ -233,17 +248,24 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
     }
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
     let out = match wrap {
-        Wrap::Repeat => solve_periodic(w, h, 1.0, |row, dst| {
-            for ((d, &a), &b) in dst.iter_mut().zip(p.row(row)).zip(q.row(row)) {
+        Wrap::Repeat => solve_periodic(w, h, 1.0, |y0, dst| {
+            let band = y0 * w..y0 * w + dst.len();
+            let (p, q) = (&p.data()[band.clone()], &q.data()[band]);
+            for ((d, &a), &b) in dst.iter_mut().zip(p).zip(q) {
                 *d = C32::new(finite(a), finite(b));
             }
         }),
         Wrap::Clamp => {
-            let clean = |m: &ScalarMap| {
-                ScalarMap::from_vec(w, h, m.data().iter().map(|&v| finite(v)).collect())
-            };
-            let (p, q) = (clean(p)?, clean(q)?);
-            solve_poisson_neumann(w, h, neumann_divergence(&p, &q), 1.0)
+            let div = neumann_divergence(w, h, |y0, pr, qr| {
+                let band = y0 * w..y0 * w + pr.len();
+                for (d, &v) in pr.iter_mut().zip(&p.data()[band.clone()]) {
+                    *d = finite(v);
+                }
+                for (d, &v) in qr.iter_mut().zip(&q.data()[band]) {
+                    *d = finite(v);
+                }
+            });
+            solve_poisson_neumann(w, h, div, 1.0)
         }
     };
     ScalarMap::from_vec(w, h, out)
@@ -328,27 +350,14 @@ fn zeroed<T: Default + Send>(n: usize) -> Vec<T> {
     (0..n).into_par_iter().map(|_| T::default()).collect()
 }
 
-/// Splits the `n` rows (length `len`) of `data` into the pairs `(k, n − k)`, with rows `0` and
-/// `n/2` (even `n`) alone: the rows a Hermitian-symmetric filter needs together.
-fn mirror_pairs<T>(data: &mut [T], len: usize) -> Vec<(&mut [T], Option<&mut [T]>)> {
-    let mut rows: Vec<Option<&mut [T]>> = data.chunks_mut(len).map(Some).collect();
-    let n = rows.len();
-    let mut pairs = Vec::with_capacity(n / 2 + 1);
-    for k in 0..=n / 2 {
-        let m = (n - k) % n;
-        let a = rows[k].take().expect("each row is taken once");
-        let b = if m != k { rows[m].take() } else { None };
-        pairs.push((a, b));
-    }
-    pairs
-}
-
-/// The periodic least-squares height, times `scale`, for gradients delivered row by row as
-/// `p + i·q` by `fill`.
+/// The periodic least-squares height, times `scale`, for gradients delivered band by band as
+/// `p + i·q` by `fill(y0, rows)` (rows `y0 ..`, as many as `rows` holds).
 ///
-/// Passes: fill and FFT the rows of `a` (`h × w`); transpose into `b` (`w × h`, one row per
-/// `kx`); for each pair of rows `kx`, `−kx`, FFT them, apply the filter, inverse FFT them, while
-/// they are in cache; transpose back into `a`; inverse FFT its rows and keep the real part.
+/// Passes: fill and FFT the rows of `a` (`h × w`); then, a few hundred columns at a time, gather
+/// the pairs of columns `kx`, `−kx` into a small buffer, FFT them, apply the filter and inverse
+/// FFT them while they are in cache, and put them back; inverse FFT the rows and keep the real
+/// part. The columns are gathered a slice of the image at a time instead of transposing the
+/// whole of `a` (which would need a second `8·w·h`-byte buffer): the FFTs see the same values.
 fn solve_periodic(
     w: usize,
     h: usize,
@@ -359,18 +368,17 @@ fn solve_periodic(
     let (fwd_h, inv_h) = plans(h);
     let n = w * h;
     let mut a: Vec<C32> = zeroed(n);
+    if n == 0 {
+        return Vec::new();
+    }
     let rpt = rows_per_task(h);
     a.par_chunks_mut(w * rpt)
         .enumerate()
         .for_each(|(t, chunk)| {
-            for (k, row) in chunk.chunks_mut(w).enumerate() {
-                fill(t * rpt + k, row);
-            }
+            fill(t * rpt, chunk);
             let mut scratch = vec![C32::default(); fwd_w.get_inplace_scratch_len()];
             fwd_w.process_with_scratch(chunk, &mut scratch);
         });
-    let mut b: Vec<C32> = zeroed(n);
-    transpose(&a, h, w, &mut b);
     // With Z = P + iQ and Z̄m = conj(Z(−k)): P = (Z + Z̄m)/2, Q = (Z − Z̄m)/2i and
     // conj(D)·X = −i·s·X, so Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (ex + ey)),
     // ex = |Dx|², ey = |Dy|².
@@ -395,39 +403,77 @@ fn solve_periodic(
     let scratch_len = fwd_h
         .get_inplace_scratch_len()
         .max(inv_h.get_inplace_scratch_len());
-    mirror_pairs(&mut b, h)
-        .into_par_iter()
-        .enumerate()
-        .for_each_init(
-            || {
-                (
-                    vec![C32::default(); scratch_len],
-                    vec![C32::default(); 2 * h],
-                )
-            },
-            |(scratch, tmp), (kx, (row, mirror))| {
-                let (ta, tb) = tmp.split_at_mut(h);
-                fwd_h.process_with_scratch(row, scratch);
-                match mirror {
-                    Some(m) => {
-                        fwd_h.process_with_scratch(m, scratch);
-                        filter(kx, row, m, ta);
-                        filter((w - kx) % w, m, row, tb);
-                        inv_h.process_with_scratch(ta, scratch);
-                        inv_h.process_with_scratch(tb, scratch);
-                        row.copy_from_slice(ta);
-                        m.copy_from_slice(tb);
-                    }
-                    None => {
-                        filter(kx, row, row, ta);
-                        inv_h.process_with_scratch(ta, scratch);
-                        row.copy_from_slice(ta);
+    // Pairs (kx, −kx) for kx in 0 ..= w/2; about an eighth of the image's columns at a time.
+    let pairs = w / 2 + 1;
+    let per_slice = pairs.div_ceil(8).max(COLUMN_GROUP);
+    let mut cols = Vec::new();
+    let mut buf: Vec<C32> = Vec::new();
+    for k0 in (0..pairs).step_by(per_slice) {
+        let k1 = (k0 + per_slice).min(pairs);
+        // The slice's columns: kx ascending, then the mirrors that are other columns.
+        cols.clear();
+        cols.extend(k0..k1);
+        cols.extend((k0..k1).map(|k| (w - k) % w).filter(|&m| m >= k1 || m < k0));
+        buf.resize(cols.len() * h, C32::default());
+        // Gather: buffer row j is column cols[j], a few neighbouring columns per task.
+        buf.par_chunks_mut(h * COLUMN_GROUP)
+            .zip(cols.par_chunks(COLUMN_GROUP))
+            .for_each(|(dst, group)| {
+                for y in 0..h {
+                    let row = &a[y * w..(y + 1) * w];
+                    for (j, &c) in group.iter().enumerate() {
+                        dst[j * h + y] = row[c];
                     }
                 }
-            },
-        );
-    transpose(&b, w, h, &mut a);
-    drop(b);
+            });
+        let columns = &cols;
+        column_pairs(&mut buf, h, &columns[..k1 - k0], w)
+            .into_par_iter()
+            .enumerate()
+            .for_each_init(
+                || {
+                    (
+                        vec![C32::default(); scratch_len],
+                        vec![C32::default(); 2 * h],
+                    )
+                },
+                |(scratch, tmp), (i, (col, mirror))| {
+                    let kx = columns[i];
+                    let (ta, tb) = tmp.split_at_mut(h);
+                    fwd_h.process_with_scratch(col, scratch);
+                    match mirror {
+                        Some(m) => {
+                            fwd_h.process_with_scratch(m, scratch);
+                            filter(kx, col, m, ta);
+                            filter((w - kx) % w, m, col, tb);
+                            inv_h.process_with_scratch(ta, scratch);
+                            inv_h.process_with_scratch(tb, scratch);
+                            col.copy_from_slice(ta);
+                            m.copy_from_slice(tb);
+                        }
+                        None => {
+                            filter(kx, col, col, ta);
+                            inv_h.process_with_scratch(ta, scratch);
+                            col.copy_from_slice(ta);
+                        }
+                    }
+                },
+            );
+        // Put back, by bands of rows.
+        let buf = &buf;
+        a.par_chunks_mut(w * rpt)
+            .enumerate()
+            .for_each(|(t, chunk)| {
+                let y0 = t * rpt;
+                for (j, &c) in columns.iter().enumerate() {
+                    let col = &buf[j * h..(j + 1) * h];
+                    for (r, row) in chunk.chunks_exact_mut(w).enumerate() {
+                        row[c] = col[y0 + r];
+                    }
+                }
+            });
+    }
+    drop(buf);
     let mut out = vec![0.0f32; n];
     out.par_chunks_mut(w * rpt)
         .zip(a.par_chunks_mut(w * rpt))
@@ -439,6 +485,30 @@ fn solve_periodic(
             }
         });
     out
+}
+
+/// Neighbouring columns one task of [`solve_periodic`] gathers (a cache line of them).
+const COLUMN_GROUP: usize = 8;
+
+/// The columns of a slice gathered by [`solve_periodic`] (rows of `len` values of `data`: the
+/// columns `kxs` of a `w`-wide image, then the mirrors `w − kx` that are other columns, in the
+/// same order) as the pairs `(kx, −kx)`, with `kx = 0` and `kx = w/2` (even `w`) alone.
+fn column_pairs<'a, T>(
+    data: &'a mut [T],
+    len: usize,
+    kxs: &[usize],
+    w: usize,
+) -> Vec<(&'a mut [T], Option<&'a mut [T]>)> {
+    let (firsts, mirrors) = data.split_at_mut(kxs.len() * len);
+    let mut mirrors = mirrors.chunks_mut(len);
+    firsts
+        .chunks_mut(len)
+        .zip(kxs)
+        .map(|(col, &kx)| {
+            let alone = (w - kx) % w == kx;
+            (col, if alone { None } else { mirrors.next() })
+        })
+        .collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -621,8 +691,14 @@ fn neumann_eigen(n: usize) -> Vec<f32> {
 /// from `q`), zero outside the image. Inside it reduces to a central difference,
 /// `gx(x + ½) − gx(x − ½) = (p(x + 1) − p(x − 1)) / 2`; on the first and last texel only the
 /// inner half-step remains: `+(p(0) + p(1)) / 2` and `−(p(W − 2) + p(W − 1)) / 2`.
-fn neumann_divergence(p: &ScalarMap, q: &ScalarMap) -> Vec<f32> {
-    let (w, h) = (p.width(), p.height());
+///
+/// The gradients come band by band from `gradients(y0, p, q)` (rows `y0 ..`, as many as the
+/// slices hold), so they never exist as whole planes.
+fn neumann_divergence(
+    w: usize,
+    h: usize,
+    gradients: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
+) -> Vec<f32> {
     let diff = |prev: Option<f32>, cur: f32, next: Option<f32>| match (prev, next) {
         (Some(a), Some(b)) => 0.5 * (b - a),
         (None, Some(b)) => 0.5 * (cur + b),
@@ -630,24 +706,44 @@ fn neumann_divergence(p: &ScalarMap, q: &ScalarMap) -> Vec<f32> {
         (None, None) => 0.0,
     };
     let mut div = vec![0.0f32; w * h];
-    div.par_chunks_mut(w).enumerate().for_each(|(row, d)| {
-        let pr = p.row(row);
-        if w >= 3 {
-            for x in 1..w - 1 {
-                d[x] = 0.5 * (pr[x + 1] - pr[x - 1]);
+    if w == 0 {
+        return div;
+    }
+    let rpt = rows_per_task(h);
+    div.par_chunks_mut(w * rpt).enumerate().for_each_init(
+        || (Vec::new(), Vec::new()),
+        |(pb, qb), (band, out)| {
+            // The band's rows and one more on each side (for the vertical difference).
+            let y0 = band * rpt;
+            let rows = out.len() / w;
+            let lo = y0.saturating_sub(1);
+            let hi = (y0 + rows + 1).min(h);
+            pb.resize((hi - lo) * w, 0.0);
+            qb.resize((hi - lo) * w, 0.0);
+            gradients(lo, pb, qb);
+            let p_row = |y: usize| &pb[(y - lo) * w..(y - lo + 1) * w];
+            let q_row = |y: usize| &qb[(y - lo) * w..(y - lo + 1) * w];
+            for (r, d) in out.chunks_exact_mut(w).enumerate() {
+                let row = y0 + r;
+                let pr = p_row(row);
+                if w >= 3 {
+                    for x in 1..w - 1 {
+                        d[x] = 0.5 * (pr[x + 1] - pr[x - 1]);
+                    }
+                }
+                d[0] = diff(None, pr[0], pr.get(1).copied());
+                if w > 1 {
+                    d[w - 1] = diff(pr.get(w.wrapping_sub(2)).copied(), pr[w - 1], None);
+                }
+                let up = (row > 0).then(|| q_row(row - 1));
+                let down = (row + 1 < h).then(|| q_row(row + 1));
+                let cur = q_row(row);
+                for x in 0..w {
+                    d[x] += diff(up.map(|r| r[x]), cur[x], down.map(|r| r[x]));
+                }
             }
-        }
-        d[0] = diff(None, pr[0], pr.get(1).copied());
-        if w > 1 {
-            d[w - 1] = diff(pr.get(w.wrapping_sub(2)).copied(), pr[w - 1], None);
-        }
-        let up = (row > 0).then(|| q.row(row - 1));
-        let down = (row + 1 < h).then(|| q.row(row + 1));
-        let cur = q.row(row);
-        for x in 0..w {
-            d[x] += diff(up.map(|r| r[x]), cur[x], down.map(|r| r[x]));
-        }
-    });
+        },
+    );
     div
 }
 

@@ -25,6 +25,21 @@ pub trait NormalRows: Sync {
     fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]>;
     /// Unpacks row `y` into the three component slices (each `width` long).
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]);
+    /// Unpacks the band of rows from `y0` into the three component slices, row after row (each
+    /// a whole number of rows long, `y0` plus that number at most the height). A source that
+    /// computes a row from its neighbours (a blur) does the band at once; the others unpack row
+    /// by row.
+    fn decode_rows_into(&self, y0: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+        let w = self.width().max(1);
+        for (r, ((x, y), z)) in xs
+            .chunks_exact_mut(w)
+            .zip(ys.chunks_exact_mut(w))
+            .zip(zs.chunks_exact_mut(w))
+            .enumerate()
+        {
+            self.decode_row_into(y0 + r, x, y, z);
+        }
+    }
 }
 
 impl NormalRows for NormalMap {
@@ -105,6 +120,9 @@ impl<N: NormalRows + ?Sized> NormalRows for WithWrap<'_, N> {
     }
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         self.rows.decode_row_into(y, xs, ys, zs)
+    }
+    fn decode_rows_into(&self, y0: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+        self.rows.decode_rows_into(y0, xs, ys, zs)
     }
 }
 
