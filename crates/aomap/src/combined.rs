@@ -223,7 +223,13 @@ pub fn combined_from_parts<N: NormalRows + ?Sized>(
     crate::progress::stage("cavity");
     let cav = cavity(height, normals.wrap())?;
     crate::progress::stage("fuse");
-    Ok(fuse(&differential, horizon, &cav, params.mix))
+    Ok(fuse_into(
+        &differential,
+        horizon,
+        cav,
+        params.mix,
+        CAVITY_WEIGHT,
+    ))
 }
 
 /// The height the horizon term of the combined method sees: `height` minus its Gaussian blur
@@ -263,6 +269,17 @@ pub fn fuse_weighted(
     mix: f32,
     c: f32,
 ) -> ScalarMap {
+    fuse_into(differential, horizon, cavity.clone(), mix, c)
+}
+
+/// [`fuse_weighted`], the result written over the cavity map (one plane fewer at once).
+fn fuse_into(
+    differential: &ScalarMap,
+    horizon: &ScalarMap,
+    mut cavity: ScalarMap,
+    mix: f32,
+    c: f32,
+) -> ScalarMap {
     let (mix, c) = (mix as f64, c as f64);
     let (sd, sh, sc) = (differential.std_dev(), horizon.std_dev(), cavity.std_dev());
     // Weights of the terms that vary, renormalised to sum to 1.
@@ -280,18 +297,18 @@ pub fn fuse_weighted(
     let kd = if sd > 0.0 { w[0] * sh / sd } else { 0.0 };
     let kh = w[1];
     let kc = if sc > 0.0 { w[2] * sh / sc } else { 0.0 };
-    let data = differential
-        .data()
-        .par_iter()
+    assert_eq!(differential.data().len(), cavity.data().len(), "same size");
+    assert_eq!(horizon.data().len(), cavity.data().len(), "same size");
+    cavity
+        .data_mut()
+        .par_iter_mut()
+        .zip(differential.data().par_iter())
         .zip(horizon.data().par_iter())
-        .zip(cavity.data().par_iter())
-        .map(|((&d, &h), &cv)| {
-            let o = kd * (1.0 - d as f64) + kh * (1.0 - h as f64) + kc * cv as f64;
-            (1.0 - o).clamp(0.0, 1.0) as f32
-        })
-        .collect();
-    ScalarMap::from_vec(differential.width(), differential.height(), data)
-        .expect("same size as the inputs")
+        .for_each(|((cv, &d), &h)| {
+            let o = kd * (1.0 - d as f64) + kh * (1.0 - h as f64) + kc * *cv as f64;
+            *cv = (1.0 - o).clamp(0.0, 1.0) as f32;
+        });
+    cavity
 }
 
 #[cfg(test)]

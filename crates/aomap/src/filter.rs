@@ -51,21 +51,21 @@ pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMa
     };
     let mut data = map.data().to_vec();
     conv(&mut data, w);
-    let mut t = transpose(&data, w, h);
-    conv(&mut t, h);
-    ScalarMap::from_vec(w, h, transpose(&t, h, w))
+    columns_pass(&mut data, w, h, |col, ext| {
+        convolve_row(col, &k, r, wrap, ext)
+    });
+    ScalarMap::from_vec(w, h, data)
 }
 
 /// `map − gaussian_blur(map, sigma)`: the structure finer than about `sigma` texels.
 pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
-    let low = gaussian_blur(map, sigma, wrap)?;
-    let data = map
-        .data()
-        .par_iter()
-        .zip(low.data().par_iter())
-        .map(|(&v, &l)| v - l)
-        .collect();
-    ScalarMap::from_vec(map.width(), map.height(), data)
+    // The blur's buffer becomes the result.
+    let mut out = gaussian_blur(map, sigma, wrap)?;
+    out.data_mut()
+        .par_iter_mut()
+        .zip(map.data().par_iter())
+        .for_each(|(l, &v)| *l = v - *l);
+    Ok(out)
 }
 
 /// The normal map with each plane Gaussian-blurred (`sigma` texels, addressed with the map's
@@ -268,9 +268,11 @@ fn separable(map: &ScalarMap, radii: &[usize], wrap: Wrap) -> ScalarMap {
         return map.clone();
     }
     rows_pass(&mut data, w, radii, wrap);
-    let mut t = transpose(&data, w, h);
-    rows_pass(&mut t, h, radii, wrap);
-    let data = transpose(&t, h, w);
+    columns_pass(&mut data, w, h, |col, (ext, acc)| {
+        for &r in radii.iter().filter(|&&r| r > 0) {
+            box_row(col, r, wrap, ext, acc);
+        }
+    });
     ScalarMap::from_vec(w, h, data).expect("same size as the input")
 }
 
@@ -337,28 +339,60 @@ fn extended(row: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
     }
 }
 
-/// The `h × w` transpose of the row-major `w × h` image `src`, in 32 × 32 tiles, in parallel.
-fn transpose(src: &[f32], w: usize, h: usize) -> Vec<f32> {
-    const T: usize = 32;
-    let mut dst = vec![0.0f32; w * h];
-    // Each task writes a band of T destination rows (T source columns).
-    dst.par_chunks_mut(h * T)
-        .enumerate()
-        .for_each(|(band, out)| {
-            let x0 = band * T;
-            let x1 = (x0 + T).min(w);
-            for y0 in (0..h).step_by(T) {
-                let y1 = (y0 + T).min(h);
-                for x in x0..x1 {
-                    let o = &mut out[(x - x0) * h..(x - x0 + 1) * h];
-                    for y in y0..y1 {
-                        o[y] = src[y * w + x];
+/// Runs `f` over every column of the row-major `w × h` plane `data`, in place, as if it were a
+/// row (`f` gets the column's `h` values and a scratch of its own).
+///
+/// The columns are gathered a slice of the image at a time (about an eighth of the columns,
+/// [`COLUMN_GROUP`] neighbours per task) into a buffer where each is contiguous, filtered in
+/// parallel and put back: the vertical pass of a separable filter without a transposed copy of
+/// the whole plane.
+fn columns_pass<S: Default + Send>(
+    data: &mut [f32],
+    w: usize,
+    h: usize,
+    f: impl Fn(&mut [f32], &mut S) + Sync,
+) {
+    if w == 0 || h == 0 {
+        return;
+    }
+    let per_slice = w.div_ceil(8).next_multiple_of(COLUMN_GROUP);
+    let rows_per_task = (h / (rayon::current_num_threads() * 8)).clamp(1, 64);
+    let mut buf = vec![0.0f32; per_slice.min(w) * h];
+    for x0 in (0..w).step_by(per_slice) {
+        let cols = per_slice.min(w - x0);
+        let buf = &mut buf[..cols * h];
+        // Gather: buffer row j is column x0 + j.
+        buf.par_chunks_mut(h * COLUMN_GROUP)
+            .enumerate()
+            .for_each(|(g, dst)| {
+                let c0 = x0 + g * COLUMN_GROUP;
+                let n = dst.len() / h;
+                for y in 0..h {
+                    let row = &data[y * w + c0..y * w + c0 + n];
+                    for (j, &v) in row.iter().enumerate() {
+                        dst[j * h + y] = v;
                     }
                 }
-            }
-        });
-    dst
+            });
+        buf.par_chunks_mut(h)
+            .for_each_init(S::default, |scratch, col| f(col, scratch));
+        // Put back, by bands of rows.
+        let buf = &*buf;
+        data.par_chunks_mut(w * rows_per_task)
+            .enumerate()
+            .for_each(|(t, band)| {
+                let y0 = t * rows_per_task;
+                for (r, row) in band.chunks_exact_mut(w).enumerate() {
+                    for (j, d) in row[x0..x0 + cols].iter_mut().enumerate() {
+                        *d = buf[j * h + y0 + r];
+                    }
+                }
+            });
+    }
 }
+
+/// Neighbouring columns one task of [`columns_pass`] gathers (two cache lines of them).
+const COLUMN_GROUP: usize = 32;
 
 #[cfg(test)]
 mod tests {

@@ -186,30 +186,29 @@ pub fn horizon_ao_with_bent_normals<N: NormalRows + ?Sized>(
     Ok((ao, bent.expect("bent normals were requested")))
 }
 
-/// The accumulators and inputs of one layout (the image, or its transpose).
+/// The inputs of one layout (the image, or its transpose): the heights, and the unit normals
+/// in 16-bit fixed point ([`layout::UNIT_STEP`]: a numerical change of at most 1.5·10⁻⁵ per component,
+/// below the step of any 8- or 16-bit normal map, for 6 bytes per texel instead of 12).
 struct Layout {
     heights: Vec<f32>,
-    normals: [Vec<f32>; 3],
-    acc: Vec<f32>,
-    bent: Option<[Vec<f32>; 3]>,
+    normals: [Vec<i16>; 3],
 }
 
 /// The input planes of a layout that is done, to build the next one in (no fresh pages).
-type Spare = (Vec<f32>, [Vec<f32>; 3]);
+type Spare = (Vec<f32>, [Vec<i16>; 3]);
 
-/// What a layout leaves when its directions are swept: the accumulator, the bent-normal
-/// planes, and whether it is the transposed (shallow) layout.
-type Swept = (Vec<f32>, Option<[Vec<f32>; 3]>, bool);
+/// The accumulators of the directions swept so far (the visibility, and the bent-normal
+/// integral when asked for) and whether they are in the transposed (shallow) layout.
+type Sums = (Vec<f32>, Option<[Vec<f32>; 3]>, bool);
 
 impl Layout {
     /// The heights and the unit normals (renormalised on the way, `(0, 0, 1)` where a normal
     /// has no direction) in the layout of steep or `shallow` directions, written into `spare`
-    /// when given, and zeroed accumulators.
+    /// when given.
     fn new<N: NormalRows + ?Sized>(
         height: &ScalarMap,
         normals: &N,
         shallow: bool,
-        bent: bool,
         spare: Option<Spare>,
     ) -> Self {
         let (w, h) = (height.width(), height.height());
@@ -217,48 +216,35 @@ impl Layout {
             Some((a, b)) => (Some([a]), Some(b)),
             None => (None, None),
         };
-        let ((heights, normals), (acc, bent)) = rayon::join(
+        let (heights, normals) = rayon::join(
             || {
-                rayon::join(
-                    || {
-                        let [p] = layout::rows_to_strips(
-                            w,
-                            h,
-                            shallow,
-                            [0.0],
-                            |y, out| out[0].copy_from_slice(height.row(y)),
-                            |_| {},
-                            spare_heights,
-                        );
-                        p
+                let [p] = layout::rows_to_strips(
+                    w,
+                    h,
+                    shallow,
+                    [0.0],
+                    |y, out| out[0].copy_from_slice(height.row(y)),
+                    |_| {},
+                    spare_heights,
+                );
+                p
+            },
+            || {
+                layout::rows_to_strips(
+                    w,
+                    h,
+                    shallow,
+                    [0.0, 0.0, 1.0],
+                    |y, out| match out {
+                        [xs, ys, zs] => normals.decode_row_into(y, xs, ys, zs),
+                        _ => unreachable!("three planes"),
                     },
-                    || {
-                        layout::rows_to_strips(
-                            w,
-                            h,
-                            shallow,
-                            [0.0, 0.0, 1.0],
-                            |y, out| match out {
-                                [xs, ys, zs] => normals.decode_row_into(y, xs, ys, zs),
-                                _ => unreachable!("three planes"),
-                            },
-                            unit_normals,
-                            spare_normals,
-                        )
-                    },
+                    unit_normals,
+                    spare_normals,
                 )
             },
-            || {
-                let n = Strips::of_image(w, h, shallow).len();
-                (zeroed(n), bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]))
-            },
         );
-        Self {
-            heights,
-            normals,
-            acc,
-            bent,
-        }
+        Self { heights, normals }
     }
 }
 
@@ -289,23 +275,41 @@ fn compute<N: NormalRows + ?Sized>(
         .map(|k| Direction::new(k, params.directions, w, h, normals.wrap(), params.radius))
         .collect();
     // Steep directions run in the image's layout, shallow ones in the transpose: one layout
-    // at a time (the second one built in the first one's input planes), so that only the
-    // first one's accumulators stay while the second one runs.
+    // at a time. When the first one is done, its sums are carried over into the second
+    // layout (transposed into the first one's height plane), and the second one's heights
+    // are built in the first one's accumulator, its normals in the first one's normals: no
+    // fresh pages, and only one layout's planes at any time.
     let pool = ScratchPool::default();
+    let n_of = |shallow| Strips::of_image(w, h, shallow).len();
     let mut spare: Option<Spare> = None;
-    let mut done: Vec<Swept> = Vec::with_capacity(2);
+    let mut sums: Option<Sums> = None;
     let mut swept = 0;
     for shallow in [false, true] {
         let these: Vec<&Direction> = dirs.iter().filter(|d| d.steep != shallow).collect();
         if these.is_empty() {
             continue;
         }
+        let (mut acc, mut bent_sums, spare_in) = match (sums.take(), spare.take()) {
+            (Some((acc, bent_sums, was_shallow)), Some((heights, unit))) => {
+                let carried = layout::to_other_layout(&acc, w, h, was_shallow, heights);
+                let bent_sums = bent_sums.map(|planes| {
+                    planes.map(|p| layout::to_other_layout(&p, w, h, was_shallow, Vec::new()))
+                });
+                (carried, bent_sums, Some((acc, unit)))
+            }
+            _ => {
+                let n = n_of(shallow);
+                (
+                    zeroed(n),
+                    bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]),
+                    None,
+                )
+            }
+        };
         let Layout {
             heights,
             normals: unit,
-            mut acc,
-            mut bent,
-        } = Layout::new(height, normals, shallow, bent, spare.take());
+        } = Layout::new(height, normals, shallow, spare_in);
         for dir in these {
             if crate::progress::cancelled() {
                 return Err(Error::Cancelled);
@@ -314,37 +318,30 @@ fn compute<N: NormalRows + ?Sized>(
             swept += 1;
             let sink = Sink::Visibility {
                 normals: [&unit[0], &unit[1], &unit[2]],
-                bent: bent.is_some(),
+                bent: bent_sums.is_some(),
                 d: dir.d,
             };
             // The accumulator, then the bent-normal planes (see `Sink::Visibility`).
             let mut planes: Vec<&mut [f32]> = vec![&mut acc];
-            if let Some(b) = &mut bent {
+            if let Some(b) = &mut bent_sums {
                 planes.extend(b.iter_mut().map(|p| &mut p[..]));
             }
             run_direction(isa, &heights, dir, sink, &mut planes, &pool);
         }
         spare = Some((heights, unit));
-        done.push((acc, bent, shallow));
+        sums = Some((acc, bent_sums, shallow));
     }
     drop(pool);
     drop(spare);
-    let plane = |f: &dyn Fn(&Swept) -> &[f32]| {
-        done.iter()
-            .map(|l| (f(l), l.2))
-            .collect::<Vec<(&[f32], bool)>>()
-    };
+    let (acc, bent_sums, shallow) = sums.expect("at least one direction");
     let inv = 1.0 / params.directions as f32;
-    let acc = plane(&|l| &l.0);
-    let ao = from_strips(&acc, w, h, |a| (a * inv).clamp(0.0, 1.0));
+    let ao = from_strips(&[(&acc, shallow)], w, h, |a| (a * inv).clamp(0.0, 1.0));
+    drop(acc);
     let ao = ScalarMap::from_vec(w, h, ao)?;
-    if !bent {
+    let Some(bent_sums) = bent_sums else {
         return Ok((ao, None));
-    }
-    let [mut bx, mut by, mut bz] = [0, 1, 2].map(|c| {
-        let parts = plane(&|l| &l.1.as_ref().expect("bent normals were requested")[c]);
-        from_strips(&parts, w, h, |v| v)
-    });
+    };
+    let [mut bx, mut by, mut bz] = bent_sums.map(|p| from_strips(&[(&p, shallow)], w, h, |v| v));
     // Where no direction is visible at all, the bent normal is the texel's own normal.
     let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
     for y in 0..h {

@@ -92,7 +92,7 @@ pub(crate) enum Sink<'a> {
     /// horizons never travel through memory), and with `bent` the bent-normal integral
     /// (x, y, z) to planes 1, 2, 3. `normals` are the unit normals in the layout.
     Visibility {
-        normals: [&'a [f32]; 3],
+        normals: [&'a [i16]; 3],
         bent: bool,
         d: [f32; 2],
     },
@@ -340,7 +340,7 @@ fn accumulate<V: Vector>(
     at: Texels,
     minus: &[f32; LANES],
     plus: &[f32; LANES],
-    normals: [&[f32]; 3],
+    normals: [&[i16]; 3],
     out: &mut TaskPlanes,
     bent: bool,
     d: [f32; 2],
@@ -349,7 +349,7 @@ fn accumulate<V: Vector>(
     let m = at.m;
     if at.first != usize::MAX {
         let first = at.first;
-        let read = |p: &[f32]| layout::read_run(v, p, strips, m, first);
+        let read = |p: &[i16]| layout::read_unit_run(v, p, strips, m, first);
         let (nx, ny, nz) = (read(normals[0]), read(normals[1]), read(normals[2]));
         if bent {
             let mut vals = [[0.0f32; LANES]; 4];
@@ -374,7 +374,8 @@ fn accumulate<V: Vector>(
             continue;
         };
         let t = strips.index(m, i);
-        let (nx, ny, nz) = (normals[0][t], normals[1][t], normals[2][t]);
+        let unit = |p: &[i16]| p[t] as f32 * layout::UNIT_STEP;
+        let (nx, ny, nz) = (unit(normals[0]), unit(normals[1]), unit(normals[2]));
         if bent {
             let (a, xyz) = slice_visibility_bent(minus[l], plus[l], nx, ny, nz, d);
             out.add(0, m, i, a);

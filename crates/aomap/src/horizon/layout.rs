@@ -119,23 +119,25 @@ pub(crate) fn to_strips<const K: usize>(
 /// unpacked band by band). `reuse` are buffers of an earlier layout to write into instead of
 /// fresh memory (their contents do not matter: every value is written). The values stored are
 /// those [`to_strips`] stores for the same planes.
-pub(crate) fn rows_to_strips<const K: usize>(
+///
+/// The values are stored as `T` ([`StripValue::store`]): `f32` unchanged, or `i16` fixed point.
+pub(crate) fn rows_to_strips<T: StripValue, const K: usize>(
     w: usize,
     h: usize,
     shallow: bool,
     pad: [f32; K],
     row: impl Fn(usize, &mut [&mut [f32]]) + Sync,
     f: impl Fn(&mut [[f32; LANES]; K]) + Sync,
-    reuse: Option<[Vec<f32>; K]>,
-) -> [Vec<f32>; K] {
+    reuse: Option<[Vec<T>; K]>,
+) -> [Vec<T>; K] {
     use rayon::prelude::*;
     let s = Strips::of_image(w, h, shallow);
     let n = s.len();
-    let mut dst: [Vec<f32>; K] = match reuse {
+    let mut dst: [Vec<T>; K] = match reuse {
         Some(mut planes) => {
             for p in &mut planes {
                 if p.len() < n {
-                    p.resize(n, 0.0);
+                    p.resize(n, T::default());
                 } else {
                     p.truncate(n);
                 }
@@ -151,7 +153,7 @@ pub(crate) fn rows_to_strips<const K: usize>(
     // `b` is strip `b`; in the steep one (major = row) it is the run of its rows in every
     // strip.
     let bands = h.div_ceil(LANES);
-    let mut pieces: Vec<[Vec<&mut [f32]>; K]> = (0..bands)
+    let mut pieces: Vec<[Vec<&mut [T]>; K]> = (0..bands)
         .map(|_| std::array::from_fn(|_| Vec::new()))
         .collect();
     for (k, plane) in dst.iter_mut().enumerate() {
@@ -190,7 +192,7 @@ pub(crate) fn rows_to_strips<const K: usize>(
                     f(&mut run);
                     for k in 0..K {
                         run[k][rows..].fill(pad[k]);
-                        piece[k][0][m * LANES..(m + 1) * LANES].copy_from_slice(&run[k]);
+                        store(&mut piece[k][0][m * LANES..(m + 1) * LANES], &run[k]);
                     }
                 }
             } else {
@@ -208,14 +210,122 @@ pub(crate) fn rows_to_strips<const K: usize>(
                         f(&mut run);
                         for k in 0..K {
                             run[k][valid..].fill(pad[k]);
-                            let strip: &mut [f32] = piece[k][a];
-                            strip[r * LANES..(r + 1) * LANES].copy_from_slice(&run[k]);
+                            let strip: &mut [T] = piece[k][a];
+                            store(&mut strip[r * LANES..(r + 1) * LANES], &run[k]);
                         }
                     }
                 }
             }
         },
     );
+    dst
+}
+
+/// `dst[l] = T::store(run[l])`.
+#[inline(always)]
+fn store<T: StripValue>(dst: &mut [T], run: &[f32; LANES]) {
+    for (d, &v) in dst.iter_mut().zip(run) {
+        *d = T::store(v);
+    }
+}
+
+/// How a strip layout stores its values.
+pub(crate) trait StripValue: Copy + Default + Send + Sync {
+    /// The stored form of `v`.
+    fn store(v: f32) -> Self;
+}
+
+impl StripValue for f32 {
+    #[inline(always)]
+    fn store(v: f32) -> Self {
+        v
+    }
+}
+
+/// `i16` layouts hold values in `[−1, 1]` (the components of unit normals) in 16-bit fixed
+/// point, `round(v · 32767)` ([`UNIT_STEP`]): a step of 3.1·10⁻⁵, a fiftieth of an 8-bit normal
+/// map's step and about that of a 16-bit one, in 2 bytes instead of 4.
+impl StripValue for i16 {
+    #[inline(always)]
+    fn store(v: f32) -> Self {
+        // Rounded half away from zero (`as` truncates; written out so that it vectorises
+        // instead of calling `roundf`). `as` saturates and takes NaN to 0: every input has
+        // a stored form.
+        let x = v / UNIT_STEP;
+        (x + 0.5f32.copysign(x)) as i16
+    }
+}
+
+/// The step of the fixed point of `i16` layouts: stored value `k` means `k · UNIT_STEP`.
+pub(crate) const UNIT_STEP: f32 = 1.0 / 32767.0;
+
+/// The `LANES` values at minor indices `first ..` (`first + LANES ≤ N`) of major index `m` of
+/// the `i16` layout `src` (see [`UNIT_STEP`]), as `f32`: the end of one strip's row and the
+/// start of the next's.
+#[inline(always)]
+pub(crate) fn read_unit_run<V: Vector>(
+    v: V,
+    src: &[i16],
+    s: Strips,
+    m: usize,
+    first: usize,
+) -> [f32; LANES] {
+    let o = first % LANES;
+    let at = s.index(m, first - o);
+    let row =
+        |at: usize| -> &[i16; LANES] { src[at..at + LANES].try_into().expect("LANES values") };
+    // The next strip's row is needed only for o > 0 (it is past the layout's end for the last
+    // strip's o = 0).
+    let next = if o > 0 {
+        row(at + s.strip_len())
+    } else {
+        row(at)
+    };
+    runs::unit_run(v, row(at), next, o, UNIT_STEP)
+}
+
+/// The plane `src`, in the strip layout of steep (`shallow = false`) or shallow directions,
+/// in the other layout, written into `dst` (resized; its contents do not matter). Each
+/// `LANES × LANES` tile is a block of `LANES²` consecutive values in both layouts, transposed;
+/// the padding of the result is 0. Parallel over the result's strips.
+pub(crate) fn to_other_layout(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    shallow: bool,
+    mut dst: Vec<f32>,
+) -> Vec<f32> {
+    use rayon::prelude::*;
+    let (from, to) = (
+        Strips::of_image(w, h, shallow),
+        Strips::of_image(w, h, !shallow),
+    );
+    assert_eq!(src.len(), from.len());
+    dst.resize(to.len(), 0.0);
+    if to.len() == 0 {
+        return dst;
+    }
+    // Strip b of the result holds the source's major indices b·LANES ..; within it, major
+    // index i (the source's minor) has the LANES values of those source majors.
+    dst.par_chunks_mut(to.strip_len())
+        .enumerate()
+        .for_each(|(b, strip)| {
+            let majors = (from.major - b * LANES).min(LANES);
+            for a in 0..from.minor.div_ceil(LANES) {
+                let minors = (from.minor - a * LANES).min(LANES);
+                let tile = &src[a * from.strip_len() + b * LANES * LANES..][..majors * LANES];
+                for il in 0..minors {
+                    let out = &mut strip[(a * LANES + il) * LANES..][..LANES];
+                    for (ml, o) in out.iter_mut().enumerate() {
+                        *o = if ml < majors {
+                            tile[ml * LANES + il]
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+            }
+        });
     dst
 }
 
@@ -292,6 +402,7 @@ pub(crate) fn lerp_run<V: Vector>(
 
 /// The `LANES` values at minor indices `first ..` (`first + LANES ≤ N`) of major index `m`
 /// of the layout `src`: the end of one strip's row and the start of the next's.
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn read_run<V: Vector>(
     v: V,
@@ -328,6 +439,43 @@ mod tests {
                 }
             }
             all
+        }
+    }
+
+    /// Every fixed-point run of `l` at one level.
+    struct UnitRuns<'a> {
+        l: &'a [i16],
+        s: Strips,
+    }
+
+    impl Kernel for UnitRuns<'_> {
+        type Output = Vec<[f32; LANES]>;
+
+        fn run<V: Vector>(self, v: V) -> Self::Output {
+            let mut all = Vec::new();
+            for m in 0..self.s.major {
+                for i0 in 0..self.s.minor.saturating_sub(LANES) {
+                    all.push(read_unit_run(v, self.l, self.s, m, i0));
+                }
+            }
+            all
+        }
+    }
+
+    #[test]
+    fn fixed_point_rounds_to_the_nearest_step_and_saturates() {
+        for (v, k) in [
+            (0.0f32, 0i16),
+            (1.0, 32767),
+            (-1.0, -32767),
+            (0.4 * UNIT_STEP, 0),
+            (0.6 * UNIT_STEP, 1),
+            (-0.6 * UNIT_STEP, -1),
+            (2.0, i16::MAX),
+            (-2.0, i16::MIN),
+            (f32::NAN, 0),
+        ] {
+            assert_eq!(i16::store(v), k, "{v}");
         }
     }
 
@@ -401,6 +549,23 @@ mod tests {
                         reuse,
                     );
                     assert_eq!(by_rows, [p.clone(), q.clone()], "{w}x{h} shallow {shallow}");
+                }
+                // Into the other layout: what building that layout gives (padding 0).
+                let other = plane_to_strips(&src, w, h, !shallow, 0.0);
+                assert_eq!(to_other_layout(&l, w, h, shallow, vec![7.0; 5]), other);
+                // Fixed-point runs, read on every level: the stored values, converted.
+                let units: Vec<i16> = l.iter().map(|v| i16::store(v / 4096.0)).collect();
+                let mut expected = Vec::new();
+                for m in 0..s.major {
+                    for i0 in 0..s.minor.saturating_sub(LANES) {
+                        let run: [f32; LANES] =
+                            std::array::from_fn(|k| units[s.index(m, i0 + k)] as f32 * UNIT_STEP);
+                        expected.push(run);
+                    }
+                }
+                for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
+                    let got = Isa::new(level).run(UnitRuns { l: &units, s });
+                    assert_eq!(got, expected, "{level}");
                 }
                 let back = from_strips(&[(&l, shallow), (&l, shallow)], w, h, |v| v + 0.5);
                 assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));

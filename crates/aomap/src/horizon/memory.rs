@@ -2,10 +2,10 @@
 //! spread over the workers, and (on Linux) backed by transparent huge pages where the system
 //! allows them.
 //!
-//! A call holds one strip layout at a time (heights, three normal components and the
-//! accumulator: five planes of `f32`, three more for bent normals) besides the first layout's
-//! accumulators, the second layout being built in the first one's input planes; at 2048² a
-//! layout is about 84 MB, some 20 000 pages of 4 KiB, each a fault on first touch. Advising the
+//! A call holds one strip layout at a time (heights and the accumulator in `f32`, the three
+//! normal components in 16-bit fixed point: 14 bytes per texel, 12 more for bent normals), the
+//! second layout being built in the first one's buffers; at 2048² a layout is about 59 MB, some
+//! 14 000 pages of 4 KiB, each a fault on first touch. Advising the
 //! kernel (`madvise(MADV_HUGEPAGE)`, honoured when `/sys/kernel/mm/transparent_hugepage/enabled`
 //! is `always` or `madvise`) maps them 2 MiB at a time: `perf stat -e page-faults` on
 //! `aomap-eval horizon-time` (2048², three calls, whole process, when both layouts were held
@@ -21,10 +21,10 @@ use rayon::prelude::*;
 /// (`vec![0.0; n]` maps the shared zero page lazily instead; a plane that is read before it is
 /// written, an accumulator, then takes a second, copy-on-write fault per page, each with a TLB
 /// shootdown across the cores.)
-pub(crate) fn zeroed(n: usize) -> Vec<f32> {
-    let mut v: Vec<f32> = Vec::with_capacity(n);
+pub(crate) fn zeroed<T: Copy + Default + Send + Sync>(n: usize) -> Vec<T> {
+    let mut v: Vec<T> = Vec::with_capacity(n);
     advise_huge_pages(v.spare_capacity_mut());
-    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
+    v.par_extend(rayon::iter::repeat_n(T::default(), n));
     v
 }
 
@@ -35,7 +35,7 @@ mod tests {
     #[test]
     fn zeroed_planes_hold_zeros() {
         for n in [0, 1, 1000, 5 << 20] {
-            let v = zeroed(n);
+            let v: Vec<f32> = zeroed(n);
             assert_eq!(v.len(), n);
             assert!(v.iter().all(|&x| x == 0.0));
         }

@@ -1,6 +1,6 @@
 use super::direction::Direction;
 use super::driver::direction_horizons;
-use super::layout::plane_to_strips;
+use super::layout::{plane_to_strips, StripValue, UNIT_STEP};
 use super::sweep::{NO_HORIZON, SENTINEL};
 use super::visibility::{fast_atan2_right, side, slice_visibility_bent};
 use super::*;
@@ -285,6 +285,8 @@ fn fused_visibility_matches_the_planes() {
             };
             let normals = normals.clone().with_wrap(wrap);
             let mut acc = vec![0.0f32; w * h];
+            // The same with the normals as given, before the layout's fixed point.
+            let mut exact = vec![0.0f32; w * h];
             let mut bent = [
                 vec![0.0f32; w * h],
                 vec![0.0f32; w * h],
@@ -306,7 +308,14 @@ fn fused_visibility_matches_the_planes() {
                     for x in 0..w {
                         let (m, i) = if dir.steep { (y, x) } else { (x, y) };
                         let t = dir.strips.index(m, i);
-                        let [nx, ny, nz] = normals.get(x, y);
+                        let given = normals.get(x, y);
+                        let (a, _) = slice_visibility_bent(
+                            minus[t], plus[t], given[0], given[1], given[2], dir.d,
+                        );
+                        exact[y * w + x] += a;
+                        // The layout stores the renormalised normal in 16-bit fixed point.
+                        let [nx, ny, nz] = crate::normal_map::unit_or(given, [0.0, 0.0, 1.0])
+                            .map(|c| <i16 as StripValue>::store(c) as f32 * UNIT_STEP);
                         let (a, b) = slice_visibility_bent(minus[t], plus[t], nx, ny, nz, dir.d);
                         acc[y * w + x] += a;
                         for (p, v) in bent.iter_mut().zip(b) {
@@ -333,6 +342,15 @@ fn fused_visibility_matches_the_planes() {
                     assert!(
                         (ao2.get(x, y) - e).abs() < 1e-6,
                         "{wrap} r={radius} ({x},{y})"
+                    );
+                    // The fixed point moves the AO by about its own step (3.1·10⁻⁵), what a
+                    // 16-bit normal map's quantisation does too; a hundredth of an 8-bit
+                    // output's step.
+                    let unquantised = (exact[i] * inv).clamp(0.0, 1.0);
+                    assert!(
+                        (ao.get(x, y) - unquantised).abs() < 4e-5,
+                        "{wrap} r={radius} ({x},{y}): {} against {unquantised}",
+                        ao.get(x, y)
                     );
                     let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
                     let got = bn.get(x, y);

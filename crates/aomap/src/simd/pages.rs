@@ -27,7 +27,7 @@ pub(crate) fn advise_huge_pages<T>(region: &mut [MaybeUninit<T>]) {
 /// Hints that the cache line at `p` will be used soon. Any address: a prefetch never faults
 /// and reads nothing observable.
 #[inline(always)]
-pub(crate) fn prefetch(p: *const f32) {
+pub(crate) fn prefetch<T>(p: *const T) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch never faults and reads nothing observable (SSE, part of x86-64).
     unsafe {
@@ -40,6 +40,6 @@ pub(crate) fn prefetch(p: *const f32) {
 
 /// [`prefetch`] of index `at` of `plane` (any index, even outside it).
 #[inline(always)]
-pub(crate) fn prefetch_index(plane: &[f32], at: usize) {
+pub(crate) fn prefetch_index<T>(plane: &[T], at: usize) {
     prefetch(plane.as_ptr().wrapping_add(at));
 }

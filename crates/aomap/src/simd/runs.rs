@@ -32,8 +32,37 @@ pub(crate) fn lerp_run<V: Vector>(
     v
 }
 
+/// `v[l] = r(l) · step` over the 32 values `r = a ++ b` of two rows of 16-bit fixed point, for
+/// `l = o .. o + LANES` (`o < LANES`): the run of the strip rows `a` and `b`, converted. The
+/// same arithmetic on every level.
+#[inline(always)]
+pub(crate) fn unit_run<V: Vector>(
+    _: V,
+    a: &[i16; LANES],
+    b: &[i16; LANES],
+    o: usize,
+    step: f32,
+) -> [f32; LANES] {
+    assert!(o < LANES);
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx512 {
+        // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F.
+        return unsafe { avx512::unit_run(a, b, o, step) };
+    }
+    let mut v = [0.0f32; LANES];
+    let (lo, hi) = v.split_at_mut(LANES - o);
+    for (d, &x) in lo.iter_mut().zip(&a[o..]) {
+        *d = x as f32 * step;
+    }
+    for (d, &x) in hi.iter_mut().zip(&b[..o]) {
+        *d = x as f32 * step;
+    }
+    v
+}
+
 /// The run of `src` whose lanes `..LANES − o` are `src[a ..]` and whose lanes `LANES − o ..`
 /// are `src[b .. b + o]` (`o < LANES`; `b` is not used when `o = 0`).
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn read_run<V: Vector>(_: V, src: &[f32], a: usize, b: usize, o: usize) -> [f32; LANES] {
     assert!(o < LANES && a + (LANES - o) <= src.len() && (o == 0 || b + o <= src.len()));
@@ -122,6 +151,34 @@ mod avx512 {
         let lo = _mm512_permutex2var_ps(a, i, b);
         let hi = _mm512_permutex2var_ps(a, _mm512_add_epi32(i, _mm512_set1_epi32(1)), b);
         let v = _mm512_add_ps(lo, _mm512_mul_ps(_mm512_sub_ps(hi, lo), _mm512_set1_ps(f)));
+        let mut out = [0.0f32; LANES];
+        // SAFETY: `out` holds 16 values.
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), v) };
+        out
+    }
+
+    /// See [`super::unit_run`]: both rows widened to `f32`, one permute.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn unit_run(
+        ra: &[i16; LANES],
+        rb: &[i16; LANES],
+        o: usize,
+        step: f32,
+    ) -> [f32; LANES] {
+        // SAFETY: both arrays hold LANES = 16 values of 2 bytes, one unaligned 256-bit load
+        // each.
+        let (a, b) = unsafe {
+            (
+                _mm256_loadu_si256(ra.as_ptr().cast()),
+                _mm256_loadu_si256(rb.as_ptr().cast()),
+            )
+        };
+        let a = _mm512_cvtepi32_ps(_mm512_cvtepi16_epi32(a));
+        let b = _mm512_cvtepi32_ps(_mm512_cvtepi16_epi32(b));
+        let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let i = _mm512_add_epi32(iota, _mm512_set1_epi32(o as i32));
+        let v = _mm512_mul_ps(_mm512_permutex2var_ps(a, i, b), _mm512_set1_ps(step));
         let mut out = [0.0f32; LANES];
         // SAFETY: `out` holds 16 values.
         unsafe { _mm512_storeu_ps(out.as_mut_ptr(), v) };
