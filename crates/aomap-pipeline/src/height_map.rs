@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use aomap::depth::{calibrated, fit_depth, resample, DepthFit};
-use aomap::{NormalMap, ScalarMap};
+use aomap::{NormalRows, ScalarMap};
 use serde::Serialize;
 
 use crate::naming::{strip_normal_suffix, strip_resolution};
@@ -220,10 +220,10 @@ pub fn fit_wrap(settings: &Settings) -> aomap::Wrap {
 /// fits its depth against them and returns the height in texels for the methods
 /// (`height_scale · depth · (H − mean)`), or `None` when the fit says the maps do not match and
 /// the depth was left to `auto`. Both address the borders with the normals' wrap.
-pub fn prepare(
+pub fn prepare<N: NormalRows + ?Sized>(
     settings: &Settings,
     raw: &RawHeight,
-    normals: &NormalMap,
+    normals: &N,
 ) -> Result<(Option<ScalarMap>, HeightMapReport), PipelineError> {
     let (nw, nh) = (normals.width(), normals.height());
     let wrap = normals.wrap();

@@ -100,13 +100,13 @@ pub fn run_with_maps(
 ) -> Result<(Outputs, Option<crate::height_map::HeightMapReport>), PipelineError> {
     match height {
         Some(raw) if settings.uses_height() => {
-            // The planes are unpacked once, for the fit and for the method (whose own wrap is
-            // decided below, on the same planes).
+            // The fit reads the packed rows under the fit's wrap (the method's own wrap is
+            // decided below).
             let fit_wrap = crate::height_map::fit_wrap(settings);
-            let planes = normals.to_normal_map().with_wrap(fit_wrap);
+            let lent = WithWrap::new(normals, fit_wrap);
             aomap::progress::stage("height map");
-            let (given, report) = crate::height_map::prepare(settings, raw, &planes)?;
-            let outputs = covered(settings, &planes, mask, extras, wrap, given.as_ref())?;
+            let (given, report) = crate::height_map::prepare(settings, raw, &lent)?;
+            let outputs = covered(settings, &lent, mask, extras, wrap, given.as_ref())?;
             Ok((outputs, Some(report)))
         }
         _ => Ok((covered(settings, normals, mask, extras, wrap, None)?, None)),

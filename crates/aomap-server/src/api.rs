@@ -764,11 +764,10 @@ async fn upload_height(
             };
             let settings = Settings::default();
             let decided = decisions_for(entry, &settings);
-            let planes = entry
-                .normals(decided.convention)
-                .to_normal_map()
-                .with_wrap(aomap_pipeline::height_map::fit_wrap(&settings));
-            let (_, report) = aomap_pipeline::height_map::prepare(&settings, &raw, &planes)?;
+            let normals = entry.normals(decided.convention);
+            let lent =
+                aomap::WithWrap::new(&*normals, aomap_pipeline::height_map::fit_wrap(&settings));
+            let (_, report) = aomap_pipeline::height_map::prepare(&settings, &raw, &lent)?;
             let answer = json!({
                 "name": name,
                 "width": raw.map.width(),

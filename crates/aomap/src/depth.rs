@@ -15,6 +15,9 @@
 //! `s` by least squares through the origin over both components, made robust for what real
 //! pairs of maps hold:
 //!
+//! * the fit runs on a regular grid of at most about [`FIT_TEXELS`] texels (all of them up to
+//!   512²), each with its own window of the filter below, so it costs the same at any size and
+//!   makes no full-size plane;
 //! * both gradient fields are box-blurred with the same 5×5 filter first (a linear filter keeps
 //!   the proportion): it removes JPEG noise and the fine detail a normal map often has and its
 //!   height map lacks;
@@ -28,12 +31,12 @@
 //! blurred mask or another surface.
 
 use crate::error::{Error, Result};
-use crate::filter::box_blur;
-use crate::height::{gradients_from_normals, HeightParams};
-use crate::normal_map::NormalMap;
+use crate::height::{gradient_rows, HeightParams};
+use crate::rows::NormalRows;
 use crate::sample::sample_scalar;
 use crate::scalar_map::ScalarMap;
 use crate::wrap::Wrap;
+use rayon::prelude::*;
 
 /// The result of [`fit_depth`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,10 +57,34 @@ const HUBER_K: f64 = 1.345;
 /// Reweighting rounds after the plain least-squares start.
 const ROUNDS: usize = 6;
 
+/// Most texels [`fit_depth`] samples: a regular grid of about this many (one texel in
+/// `stride²`, `stride = ⌈√(texels / FIT_TEXELS)⌉`), so the fit costs the same at 8K as at 512².
+/// The box filter makes neighbouring texels' gradients nearly equal, so a grid of a quarter of
+/// a million loses little (measured in docs/height.md, "The cost of the fit").
+pub const FIT_TEXELS: usize = 1 << 18;
+
 /// Fits the depth of `height` (the normal map's size; any units) against `normals` (OpenGL
 /// frame), with the slope cap of `min_nz` and the border handling of the normals'
-/// [`NormalMap::wrap`]. See the module documentation for the model.
-pub fn fit_depth(height: &ScalarMap, normals: &NormalMap, min_nz: f32) -> Result<DepthFit> {
+/// [`NormalRows::wrap`]. See the module documentation for the model.
+///
+/// The fit runs over a regular grid of at most about [`FIT_TEXELS`] texels; at each, both
+/// gradient fields are averaged over the filter's window right there, so no full-size plane is
+/// made.
+pub fn fit_depth<N: NormalRows + ?Sized>(
+    height: &ScalarMap,
+    normals: &N,
+    min_nz: f32,
+) -> Result<DepthFit> {
+    fit_depth_sampled(height, normals, min_nz, FIT_TEXELS)
+}
+
+/// [`fit_depth`] over a grid of at most about `max_texels` texels.
+fn fit_depth_sampled<N: NormalRows + ?Sized>(
+    height: &ScalarMap,
+    normals: &N,
+    min_nz: f32,
+    max_texels: usize,
+) -> Result<DepthFit> {
     let (w, h) = (normals.width(), normals.height());
     let wrap = normals.wrap();
     if (height.width(), height.height()) != (w, h) {
@@ -66,31 +93,67 @@ pub fn fit_depth(height: &ScalarMap, normals: &NormalMap, min_nz: f32) -> Result
             found: (height.width(), height.height()),
         });
     }
-    let (p, q) = gradients_from_normals(normals, min_nz)?;
-    let cap = HeightParams {
+    let params = HeightParams {
         min_nz,
         ..HeightParams::default()
-    }
-    .slope_cap();
-    // Texels at the cap carry a clamped slope: out of the fit.
-    let usable: Vec<bool> = p
-        .data()
-        .iter()
-        .zip(q.data())
-        .map(|(&a, &b)| a.abs() < 0.999 * cap && b.abs() < 0.999 * cap)
+    };
+    params.validate()?;
+    let cap = params.slope_cap();
+    let stride = ((w * h) as f64 / max_texels.max(1) as f64)
+        .sqrt()
+        .ceil()
+        .max(1.0) as usize;
+    let grid = |n: usize| (stride / 2..n).step_by(stride).collect::<Vec<usize>>();
+    let (xs, ys) = (grid(w), grid(h));
+    let r = BLUR_RADIUS as isize;
+    let k = 2 * BLUR_RADIUS + 1;
+    let window = (k * k) as f64;
+    // Pairs (height gradient, normals' gradient) over both components, row of samples by row.
+    let rows: Vec<Vec<(f64, f64)>> = ys
+        .par_iter()
+        .map_init(
+            || std::array::from_fn::<Vec<f32>, 5, _>(|_| Vec::new()),
+            |[buf, p, q, gx, gy], &y| {
+                // Both gradients of the window's rows (addressed with the wrap), whole rows.
+                for v in [&mut *p, &mut *q, &mut *gx, &mut *gy] {
+                    v.resize(k * w, 0.0);
+                }
+                let wy = |j: usize| wrap.index(y as isize + j as isize - r, h);
+                for j in 0..k {
+                    let rows = j * w..(j + 1) * w;
+                    let (pr, qr) = (&mut p[rows.clone()], &mut q[rows.clone()]);
+                    gradient_rows(normals, wy(j), min_nz, cap, buf, pr, qr);
+                    central_gradient_row(height, wy(j), wrap, &mut gx[rows.clone()], &mut gy[rows]);
+                }
+                let mut out = Vec::with_capacity(2 * xs.len());
+                for &x in &xs {
+                    // A texel at the cap carries a clamped slope: out of the fit.
+                    let centre = BLUR_RADIUS * w + x;
+                    if !(p[centre].abs() < 0.999 * cap && q[centre].abs() < 0.999 * cap) {
+                        continue;
+                    }
+                    let [mut sp, mut sq, mut sgx, mut sgy] = [0.0f64; 4];
+                    for j in 0..k {
+                        for i in -r..=r {
+                            let tx = wrap.index(x as isize + i, w);
+                            let t = j * w + tx;
+                            sp += p[t] as f64;
+                            sq += q[t] as f64;
+                            sgx += gx[t] as f64;
+                            sgy += gy[t] as f64;
+                        }
+                    }
+                    let values = [sgx, sp, sgy, sq].map(|v| v / window);
+                    if values.iter().all(|v| v.is_finite()) {
+                        out.push((values[0], values[1]));
+                        out.push((values[2], values[3]));
+                    }
+                }
+                out
+            },
+        )
         .collect();
-    let (gx, gy) = central_gradient(height, wrap);
-    let blur = |m: &ScalarMap| box_blur(m, BLUR_RADIUS, wrap);
-    let (p, q, gx, gy) = (blur(&p), blur(&q), blur(&gx), blur(&gy));
-    // Pairs (height gradient, normals' gradient) over both components.
-    let mut pairs: Vec<(f64, f64)> = Vec::with_capacity(2 * w * h);
-    for (i, &ok) in usable.iter().enumerate() {
-        let values = [gx.data()[i], p.data()[i], gy.data()[i], q.data()[i]];
-        if ok && values.iter().all(|v| v.is_finite()) {
-            pairs.push((values[0] as f64, values[1] as f64));
-            pairs.push((values[2] as f64, values[3] as f64));
-        }
-    }
+    let pairs = rows.concat();
     let texels = pairs.len() / 2;
     let mut weights = vec![1.0f64; pairs.len()];
     let mut scale = weighted_slope(&pairs, &weights);
@@ -129,35 +192,31 @@ pub fn fit_depth(height: &ScalarMap, normals: &NormalMap, min_nz: f32) -> Result
     })
 }
 
-/// `∂H/∂x` and `∂H/∂row` by central differences, one-sided at clamped borders.
-fn central_gradient(map: &ScalarMap, wrap: Wrap) -> (ScalarMap, ScalarMap) {
+/// `∂H/∂x` and `∂H/∂row` along row `y` by central differences (neighbours addressed with
+/// `wrap`), one-sided at clamped borders, into `gx` and `gy`.
+fn central_gradient_row(map: &ScalarMap, y: usize, wrap: Wrap, gx: &mut [f32], gy: &mut [f32]) {
     let (w, h) = (map.width(), map.height());
-    let at = |x: isize, y: isize| map.get(wrap.index(x, w), wrap.index(y, h));
-    let span = |i: isize, n: usize| -> f32 {
-        match wrap {
-            Wrap::Repeat => 2.0,
-            // At a clamped border the neighbour beyond is the texel itself: a one-sided step.
-            Wrap::Clamp => {
-                if i == 0 || i as usize == n - 1 {
-                    1.0
-                } else {
-                    2.0
-                }
-            }
-        }
+    // At a clamped border the neighbour beyond is the texel itself: a one-sided step.
+    let span = |i: usize, n: usize| match wrap {
+        Wrap::Clamp if i == 0 || i + 1 == n => 1.0,
+        _ => 2.0,
     };
-    let mut gx = Vec::with_capacity(w * h);
-    let mut gy = Vec::with_capacity(w * h);
-    for y in 0..h as isize {
-        for x in 0..w as isize {
-            gx.push((at(x + 1, y) - at(x - 1, y)) / span(x, w));
-            gy.push((at(x, y + 1) - at(x, y - 1)) / span(y, h));
-        }
+    let row = map.row(y);
+    let (up, down) = (
+        map.row(wrap.index(y as isize - 1, h)),
+        map.row(wrap.index(y as isize + 1, h)),
+    );
+    let sy = span(y, h);
+    for x in 0..w {
+        let (l, r) = if x > 0 && x + 1 < w {
+            (row[x - 1], row[x + 1])
+        } else {
+            let at = |x: isize| row[wrap.index(x, w)];
+            (at(x as isize - 1), at(x as isize + 1))
+        };
+        gx[x] = (r - l) / span(x, w);
+        gy[x] = (down[x] - up[x]) / sy;
     }
-    (
-        ScalarMap::from_vec(w, h, gx).expect("same size"),
-        ScalarMap::from_vec(w, h, gy).expect("same size"),
-    )
 }
 
 /// The weighted least-squares slope through the origin of `n ≈ s·g`; `None` when the height
@@ -237,6 +296,7 @@ pub fn calibrated(height: &ScalarMap, scale: f32) -> ScalarMap {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::NormalMap;
 
     /// A tileable relief and its normal map made the way a bake makes it: heights at 4× the
     /// resolution, normals taken there and box-averaged down (not the central difference the
@@ -331,15 +391,22 @@ mod tests {
                 -1.0,
             ),
         ] {
-            let fit = fit_depth(&h, &normals, 0.05).unwrap();
-            let error = (fit.scale - sign * truth).abs() / truth;
-            assert!(
-                error < 0.02,
-                "{label}: scale {} vs {}",
-                fit.scale,
-                sign * truth
-            );
-            assert!(fit.r > 0.95, "{label}: r {}", fit.r);
+            // Every texel, and one in 3 × 3 (what a map above FIT_TEXELS gets).
+            for (max, texels) in [(FIT_TEXELS, 96 * 96), (96 * 96 / 9, 32 * 32)] {
+                let fit = fit_depth_sampled(&h, &normals, 0.05, max).unwrap();
+                let error = (fit.scale - sign * truth).abs() / truth;
+                assert!(
+                    error < 0.02,
+                    "{label} ({max}): scale {} vs {}",
+                    fit.scale,
+                    sign * truth
+                );
+                assert!(fit.r > 0.95, "{label} ({max}): r {}", fit.r);
+                assert!(
+                    fit.texels <= texels && fit.texels > texels * 9 / 10,
+                    "{label}"
+                );
+            }
         }
     }
 

@@ -196,7 +196,7 @@ pub fn integrate_normals<N: NormalRows + ?Sized>(
 }
 
 /// The gradients `(p, q)` of the band of rows of `map` from `y0` (as many as `pr` holds).
-fn gradient_rows<N: NormalRows + ?Sized>(
+pub(crate) fn gradient_rows<N: NormalRows + ?Sized>(
     map: &N,
     y0: usize,
     min_nz: f32,
