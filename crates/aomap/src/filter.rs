@@ -13,7 +13,9 @@
 //!
 //! Samples beyond the border follow [`Wrap`]: `Repeat` tiles (windows wider than the image wrap
 //! around as often as needed), `Clamp` repeats the edge texel. Rows are filtered in parallel with
-//! rayon; the vertical pass runs on a transposed copy so that it is a row pass as well.
+//! rayon; for the vertical pass the columns are gathered a slice of the image at a time into a
+//! buffer where each is contiguous (`columns_pass`), so it is a row pass as well, without a
+//! transposed copy of the whole plane.
 
 use crate::error::{Error, Result};
 use crate::normal_map::NormalMap;
