@@ -17,7 +17,8 @@
 //! buffer where each is contiguous (`columns_pass`), so it is a row pass as well, without a
 //! transposed copy of the whole plane.
 
-use crate::error::{Error, Result};
+use crate::columns;
+use crate::error::{require_finite, Result};
 use crate::normal_map::NormalMap;
 use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
@@ -32,13 +33,7 @@ pub fn box_blur(map: &ScalarMap, radius: usize, wrap: Wrap) -> ScalarMap {
 /// Gaussian blur of standard deviation `sigma` texels (three box passes, see the module
 /// documentation). `sigma ≤ 0` returns a copy; non-finite `sigma` is an error.
 pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
-    if !sigma.is_finite() {
-        return Err(Error::InvalidParameter {
-            name: "sigma",
-            value: sigma as f64,
-            reason: "must be finite",
-        });
-    }
+    require_finite("sigma", sigma as f64)?;
     if sigma >= 2.0 {
         return Ok(separable(map, &box_radii(sigma as f64), wrap));
     }
@@ -150,13 +145,7 @@ impl<'a, N: NormalRows + ?Sized> SmoothedNormals<'a, N> {
     /// columns: [`blur_normals`] stores it). σ ≤ 0 is no blur (the normals renormalised);
     /// non-finite σ is an error.
     pub fn new(map: &'a N, sigma: f32) -> Result<Option<Self>> {
-        if !sigma.is_finite() {
-            return Err(Error::InvalidParameter {
-                name: "sigma",
-                value: sigma as f64,
-                reason: "must be finite",
-            });
-        }
+        require_finite("sigma", sigma as f64)?;
         if sigma >= 2.0 {
             return Ok(None);
         }
@@ -344,8 +333,8 @@ fn extended(row: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
 /// Runs `f` over every column of the row-major `w × h` plane `data`, in place, as if it were a
 /// row (`f` gets the column's `h` values and a scratch of its own).
 ///
-/// The columns are gathered a slice of the image at a time (about an eighth of the columns,
-/// [`COLUMN_GROUP`] neighbours per task) into a buffer where each is contiguous, filtered in
+/// The columns are gathered a slice of the image at a time (about an eighth of the columns)
+/// into a buffer where each is contiguous, filtered in
 /// parallel and put back: the vertical pass of a separable filter without a transposed copy of
 /// the whole plane.
 fn columns_pass<S: Default + Send>(
@@ -357,44 +346,20 @@ fn columns_pass<S: Default + Send>(
     if w == 0 || h == 0 {
         return;
     }
-    let per_slice = w.div_ceil(8).next_multiple_of(COLUMN_GROUP);
+    let per_slice = w.div_ceil(8);
     let rows_per_task = (h / (rayon::current_num_threads() * 8)).clamp(1, 64);
     let mut buf = vec![0.0f32; per_slice.min(w) * h];
+    let mut cols = Vec::with_capacity(per_slice);
     for x0 in (0..w).step_by(per_slice) {
-        let cols = per_slice.min(w - x0);
-        let buf = &mut buf[..cols * h];
-        // Gather: buffer row j is column x0 + j.
-        buf.par_chunks_mut(h * COLUMN_GROUP)
-            .enumerate()
-            .for_each(|(g, dst)| {
-                let c0 = x0 + g * COLUMN_GROUP;
-                let n = dst.len() / h;
-                for y in 0..h {
-                    let row = &data[y * w + c0..y * w + c0 + n];
-                    for (j, &v) in row.iter().enumerate() {
-                        dst[j * h + y] = v;
-                    }
-                }
-            });
+        cols.clear();
+        cols.extend(x0..(x0 + per_slice).min(w));
+        let buf = &mut buf[..cols.len() * h];
+        columns::gather(data, w, h, &cols, buf);
         buf.par_chunks_mut(h)
             .for_each_init(S::default, |scratch, col| f(col, scratch));
-        // Put back, by bands of rows.
-        let buf = &*buf;
-        data.par_chunks_mut(w * rows_per_task)
-            .enumerate()
-            .for_each(|(t, band)| {
-                let y0 = t * rows_per_task;
-                for (r, row) in band.chunks_exact_mut(w).enumerate() {
-                    for (j, d) in row[x0..x0 + cols].iter_mut().enumerate() {
-                        *d = buf[j * h + y0 + r];
-                    }
-                }
-            });
+        columns::scatter(buf, &cols, data, w, h, rows_per_task);
     }
 }
-
-/// Neighbouring columns one task of [`columns_pass`] gathers (two cache lines of them).
-const COLUMN_GROUP: usize = 32;
 
 #[cfg(test)]
 mod tests {

@@ -70,6 +70,7 @@
 //! 4096 rows of 4096, one thread, release build: 0.04–0.08 s of CPU time against 0.07–0.15 s
 //! over three runs on a shared machine, so the DCT is built on `rustfft` directly.
 
+use crate::columns;
 use crate::error::{require_finite, Error, Result};
 #[cfg(test)]
 use crate::normal_map::NormalMap;
@@ -405,7 +406,7 @@ fn solve_periodic(
         .max(inv_h.get_inplace_scratch_len());
     // Pairs (kx, −kx) for kx in 0 ..= w/2; about an eighth of the image's columns at a time.
     let pairs = w / 2 + 1;
-    let per_slice = pairs.div_ceil(8).max(COLUMN_GROUP);
+    let per_slice = pairs.div_ceil(8);
     let mut cols = Vec::new();
     let mut buf: Vec<C32> = Vec::new();
     for k0 in (0..pairs).step_by(per_slice) {
@@ -415,19 +416,9 @@ fn solve_periodic(
         cols.extend(k0..k1);
         cols.extend((k0..k1).map(|k| (w - k) % w).filter(|&m| m >= k1 || m < k0));
         buf.resize(cols.len() * h, C32::default());
-        // Gather: buffer row j is column cols[j], a few neighbouring columns per task.
-        buf.par_chunks_mut(h * COLUMN_GROUP)
-            .zip(cols.par_chunks(COLUMN_GROUP))
-            .for_each(|(dst, group)| {
-                for y in 0..h {
-                    let row = &a[y * w..(y + 1) * w];
-                    for (j, &c) in group.iter().enumerate() {
-                        dst[j * h + y] = row[c];
-                    }
-                }
-            });
-        let columns = &cols;
-        column_pairs(&mut buf, h, &columns[..k1 - k0], w)
+        columns::gather(&a, w, h, &cols, &mut buf);
+        let slice = &cols;
+        column_pairs(&mut buf, h, &slice[..k1 - k0], w)
             .into_par_iter()
             .enumerate()
             .for_each_init(
@@ -438,7 +429,7 @@ fn solve_periodic(
                     )
                 },
                 |(scratch, tmp), (i, (col, mirror))| {
-                    let kx = columns[i];
+                    let kx = slice[i];
                     let (ta, tb) = tmp.split_at_mut(h);
                     fwd_h.process_with_scratch(col, scratch);
                     match mirror {
@@ -459,19 +450,7 @@ fn solve_periodic(
                     }
                 },
             );
-        // Put back, by bands of rows.
-        let buf = &buf;
-        a.par_chunks_mut(w * rpt)
-            .enumerate()
-            .for_each(|(t, chunk)| {
-                let y0 = t * rpt;
-                for (j, &c) in columns.iter().enumerate() {
-                    let col = &buf[j * h..(j + 1) * h];
-                    for (r, row) in chunk.chunks_exact_mut(w).enumerate() {
-                        row[c] = col[y0 + r];
-                    }
-                }
-            });
+        columns::scatter(&buf, slice, &mut a, w, h, rpt);
     }
     drop(buf);
     let mut out = vec![0.0f32; n];
@@ -486,9 +465,6 @@ fn solve_periodic(
         });
     out
 }
-
-/// Neighbouring columns one task of [`solve_periodic`] gathers (a cache line of them).
-const COLUMN_GROUP: usize = 8;
 
 /// The columns of a slice gathered by [`solve_periodic`] (rows of `len` values of `data`: the
 /// columns `kxs` of a `w`-wide image, then the mirrors `w − kx` that are other columns, in the

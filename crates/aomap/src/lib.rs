@@ -36,6 +36,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+mod columns;
 pub mod combined;
 pub mod convention;
 pub mod coverage;
