@@ -156,12 +156,13 @@ pub fn gradients_from_normals<N: NormalRows + ?Sized>(
     let (w, h) = (map.width(), map.height());
     let mut p = vec![0.0f32; w * h];
     let mut q = vec![0.0f32; w * h];
-    let band = w.max(1) * rows_per_task(h);
+    let rows = rows_per_task(h);
+    let band = w.max(1) * rows;
     p.par_chunks_mut(band)
         .zip(q.par_chunks_mut(band))
         .enumerate()
         .for_each_init(Vec::new, |buf, (b, (pr, qr))| {
-            gradient_rows(map, b * rows_per_task(h), min_nz, cap, buf, pr, qr)
+            gradient_rows(map, b * rows, min_nz, cap, buf, pr, qr)
         });
     Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
 }

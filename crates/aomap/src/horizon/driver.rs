@@ -90,7 +90,8 @@ pub(crate) enum Sink<'a> {
     Planes,
     /// The slice's visibility added to plane 0, the layout's accumulator, right away (so the
     /// horizons never travel through memory), and with `bent` the bent-normal integral
-    /// (x, y, z) to planes 1, 2, 3. `normals` are the unit normals in the layout.
+    /// (x, y, z) to planes 1, 2, 3. `normals` are the unit normals in the layout, in 16-bit
+    /// fixed point ([`layout::UNIT_STEP`]).
     Visibility {
         normals: [&'a [i16]; 3],
         bent: bool,
