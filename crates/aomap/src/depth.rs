@@ -46,7 +46,7 @@ pub struct DepthFit {
     /// Weighted Pearson correlation between the scaled height map's gradient and the normals'
     /// (0 when there was nothing to fit).
     pub r: f32,
-    /// Texels that took part in the fit.
+    /// Texels that took part in the fit (of the grid it samples, see [`FIT_TEXELS`]).
     pub texels: usize,
 }
 
