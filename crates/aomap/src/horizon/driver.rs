@@ -49,10 +49,17 @@ impl Scratch {
     fn fit(&mut self, dir: &Direction) {
         let len = (dir.warm + dir.major + 1) * LANES;
         let out = dir.major * LANES;
+        // A short window is searched directly, without hull records.
+        let window = sweep::inverse_distances_window(&dir.inv_dist);
+        let hull = if window > sweep::DIRECT_WINDOW {
+            sweep::HULL * len
+        } else {
+            0
+        };
         for (v, n) in [
             (&mut self.fwd, len),
             (&mut self.bwd, len),
-            (&mut self.hull, sweep::HULL * len),
+            (&mut self.hull, hull),
             (&mut self.out_f, out),
             (&mut self.out_b, out),
         ] {

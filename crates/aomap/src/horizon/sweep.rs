@@ -58,6 +58,11 @@
 //! window it is the answer, and only where it lies farther are the `W` samples of the window
 //! scanned (one load, subtraction, multiplication by the precomputed `1/(o·step)` and maximum
 //! per offset `o`, all lanes at once).
+//!
+//! A window of at most [`DIRECT_WINDOW`] samples (the default radius of 32 texels is 22 to 32)
+//! skips the hull altogether: every sample's window is searched directly ([`sweep_window`]),
+//! which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
+//! about 1.5× faster for the whole horizon stage at the default radius.
 
 use crate::simd::{self, Vector};
 
@@ -91,11 +96,16 @@ pub(crate) struct SweepSpec<'a> {
 impl SweepSpec<'_> {
     /// The window `W` in samples (`usize::MAX`: unlimited).
     pub(crate) fn window(&self) -> usize {
-        if self.inv_dist.is_empty() {
-            usize::MAX
-        } else {
-            self.inv_dist.len() - 1
-        }
+        inverse_distances_window(self.inv_dist)
+    }
+}
+
+/// The window `W` that a table of [`inverse_distances`] covers (`usize::MAX`: unlimited).
+pub(crate) fn inverse_distances_window(inv_dist: &[f32]) -> usize {
+    if inv_dist.is_empty() {
+        usize::MAX
+    } else {
+        inv_dist.len() - 1
     }
 }
 
@@ -123,8 +133,60 @@ pub(crate) fn sweep<V: Vector>(
     hull: &mut [f32],
     out: &mut [f32],
 ) {
-    if !simd::hull::sweep(v, z, spec, hull, out) {
+    if spec.window() <= DIRECT_WINDOW {
+        sweep_window(v, z, spec, out);
+    } else if !simd::hull::sweep(v, z, spec, hull, out) {
         sweep_scalar(z, spec, hull, out);
+    }
+}
+
+/// The longest finite window swept by direct search ([`sweep_window`]) instead of the hull:
+/// a search costs a subtraction, a multiplication and a maximum per offset and sample, with no
+/// dependent loads, and beats the hull's walk (its gathers, and its scan of the window
+/// whenever the hull's horizon lies beyond it) up to about this length (BENCHMARKS.md,
+/// "The horizon sweep").
+pub(crate) const DIRECT_WINDOW: usize = 96;
+
+/// [`sweep`] for a finite window of `W ≤` [`DIRECT_WINDOW`] samples, by direct search with
+/// the kernel of `v`'s level: for every sample `i > spec.skip`,
+///
+/// ```text
+/// out[(i − 1 − skip)·LANES + lane] = clamp(max over o = 1 ..= min(W, i) of (z_{i−o} − z_i)·inv_dist[o])
+/// ```
+///
+/// (`z_0` is the sentinel), the same maximum that [`sweep`]'s hull finds, each slope rounded
+/// as a product with the tabled `1/(o·step)` (the hull's own tangent is a quotient, which can
+/// differ in the last bit). The maximum of the rounded slopes does not depend on the order in
+/// which they are taken, so every level gives the same bits.
+#[inline(always)]
+pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mut [f32]) {
+    let window = spec.window();
+    assert!(window <= DIRECT_WINDOW && spec.inv_dist.len() == window + 1);
+    assert!(z.len() >= LANES && z.len().is_multiple_of(LANES));
+    let samples = z.len() / LANES - 1;
+    let first = spec.skip + 1;
+    if !simd::search::sweep_window(v, z, spec.inv_dist, first, samples, out) {
+        sweep_window_portable(z, spec, out);
+    }
+}
+
+/// The portable kernel of [`sweep_window`], one sample and lane after the other.
+pub(crate) fn sweep_window_portable(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
+    let samples = z.len() / LANES - 1;
+    let first = spec.skip + 1;
+    assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
+    for i in first..=samples {
+        let w = spec.window().min(i);
+        for l in 0..LANES {
+            let zi = z[i * LANES + l];
+            let mut best = f32::NEG_INFINITY;
+            for (o, &inv) in spec.inv_dist[..=w].iter().enumerate().skip(1) {
+                let t = (z[(i - o) * LANES + l] - zi) * inv;
+                // Not `f32::max`: the same without NaNs, and what the vector kernels do.
+                best = if t > best { t } else { best };
+            }
+            out[(i - first) * LANES + l] = best.clamp(NO_HORIZON, -NO_HORIZON);
+        }
     }
 }
 
@@ -143,7 +205,11 @@ pub(crate) fn sweep_many<V: Vector, const P: usize>(
     mut groups: [SweepBuffers; P],
     spec: SweepSpec,
 ) {
-    if !simd::hull::sweep_many(v, &mut groups, spec) {
+    if spec.window() <= DIRECT_WINDOW {
+        for g in groups {
+            sweep_window(v, g.z, spec, g.out);
+        }
+    } else if !simd::hull::sweep_many(v, &mut groups, spec) {
         for g in groups {
             sweep(v, g.z, spec, g.hull, g.out);
         }
@@ -266,9 +332,10 @@ mod tests {
         for &(n, skip, window) in &[
             (1usize, 0usize, usize::MAX),
             (300, 40, usize::MAX),
-            (257, 0, 9),
-            (200, 30, 30),
+            (257, 0, 120),
+            (400, 130, 130),
         ] {
+            assert!(window > DIRECT_WINDOW, "these windows take the hull");
             let mut z = vec![SENTINEL; (n + 1) * LANES];
             for v in &mut z[LANES..] {
                 *v = lcg(&mut seed) * 20.0;
@@ -303,6 +370,84 @@ mod tests {
                 assert_eq!(bits(&one), bits(&expected), "{level}, n={n}");
                 assert_eq!(bits(&a), bits(&expected), "{level}, n={n}: pair, first");
                 assert_eq!(bits(&b), bits(&expected2), "{level}, n={n}: pair, second");
+            }
+        }
+    }
+
+    /// [`sweep_window`] of one group at one level.
+    struct Direct<'a> {
+        z: &'a [f32],
+        spec: SweepSpec<'a>,
+        outputs: usize,
+    }
+
+    impl Kernel for Direct<'_> {
+        type Output = Vec<f32>;
+
+        fn run<V: Vector>(self, v: V) -> Vec<f32> {
+            let mut out = vec![f32::NAN; self.outputs];
+            sweep_window(v, self.z, self.spec, &mut out);
+            out
+        }
+    }
+
+    #[test]
+    fn direct_search_finds_the_hulls_horizon_at_every_level() {
+        let mut seed = 11;
+        // Lines shorter and longer than the window, with and without warm-up samples, and
+        // windows of one sample, of the diagonal's default (32 texels at step √2) and the
+        // longest searched directly.
+        for &(n, skip, window, step) in &[
+            (1usize, 0usize, 1usize, 1.0f32),
+            (5, 0, 22, std::f32::consts::SQRT_2),
+            (300, 0, 22, std::f32::consts::SQRT_2),
+            (300, 32, 32, 1.0),
+            (97, 9, 9, 1.25),
+            (40, 40, DIRECT_WINDOW, 1.0),
+            (500, 0, DIRECT_WINDOW, 1.1),
+        ] {
+            let mut z = vec![SENTINEL; (n + 1) * LANES];
+            for v in &mut z[LANES..] {
+                *v = lcg(&mut seed) * 20.0;
+            }
+            // A plateau: equal heights give slopes of exactly zero.
+            for v in &mut z[LANES * (n / 2 + 1)..LANES * (n / 2 + 1 + n.min(8) / 2)] {
+                *v = 3.0;
+            }
+            let inv = inverse_distances(step, window);
+            let spec = SweepSpec {
+                step,
+                inv_dist: &inv,
+                skip,
+            };
+            let outputs = n.saturating_sub(skip) * LANES;
+            let mut expected = vec![0.0; outputs];
+            sweep_window_portable(&z, spec, &mut expected);
+            // The hull (an independent algorithm) finds the same horizon; its tangent is a
+            // quotient, the search's a product with the tabled reciprocal.
+            let mut hull = vec![0.0; HULL * z.len()];
+            let mut by_hull = vec![0.0; outputs];
+            sweep_scalar(&z, spec, &mut hull, &mut by_hull);
+            for (k, (&a, &b)) in expected.iter().zip(&by_hull).enumerate() {
+                assert!(
+                    (a - b).abs() <= 4.0 * f32::EPSILON * b.abs().max(1e-3),
+                    "n={n} window={window} output {k}: search {a}, hull {b}"
+                );
+            }
+            for level in SimdLevel::ALL {
+                if !level.is_supported() {
+                    continue;
+                }
+                let got = Isa::new(level).run(Direct {
+                    z: &z,
+                    spec,
+                    outputs,
+                });
+                assert_eq!(
+                    bits(&got),
+                    bits(&expected),
+                    "{level}, n={n}, window={window}"
+                );
             }
         }
     }

@@ -47,6 +47,7 @@ pub(crate) mod hull;
 pub(crate) mod pages;
 pub(crate) mod planes;
 pub(crate) mod runs;
+pub(crate) mod search;
 
 pub(crate) use crate::horizon::sweep::LANES;
 

@@ -1,0 +1,221 @@
+//! The AVX-512 and AVX2 kernels of the horizon's direct search over a short window; the
+//! definition and the portable kernel are `horizon::sweep::sweep_window`, whose results these
+//! reproduce bit for bit (the same products, and maxima taken in the same order of offsets).
+//!
+//! A block of samples is searched together, each with its own running maximum in a register,
+//! so that consecutive maxima do not wait on each other: per offset and sample one load, one
+//! subtraction, one multiplication by the broadcast `1/(o·step)` and one maximum.
+
+use super::{SimdLevel, Vector};
+use crate::horizon::sweep::LANES;
+
+/// Searches with the vector kernel of `V`'s level: for the samples `first ..= last` of `z`
+/// (`LANES` values per sample), the clamped largest slope over the offsets `1 ..= min(w, i)`
+/// with `w = inv.len() − 1`, written from `out[0]` on; `false`, and nothing done, for the
+/// portable token.
+///
+/// Panics unless `1 ≤ first`, `last < z.len() / LANES` and `out` holds the outputs.
+#[inline]
+pub(crate) fn sweep_window<V: Vector>(
+    _: V,
+    z: &[f32],
+    inv: &[f32],
+    first: usize,
+    last: usize,
+    out: &mut [f32],
+) -> bool {
+    if first > last {
+        return true;
+    }
+    assert!(first >= 1 && (last + 1) * LANES <= z.len() && !inv.is_empty());
+    assert!(out.len() >= (last + 1 - first) * LANES);
+    match V::LEVEL {
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => {
+            // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
+            // were checked.
+            unsafe { avx512::sweep_window(z, inv, first, last, out) };
+            true
+        }
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => {
+            // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
+            // checked.
+            unsafe { avx2::sweep_window(z, inv, first, last, out) };
+            true
+        }
+        _ => false,
+    }
+}
+
+/// How `first ..= last` is searched: the samples `first .. blocks` (the ones whose window
+/// reaches the sentinel, each over the offsets `1 ..= i`) and `tail ..= last` one at a time,
+/// `blocks .. tail` in blocks of `b` over the whole window.
+#[inline(always)]
+fn plan(first: usize, last: usize, window: usize, b: usize) -> (usize, usize) {
+    let blocks = first.max(window + 1).min(last + 1);
+    let tail = blocks + (last + 1 - blocks) / b * b;
+    (blocks, tail)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{plan, LANES};
+    use crate::horizon::sweep::NO_HORIZON;
+    use std::arch::x86_64::*;
+
+    /// Samples per block: eight running maxima and eight heights in registers.
+    const B: usize = 8;
+
+    /// See [`super::sweep_window`].
+    ///
+    /// # Safety
+    /// The sizes pass the checks of [`super::sweep_window`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn sweep_window(
+        z: &[f32],
+        inv: &[f32],
+        first: usize,
+        last: usize,
+        out: &mut [f32],
+    ) {
+        let window = inv.len() - 1;
+        let (blocks, tail) = plan(first, last, window, B);
+        for half in [0] {
+            // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
+            let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
+            // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C − 1 ≤
+            // last` of `z` and writes the outputs `i − first … i − first + C − 1` of `out`,
+            // which the caller checked are there.
+            for i in first..blocks {
+                // SAFETY: as above, `w = i`, `C = 1`.
+                unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
+            }
+            for i in (blocks..tail).step_by(B) {
+                // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
+                unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
+            }
+            for i in tail..=last {
+                // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
+                unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
+            }
+        }
+    }
+
+    /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from `i`,
+    /// stored to the `C` runs from `out`.
+    ///
+    /// # Safety
+    /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn search<const C: usize>(
+        z: *const f32,
+        inv: &[f32],
+        i: usize,
+        w: usize,
+        out: *mut f32,
+    ) {
+        // SAFETY: within the samples the caller vouches for.
+        let load = |s: usize| unsafe { _mm512_loadu_ps(z.add(s * LANES)) };
+        let zi: [__m512; C] = std::array::from_fn(|k| load(i + k));
+        let mut best = [_mm512_set1_ps(f32::NEG_INFINITY); C];
+        for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
+            let c = _mm512_set1_ps(c);
+            for k in 0..C {
+                let t = _mm512_mul_ps(_mm512_sub_ps(load(i + k - o), zi[k]), c);
+                // `t > best ? t : best`, as the portable kernel.
+                best[k] = _mm512_max_ps(t, best[k]);
+            }
+        }
+        let (lo, hi) = (_mm512_set1_ps(NO_HORIZON), _mm512_set1_ps(-NO_HORIZON));
+        for (k, &b) in best.iter().enumerate() {
+            // SAFETY: run `k < C` of `out`.
+            unsafe {
+                _mm512_storeu_ps(out.add(k * LANES), _mm512_min_ps(_mm512_max_ps(b, lo), hi))
+            };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{plan, LANES};
+    use crate::horizon::sweep::NO_HORIZON;
+    use std::arch::x86_64::*;
+
+    /// Samples per block: six running maxima and six heights of one half of the lanes in
+    /// registers (with the broadcast and the slope, fourteen of sixteen).
+    const B: usize = 6;
+
+    /// See [`super::sweep_window`].
+    /// The two halves of eight lanes one after the other.
+    ///
+    /// # Safety
+    /// The sizes pass the checks of [`super::sweep_window`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn sweep_window(
+        z: &[f32],
+        inv: &[f32],
+        first: usize,
+        last: usize,
+        out: &mut [f32],
+    ) {
+        let window = inv.len() - 1;
+        let (blocks, tail) = plan(first, last, window, B);
+        for half in [0, LANES / 2] {
+            // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
+            let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
+            // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C − 1 ≤
+            // last` of `z` and writes the outputs `i − first … i − first + C − 1` of `out`,
+            // which the caller checked are there.
+            for i in first..blocks {
+                // SAFETY: as above, `w = i`, `C = 1`.
+                unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
+            }
+            for i in (blocks..tail).step_by(B) {
+                // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
+                unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
+            }
+            for i in tail..=last {
+                // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
+                unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
+            }
+        }
+    }
+
+    /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from `i`,
+    /// stored to the `C` runs from `out`.
+    ///
+    /// # Safety
+    /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn search<const C: usize>(
+        z: *const f32,
+        inv: &[f32],
+        i: usize,
+        w: usize,
+        out: *mut f32,
+    ) {
+        // SAFETY: within the samples the caller vouches for.
+        let load = |s: usize| unsafe { _mm256_loadu_ps(z.add(s * LANES)) };
+        let zi: [__m256; C] = std::array::from_fn(|k| load(i + k));
+        let mut best = [_mm256_set1_ps(f32::NEG_INFINITY); C];
+        for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
+            let c = _mm256_set1_ps(c);
+            for k in 0..C {
+                let t = _mm256_mul_ps(_mm256_sub_ps(load(i + k - o), zi[k]), c);
+                // `t > best ? t : best`, as the portable kernel.
+                best[k] = _mm256_max_ps(t, best[k]);
+            }
+        }
+        let (lo, hi) = (_mm256_set1_ps(NO_HORIZON), _mm256_set1_ps(-NO_HORIZON));
+        for (k, &b) in best.iter().enumerate() {
+            // SAFETY: run `k < C` of `out`.
+            unsafe {
+                _mm256_storeu_ps(out.add(k * LANES), _mm256_min_ps(_mm256_max_ps(b, lo), hi))
+            };
+        }
+    }
+}
