@@ -53,7 +53,7 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
                 &settings,
                 normals.clone(),
                 None,
-                Some(&raw),
+                Some(std::borrow::Cow::Borrowed(&raw)),
                 Extras::default(),
             )
             .map_err(|e| e.to_string())?;
@@ -96,7 +96,7 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
                 &settings,
                 normals.clone(),
                 None,
-                Some(&raw),
+                Some(std::borrow::Cow::Borrowed(&raw)),
                 Extras::default(),
             )
             .map_err(|e| e.to_string())?

@@ -60,9 +60,15 @@ pub fn table(materials: &[Material]) -> Result<(), String> {
         };
         let (normals, baked) = crate::real::load_packed(m, &base)?;
         let run = |height: Option<&RawHeight>| {
-            bake_normals(&base, normals.clone(), None, height, Extras::default())
-                .map(|b| b.outputs.ao)
-                .map_err(|e| format!("{}: {e}", m.name))
+            bake_normals(
+                &base,
+                normals.clone(),
+                None,
+                height.map(std::borrow::Cow::Borrowed),
+                Extras::default(),
+            )
+            .map(|b| b.outputs.ao)
+            .map_err(|e| format!("{}: {e}", m.name))
         };
         plain.names.push(m.name.clone());
         plain.maps.push((run(None)?, baked.clone()));

@@ -79,10 +79,16 @@ fn sheet(m: &Material) -> Result<RgbImage, String> {
             method,
             ..base.clone()
         };
-        let ao = bake_normals(&settings, normals.clone(), None, h, Extras::default())
-            .map_err(|e| format!("{}: {e}", m.name))?
-            .outputs
-            .ao;
+        let ao = bake_normals(
+            &settings,
+            normals.clone(),
+            None,
+            h.map(std::borrow::Cow::Borrowed),
+            Extras::default(),
+        )
+        .map_err(|e| format!("{}: {e}", m.name))?
+        .outputs
+        .ao;
         let r = pearson(ao.data(), baked.data());
         let e = mae(ao.data(), baked.data());
         scored.push((label, ao, r, e));

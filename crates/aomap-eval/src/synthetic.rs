@@ -260,7 +260,12 @@ pub fn horizon_with_height_map(
         Convention::OpenGl,
     )
     .map_err(PipelineError::Compute)?;
-    let baked =
-        aomap_pipeline::bake_normals(&settings, packed, None, Some(&raw), Extras::default())?;
+    let baked = aomap_pipeline::bake_normals(
+        &settings,
+        packed,
+        None,
+        Some(std::borrow::Cow::Owned(raw)),
+        Extras::default(),
+    )?;
     Ok(baked.outputs.ao)
 }

@@ -5,6 +5,7 @@
 //! height integrated from the normals: a height map holds what a normal map cannot, the depth
 //! of steps and gaps.
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use aomap::depth::{calibrated, fit_depth, resample, DepthFit};
@@ -220,9 +221,13 @@ pub fn fit_wrap(settings: &Settings) -> aomap::Wrap {
 /// fits its depth against them and returns the height in texels for the methods
 /// (`height_scale · depth · (H − mean)`), or `None` when the fit says the maps do not match and
 /// the depth was left to `auto`. Both address the borders with the normals' wrap.
+///
+/// A `raw` map given by value is used in place (no copy when it has the normals' size already):
+/// a file run hands its map over, so that the raw values are not held beside the height the
+/// methods sweep.
 pub fn prepare<N: NormalRows + ?Sized>(
     settings: &Settings,
-    raw: &RawHeight,
+    raw: Cow<'_, RawHeight>,
     normals: &N,
 ) -> Result<(Option<ScalarMap>, HeightMapReport), PipelineError> {
     let (nw, nh) = (normals.width(), normals.height());
@@ -231,7 +236,19 @@ pub fn prepare<N: NormalRows + ?Sized>(
     let name = raw.name();
     aspect_fits(&name, (hw, hh), (nw, nh)).map_err(PipelineError::InvalidSetting)?;
     let resampled = (hw, hh) != (nw, nh);
-    let map = resample(&raw.map, nw, nh, wrap).map_err(PipelineError::Compute)?;
+    let path = match &raw.origin {
+        Origin::Given(p) | Origin::Found(p) => Some(p.display().to_string()),
+        Origin::Memory => None,
+    };
+    let found = match raw.origin {
+        Origin::Given(_) => "given",
+        Origin::Found(_) => "auto",
+        Origin::Memory => "memory",
+    };
+    let map = match raw {
+        Cow::Owned(raw) if !resampled => raw.map,
+        raw => resample(&raw.map, nw, nh, wrap).map_err(PipelineError::Compute)?,
+    };
     let fit: DepthFit =
         fit_depth(&map, normals, settings.min_nz as f32).map_err(PipelineError::Compute)?;
     let (depth, fitted) = match settings.height_depth {
@@ -253,15 +270,8 @@ pub fn prepare<N: NormalRows + ?Sized>(
         )
     });
     let report = HeightMapReport {
-        path: match &raw.origin {
-            Origin::Given(p) | Origin::Found(p) => Some(p.display().to_string()),
-            Origin::Memory => None,
-        },
-        found: match raw.origin {
-            Origin::Given(_) => "given",
-            Origin::Found(_) => "auto",
-            Origin::Memory => "memory",
-        },
+        path,
+        found,
         size: [hw, hh],
         resampled,
         depth,
@@ -270,7 +280,7 @@ pub fn prepare<N: NormalRows + ?Sized>(
         used,
         note,
     };
-    let height = used.then(|| calibrated(&map, depth * settings.height_scale as f32));
+    let height = used.then(|| calibrated(map, depth * settings.height_scale as f32));
     Ok((height, report))
 }
 

@@ -1,6 +1,7 @@
 //! One file through every phase: read, decide, run, write, with a report of what was decided
 //! and how long each stage took.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use aomap::PackedNormals;
@@ -154,7 +155,7 @@ pub fn process_file_checked(
             settings,
             normals,
             mask.as_ref(),
-            raw_height.as_ref(),
+            raw_height.map(Cow::Owned),
             extras,
         )
     });
@@ -245,12 +246,13 @@ pub struct Baked {
 /// its AO is the bytes a file run writes.
 ///
 /// With a `height` map (and a height-based method), its depth is fitted to the normals in
-/// their decided convention and it replaces the integration ([`crate::height_map::prepare`]).
+/// their decided convention and it replaces the integration ([`crate::height_map::prepare`]);
+/// one given by value is consumed there.
 pub fn bake_normals(
     settings: &Settings,
     normals: PackedNormals,
     mask: Option<&aomap::ScalarMap>,
-    height: Option<&crate::height_map::RawHeight>,
+    height: Option<Cow<'_, crate::height_map::RawHeight>>,
     extras: Extras,
 ) -> Result<Baked, PipelineError> {
     settings.validate()?;

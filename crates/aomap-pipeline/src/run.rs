@@ -81,7 +81,7 @@ pub fn compute_with_height<N: NormalSource>(
     height: Option<&ScalarMap>,
     extras: Extras,
 ) -> Result<Outputs, PipelineError> {
-    covered(settings, normals, mask, extras, None, height)
+    covered(settings, normals, mask, extras, None, height.cloned())
 }
 
 /// The *run* phase with a file run's optional maps: the validity `mask` and a raw height map
@@ -89,13 +89,14 @@ pub fn compute_with_height<N: NormalSource>(
 /// it — its depth by [`crate::height_map::prepare`], over the fixed wrap or, for `auto`,
 /// clamped borders — and used by the height-based methods (differential ignores it). `wrap`
 /// is the decided wrap, or `None` to resolve the settings' own. Returns the outputs and, when
-/// a height map was fitted, its report.
+/// a height map was fitted, its report. A height map given by value is consumed by the fit
+/// (see [`crate::height_map::prepare`]), so that its raw values are gone before the sweep.
 pub fn run_with_maps(
     settings: &Settings,
     normals: &PackedNormals,
     wrap: Option<Wrap>,
     mask: Option<&ScalarMap>,
-    height: Option<&crate::height_map::RawHeight>,
+    height: Option<std::borrow::Cow<'_, crate::height_map::RawHeight>>,
     extras: Extras,
 ) -> Result<(Outputs, Option<crate::height_map::HeightMapReport>), PipelineError> {
     match height {
@@ -106,7 +107,7 @@ pub fn run_with_maps(
             let lent = WithWrap::new(normals, fit_wrap);
             aomap::progress::stage("height map");
             let (given, report) = crate::height_map::prepare(settings, raw, &lent)?;
-            let outputs = covered(settings, &lent, mask, extras, wrap, given.as_ref())?;
+            let outputs = covered(settings, &lent, mask, extras, wrap, given)?;
             Ok((outputs, Some(report)))
         }
         _ => Ok((covered(settings, normals, mask, extras, wrap, None)?, None)),
@@ -131,10 +132,10 @@ fn covered<N: NormalSource>(
     mask: Option<&ScalarMap>,
     extras: Extras,
     wrap: Option<Wrap>,
-    given: Option<&ScalarMap>,
+    given: Option<ScalarMap>,
 ) -> Result<Outputs, PipelineError> {
     settings.validate()?;
-    if let Some(h) = given {
+    if let Some(h) = &given {
         mask_fits(h, normals.width(), normals.height()).map_err(PipelineError::InvalidSetting)?;
     }
     let mut coverage = Coverage::of_normals(normals);
@@ -209,7 +210,7 @@ fn compute_complete<N: NormalSource>(
     normals: &N,
     extras: Extras,
     decided: Option<Wrap>,
-    given: Option<&ScalarMap>,
+    given: Option<ScalarMap>,
 ) -> Result<Outputs, PipelineError> {
     let (wrap, wrap_decision) = match decided {
         Some(w) => (w, None),
@@ -235,18 +236,16 @@ fn compute_complete<N: NormalSource>(
         // only the ray tracer takes them as planes.
         // The plain integration: what horizon and raytrace sweep and `--height-out` writes
         // (the combined method integrates its own smoothed, deepened height).
-        // A given height map (already in texels) replaces the integration, borrowed.
-        let height = if let Some(given) = given {
-            Some(std::borrow::Cow::Borrowed(given))
+        // A given height map (already in texels) replaces the integration.
+        let given_height = given.is_some();
+        let mut height = if let Some(given) = given {
+            Some(given)
         } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
             stage("integrate");
-            Some(std::borrow::Cow::Owned(
-                integrate_normals(normals, &settings.height_params()).map_err(err)?,
-            ))
+            Some(integrate_normals(normals, &settings.height_params()).map_err(err)?)
         } else {
             None
         };
-        let plain = || height.as_deref().expect("integrated for this method");
         let horizon = |height: &ScalarMap,
                        want_bent: bool|
          -> Result<(ScalarMap, Option<NormalMap>), PipelineError> {
@@ -269,30 +268,38 @@ fn compute_complete<N: NormalSource>(
                 differential_ao(normals, &settings.differential_params()).map_err(err)?
             }
             Method::Horizon => {
-                let (ao, bent) = horizon(plain(), extras.bent_normals)?;
+                let plain = height.as_ref().expect("integrated for this method");
+                let (ao, bent) = horizon(plain, extras.bent_normals)?;
                 bent_out = bent;
                 ao
             }
             Method::Raytrace => {
                 stage("raytrace");
-                raytrace_ao(plain(), &normals.planes(), &settings.raytrace_params()).map_err(err)?
+                let plain = height.as_ref().expect("integrated for this method");
+                raytrace_ao(plain, &normals.planes(), &settings.raytrace_params()).map_err(err)?
             }
             Method::Combined => {
                 // The horizon and cavity terms see the deepened height of the smoothed
                 // normals (see `aomap::combined`); `--height-out` still gets the plain
                 // integration.
                 let params = settings.combined_params();
-                let smooth_height = match given {
+                let smooth_height = if given_height {
                     // A height map holds the steps the normals' integration flattens; the
                     // combined method deepens it by the same RELIEF_GAIN as the integrated
                     // height and detrends it the same way (see docs/QUALITY.md, "Height maps").
-                    Some(given) => {
-                        stage("detrend");
-                        let mut deeper = given.clone();
-                        deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
-                        detrend_height(&deeper, &params.horizon, wrap).map_err(err)?
+                    // It is taken over (copied only when `--height-out` writes it too), so
+                    // that it is gone before the sweep.
+                    stage("detrend");
+                    let mut deeper = if extras.height {
+                        height.clone()
+                    } else {
+                        height.take()
                     }
-                    None => combined_height(normals, &params).map_err(err)?,
+                    .expect("given");
+                    deeper.data_mut().iter_mut().for_each(|v| *v *= RELIEF_GAIN);
+                    detrend_height(&deeper, &params.horizon, wrap).map_err(err)?
+                } else {
+                    combined_height(normals, &params).map_err(err)?
                 };
                 let (hor, bent) = horizon(&smooth_height, extras.bent_normals)?;
                 bent_out = bent;
@@ -300,7 +307,7 @@ fn compute_complete<N: NormalSource>(
             }
         };
         if extras.height {
-            height_out = height.map(std::borrow::Cow::into_owned);
+            height_out = height;
         }
         ao
     };

@@ -55,7 +55,7 @@ pub fn bake<'py>(
                 &settings,
                 packed,
                 mask.as_ref(),
-                height.as_ref(),
+                height.map(std::borrow::Cow::Owned),
                 Extras::default(),
             )
             .map_err(pipeline_error)

@@ -644,7 +644,7 @@ fn ao_of(
         normals,
         Some(wrap),
         mask,
-        height,
+        height.map(std::borrow::Cow::Borrowed),
         Extras::default(),
     )?;
     Ok(outputs.ao)
@@ -767,7 +767,11 @@ async fn upload_height(
             let normals = entry.normals(decided.convention);
             let lent =
                 aomap::WithWrap::new(&*normals, aomap_pipeline::height_map::fit_wrap(&settings));
-            let (_, report) = aomap_pipeline::height_map::prepare(&settings, &raw, &lent)?;
+            let (_, report) = aomap_pipeline::height_map::prepare(
+                &settings,
+                std::borrow::Cow::Borrowed(&raw),
+                &lent,
+            )?;
             let answer = json!({
                 "name": name,
                 "width": raw.map.width(),

@@ -1012,9 +1012,14 @@ async fn an_uploaded_height_map_is_used_as_the_command_line_uses_it() {
                 .unwrap(),
             origin: aomap_pipeline::height_map::Origin::Memory,
         };
-        let baked =
-            aomap_pipeline::bake_normals(&settings, normals, None, Some(&raw), Extras::default())
-                .unwrap();
+        let baked = aomap_pipeline::bake_normals(
+            &settings,
+            normals,
+            None,
+            Some(std::borrow::Cow::Owned(raw)),
+            Extras::default(),
+        )
+        .unwrap();
         let expected = aomap_io::encode_scalar_map(
             &baked.outputs.ao,
             OutputFormat::Png,

@@ -283,14 +283,14 @@ pub fn resample(map: &ScalarMap, width: usize, height: usize, wrap: Wrap) -> Res
 }
 
 /// `scale · (H − mean(H))`: the height map in texels, mean zero, as the height-based methods
-/// take it.
-pub fn calibrated(height: &ScalarMap, scale: f32) -> ScalarMap {
+/// take it (in place: the map is taken and given back).
+pub fn calibrated(mut height: ScalarMap, scale: f32) -> ScalarMap {
     let mean = height.mean() as f32;
-    let mut out = height.clone();
-    out.data_mut()
+    height
+        .data_mut()
         .iter_mut()
         .for_each(|v| *v = (*v - mean) * scale);
-    out
+    height
 }
 
 #[cfg(test)]
@@ -449,7 +449,7 @@ mod tests {
         assert!((up.get(64, 10) - fine.get(32, 5) + 0.5 / 63.0 * 0.5).abs() < 0.02);
         let same = resample(&fine, 64, 32, Wrap::Clamp).unwrap();
         assert_eq!(same, fine);
-        let h = calibrated(&fine, 4.0);
+        let h = calibrated(fine, 4.0);
         assert!(h.mean().abs() < 1e-5);
         assert!((h.get(63, 0) - h.get(0, 0) - 4.0).abs() < 1e-5);
     }
