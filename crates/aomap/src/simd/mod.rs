@@ -7,8 +7,8 @@
 //!
 //! * [`SimdLevel::Scalar`]: portable code only (what the compiler makes of it for the build
 //!   target), on every CPU.
-//! * [`SimdLevel::Avx2`]: x86-64 with AVX2 and FMA: the hull sweep's AVX2 kernel, the portable
-//!   code compiled for AVX2 and FMA.
+//! * [`SimdLevel::Avx2`]: x86-64 with AVX2 and FMA: the AVX2 kernels of the hull sweep and of
+//!   the window search, the portable code compiled for AVX2 and FMA.
 //! * [`SimdLevel::Avx512`]: x86-64 with AVX-512 F and VL (and AVX2, FMA): the AVX-512 kernels.
 //!
 //! Every level computes the same results, bit for bit: the kernels perform the same IEEE
@@ -39,6 +39,7 @@
 //! * `runs`: runs of sixteen values of the horizon's strip layout (interpolated reads, plain
 //!   reads and writes).
 //! * `hull`: the AVX2 and AVX-512 kernels of the horizon's convex-hull sweep.
+//! * `search`: the AVX2 and AVX-512 kernels of the horizon's direct search of a short window.
 //! * `planes`: planes the line groups of one direction write in parallel, each texel by the
 //!   one task whose line stands for it (checked on every write).
 //! * `pages`: huge-page advice for large planes, cache prefetch hints.
