@@ -78,10 +78,10 @@ pub fn compute_with_height<N: NormalSource>(
     settings: &Settings,
     normals: &N,
     mask: Option<&ScalarMap>,
-    height: Option<&ScalarMap>,
+    height: Option<ScalarMap>,
     extras: Extras,
 ) -> Result<Outputs, PipelineError> {
-    covered(settings, normals, mask, extras, None, height.cloned())
+    covered(settings, normals, mask, extras, None, height)
 }
 
 /// The *run* phase with a file run's optional maps: the validity `mask` and a raw height map
@@ -238,8 +238,8 @@ fn compute_complete<N: NormalSource>(
         // (the combined method integrates its own smoothed, deepened height).
         // A given height map (already in texels) replaces the integration.
         let given_height = given.is_some();
-        let mut height = if let Some(given) = given {
-            Some(given)
+        let mut height = if given_height {
+            given
         } else if matches!(settings.method, Method::Horizon | Method::Raytrace) || extras.height {
             stage("integrate");
             Some(integrate_normals(normals, &settings.height_params()).map_err(err)?)

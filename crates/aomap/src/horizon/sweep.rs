@@ -165,6 +165,7 @@ pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mu
     assert!(z.len() >= LANES && z.len().is_multiple_of(LANES));
     let samples = z.len() / LANES - 1;
     let first = spec.skip + 1;
+    assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
     if !simd::search::sweep_window(v, z, spec.inv_dist, first, samples, out) {
         sweep_window_portable(z, spec, out);
     }
@@ -174,7 +175,6 @@ pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mu
 pub(crate) fn sweep_window_portable(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
     let samples = z.len() / LANES - 1;
     let first = spec.skip + 1;
-    assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
     for i in first..=samples {
         let w = spec.window().min(i);
         for l in 0..LANES {
@@ -205,11 +205,8 @@ pub(crate) fn sweep_many<V: Vector, const P: usize>(
     mut groups: [SweepBuffers; P],
     spec: SweepSpec,
 ) {
-    if spec.window() <= DIRECT_WINDOW {
-        for g in groups {
-            sweep_window(v, g.z, spec, g.out);
-        }
-    } else if !simd::hull::sweep_many(v, &mut groups, spec) {
+    // A window searched directly has no walks to overlap: one group after the other.
+    if spec.window() <= DIRECT_WINDOW || !simd::hull::sweep_many(v, &mut groups, spec) {
         for g in groups {
             sweep(v, g.z, spec, g.hull, g.out);
         }

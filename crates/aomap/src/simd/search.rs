@@ -58,164 +58,108 @@ fn plan(first: usize, last: usize, window: usize, b: usize) -> (usize, usize) {
     (blocks, tail)
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::{plan, LANES};
-    use crate::horizon::sweep::NO_HORIZON;
-    use std::arch::x86_64::*;
+/// One level's kernel module: blocks of `$block` samples, the
+/// `LANES` lanes of a sample in the vectors starting at the offsets `$halves`, with that
+/// level's intrinsics. Written once for both levels so that they stay the same arithmetic.
+macro_rules! window_kernel {
+    (
+        $(#[$doc:meta])*
+        mod $name:ident: $feature:literal, $vec:ty, block $block:literal, halves $halves:expr,
+        $load:ident, $store:ident, $set1:ident, $sub:ident, $mul:ident, $max:ident, $min:ident
+    ) => {
+        $(#[$doc])*
+        #[cfg(target_arch = "x86_64")]
+        mod $name {
+            use super::{plan, LANES};
+            use crate::horizon::sweep::NO_HORIZON;
+            use std::arch::x86_64::*;
 
-    /// Samples per block: eight running maxima and eight heights in registers.
-    const B: usize = 8;
+            /// Samples per block: their running maxima and heights stay in registers.
+            const B: usize = $block;
 
-    /// See [`super::sweep_window`].
-    ///
-    /// # Safety
-    /// The sizes pass the checks of [`super::sweep_window`].
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn sweep_window(
-        z: &[f32],
-        inv: &[f32],
-        first: usize,
-        last: usize,
-        out: &mut [f32],
-    ) {
-        let window = inv.len() - 1;
-        let (blocks, tail) = plan(first, last, window, B);
-        for half in [0] {
-            // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
-            let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
-            // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C − 1 ≤
-            // last` of `z` and writes the outputs `i − first … i − first + C − 1` of `out`,
-            // which the caller checked are there.
-            for i in first..blocks {
-                // SAFETY: as above, `w = i`, `C = 1`.
-                unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
+            /// See [`super::sweep_window`].
+            ///
+            /// # Safety
+            /// The sizes pass the checks of [`super::sweep_window`].
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn sweep_window(
+                z: &[f32],
+                inv: &[f32],
+                first: usize,
+                last: usize,
+                out: &mut [f32],
+            ) {
+                let window = inv.len() - 1;
+                let (blocks, tail) = plan(first, last, window, B);
+                for half in $halves {
+                    // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
+                    let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
+                    // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C
+                    // − 1 ≤ last` of `z` and writes the outputs `i − first … i − first + C −
+                    // 1` of `out`, which the caller checked are there.
+                    for i in first..blocks {
+                        // SAFETY: as above, `w = i`, `C = 1`.
+                        unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
+                    }
+                    for i in (blocks..tail).step_by(B) {
+                        // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
+                        unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
+                    }
+                    for i in tail..=last {
+                        // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
+                        unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
+                    }
+                }
             }
-            for i in (blocks..tail).step_by(B) {
-                // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
-                unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
-            }
-            for i in tail..=last {
-                // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
-                unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
+
+            /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from
+            /// `i`, stored to the `C` runs from `out`.
+            ///
+            /// # Safety
+            /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn search<const C: usize>(
+                z: *const f32,
+                inv: &[f32],
+                i: usize,
+                w: usize,
+                out: *mut f32,
+            ) {
+                // SAFETY: within the samples the caller vouches for.
+                let load = |s: usize| unsafe { $load(z.add(s * LANES)) };
+                let zi: [$vec; C] = std::array::from_fn(|k| load(i + k));
+                let mut best = [$set1(f32::NEG_INFINITY); C];
+                for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
+                    let c = $set1(c);
+                    for k in 0..C {
+                        let t = $mul($sub(load(i + k - o), zi[k]), c);
+                        // `t > best ? t : best`, as the portable kernel.
+                        best[k] = $max(t, best[k]);
+                    }
+                }
+                let (lo, hi) = ($set1(NO_HORIZON), $set1(-NO_HORIZON));
+                for (k, &b) in best.iter().enumerate() {
+                    // SAFETY: run `k < C` of `out`.
+                    unsafe { $store(out.add(k * LANES), $min($max(b, lo), hi)) };
+                }
             }
         }
-    }
-
-    /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from `i`,
-    /// stored to the `C` runs from `out`.
-    ///
-    /// # Safety
-    /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn search<const C: usize>(
-        z: *const f32,
-        inv: &[f32],
-        i: usize,
-        w: usize,
-        out: *mut f32,
-    ) {
-        // SAFETY: within the samples the caller vouches for.
-        let load = |s: usize| unsafe { _mm512_loadu_ps(z.add(s * LANES)) };
-        let zi: [__m512; C] = std::array::from_fn(|k| load(i + k));
-        let mut best = [_mm512_set1_ps(f32::NEG_INFINITY); C];
-        for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
-            let c = _mm512_set1_ps(c);
-            for k in 0..C {
-                let t = _mm512_mul_ps(_mm512_sub_ps(load(i + k - o), zi[k]), c);
-                // `t > best ? t : best`, as the portable kernel.
-                best[k] = _mm512_max_ps(t, best[k]);
-            }
-        }
-        let (lo, hi) = (_mm512_set1_ps(NO_HORIZON), _mm512_set1_ps(-NO_HORIZON));
-        for (k, &b) in best.iter().enumerate() {
-            // SAFETY: run `k < C` of `out`.
-            unsafe {
-                _mm512_storeu_ps(out.add(k * LANES), _mm512_min_ps(_mm512_max_ps(b, lo), hi))
-            };
-        }
-    }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::{plan, LANES};
-    use crate::horizon::sweep::NO_HORIZON;
-    use std::arch::x86_64::*;
+window_kernel! {
+    /// AVX-512: a sample's sixteen lanes in one vector, eight samples per block (sixteen of the
+    /// thirty-two registers for their maxima and heights).
+    mod avx512: "avx512f", __m512, block 8, halves [0],
+    _mm512_loadu_ps, _mm512_storeu_ps, _mm512_set1_ps, _mm512_sub_ps, _mm512_mul_ps,
+    _mm512_max_ps, _mm512_min_ps
+}
 
-    /// Samples per block: six running maxima and six heights of one half of the lanes in
-    /// registers (with the broadcast and the slope, fourteen of sixteen).
-    const B: usize = 6;
-
-    /// See [`super::sweep_window`].
-    /// The two halves of eight lanes one after the other.
-    ///
-    /// # Safety
-    /// The sizes pass the checks of [`super::sweep_window`].
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn sweep_window(
-        z: &[f32],
-        inv: &[f32],
-        first: usize,
-        last: usize,
-        out: &mut [f32],
-    ) {
-        let window = inv.len() - 1;
-        let (blocks, tail) = plan(first, last, window, B);
-        for half in [0, LANES / 2] {
-            // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
-            let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
-            // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C − 1 ≤
-            // last` of `z` and writes the outputs `i − first … i − first + C − 1` of `out`,
-            // which the caller checked are there.
-            for i in first..blocks {
-                // SAFETY: as above, `w = i`, `C = 1`.
-                unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
-            }
-            for i in (blocks..tail).step_by(B) {
-                // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
-                unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
-            }
-            for i in tail..=last {
-                // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
-                unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
-            }
-        }
-    }
-
-    /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from `i`,
-    /// stored to the `C` runs from `out`.
-    ///
-    /// # Safety
-    /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    unsafe fn search<const C: usize>(
-        z: *const f32,
-        inv: &[f32],
-        i: usize,
-        w: usize,
-        out: *mut f32,
-    ) {
-        // SAFETY: within the samples the caller vouches for.
-        let load = |s: usize| unsafe { _mm256_loadu_ps(z.add(s * LANES)) };
-        let zi: [__m256; C] = std::array::from_fn(|k| load(i + k));
-        let mut best = [_mm256_set1_ps(f32::NEG_INFINITY); C];
-        for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
-            let c = _mm256_set1_ps(c);
-            for k in 0..C {
-                let t = _mm256_mul_ps(_mm256_sub_ps(load(i + k - o), zi[k]), c);
-                // `t > best ? t : best`, as the portable kernel.
-                best[k] = _mm256_max_ps(t, best[k]);
-            }
-        }
-        let (lo, hi) = (_mm256_set1_ps(NO_HORIZON), _mm256_set1_ps(-NO_HORIZON));
-        for (k, &b) in best.iter().enumerate() {
-            // SAFETY: run `k < C` of `out`.
-            unsafe {
-                _mm256_storeu_ps(out.add(k * LANES), _mm256_min_ps(_mm256_max_ps(b, lo), hi))
-            };
-        }
-    }
+window_kernel! {
+    /// AVX2: the two halves of eight lanes one after the other, six samples per block (with the
+    /// broadcast and the slope, fourteen of the sixteen registers).
+    mod avx2: "avx2", __m256, block 6, halves [0, LANES / 2],
+    _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps, _mm256_sub_ps, _mm256_mul_ps,
+    _mm256_max_ps, _mm256_min_ps
 }
