@@ -57,7 +57,7 @@
 //! soft clip of each term, a mean over several radii and a height scale chosen per map from its
 //! slope statistics were tried as well and were no better.
 
-use crate::differential::{differential_ao, DifferentialParams};
+use crate::differential::{mean_differential_ao, DifferentialParams};
 use crate::error::{Error, Result};
 use crate::filter::{blur_normals, high_pass, SmoothedNormals};
 use crate::height::{integrate_normals, HeightParams};
@@ -184,24 +184,15 @@ pub fn multiscale_differential<N: NormalRows + ?Sized>(
     normals: &N,
     params: &DifferentialParams,
 ) -> Result<ScalarMap> {
-    let mut acc = vec![0.0f32; normals.width() * normals.height()];
-    for octave in 0..DIFFERENTIAL_OCTAVES {
-        let p = DifferentialParams {
+    let steps: Vec<DifferentialParams> = (0..DIFFERENTIAL_OCTAVES)
+        .map(|octave| DifferentialParams {
             step: params.step * (1u32 << octave) as f32,
             ..*params
-        };
-        let d = differential_ao(normals, &p)?;
-        acc.par_iter_mut()
-            .zip(d.data().par_iter())
-            .for_each(|(a, v)| *a += v);
-    }
-    let inv = 1.0 / DIFFERENTIAL_OCTAVES as f32;
-    acc.par_iter_mut().for_each(|a| *a *= inv);
-    ScalarMap::from_vec(normals.width(), normals.height(), acc)
+        })
+        .collect();
+    mean_differential_ao(normals, &steps)
 }
 
-/// The cavity term: `blur(height, CAVITY_SIGMA) − height`, how far each texel lies below the
-/// mean of the height around it (positive in pits and grooves, negative on ridges).
 pub fn cavity(height: &ScalarMap, wrap: Wrap) -> Result<ScalarMap> {
     let mut c = high_pass(height, CAVITY_SIGMA, wrap)?;
     c.data_mut().iter_mut().for_each(|v| *v = -*v);

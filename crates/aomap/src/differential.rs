@@ -87,6 +87,52 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
     ScalarMap::from_vec(w, h, out)
 }
 
+/// The mean of the differential AO of `map` over several parameter sets (the combined
+/// method's steps `s`, `2s`, `4s`): `Σ_k AO_k / K`, summed in the order of `params` from 0,
+/// each set computed exactly as [`differential_ao`] computes it.
+///
+/// One pass over the rows: each task computes its rows for every set into a row buffer and
+/// adds them up, so the per-set maps never exist.
+pub fn mean_differential_ao<S: NormalRows + ?Sized>(
+    map: &S,
+    params: &[DifferentialParams],
+) -> Result<ScalarMap> {
+    for p in params {
+        p.validate()?;
+    }
+    let (w, h) = (map.width(), map.height());
+    let geometries: Vec<Geometry> = params
+        .iter()
+        .map(|p| Geometry::new(p, map.wrap(), w, h))
+        .collect();
+    let inv = 1.0 / params.len().max(1) as f32;
+    let mut out = vec![0.0f32; w * h];
+    let rows_per_task = (16384 / w.max(1)).clamp(1, 64);
+    out.par_chunks_mut(w * rows_per_task)
+        .enumerate()
+        .for_each_init(
+            || {
+                let scratch: Vec<Scratch> =
+                    geometries.iter().map(|g| Scratch::new(map, g)).collect();
+                (scratch, vec![0.0f32; w])
+            },
+            |(scratch, row), (chunk, out_rows)| {
+                for (r, out_row) in out_rows.chunks_exact_mut(w).enumerate() {
+                    let y = chunk * rows_per_task + r;
+                    out_row.fill(0.0);
+                    for (g, s) in geometries.iter().zip(scratch.iter_mut()) {
+                        compute_row(map, g, s, y, row);
+                        for (o, &v) in out_row.iter_mut().zip(row.iter()) {
+                            *o += v;
+                        }
+                    }
+                    out_row.iter_mut().for_each(|o| *o *= inv);
+                }
+            },
+        );
+    ScalarMap::from_vec(w, h, out)
+}
+
 /// Per-worker buffers: the padded current row, for packed sources unpacked rows, and for
 /// fractional steps the twelve blended sample components.
 struct Scratch {

@@ -22,6 +22,7 @@ use crate::error::{require_finite, Result};
 use crate::normal_map::NormalMap;
 use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
+use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
 use rayon::prelude::*;
 
@@ -252,47 +253,199 @@ fn box_radii(sigma: f64) -> Vec<usize> {
 }
 
 /// Applies the boxes of `radii` along rows, then along columns.
+///
+/// Both passes run over blocks of [`BLOCK`] lanes: for the columns a strip of neighbouring
+/// columns copied row segment by row segment, for the rows a band of rows transposed (each
+/// position of the block holds one column of the band). Along the block's length every box is
+/// a running window sum in `f64`, vectorised across the lanes ([`box_block`]).
 fn separable(map: &ScalarMap, radii: &[usize], wrap: Wrap) -> ScalarMap {
     let (w, h) = (map.width(), map.height());
-    let mut data = map.data().to_vec();
-    if radii.iter().all(|&r| r == 0) {
+    let radii: Vec<usize> = radii.iter().copied().filter(|&r| r > 0).collect();
+    if radii.is_empty() || w == 0 || h == 0 {
         return map.clone();
     }
-    rows_pass(&mut data, w, radii, wrap);
-    columns_pass(&mut data, w, h, |col, (ext, acc)| {
-        for &r in radii.iter().filter(|&&r| r > 0) {
-            box_row(col, r, wrap, ext, acc);
-        }
-    });
+    let isa = Isa::current();
+    let mut data = map.data().to_vec();
+    rows_pass(isa, &mut data, w, &radii, wrap);
+    columns_box_pass(isa, &mut data, w, h, &radii, wrap);
     ScalarMap::from_vec(w, h, data).expect("same size as the input")
 }
 
-/// Box-filters every row (length `w`) of `data` once per radius, in parallel.
-fn rows_pass(data: &mut [f32], w: usize, radii: &[usize], wrap: Wrap) {
-    data.par_chunks_mut(w).for_each_init(
-        || (Vec::new(), Vec::new()),
-        |(ext, acc): &mut (Vec<f32>, Vec<f64>), row| {
-            for &r in radii.iter().filter(|&&r| r > 0) {
-                box_row(row, r, wrap, ext, acc);
-            }
-        },
-    );
+/// Lanes of the blocks [`separable`] filters at a time: 32 `f32` (two cache lines) per
+/// position, so a block of a 4096-texel line and its partner (512 KiB each) stay near the
+/// core.
+const BLOCK: usize = 32;
+
+/// Positions of a band that [`rows_pass`] transposes at a time.
+const TILE: usize = 16;
+
+/// Per-worker buffers of [`separable`]: the block, its ping-pong partner and the running sums.
+#[derive(Default)]
+struct BlockScratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+    sums: Vec<f64>,
 }
 
-/// One box pass of radius `r` over `row`, in place. `ext` and `acc` are scratch buffers.
-fn box_row(row: &mut [f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>, acc: &mut Vec<f64>) {
-    extended(row, r, wrap, ext);
-    // Prefix sums in f64: exact enough for any row length, and no drift along the row.
-    acc.clear();
-    acc.push(0.0);
-    let mut s = 0.0f64;
-    for &v in ext.iter() {
-        s += v as f64;
-        acc.push(s);
+/// Box-filters every row (length `w`) of `data` once per radius: bands of up to [`BLOCK`]
+/// rows transposed into a block, filtered, and transposed back, in parallel.
+fn rows_pass(isa: Isa, data: &mut [f32], w: usize, radii: &[usize], wrap: Wrap) {
+    data.par_chunks_mut(w * BLOCK)
+        .for_each_init(BlockScratch::default, |s, band| {
+            isa.run(RowBand {
+                band,
+                w,
+                s,
+                radii,
+                wrap,
+            })
+        });
+}
+
+/// One band of [`rows_pass`], compiled for the level it runs on.
+struct RowBand<'a> {
+    band: &'a mut [f32],
+    w: usize,
+    s: &'a mut BlockScratch,
+    radii: &'a [usize],
+    wrap: Wrap,
+}
+
+impl Kernel for RowBand<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let RowBand {
+            band,
+            w,
+            s,
+            radii,
+            wrap,
+        } = self;
+        let lanes = band.len() / w;
+        s.a.resize(w * lanes, 0.0);
+        // Transposed in tiles of TILE positions by every lane (a few KiB), both ways.
+        for x0 in (0..w).step_by(TILE) {
+            let x1 = (x0 + TILE).min(w);
+            for (r, row) in band.chunks_exact(w).enumerate() {
+                for (x, &v) in (x0..x1).zip(&row[x0..x1]) {
+                    s.a[x * lanes + r] = v;
+                }
+            }
+        }
+        box_block(s, w, lanes, radii, wrap);
+        for x0 in (0..w).step_by(TILE) {
+            let x1 = (x0 + TILE).min(w);
+            for (r, row) in band.chunks_exact_mut(w).enumerate() {
+                for (x, v) in (x0..x1).zip(&mut row[x0..x1]) {
+                    *v = s.a[x * lanes + r];
+                }
+            }
+        }
     }
-    let inv = 1.0 / (2 * r + 1) as f64;
-    for (x, out) in row.iter_mut().enumerate() {
-        *out = ((acc[x + 2 * r + 1] - acc[x]) * inv) as f32;
+}
+
+/// Box-filters every column (length `h`) of `data` once per radius: strips of up to
+/// [`BLOCK`] columns copied into blocks (row segment by row segment) and filtered in parallel,
+/// then copied back in parallel over bands of rows; a few strips per worker at a time.
+fn columns_box_pass(isa: Isa, data: &mut [f32], w: usize, h: usize, radii: &[usize], wrap: Wrap) {
+    let strips = w.div_ceil(BLOCK);
+    let at_once = (2 * rayon::current_num_threads()).min(strips);
+    let mut blocks: Vec<BlockScratch> = (0..at_once).map(|_| BlockScratch::default()).collect();
+    let rows_per_task = (h / (rayon::current_num_threads() * 8)).clamp(1, 64);
+    for first in (0..strips).step_by(at_once) {
+        let these = at_once.min(strips - first);
+        let src = &*data;
+        blocks[..these]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, s)| {
+                let x0 = (first + k) * BLOCK;
+                let lanes = BLOCK.min(w - x0);
+                s.a.resize(h * lanes, 0.0);
+                for (y, seg) in s.a.chunks_exact_mut(lanes).enumerate() {
+                    seg.copy_from_slice(&src[y * w + x0..y * w + x0 + lanes]);
+                }
+                isa.run(BoxBlock {
+                    s,
+                    len: h,
+                    lanes,
+                    radii,
+                    wrap,
+                });
+            });
+        let blocks = &blocks[..these];
+        data.par_chunks_mut(w * rows_per_task)
+            .enumerate()
+            .for_each(|(t, band)| {
+                for (r, row) in band.chunks_exact_mut(w).enumerate() {
+                    let y = t * rows_per_task + r;
+                    for (k, s) in blocks.iter().enumerate() {
+                        let x0 = (first + k) * BLOCK;
+                        let lanes = BLOCK.min(w - x0);
+                        row[x0..x0 + lanes].copy_from_slice(&s.a[y * lanes..(y + 1) * lanes]);
+                    }
+                }
+            });
+    }
+}
+
+/// [`box_block`] compiled for the level it runs on.
+struct BoxBlock<'a> {
+    s: &'a mut BlockScratch,
+    len: usize,
+    lanes: usize,
+    radii: &'a [usize],
+    wrap: Wrap,
+}
+
+impl Kernel for BoxBlock<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        box_block(self.s, self.len, self.lanes, self.radii, self.wrap)
+    }
+}
+
+/// The boxes of `radii`, in turn, along a block of `len` positions by `lanes` lanes (`s.a`,
+/// position-major), addressed with `wrap`; the result is left in `s.a`.
+///
+/// Box `r`: `out[i] = Σ_{t = −r..r} in[wrap(i + t)] / (2r + 1)`, as a running sum in `f64`
+/// (each step adds the entering value and subtracts the leaving one), which holds its error
+/// near `f64` rounding over any length.
+#[inline(always)]
+fn box_block(s: &mut BlockScratch, len: usize, lanes: usize, radii: &[usize], wrap: Wrap) {
+    s.b.resize(len * lanes, 0.0);
+    s.sums.resize(lanes, 0.0);
+    for &r in radii {
+        let (src, dst, sums) = (
+            &s.a[..len * lanes],
+            &mut s.b[..len * lanes],
+            &mut s.sums[..],
+        );
+        let at = |i: isize| {
+            let p = wrap.index(i, len) * lanes;
+            &src[p..p + lanes]
+        };
+        sums.fill(0.0);
+        for t in -(r as isize)..=r as isize {
+            for (s, &v) in sums.iter_mut().zip(at(t)) {
+                *s += v as f64;
+            }
+        }
+        let inv = 1.0 / (2 * r + 1) as f64;
+        for (i, out) in dst.chunks_exact_mut(lanes).enumerate() {
+            for (o, &s) in out.iter_mut().zip(sums.iter()) {
+                *o = (s * inv) as f32;
+            }
+            let (enter, leave) = (at(i as isize + r as isize + 1), at(i as isize - r as isize));
+            for ((s, &e), &l) in sums.iter_mut().zip(enter).zip(leave) {
+                *s += e as f64 - l as f64;
+            }
+        }
+        std::mem::swap(&mut s.a, &mut s.b);
     }
 }
 
@@ -512,6 +665,64 @@ mod tests {
                     assert!((b.get(x, y) - s / 25.0).abs() < 1e-5);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn three_boxes_match_direct_window_means() {
+        // The direct form: each box the plain mean over its window, addressed with the wrap,
+        // along every row and then every column; sizes around the block width, and windows
+        // wider than the image.
+        let naive = |m: &ScalarMap, radii: &[usize], wrap: Wrap| -> Vec<f64> {
+            let (w, h) = (m.width(), m.height());
+            let mut v: Vec<f64> = m.data().iter().map(|&x| x as f64).collect();
+            for horizontal in [true, false] {
+                for &r in radii {
+                    let r = r as isize;
+                    let src = v.clone();
+                    for y in 0..h {
+                        for x in 0..w {
+                            let mut s = 0.0;
+                            for t in -r..=r {
+                                s += if horizontal {
+                                    src[y * w + wrap.index(x as isize + t, w)]
+                                } else {
+                                    src[wrap.index(y as isize + t, h) * w + x]
+                                };
+                            }
+                            v[y * w + x] = s / (2 * r + 1) as f64;
+                        }
+                    }
+                }
+            }
+            v
+        };
+        for (w, h) in [(1usize, 1usize), (5, 3), (31, 33), (70, 9), (9, 70)] {
+            let m = ScalarMap::from_fn(w, h, |x, y| ((x * 31 + y * 17) % 23) as f32 - 9.5).unwrap();
+            for radii in [vec![1usize], vec![2, 3, 3], vec![40, 41, 41]] {
+                for wrap in [Wrap::Repeat, Wrap::Clamp] {
+                    let got = separable(&m, &radii, wrap);
+                    let want = naive(&m, &radii, wrap);
+                    for (i, (&g, &e)) in got.data().iter().zip(&want).enumerate() {
+                        assert!(
+                            (g as f64 - e).abs() < 1e-5,
+                            "{w}x{h} {radii:?} {wrap:?} texel {i}: {g} against {e}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_level_blurs_alike() {
+        let m = ramp(77, 45);
+        let blur = |level| {
+            crate::simd::with_level(level, || gaussian_blur(&m, 5.0, Wrap::Repeat).unwrap())
+        };
+        let reference = blur(crate::simd::SimdLevel::Scalar);
+        for level in crate::simd::SimdLevel::ALL {
+            assert_eq!(blur(level), reference, "{level:?}");
         }
     }
 

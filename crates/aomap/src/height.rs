@@ -76,6 +76,7 @@ use crate::error::{require_finite, Error, Result};
 use crate::normal_map::NormalMap;
 use crate::rows::NormalRows;
 use crate::scalar_map::ScalarMap;
+use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex;
@@ -141,6 +142,30 @@ fn texel_gradient(nx: f32, ny: f32, nz: f32, min_nz: f32, cap: f32) -> (f32, f32
     ((-x * rz).clamp(-cap, cap), (y * rz).clamp(-cap, cap))
 }
 
+/// `dst[i] = p + i·q` of the texels of `rows` ([`texel_gradient`]), compiled for the level it
+/// runs on.
+struct GradientFill<'a> {
+    rows: [&'a [f32]; 3],
+    min_nz: f32,
+    cap: f32,
+    dst: &'a mut [C32],
+}
+
+impl Kernel for GradientFill<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let [xs, ys, zs] = self.rows;
+        let n = self.dst.len();
+        let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
+        for (i, d) in self.dst.iter_mut().enumerate() {
+            let (p, q) = texel_gradient(xs[i], ys[i], zs[i], self.min_nz, self.cap);
+            *d = C32::new(p, q);
+        }
+    }
+}
+
 /// The gradient maps `(p, q)` of a normal map, with the normalisation, `nz` clamp and slope cap
 /// described in the module documentation.
 pub fn gradients_from_normals<N: NormalRows + ?Sized>(
@@ -177,14 +202,17 @@ pub fn integrate_normals<N: NormalRows + ?Sized>(
     params.validate()?;
     let (w, h) = (map.width(), map.height());
     let (cap, min_nz) = (params.slope_cap(), params.min_nz);
+    let isa = Isa::current();
     let out = match map.wrap() {
         Wrap::Repeat => solve_periodic(w, h, params.height_scale, |y0, dst| {
             let mut buf = Vec::new();
             let rows = rows_of(map, y0, dst.len() / w.max(1), &mut buf);
-            for (i, d) in dst.iter_mut().enumerate() {
-                let (p, q) = texel_gradient(rows[0][i], rows[1][i], rows[2][i], min_nz, cap);
-                *d = C32::new(p, q);
-            }
+            isa.run(GradientFill {
+                rows,
+                min_nz,
+                cap,
+                dst,
+            });
         }),
         Wrap::Clamp => {
             let div = neumann_divergence(w, h, |y0, pr, qr| {
@@ -387,20 +415,18 @@ fn solve_periodic(
     let (sx, sy) = (half_sample_eigen(w), half_sample_eigen(h));
     let (ex, ey) = (half_sample_power(w), half_sample_power(h));
     let gain = 0.5 * scale / n as f32; // the unnormalised inverse FFTs multiply by w·h
+    let isa = Isa::current();
     let filter = |kx: usize, z: &[C32], zm: &[C32], out: &mut [C32]| {
-        let sxk = sx[kx];
-        for (ky, o) in out.iter_mut().enumerate() {
-            let syk = sy[ky];
-            let den = ex[kx] + ey[ky];
-            if den <= 0.0 {
-                *o = C32::default();
-                continue;
-            }
-            let zbar = zm[(h - ky) % h].conj();
-            let sum = C32::new(sxk, -syk) * z[ky] + C32::new(sxk, syk) * zbar;
-            let f = gain / den;
-            *o = C32::new(sum.im * f, -sum.re * f); // −i·sum·f
-        }
+        isa.run(SpectralFilter {
+            sx: sx[kx],
+            ex: ex[kx],
+            sy: &sy,
+            ey: &ey,
+            gain,
+            z,
+            zm,
+            out,
+        })
     };
     let scratch_len = fwd_h
         .get_inplace_scratch_len()
@@ -465,6 +491,52 @@ fn solve_periodic(
             }
         });
     out
+}
+
+/// The periodic solver's filter of one column `kx` of the spectrum (see [`solve_periodic`]):
+/// `out[ky] = −i·[(sx − i·sy)·z[ky] + (sx + i·sy)·conj(zm[−ky])]·gain / (ex + ey)`, and 0 where
+/// `ex + ey = 0` (the mean). Compiled for the level it runs on.
+struct SpectralFilter<'a> {
+    sx: f32,
+    ex: f32,
+    sy: &'a [f32],
+    ey: &'a [f32],
+    gain: f32,
+    z: &'a [C32],
+    zm: &'a [C32],
+    out: &'a mut [C32],
+}
+
+impl Kernel for SpectralFilter<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let h = self.out.len();
+        let (sy, ey, z, zm) = (&self.sy[..h], &self.ey[..h], &self.z[..h], &self.zm[..h]);
+        let one = |ky: usize, zbar: C32| {
+            let den = self.ex + ey[ky];
+            let sum = C32::new(self.sx, -sy[ky]) * z[ky] + C32::new(self.sx, sy[ky]) * zbar;
+            let f = self.gain / den;
+            // A select, not a branch, so the loop vectorises.
+            if den > 0.0 {
+                C32::new(sum.im * f, -sum.re * f) // −i·sum·f
+            } else {
+                C32::default()
+            }
+        };
+        if h == 0 {
+            return;
+        }
+        self.out[0] = one(0, zm[0].conj());
+        for (ky, (o, &m)) in self.out[1..]
+            .iter_mut()
+            .zip(zm[1..].iter().rev())
+            .enumerate()
+        {
+            *o = one(ky + 1, m.conj());
+        }
+    }
 }
 
 /// The columns of a slice gathered by [`solve_periodic`] (rows of `len` values of `data`: the

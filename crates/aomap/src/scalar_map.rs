@@ -125,18 +125,13 @@ impl ScalarMap {
 
     /// Mean value.
     pub fn mean(&self) -> f64 {
-        self.data.iter().map(|&v| v as f64).sum::<f64>() / self.data.len() as f64
+        chunked_sum(&self.data, |v| v as f64) / self.data.len() as f64
     }
 
     /// Standard deviation over the map, `√(mean((v − mean)²))` (population form).
     pub fn std_dev(&self) -> f64 {
         let m = self.mean();
-        let var = self
-            .data
-            .iter()
-            .map(|&v| (v as f64 - m).powi(2))
-            .sum::<f64>()
-            / self.data.len() as f64;
+        let var = chunked_sum(&self.data, |v| (v as f64 - m).powi(2)) / self.data.len() as f64;
         var.sqrt()
     }
 
@@ -169,6 +164,20 @@ pub(crate) fn check_size(width: usize, height: usize) -> Result<()> {
     } else {
         Ok(())
     }
+}
+
+/// Values per partial sum of [`chunked_sum`].
+const SUM_CHUNK: usize = 1 << 16;
+
+/// `Σ f(v)` in `f64`: partial sums over fixed chunks of [`SUM_CHUNK`] values, in parallel, then
+/// added in order, so the result does not depend on the number of threads.
+fn chunked_sum(data: &[f32], f: impl Fn(f32) -> f64 + Sync) -> f64 {
+    use rayon::prelude::*;
+    let partial: Vec<f64> = data
+        .par_chunks(SUM_CHUNK)
+        .map(|c| c.iter().map(|&v| f(v)).sum::<f64>())
+        .collect();
+    partial.iter().sum()
 }
 
 #[cfg(test)]

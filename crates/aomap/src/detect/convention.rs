@@ -36,6 +36,7 @@
 use crate::convention::Convention;
 use crate::detect::{cell, slopes};
 use crate::rows::NormalRows;
+use crate::simd::{Isa, Kernel, Vector};
 
 /// Lower bound of `nz` when forming slopes.
 pub const MIN_NZ: f32 = 0.1;
@@ -80,21 +81,101 @@ impl Sums {
     }
 }
 
+/// Lanes of the partial sums of [`add_cells`].
+const CELL_LANES: usize = 8;
+
 /// Adds the cells of two consecutive rows of slopes `p` and `t = ny/nz` to `sums`.
+///
+/// Cell `c` goes to the partial sum `c mod 8` (in `f64`); the eight partial sums are then
+/// added in order. A fixed order, so the result does not depend on the level or the threads,
+/// and one that vectorises.
+#[inline(always)]
 fn add_cells(sums: &mut Sums, p0: &[f32], p1: &[f32], t0: &[f32], t1: &[f32]) {
-    let (mut ab, mut energy) = (0.0f64, 0.0f64);
-    for c in 0..p0.len().saturating_sub(1) {
-        let (a, b) = cell(
-            (p0[c], t0[c]),
-            (p0[c + 1], t0[c + 1]),
-            (p1[c], t1[c]),
-            (p1[c + 1], t1[c + 1]),
-        );
-        ab += f64::from(a * b);
-        energy += f64::from(a * a + b * b);
+    let cells = p0.len().saturating_sub(1);
+    let (p0, p1, t0, t1) = (
+        &p0[..cells + 1],
+        &p1[..cells + 1],
+        &t0[..cells + 1],
+        &t1[..cells + 1],
+    );
+    let mut ab = [0.0f64; CELL_LANES];
+    let mut energy = [0.0f64; CELL_LANES];
+    let mut c0 = 0;
+    while c0 < cells {
+        let n = CELL_LANES.min(cells - c0);
+        let (mut a, mut b) = ([0.0f32; CELL_LANES], [0.0f32; CELL_LANES]);
+        for l in 0..n {
+            let c = c0 + l;
+            (a[l], b[l]) = cell(
+                (p0[c], t0[c]),
+                (p0[c + 1], t0[c + 1]),
+                (p1[c], t1[c]),
+                (p1[c + 1], t1[c + 1]),
+            );
+        }
+        // Lanes past the row's end hold a = b = 0 and add nothing.
+        for l in 0..CELL_LANES {
+            ab[l] += f64::from(a[l] * b[l]);
+            energy[l] += f64::from(a[l] * a[l] + b[l] * b[l]);
+        }
+        c0 += n;
     }
-    sums.ab += ab;
-    sums.energy += energy;
+    sums.ab += ab.iter().sum::<f64>();
+    sums.energy += energy.iter().sum::<f64>();
+}
+
+/// One band of rows of [`detect_convention`]: the sums of its cells row by row (each row
+/// with the one above it), and its rows' contribution to the half-resolution slope planes
+/// `half`. Compiled for the level it runs on.
+struct Band<'a, R: ?Sized> {
+    rows: &'a R,
+    r0: usize,
+    r1: usize,
+    half: (&'a mut [f32], &'a mut [f32]),
+}
+
+impl<R: NormalRows + ?Sized> Kernel for Band<'_, R> {
+    type Output = Vec<Sums>;
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) -> Vec<Sums> {
+        let Band {
+            rows,
+            r0,
+            r1,
+            half: (hp, ht),
+        } = self;
+        let w = rows.width();
+        let (hw, hh) = (w / 2, rows.height() / 2);
+        let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+        let (mut p_prev, mut t_prev) = (vec![0.0f32; w], vec![0.0f32; w]);
+        let (mut p_cur, mut t_cur) = (vec![0.0f32; w], vec![0.0f32; w]);
+        let mut sums = Vec::with_capacity(r1 - r0);
+        for r in r0.saturating_sub(1)..r1 {
+            rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
+            for c in 0..w {
+                (p_cur[c], t_cur[c]) = slopes(xs[c], ys[c], zs[c]);
+            }
+            if r >= r0 {
+                if r > 0 {
+                    let mut s = Sums::default();
+                    add_cells(&mut s, &p_prev, &p_cur, &t_prev, &t_cur);
+                    sums.push(s);
+                }
+                if r / 2 < hh {
+                    let o = (r / 2 - r0 / 2) * hw;
+                    let (row, trow) = (&mut hp[o..o + hw], &mut ht[o..o + hw]);
+                    for c in 0..hw {
+                        row[c] += 0.25 * (p_cur[2 * c] + p_cur[2 * c + 1]);
+                        trow[c] += 0.25 * (t_cur[2 * c] + t_cur[2 * c + 1]);
+                    }
+                }
+            }
+            std::mem::swap(&mut p_prev, &mut p_cur);
+            std::mem::swap(&mut t_prev, &mut t_cur);
+        }
+        sums
+    }
 }
 
 /// Detects the convention of `rows`, decoded with `decoded_as` (the convention their rows were
@@ -104,6 +185,7 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
     decoded_as: Convention,
 ) -> ConventionEstimate {
     use rayon::prelude::*;
+    let isa = Isa::current();
     let (w, h) = (rows.width(), rows.height());
     let (hw, hh) = (w / 2, h / 2);
     // Half-resolution slope planes, built while streaming the rows: bands of BAND rows in
@@ -124,34 +206,12 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
         .enumerate()
         .map(|(band, (hp, ht))| {
             let (r0, r1) = (band * BAND, ((band + 1) * BAND).min(h));
-            let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
-            let (mut p_prev, mut t_prev) = (vec![0.0f32; w], vec![0.0f32; w]);
-            let (mut p_cur, mut t_cur) = (vec![0.0f32; w], vec![0.0f32; w]);
-            let mut sums = Vec::with_capacity(r1 - r0);
-            for r in r0.saturating_sub(1)..r1 {
-                rows.decode_row_into(r, &mut xs, &mut ys, &mut zs);
-                for c in 0..w {
-                    (p_cur[c], t_cur[c]) = slopes(xs[c], ys[c], zs[c]);
-                }
-                if r >= r0 {
-                    if r > 0 {
-                        let mut s = Sums::default();
-                        add_cells(&mut s, &p_prev, &p_cur, &t_prev, &t_cur);
-                        sums.push(s);
-                    }
-                    if r / 2 < hh {
-                        let o = (r / 2 - r0 / 2) * hw;
-                        let (row, trow) = (&mut hp[o..o + hw], &mut ht[o..o + hw]);
-                        for c in 0..hw {
-                            row[c] += 0.25 * (p_cur[2 * c] + p_cur[2 * c + 1]);
-                            trow[c] += 0.25 * (t_cur[2 * c] + t_cur[2 * c + 1]);
-                        }
-                    }
-                }
-                std::mem::swap(&mut p_prev, &mut p_cur);
-                std::mem::swap(&mut t_prev, &mut t_cur);
-            }
-            sums
+            isa.run(Band {
+                rows,
+                r0,
+                r1,
+                half: (hp, ht),
+            })
         })
         .collect();
     let mut sums = [Sums::default(); 4];

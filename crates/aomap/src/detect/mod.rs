@@ -16,7 +16,7 @@ pub use tiling::{detect_tiling, AxisTiling, TilingEstimate};
 /// The slopes `(p, t) = (−nx/nz, ny/nz)` implied by a normal, with `nz` clamped to [`MIN_NZ`]
 /// (a non-finite `nz` counts as 1) and non-finite `nx`, `ny` as 0, so a broken texel cannot
 /// dominate.
-#[inline]
+#[inline(always)]
 pub(crate) fn slopes(x: f32, y: f32, z: f32) -> (f32, f32) {
     let clean = |v: f32| if v.is_finite() { v } else { 0.0 };
     let nz = if z.is_finite() { z.max(MIN_NZ) } else { 1.0 };
@@ -26,7 +26,7 @@ pub(crate) fn slopes(x: f32, y: f32, z: f32) -> (f32, f32) {
 /// The circulation terms `(A, B)` of the 2×2 cell whose corners have the slopes `(p, t)`
 /// (r, c) = `a00`, (r, c+1) = `a01`, (r+1, c) = `a10`, (r+1, c+1) = `a11`:
 /// `A = ½[(p₁₀ − p₀₀) + (p₁₁ − p₀₁)]` (∂p/∂r), `B = ½[(t₀₁ − t₀₀) + (t₁₁ − t₁₀)]` (∂t/∂c).
-#[inline]
+#[inline(always)]
 pub(crate) fn cell(
     a00: (f32, f32),
     a01: (f32, f32),
