@@ -8,10 +8,16 @@ use rayon::prelude::*;
 /// Neighbouring columns one task gathers (whole cache lines of them for `f32`).
 const GROUP: usize = 16;
 
+/// Rows of a tile: the gather and the scatter move [`GROUP`] columns by `TILE_ROWS` rows
+/// through a small tile, so that every access to the plane is a run along a row and every
+/// access to the buffer a run along a column (no strided stores, no cache-set conflicts
+/// between columns a whole column length apart).
+const TILE_ROWS: usize = 16;
+
 /// `buf[j·h + y] = data[y·w + cols[j]]` for every listed column `j` and row `y` of the
 /// `w`-wide, `h`-high plane `data`; `buf` holds `cols.len() · h` values. Parallel over groups
-/// of columns, each reading the plane row by row.
-pub(crate) fn gather<T: Copy + Send + Sync>(
+/// of columns, each reading the plane a tile of rows at a time.
+pub(crate) fn gather<T: Copy + Default + Send + Sync>(
     data: &[T],
     w: usize,
     h: usize,
@@ -25,18 +31,27 @@ pub(crate) fn gather<T: Copy + Send + Sync>(
     buf.par_chunks_mut(h * GROUP)
         .zip(cols.par_chunks(GROUP))
         .for_each(|(dst, group)| {
-            for y in 0..h {
-                let row = &data[y * w..(y + 1) * w];
-                for (j, &c) in group.iter().enumerate() {
-                    dst[j * h + y] = row[c];
+            let mut tile = [[T::default(); GROUP]; TILE_ROWS];
+            for y0 in (0..h).step_by(TILE_ROWS) {
+                let n = TILE_ROWS.min(h - y0);
+                for (k, t) in tile[..n].iter_mut().enumerate() {
+                    let row = &data[(y0 + k) * w..(y0 + k + 1) * w];
+                    for (t, &c) in t.iter_mut().zip(group) {
+                        *t = row[c];
+                    }
+                }
+                for (j, col) in dst.chunks_exact_mut(h).enumerate() {
+                    for (d, t) in col[y0..y0 + n].iter_mut().zip(&tile[..n]) {
+                        *d = t[j];
+                    }
                 }
             }
         });
 }
 
 /// The inverse of [`gather`]: `data[y·w + cols[j]] = buf[j·h + y]`. Parallel over bands of
-/// `rows_per_task` rows.
-pub(crate) fn scatter<T: Copy + Send + Sync>(
+/// `rows_per_task` rows, each written a tile of rows at a time.
+pub(crate) fn scatter<T: Copy + Default + Send + Sync>(
     buf: &[T],
     cols: &[usize],
     data: &mut [T],
@@ -48,13 +63,24 @@ pub(crate) fn scatter<T: Copy + Send + Sync>(
     if w == 0 {
         return;
     }
-    data.par_chunks_mut(w * rows_per_task.max(1))
+    let rpt = rows_per_task.max(1);
+    data.par_chunks_mut(w * rpt)
         .enumerate()
         .for_each(|(t, band)| {
-            let y0 = t * rows_per_task.max(1);
-            for (r, row) in band.chunks_exact_mut(w).enumerate() {
-                for (j, &c) in cols.iter().enumerate() {
-                    row[c] = buf[j * h + y0 + r];
+            let mut tile = [[T::default(); TILE_ROWS]; GROUP];
+            for (b, rows) in band.chunks_mut(w * TILE_ROWS).enumerate() {
+                let y0 = t * rpt + b * TILE_ROWS;
+                let n = rows.len() / w;
+                for (g, group) in cols.chunks(GROUP).enumerate() {
+                    for (j, tj) in tile[..group.len()].iter_mut().enumerate() {
+                        let at = (g * GROUP + j) * h + y0;
+                        tj[..n].copy_from_slice(&buf[at..at + n]);
+                    }
+                    for (k, row) in rows.chunks_exact_mut(w).enumerate() {
+                        for (tj, &c) in tile.iter().zip(group) {
+                            row[c] = tj[k];
+                        }
+                    }
                 }
             }
         });
@@ -66,26 +92,30 @@ mod tests {
 
     #[test]
     fn gathered_columns_are_the_columns_and_go_back() {
-        let (w, h) = (37usize, 5usize);
-        let data: Vec<u32> = (0..(w * h) as u32).collect();
-        let cols = [0usize, 3, 36, 35, 17];
-        let mut buf = vec![0; cols.len() * h];
-        gather(&data, w, h, &cols, &mut buf);
-        for (j, &c) in cols.iter().enumerate() {
-            for y in 0..h {
-                assert_eq!(buf[j * h + y], data[y * w + c]);
+        // Partial tiles and groups, several groups, bands that are not whole tiles.
+        for (w, h, rows_per_task) in [(37usize, 5usize, 2usize), (41, 37, 7), (64, 33, 16)] {
+            let data: Vec<u32> = (0..(w * h) as u32).collect();
+            let mut cols: Vec<usize> = (0..w).step_by(2).collect();
+            cols.extend([w - 1, 3]);
+            cols.dedup();
+            let mut buf = vec![0; cols.len() * h];
+            gather(&data, w, h, &cols, &mut buf);
+            for (j, &c) in cols.iter().enumerate() {
+                for y in 0..h {
+                    assert_eq!(buf[j * h + y], data[y * w + c]);
+                }
             }
-        }
-        let mut back = vec![u32::MAX; w * h];
-        scatter(&buf, &cols, &mut back, w, h, 2);
-        for y in 0..h {
-            for x in 0..w {
-                let want = if cols.contains(&x) {
-                    data[y * w + x]
-                } else {
-                    u32::MAX
-                };
-                assert_eq!(back[y * w + x], want);
+            let mut back = vec![u32::MAX; w * h];
+            scatter(&buf, &cols, &mut back, w, h, rows_per_task);
+            for y in 0..h {
+                for x in 0..w {
+                    let want = if cols.contains(&x) {
+                        data[y * w + x]
+                    } else {
+                        u32::MAX
+                    };
+                    assert_eq!(back[y * w + x], want, "{w}x{h} at ({x}, {y})");
+                }
             }
         }
     }

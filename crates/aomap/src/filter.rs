@@ -117,6 +117,7 @@ pub fn blur_normals<N: NormalRows + ?Sized>(map: &N, sigma: f32) -> Result<Norma
 const BAND_ROWS: usize = 64;
 
 /// The renormalisation of a blurred normal (as [`NormalMap::normalized`]).
+#[inline(always)]
 fn unit_normal(n: [f32; 3]) -> [f32; 3] {
     crate::normal_map::unit_or(n, [0.0, 0.0, 1.0])
 }
@@ -139,6 +140,8 @@ pub struct SmoothedNormals<'a, N: ?Sized> {
     map: &'a N,
     r: usize,
     kernel: Vec<f32>,
+    /// The level of the band kernel, read when the source is made.
+    isa: Isa,
 }
 
 impl<'a, N: NormalRows + ?Sized> SmoothedNormals<'a, N> {
@@ -155,7 +158,12 @@ impl<'a, N: NormalRows + ?Sized> SmoothedNormals<'a, N> {
         } else {
             (0, vec![1.0])
         };
-        Ok(Some(Self { map, r, kernel }))
+        Ok(Some(Self {
+            map,
+            r,
+            kernel,
+            isa: Isa::current(),
+        }))
     }
 }
 
@@ -176,7 +184,32 @@ impl<N: NormalRows + ?Sized> NormalRows for SmoothedNormals<'_, N> {
         self.decode_rows_into(y, xs, ys, zs)
     }
     fn decode_rows_into(&self, y0: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
-        let (w, h, wrap, r) = (self.width(), self.height(), self.wrap(), self.r);
+        self.isa.run(SmoothedBand {
+            src: self,
+            y0,
+            out: [xs, ys, zs],
+        })
+    }
+}
+
+/// One band of rows of [`SmoothedNormals`], compiled for the level it runs on.
+struct SmoothedBand<'a, 's, N: ?Sized> {
+    src: &'s SmoothedNormals<'a, N>,
+    y0: usize,
+    out: [&'s mut [f32]; 3],
+}
+
+impl<N: NormalRows + ?Sized> Kernel for SmoothedBand<'_, '_, N> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let SmoothedBand {
+            src,
+            y0,
+            out: [xs, ys, zs],
+        } = self;
+        let (w, h, wrap, r) = (src.width(), src.height(), src.wrap(), src.r);
         if w == 0 || h == 0 {
             return;
         }
@@ -193,18 +226,18 @@ impl<N: NormalRows + ?Sized> NormalRows for SmoothedNormals<'_, N> {
             .zip(rz.chunks_exact_mut(w))
             .enumerate()
         {
-            let src = wrap.index(y0 as isize + j as isize - r as isize, h);
-            self.map.decode_row_into(src, x, y, z);
+            let at = wrap.index(y0 as isize + j as isize - r as isize, h);
+            src.map.decode_row_into(at, x, y, z);
             for plane in [x, y, z] {
-                convolve_row(plane, &self.kernel, r, wrap, &mut ext);
+                convolve_row(plane, &src.kernel, r, wrap, &mut ext);
             }
         }
         // Down the columns: output row i sums source rows i .. i + 2r of the band, tap by tap.
-        for (out, src) in [(&mut *xs, &*rx), (&mut *ys, &*ry), (&mut *zs, &*rz)] {
+        for (out, rows) in [(&mut *xs, &*rx), (&mut *ys, &*ry), (&mut *zs, &*rz)] {
             for (i, o) in out.chunks_exact_mut(w).enumerate() {
                 o.fill(-0.0);
-                for (t, &kt) in self.kernel.iter().enumerate() {
-                    let row = &src[(i + t) * w..(i + t + 1) * w];
+                for (t, &kt) in src.kernel.iter().enumerate() {
+                    let row = &rows[(i + t) * w..(i + t + 1) * w];
                     for (o, &v) in o.iter_mut().zip(row) {
                         *o += kt * v;
                     }
@@ -219,6 +252,7 @@ impl<N: NormalRows + ?Sized> NormalRows for SmoothedNormals<'_, N> {
 
 /// `row[x] = Σ_t k[t]·row[x + t − r]` (addressed with `wrap`), summed in the order of `t` from
 /// −0.0 (as `Iterator::sum` does), one tap at a time over the whole row so that it vectorises.
+#[inline(always)]
 fn convolve_row(row: &mut [f32], k: &[f32], r: usize, wrap: Wrap, ext: &mut Vec<f32>) {
     let n = row.len();
     extended(row, r, wrap, ext);
