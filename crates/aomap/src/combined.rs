@@ -60,7 +60,7 @@
 use crate::differential::{mean_differential_ao, DifferentialParams};
 use crate::error::{Error, Result};
 use crate::filter::{blur_normals, high_pass, SmoothedNormals};
-use crate::height::{integrate_normals, HeightParams};
+use crate::height::{integrate_normals, integrate_normals_high_pass, HeightParams};
 use crate::horizon::{horizon_ao, HorizonParams};
 #[cfg(test)]
 use crate::normal_map::NormalMap;
@@ -169,13 +169,25 @@ pub fn combined_height<N: NormalRows + ?Sized>(
     };
     // The blurred normals are computed band by band as the integration reads them (the same
     // values as `blur_normals`, never stored).
+    // The detrending high-pass is applied by the integration itself (in the frequency domain
+    // of a periodic map; see `integrate_normals_high_pass`).
     crate::progress::stage("smooth and integrate");
-    let height = match SmoothedNormals::new(normals, NORMAL_SMOOTHING)? {
-        Some(smooth) => integrate_normals(&smooth, &hp)?,
-        None => integrate_normals(&blur_normals(normals, NORMAL_SMOOTHING)?, &hp)?,
-    };
-    crate::progress::stage("detrend");
-    detrend_height(&height, &params.horizon, normals.wrap())
+    let sigma = HIGH_PASS_PER_RADIUS * params.horizon.radius;
+    fn integrate<N: NormalRows + ?Sized>(
+        n: &N,
+        hp: &HeightParams,
+        sigma: f32,
+    ) -> Result<ScalarMap> {
+        if sigma.is_finite() {
+            integrate_normals_high_pass(n, hp, sigma)
+        } else {
+            integrate_normals(n, hp)
+        }
+    }
+    match SmoothedNormals::new(normals, NORMAL_SMOOTHING)? {
+        Some(smooth) => integrate(&smooth, &hp, sigma),
+        None => integrate(&blur_normals(normals, NORMAL_SMOOTHING)?, &hp, sigma),
+    }
 }
 
 /// The differential term of the combined method: the mean differential AO over the steps
@@ -407,8 +419,14 @@ mod tests {
             &integrate_normals(&smooth, &hp).unwrap(),
             &p.horizon,
             Wrap::Repeat,
-        );
-        assert_eq!(combined_height(&normals, &p).unwrap(), expected.unwrap());
+        )
+        .unwrap();
+        // The integration's spectral high-pass is the spatial one up to f32 rounding.
+        let got = combined_height(&normals, &p).unwrap();
+        let (lo, hi) = expected.min_max();
+        for (g, e) in got.data().iter().zip(expected.data()) {
+            assert!((g - e).abs() <= 1e-4 * (hi - lo), "{g} against {e}");
+        }
     }
 
     #[test]

@@ -55,6 +55,46 @@ pub fn gaussian_blur(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMa
     ScalarMap::from_vec(w, h, data)
 }
 
+/// The transfer function of [`gaussian_blur`] of `sigma` along a periodic axis of `n` texels:
+/// the blur's eigenvalue `B(k)` at each frequency `k` of `0..n` (the DFT of its kernel; the
+/// blur is a real, symmetric circular convolution, so `B` is real).
+///
+/// For `σ ≥ 2` the product over the three boxes of radius `r` of the Dirichlet kernel
+/// `sin((2r + 1)πk/n) / ((2r + 1)·sin(πk/n))` (1 at `k = 0`), for smaller σ the sampled
+/// kernel's `Σ_t k_t·cos(2πtk/n)`, for `σ ≤ 0` (no blur) 1. Windows wider than the axis
+/// wrap as the spatial filter's do. Computed in `f64`.
+pub fn blur_transfer(n: usize, sigma: f32) -> Vec<f32> {
+    let angle = |k: usize, t: f64| 2.0 * std::f64::consts::PI * t * k as f64 / n as f64;
+    (0..n)
+        .map(|k| {
+            let b = if sigma >= 2.0 {
+                box_radii(sigma as f64)
+                    .into_iter()
+                    .map(|r| {
+                        let width = (2 * r + 1) as f64;
+                        let half = std::f64::consts::PI * k as f64 / n as f64;
+                        if k == 0 || half.sin() == 0.0 {
+                            1.0
+                        } else {
+                            (width * half).sin() / (width * half.sin())
+                        }
+                    })
+                    .product::<f64>()
+            } else if sigma > 0.0 {
+                let (r, kernel) = sampled_kernel(sigma);
+                kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &kt)| kt as f64 * angle(k, i as f64 - r as f64).cos())
+                    .sum::<f64>()
+            } else {
+                1.0
+            };
+            b as f32
+        })
+        .collect()
+}
+
 /// `map − gaussian_blur(map, sigma)`: the structure finer than about `sigma` texels.
 pub fn high_pass(map: &ScalarMap, sigma: f32, wrap: Wrap) -> Result<ScalarMap> {
     // The blur's buffer becomes the result.
@@ -746,6 +786,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn transfer_function_is_the_blur_in_the_frequency_domain() {
+        // The blur of a pure cosine along a periodic axis is that cosine times B(k): checked
+        // against the spatial filter, for boxes, the sampled kernel and windows wider than
+        // the axis.
+        for (n, sigma) in [(64usize, 5.0f32), (50, 1.2), (30, 40.0), (17, 2.5)] {
+            let b = blur_transfer(n, sigma);
+            for k in [0usize, 1, 3, n / 2, n - 1] {
+                let wave =
+                    |x: usize| (2.0 * std::f64::consts::PI * (k * x) as f64 / n as f64).cos();
+                let m = ScalarMap::from_fn(n, 1, |x, _| wave(x) as f32).unwrap();
+                let blurred = gaussian_blur(&m, sigma, Wrap::Repeat).unwrap();
+                // A 1-row map: the vertical pass keeps the row (its window wraps onto itself).
+                for x in 0..n {
+                    let want = b[k] as f64 * wave(x);
+                    let got = blurred.get(x, 0) as f64;
+                    assert!(
+                        (got - want).abs() < 2e-5,
+                        "n {n} σ {sigma} k {k} x {x}: {got} against {want}"
+                    );
+                }
+            }
+        }
+        assert!(blur_transfer(8, 0.0).iter().all(|&v| v == 1.0));
     }
 
     #[test]

@@ -199,12 +199,52 @@ pub fn integrate_normals<N: NormalRows + ?Sized>(
     map: &N,
     params: &HeightParams,
 ) -> Result<ScalarMap> {
+    integrate(map, params, None)
+}
+
+/// [`integrate_normals`] followed by the high-pass [`filter::high_pass`](crate::filter::high_pass)
+/// of `sigma` texels (the height minus its Gaussian blur), as the combined method detrends its
+/// height.
+///
+/// With [`Wrap::Repeat`] the high-pass is applied in the frequency domain of the integration,
+/// where it costs one multiplication per frequency: the blur is a circular convolution, so its
+/// transfer function `Bx(kx)·By(ky)` ([`filter::blur_transfer`](crate::filter::blur_transfer))
+/// multiplies the spectrum by `1 − Bx·By`. The result is the spatial high-pass of the
+/// integrated height up to `f32` rounding. With [`Wrap::Clamp`] (a DCT, which does not
+/// diagonalise the clamped blur) the spatial filter runs after the integration.
+pub fn integrate_normals_high_pass<N: NormalRows + ?Sized>(
+    map: &N,
+    params: &HeightParams,
+    sigma: f32,
+) -> Result<ScalarMap> {
+    require_finite("sigma", sigma as f64)?;
+    match map.wrap() {
+        Wrap::Repeat => {
+            let (w, h) = (map.width(), map.height());
+            let bx = crate::filter::blur_transfer(w, sigma);
+            let by = crate::filter::blur_transfer(h, sigma);
+            integrate(map, params, Some((&bx, &by)))
+        }
+        Wrap::Clamp => {
+            let height = integrate(map, params, None)?;
+            crate::filter::high_pass(&height, sigma, Wrap::Clamp)
+        }
+    }
+}
+
+/// The integration, with the periodic solver's spectrum multiplied by `1 − Bx(kx)·By(ky)`
+/// when `blur` gives the transfer functions (`Repeat` only).
+fn integrate<N: NormalRows + ?Sized>(
+    map: &N,
+    params: &HeightParams,
+    blur: Option<(&[f32], &[f32])>,
+) -> Result<ScalarMap> {
     params.validate()?;
     let (w, h) = (map.width(), map.height());
     let (cap, min_nz) = (params.slope_cap(), params.min_nz);
     let isa = Isa::current();
     let out = match map.wrap() {
-        Wrap::Repeat => solve_periodic(w, h, params.height_scale, |y0, dst| {
+        Wrap::Repeat => solve_periodic(w, h, params.height_scale, blur, |y0, dst| {
             let mut buf = Vec::new();
             let rows = rows_of(map, y0, dst.len() / w.max(1), &mut buf);
             isa.run(GradientFill {
@@ -278,7 +318,7 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
     }
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
     let out = match wrap {
-        Wrap::Repeat => solve_periodic(w, h, 1.0, |y0, dst| {
+        Wrap::Repeat => solve_periodic(w, h, 1.0, None, |y0, dst| {
             let band = y0 * w..y0 * w + dst.len();
             let (p, q) = (&p.data()[band.clone()], &q.data()[band]);
             for ((d, &a), &b) in dst.iter_mut().zip(p).zip(q) {
@@ -392,6 +432,7 @@ fn solve_periodic(
     w: usize,
     h: usize,
     scale: f32,
+    blur: Option<(&[f32], &[f32])>,
     fill: impl Fn(usize, &mut [C32]) + Sync,
 ) -> Vec<f32> {
     let (fwd_w, inv_w) = plans(w);
@@ -416,12 +457,20 @@ fn solve_periodic(
     let (ex, ey) = (half_sample_power(w), half_sample_power(h));
     let gain = 0.5 * scale / n as f32; // the unnormalised inverse FFTs multiply by w·h
     let isa = Isa::current();
+    // Without a high-pass every frequency is kept with the factor 1 (exactly: bx = 0).
+    let no_blur = vec![0.0f32; h];
+    let (bx, by) = match blur {
+        Some((bx, by)) => (bx.to_vec(), by),
+        None => (vec![0.0f32; w], &no_blur[..]),
+    };
     let filter = |kx: usize, z: &[C32], zm: &[C32], out: &mut [C32]| {
         isa.run(SpectralFilter {
             sx: sx[kx],
             ex: ex[kx],
             sy: &sy,
             ey: &ey,
+            bx: bx[kx],
+            by,
             gain,
             z,
             zm,
@@ -494,13 +543,15 @@ fn solve_periodic(
 }
 
 /// The periodic solver's filter of one column `kx` of the spectrum (see [`solve_periodic`]):
-/// `out[ky] = −i·[(sx − i·sy)·z[ky] + (sx + i·sy)·conj(zm[−ky])]·gain / (ex + ey)`, and 0 where
-/// `ex + ey = 0` (the mean). Compiled for the level it runs on.
+/// `out[ky] = −i·[(sx − i·sy)·z[ky] + (sx + i·sy)·conj(zm[−ky])]·gain / (ex + ey)·(1 − bx·by[ky])`,
+/// and 0 where `ex + ey = 0` (the mean). Compiled for the level it runs on.
 struct SpectralFilter<'a> {
     sx: f32,
     ex: f32,
     sy: &'a [f32],
     ey: &'a [f32],
+    bx: f32,
+    by: &'a [f32],
     gain: f32,
     z: &'a [C32],
     zm: &'a [C32],
@@ -514,10 +565,11 @@ impl Kernel for SpectralFilter<'_> {
     fn run<V: Vector>(self, _: V) {
         let h = self.out.len();
         let (sy, ey, z, zm) = (&self.sy[..h], &self.ey[..h], &self.z[..h], &self.zm[..h]);
+        let by = &self.by[..h];
         let one = |ky: usize, zbar: C32| {
             let den = self.ex + ey[ky];
             let sum = C32::new(self.sx, -sy[ky]) * z[ky] + C32::new(self.sx, sy[ky]) * zbar;
-            let f = self.gain / den;
+            let f = self.gain / den * (1.0 - self.bx * by[ky]);
             // A select, not a branch, so the loop vectorises.
             if den > 0.0 {
                 C32::new(sum.im * f, -sum.re * f) // −i·sum·f
