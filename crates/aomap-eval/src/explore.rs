@@ -281,11 +281,63 @@ pub fn cavity_variants() -> Vec<CavityVariant> {
     vec![v(0.75, 4.0), v(0.75, 8.0), v(0.75, 16.0), v(1.5, 8.0)]
 }
 
-/// Runs the exploration and prints its tables.
-pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
-    let hvs = horizon_variants();
-    let dvs = diff_variants();
-    let cvs = cavity_variants();
+/// Scores of candidate configurations, `[material][candidate]`.
+pub struct Scores {
+    /// One label per candidate.
+    pub labels: Vec<String>,
+    /// Pearson r against the baked AO.
+    pub r: Vec<Vec<f64>>,
+    /// Mean absolute error against the baked AO.
+    pub mae: Vec<Vec<f64>>,
+    /// Mean AO of the candidate's map.
+    pub level: Vec<Vec<f64>>,
+}
+
+impl Scores {
+    /// Empty scores for `materials` materials.
+    pub fn new(materials: usize) -> Self {
+        Self {
+            labels: Vec::new(),
+            r: vec![Vec::new(); materials],
+            mae: vec![Vec::new(); materials],
+            level: vec![Vec::new(); materials],
+        }
+    }
+
+    /// Records material `k`'s scores of an AO map (`ao` against `baked`).
+    pub fn push(&mut self, k: usize, ao: &[f32], baked: &[f32]) {
+        self.r[k].push(pearson(ao, baked));
+        self.mae[k].push(crate::metrics::mae(ao, baked));
+        self.level[k].push(ao.iter().map(|&v| v as f64).sum::<f64>() / ao.len() as f64);
+    }
+
+    /// Mean over the materials of `rows[·][i]`.
+    pub fn mean(rows: &[Vec<f64>], i: usize) -> f64 {
+        rows.iter().map(|r| r[i]).sum::<f64>() / rows.len() as f64
+    }
+}
+
+/// Leave-one-out: for each material, the candidate (of `candidates`, indices into `r[k]`) with
+/// the best mean r over the other materials.
+pub fn leave_one_out(r: &[Vec<f64>], candidates: &[usize]) -> Vec<usize> {
+    (0..r.len())
+        .map(|out| {
+            let s = |i: usize| {
+                (0..r.len())
+                    .filter(|&k| k != out)
+                    .map(|k| r[k][i])
+                    .sum::<f64>()
+            };
+            *candidates
+                .iter()
+                .max_by(|&&a, &&b| s(a).total_cmp(&s(b)))
+                .expect("candidates")
+        })
+        .collect()
+}
+
+/// The fusions of the `--explore` grid.
+fn fusions(cavities: usize) -> Vec<Fusion> {
     let mut fusions = vec![
         Fusion::Std(0.3),
         Fusion::Std(0.5),
@@ -294,21 +346,38 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         Fusion::Product,
         Fusion::Pits(0.5),
     ];
-    for i in 0..cvs.len() {
+    for i in 0..cavities {
         for c in [0.1, 0.2, 0.3] {
             fusions.push(Fusion::StdCavity(0.5, i, c));
         }
     }
     fusions.push(Fusion::StdCavity(0.3, 1, 0.2));
     fusions.push(Fusion::StdCavity(0.7, 1, 0.2));
+    fusions
+}
+
+/// The `--explore` grid scored on every material.
+pub struct Grid {
+    /// The terms' labels.
+    pub term_labels: Vec<String>,
+    /// The terms' r, `[material][term]`.
+    pub term_r: Vec<Vec<f64>>,
+    /// The fusions' scores.
+    pub fusions: Scores,
+}
+
+/// Every term of the `--explore` grid and every fusion, scored on every material.
+pub fn grid(materials: &[Material], cache: &Cache) -> Result<Grid, String> {
+    let hvs = horizon_variants();
+    let dvs = diff_variants();
+    let cvs = cavity_variants();
+    let fusions = fusions(cvs.len());
     let mut term_labels: Vec<String> = Vec::new();
-    let mut fusion_labels: Vec<String> = Vec::new();
     let mut term_r: Vec<Vec<f64>> = Vec::new();
-    let mut fusion_r: Vec<Vec<f64>> = Vec::new();
-    for m in materials {
+    let mut scores = Scores::new(materials.len());
+    for (k, m) in materials.iter().enumerate() {
         let (normals, baked) = load(m)?;
         let mut tr = Vec::new();
-        let mut fr = Vec::new();
         let ds: Vec<ScalarMap> = dvs
             .iter()
             .map(|d| cache.get_or(&format!("{} {}", m.name, d.label()), || d.compute(&normals)))
@@ -323,7 +392,7 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
             .collect::<Result<_, _>>()?;
         let none =
             ScalarMap::filled(normals.width(), normals.height(), 0.0).map_err(|e| e.to_string())?;
-        let first = term_labels.is_empty();
+        let first = k == 0;
         for (d, map) in dvs.iter().zip(&ds) {
             tr.push(pearson(map.data(), baked.data()));
             if first {
@@ -349,9 +418,9 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         for (dv, d) in dvs.iter().zip(&ds).take(FUSED_DIFFS) {
             for (hv, h) in hvs.iter().zip(&hs) {
                 for f in &fusions {
-                    fr.push(pearson(&f.apply(d, h, &cs, &none), baked.data()));
+                    scores.push(k, &f.apply(d, h, &cs, &none), baked.data());
                     if first {
-                        fusion_labels.push(format!(
+                        scores.labels.push(format!(
                             "{} · {} · {}",
                             dv.label(),
                             hv.label(),
@@ -363,19 +432,33 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
         }
         eprintln!("{}: done", m.name);
         term_r.push(tr);
-        fusion_r.push(fr);
     }
+    Ok(Grid {
+        term_labels,
+        term_r,
+        fusions: scores,
+    })
+}
+
+/// Runs the exploration and prints its tables.
+pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
+    let Grid {
+        term_labels,
+        term_r,
+        fusions: scores,
+    } = grid(materials, cache)?;
+    let (fusion_labels, fusion_r) = (&scores.labels, &scores.r);
     let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
     println!("## Terms\n");
     print_table(&names, &term_labels, &term_r, None);
     println!("\n## Fusions, best 40 by mean\n");
     let mut order: Vec<usize> = (0..fusion_labels.len()).collect();
-    let mean = |i: usize| fusion_r.iter().map(|r| r[i]).sum::<f64>() / fusion_r.len() as f64;
+    let mean = |i: usize| Scores::mean(fusion_r, i);
     order.sort_by(|&a, &b| mean(b).total_cmp(&mean(a)));
     print_table(
         &names,
-        &fusion_labels,
-        &fusion_r,
+        fusion_labels,
+        fusion_r,
         Some(&order[..order.len().min(40)]),
     );
     println!("\n## Around the default: diff s1+2+4, std w0.5, horizon r32\n");
@@ -387,24 +470,15 @@ pub fn run(materials: &[Material], cache: &Cache) -> Result<(), String> {
                 && (l.contains(" sm0.75 ") || l.contains("s1 sm1.5 d8"))
         })
         .collect();
-    print_table(&names, &fusion_labels, &fusion_r, Some(&near));
+    print_table(&names, fusion_labels, fusion_r, Some(&near));
     println!(
         "\n## Leave-one-out over all {} fusions\n",
         fusion_labels.len()
     );
+    let all: Vec<usize> = (0..fusion_labels.len()).collect();
+    let chosen = leave_one_out(fusion_r, &all);
     let mut loo = Vec::new();
-    for out in 0..materials.len() {
-        let best = (0..fusion_labels.len())
-            .max_by(|&a, &b| {
-                let s = |i: usize| {
-                    (0..materials.len())
-                        .filter(|&k| k != out)
-                        .map(|k| fusion_r[k][i])
-                        .sum::<f64>()
-                };
-                s(a).total_cmp(&s(b))
-            })
-            .expect("fusions");
+    for (out, &best) in chosen.iter().enumerate() {
         println!(
             "- {}: chose `{}` → r = {:.3}",
             names[out], fusion_labels[best], fusion_r[out][best]
