@@ -3,6 +3,7 @@
 
 pub mod cache;
 pub mod explore;
+pub mod families;
 pub mod heights;
 pub mod level;
 pub mod metrics;

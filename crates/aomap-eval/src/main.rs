@@ -97,9 +97,13 @@ enum Command {
         /// Score a grid of parameter variants instead of the defaults.
         #[arg(long)]
         explore: bool,
+        /// Compare reduced families of the combined method's constants by leave-one-out (choose
+        /// the best on all materials but one, score that one) beside the whole `--explore` grid.
+        #[arg(long, conflicts_with = "explore")]
+        families: bool,
         /// Write a contact sheet per material into this folder instead (normal map, baked AO,
         /// each method with its scores, the error of the best).
-        #[arg(long, value_name = "DIR", conflicts_with = "explore")]
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["explore", "families"])]
         sheet: Option<PathBuf>,
         /// Cache computed terms here ("none" to disable).
         #[arg(long, default_value = "target/aomap-eval-cache")]
@@ -125,9 +129,10 @@ fn main() -> ExitCode {
         Command::Real {
             dir,
             explore,
+            families,
             cache,
             sheet: None,
-        } => real(&dir, explore, &cache),
+        } => real(&dir, explore, families, &cache),
         Command::Level { dir } => {
             aomap_eval::real::list_materials(&dir).and_then(|m| aomap_eval::level::table(&m))
         }
@@ -189,12 +194,20 @@ fn sample(
     Ok(())
 }
 
-fn real(dir: &std::path::Path, explore: bool, cache: &std::path::Path) -> Result<(), String> {
-    use aomap_eval::{cache::Cache, explore, real};
+fn real(
+    dir: &std::path::Path,
+    explore: bool,
+    families: bool,
+    cache: &std::path::Path,
+) -> Result<(), String> {
+    use aomap_eval::{cache::Cache, explore, families, real};
     let materials = real::list_materials(dir)?;
     let cache = Cache::new((cache != std::path::Path::new("none")).then_some(cache));
     if explore {
         return explore::run(&materials, &cache);
+    }
+    if families {
+        return families::run(&materials, &cache);
     }
     explore::final_table(&materials, &cache)
 }
