@@ -24,8 +24,11 @@
 //!    darker output); the fusion is still closer to their ray-traced truth than before (0.897).
 //! 3. **Detrend.** The height minus its Gaussian blur of σ = [`HIGH_PASS_PER_RADIUS`] × radius,
 //!    so low-frequency drift from non-integrable normals cannot tilt whole regions into shadow
-//!    ([`detrend_height`]). Within a finite radius this changed nothing measurable; it is a
-//!    guard for long radii, nearly free.
+//!    ([`detrend_height`]). Within a finite radius this changed nothing measurable (every
+//!    leave-one-out fold over 0, ½, 1 and 2 × radius chooses none, `docs/combined.md`); it is a
+//!    guard for long radii, not a tuned constant. A tiling map's integration applies it in its
+//!    spectrum ([`integrate_normals_high_pass`]), where it costs one multiplication per
+//!    frequency.
 //! 4. **Multi-scale differential.** The differential AO is averaged over the steps `s`, `2s`,
 //!    `4s` ([`multiscale_differential`]), so grooves a few texels wide register as well as
 //!    one-texel seams.

@@ -4,7 +4,7 @@
 //! A height (displacement) map's values are unitless: white is high, or — in depth maps such as
 //! Godot's — deep, and how many texels of relief one unit stands for is not stored anywhere.
 //! The normal map of the same surface says it: its normals imply the surface's slopes in height
-//! per texel ([`gradients_from_normals`]: `p = ∂h/∂x`, `q = ∂h/∂row`). If the height map `H`
+//! per texel ([`gradients_from_normals`](crate::height::gradients_from_normals): `p = ∂h/∂x`, `q = ∂h/∂row`). If the height map `H`
 //! describes that surface, its gradient `g = (∂H/∂x, ∂H/∂row)` is proportional to them,
 //!
 //! ```text
