@@ -12,10 +12,14 @@
 //! * [`blur_normals`] — the three planes blurred and the result renormalised.
 //!
 //! Samples beyond the border follow [`Wrap`]: `Repeat` tiles (windows wider than the image wrap
-//! around as often as needed), `Clamp` repeats the edge texel. Rows are filtered in parallel with
-//! rayon; for the vertical pass the columns are gathered a slice of the image at a time into a
-//! buffer where each is contiguous (`columns_pass`), so it is a row pass as well, without a
-//! transposed copy of the whole plane.
+//! around as often as needed), `Clamp` repeats the edge texel. The box passes filter blocks of
+//! 32 lanes in parallel (a strip of columns, or a band of rows transposed), each box a running
+//! `f64` window sum vectorised across the lanes and compiled for the [`crate::simd`] level.
+//! The sampled kernel filters rows in parallel; for its vertical pass the columns are gathered a
+//! slice of the image at a time into a buffer where each is contiguous (`columns_pass`), so it is
+//! a row pass as well, without a transposed copy of the whole plane. [`blur_transfer`] gives
+//! the blur's eigenvalues on a periodic axis (the height integration applies a high-pass in its
+//! spectrum with them).
 
 use crate::columns;
 use crate::error::{require_finite, Result};
