@@ -469,6 +469,57 @@ fn columns_box_pass(isa: Isa, data: &mut [f32], w: usize, h: usize, radii: &[usi
     }
 }
 
+/// `sums[l] = Σ_{t = −r..r} block[wrap(t)][l]`: the first window of [`box_block`], `at(i)` the
+/// lanes of position `i`.
+///
+/// Term by term when the window is at most about twice the block's length; a wider window
+/// (a radius beyond the block's length) is counted instead, in `O(len)`: with `Repeat` every
+/// position `q = (2r + 1) div len` times plus once for the `(2r + 1) mod len` positions from
+/// `wrap(−r)`, with `Clamp` the first position `r` extra times and the last `r − (len − 1)`
+/// extra times. So no radius, however large, makes the filter loop for long.
+#[inline(always)]
+fn window_sums<'a>(
+    sums: &mut [f64],
+    len: usize,
+    lanes: usize,
+    r: usize,
+    wrap: Wrap,
+    at: &impl Fn(isize) -> &'a [f32],
+) {
+    let add = |sums: &mut [f64], i: isize, times: f64| {
+        for (s, &v) in sums.iter_mut().zip(at(i)) {
+            *s += times * v as f64;
+        }
+    };
+    sums[..lanes].fill(0.0);
+    if r <= len {
+        for t in -(r as isize)..=r as isize {
+            add(sums, t, 1.0);
+        }
+        return;
+    }
+    match wrap {
+        Wrap::Repeat => {
+            let total = 2 * r as u128 + 1;
+            let (q, rem) = ((total / len as u128) as f64, (total % len as u128) as usize);
+            for i in 0..len {
+                add(sums, i as isize, q);
+            }
+            let start = wrap.index(-(r as isize), len);
+            for u in 0..rem {
+                add(sums, ((start + u) % len) as isize, 1.0);
+            }
+        }
+        Wrap::Clamp => {
+            add(sums, 0, r as f64);
+            for i in 0..len {
+                add(sums, i as isize, 1.0);
+            }
+            add(sums, len as isize - 1, (r - (len - 1)) as f64);
+        }
+    }
+}
+
 /// [`box_block`] compiled for the level it runs on.
 struct BoxBlock<'a> {
     s: &'a mut BlockScratch,
@@ -507,12 +558,7 @@ fn box_block(s: &mut BlockScratch, len: usize, lanes: usize, radii: &[usize], wr
             let p = wrap.index(i, len) * lanes;
             &src[p..p + lanes]
         };
-        sums.fill(0.0);
-        for t in -(r as isize)..=r as isize {
-            for (s, &v) in sums.iter_mut().zip(at(t)) {
-                *s += v as f64;
-            }
-        }
+        window_sums(sums, len, lanes, r, wrap, &at);
         let inv = 1.0 / (2 * r + 1) as f64;
         for (i, out) in dst.chunks_exact_mut(lanes).enumerate() {
             for (o, &s) in out.iter_mut().zip(sums.iter()) {
@@ -816,6 +862,49 @@ mod tests {
             }
         }
         assert!(blur_transfer(8, 0.0).iter().all(|&v| v == 1.0));
+    }
+
+    #[test]
+    fn any_radius_finishes_and_tends_to_the_limit() {
+        // A window far wider than the image: the mean with Repeat, the mean of the two edge
+        // texels with Clamp (each side's window is almost all edge), along each axis.
+        let m = ScalarMap::from_fn(7, 5, |x, y| (x * 3 + y * 11) as f32).unwrap();
+        let r = 1usize << 50;
+        let rep = separable(&m, &[r], Wrap::Repeat);
+        let mean = m.mean() as f32;
+        assert!(
+            rep.data().iter().all(|v| (v - mean).abs() < 1e-3),
+            "{:?}",
+            rep.data()
+        );
+        let cl = separable(&m, &[r], Wrap::Clamp);
+        let corners = (m.get(0, 0) + m.get(6, 0) + m.get(0, 4) + m.get(6, 4)) / 4.0;
+        assert!(
+            cl.data().iter().all(|v| (v - corners).abs() < 1e-3),
+            "{:?}",
+            cl.data()
+        );
+        // Just past the direct form's limit the counted window equals the direct sum.
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            for r in [7usize, 8, 9, 23] {
+                let b = box_blur(&m, r, wrap);
+                for y in 0..5 {
+                    for x in 0..7 {
+                        let mut s = 0.0f64;
+                        for dy in -(r as isize)..=r as isize {
+                            for dx in -(r as isize)..=r as isize {
+                                s += m.get(
+                                    wrap.index(x as isize + dx, 7),
+                                    wrap.index(y as isize + dy, 5),
+                                ) as f64;
+                            }
+                        }
+                        let want = s / ((2 * r + 1) * (2 * r + 1)) as f64;
+                        assert!((b.get(x, y) as f64 - want).abs() < 1e-4, "{wrap:?} r {r}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
