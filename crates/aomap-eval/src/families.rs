@@ -110,54 +110,34 @@ struct Axis {
     values: Vec<f32>,
 }
 
-fn octaves(values: &[f32]) -> Axis {
+/// The axis of the constant `name`, written into a configuration by `set`, over `values`.
+fn axis(name: &'static str, set: fn(&mut Config, f32), values: &[f32]) -> Axis {
     Axis {
-        name: "octaves",
-        set: |c, v| c.octaves = v as u32,
+        name,
+        set,
         values: values.to_vec(),
     }
+}
+fn octaves(values: &[f32]) -> Axis {
+    axis("octaves", |c, v| c.octaves = v as u32, values)
 }
 fn smoothing(values: &[f32]) -> Axis {
-    Axis {
-        name: "smoothing",
-        set: |c, v| c.smoothing = v,
-        values: values.to_vec(),
-    }
+    axis("smoothing", |c, v| c.smoothing = v, values)
 }
 fn gain(values: &[f32]) -> Axis {
-    Axis {
-        name: "gain",
-        set: |c, v| c.gain = v,
-        values: values.to_vec(),
-    }
+    axis("gain", |c, v| c.gain = v, values)
 }
 fn detrend(values: &[f32]) -> Axis {
-    Axis {
-        name: "detrend",
-        set: |c, v| c.detrend = v,
-        values: values.to_vec(),
-    }
+    axis("detrend", |c, v| c.detrend = v, values)
 }
 fn mix(values: &[f32]) -> Axis {
-    Axis {
-        name: "mix",
-        set: |c, v| c.mix = v,
-        values: values.to_vec(),
-    }
+    axis("mix", |c, v| c.mix = v, values)
 }
 fn cavity_sigma(values: &[f32]) -> Axis {
-    Axis {
-        name: "cavity σ",
-        set: |c, v| c.cavity_sigma = v,
-        values: values.to_vec(),
-    }
+    axis("cavity σ", |c, v| c.cavity_sigma = v, values)
 }
 fn cavity_weight(values: &[f32]) -> Axis {
-    Axis {
-        name: "cavity weight",
-        set: |c, v| c.cavity_weight = v,
-        values: values.to_vec(),
-    }
+    axis("cavity weight", |c, v| c.cavity_weight = v, values)
 }
 
 /// A family of configurations: `base` with the constants of `free` over their values.

@@ -458,11 +458,8 @@ fn solve_periodic(
     let gain = 0.5 * scale / n as f32; // the unnormalised inverse FFTs multiply by w·h
     let isa = Isa::current();
     // Without a high-pass every frequency is kept with the factor 1 (exactly: bx = 0).
-    let no_blur = vec![0.0f32; h];
-    let (bx, by) = match blur {
-        Some((bx, by)) => (bx.to_vec(), by),
-        None => (vec![0.0f32; w], &no_blur[..]),
-    };
+    let (no_bx, no_by) = (vec![0.0f32; w], vec![0.0f32; h]);
+    let (bx, by) = blur.unwrap_or((&no_bx, &no_by));
     let filter = |kx: usize, z: &[C32], zm: &[C32], out: &mut [C32]| {
         isa.run(SpectralFilter {
             sx: sx[kx],
