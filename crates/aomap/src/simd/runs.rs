@@ -1,6 +1,12 @@
 //! Runs of [`LANES`] values of the horizon's strip layout (`horizon/layout.rs`): a run of
 //! `LANES` consecutive minor indices starting `o` values into a strip's row is the last
 //! `LANES − o` values of that row and the first `o` of the same row of the next strip.
+//!
+//! AVX-512 reads and writes such a run with masked loads and stores, or two-table permutes;
+//! AVX2 with the same on two halves of eight lanes (`vpermps` of each half and its neighbour,
+//! blended; `vmaskmovps`). The portable code is a loop per lane, which the compiler does not
+//! vectorise for a split that varies from run to run: on an AVX2 CPU these runs were about a
+//! tenth of the horizon stage before they had kernels of their own.
 
 use super::{SimdLevel, Vector, LANES};
 
@@ -20,6 +26,11 @@ pub(crate) fn lerp_run<V: Vector>(
     if V::LEVEL == SimdLevel::Avx512 {
         // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F.
         return unsafe { avx512::lerp_run(a, b, o, f) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+        return unsafe { avx2::lerp_run(a, b, o, f) };
     }
     let mut run = [0.0f32; 2 * LANES];
     run[..LANES].copy_from_slice(a);
@@ -48,6 +59,11 @@ pub(crate) fn unit_run<V: Vector>(
     if V::LEVEL == SimdLevel::Avx512 {
         // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F.
         return unsafe { avx512::unit_run(a, b, o, step) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+        return unsafe { avx2::unit_run(a, b, o, step) };
     }
     let mut v = [0.0f32; LANES];
     let (lo, hi) = v.split_at_mut(LANES - o);
@@ -89,6 +105,12 @@ pub(super) unsafe fn read_run_raw<V: Vector>(
         // guarantees the two parts.
         return unsafe { avx512::read_run(src, a, b, o) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the caller
+        // guarantees the two parts.
+        return unsafe { avx2::read_run(src, a, b, o) };
+    }
     let mut v = [0.0f32; LANES];
     for (l, x) in v.iter_mut().enumerate() {
         // SAFETY: lane `l < LANES − o` is `a + l`, the others `b + l − (LANES − o) < b + o`:
@@ -123,6 +145,13 @@ pub(super) unsafe fn write_run_raw<V: Vector>(
         // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the caller
         // guarantees the positions.
         unsafe { avx512::write_run(dst, a, b, o, v) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the caller
+        // guarantees the positions.
+        unsafe { avx2::write_run(dst, a, b, o, v) };
         return;
     }
     for (l, &x) in v[..LANES - o].iter().enumerate() {
@@ -230,6 +259,162 @@ mod avx512 {
             // SAFETY: lane `l ≥ LANES − o` goes to `dst + b + l − (LANES − o) < dst + b + o`;
             // the other lanes are masked off (wrapping base, as in `read_run`).
             unsafe { _mm512_mask_storeu_ps(dst.wrapping_add(b).wrapping_sub(LANES - o), !head, x) };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::LANES;
+    use std::arch::x86_64::*;
+
+    /// Eight lanes: a run of `LANES` is two of them.
+    const HALF: usize = LANES / 2;
+
+    /// The four halves `a[..8], a[8..], b[..8], b[8..]` of the 32 values `a ++ b`.
+    type Table = [__m256; 4];
+
+    /// The two halves of the run `r[s .. s + LANES]` of the table `r` (`s ≤ LANES`): half `h`
+    /// starts at `s + 8h`, in table half `k = (s + 8h)/8`, `s mod 8` values in; its lanes are
+    /// that half and the next one rotated by `s mod 8` (one permute each) and blended.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn window(t: &Table, s: usize) -> [__m256; 2] {
+        debug_assert!(s <= LANES);
+        let r = (s % HALF) as i32;
+        let idx = _mm256_add_epi32(
+            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+            _mm256_set1_epi32(r),
+        );
+        // Lanes whose index passed the end of the half come from the next one (the permute
+        // reads only the index's three low bits).
+        let next = _mm256_castsi256_ps(_mm256_cmpgt_epi32(idx, _mm256_set1_epi32(7)));
+        std::array::from_fn(|h| {
+            let k = s / HALF + h;
+            let lo = _mm256_permutevar8x32_ps(t[k], idx);
+            // With r = 0 no lane takes the next half (which for s = LANES, h = 1 is past the
+            // table): any half will do.
+            let hi = _mm256_permutevar8x32_ps(t[(k + 1).min(3)], idx);
+            _mm256_blendv_ps(lo, hi, next)
+        })
+    }
+
+    /// The halves stored as one run.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn store(v: [__m256; 2]) -> [f32; LANES] {
+        let mut out = [0.0f32; LANES];
+        // SAFETY: `out` holds 16 values, two unaligned 256-bit stores.
+        unsafe {
+            _mm256_storeu_ps(out.as_mut_ptr(), v[0]);
+            _mm256_storeu_ps(out.as_mut_ptr().add(HALF), v[1]);
+        }
+        out
+    }
+
+    /// See [`super::lerp_run`]: the two rows as one table, the runs at `o` and `o + 1`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn lerp_run(ra: &[f32; LANES], rb: &[f32; LANES], o: usize, f: f32) -> [f32; LANES] {
+        // SAFETY: both arrays hold 16 values, two unaligned 256-bit loads each.
+        let t: Table = unsafe {
+            [
+                _mm256_loadu_ps(ra.as_ptr()),
+                _mm256_loadu_ps(ra.as_ptr().add(HALF)),
+                _mm256_loadu_ps(rb.as_ptr()),
+                _mm256_loadu_ps(rb.as_ptr().add(HALF)),
+            ]
+        };
+        let (lo, hi) = (window(&t, o), window(&t, o + 1));
+        let f = _mm256_set1_ps(f);
+        // `lo + (hi − lo)·f` with a separate product and sum, as the portable kernel.
+        store(std::array::from_fn(|h| {
+            _mm256_add_ps(lo[h], _mm256_mul_ps(_mm256_sub_ps(hi[h], lo[h]), f))
+        }))
+    }
+
+    /// See [`super::unit_run`]: both rows widened to `f32` as one table, one run.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn unit_run(
+        ra: &[i16; LANES],
+        rb: &[i16; LANES],
+        o: usize,
+        step: f32,
+    ) -> [f32; LANES] {
+        // SAFETY: both arrays hold 16 values of 2 bytes, two unaligned 128-bit loads each.
+        let t: Table = unsafe {
+            [
+                ra.as_ptr(),
+                ra.as_ptr().add(HALF),
+                rb.as_ptr(),
+                rb.as_ptr().add(HALF),
+            ]
+            .map(|p| _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128(p.cast()))))
+        };
+        let step = _mm256_set1_ps(step);
+        store(window(&t, o).map(|v| _mm256_mul_ps(v, step)))
+    }
+
+    /// Per half, the lanes `..LANES − o` (a run starting `o` values into a strip's row) as
+    /// a load/store mask.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn head_masks(o: usize) -> [__m256i; 2] {
+        let n = _mm256_set1_epi32((LANES - o) as i32);
+        let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        [0, HALF as i32]
+            .map(|h| _mm256_cmpgt_epi32(n, _mm256_add_epi32(iota, _mm256_set1_epi32(h))))
+    }
+
+    /// See [`super::read_run_raw`]: two masked loads per half.
+    ///
+    /// # Safety
+    /// As for [`super::read_run_raw`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn read_run(src: *const f32, a: usize, b: usize, o: usize) -> [f32; LANES] {
+        let head = head_masks(o);
+        let tail = src.wrapping_add(b).wrapping_sub(LANES - o);
+        store(std::array::from_fn(|h| {
+            let m = head[h];
+            let not_m = _mm256_xor_si256(m, _mm256_set1_epi32(-1));
+            // SAFETY: a masked load touches only its enabled lanes: lanes `l < LANES − o` at
+            // `src + a + l`, the others at `src + b + l − (LANES − o) < src + b + o`, the parts
+            // the caller guarantees (the bases are formed with wrapping arithmetic since only
+            // the enabled lanes' addresses matter).
+            let (x, y) = unsafe {
+                (
+                    _mm256_maskload_ps(src.wrapping_add(a + h * HALF), m),
+                    _mm256_maskload_ps(tail.wrapping_add(h * HALF), not_m),
+                )
+            };
+            _mm256_blendv_ps(y, x, _mm256_castsi256_ps(m))
+        }))
+    }
+
+    /// See [`super::write_run_raw`]: two masked stores per half.
+    ///
+    /// # Safety
+    /// As for [`super::write_run_raw`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
+        let head = head_masks(o);
+        let tail = dst.wrapping_add(b).wrapping_sub(LANES - o);
+        for (h, &m) in head.iter().enumerate() {
+            // SAFETY: `v` holds 16 values; half `h` is 8 of them.
+            let x = unsafe { _mm256_loadu_ps(v.as_ptr().add(h * HALF)) };
+            // SAFETY: a masked store touches only its enabled lanes, `dst + a .. + LANES − o`
+            // and (with `o > 0`) `dst + b .. + o`, the positions the caller guarantees
+            // (wrapping bases, as in `read_run`).
+            unsafe {
+                _mm256_maskstore_ps(dst.wrapping_add(a + h * HALF), m, x);
+                if o > 0 {
+                    let not_m = _mm256_xor_si256(m, _mm256_set1_epi32(-1));
+                    _mm256_maskstore_ps(tail.wrapping_add(h * HALF), not_m, x);
+                }
+            }
         }
     }
 }
