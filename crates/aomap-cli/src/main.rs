@@ -14,6 +14,12 @@ use clap::Parser;
 
 use cli::{Cli, Command, PresetArgs};
 
+/// The system allocator, with large blocks advised to be huge pages: a map's planes are
+/// first touched once per stage, and a first touch in 4 KiB pages costs several times the
+/// write itself (see [`aomap::simd::HugePageAlloc`]).
+#[global_allocator]
+static ALLOC: aomap::simd::HugePageAlloc = aomap::simd::HugePageAlloc;
+
 /// Exit status of a run in which some file failed.
 const EXIT_FAILED: u8 = 1;
 /// Exit status of a usage error (clap's own errors use it too).

@@ -15,6 +15,12 @@
 //! The GIL is released while Rust computes; no panic crosses into Python (each becomes
 //! `aomap.InternalError`).
 
+/// The system allocator, with large blocks advised to be huge pages (the planes of a map are
+/// first touched once per stage; see [`aomap::simd::HugePageAlloc`]). It serves this module's
+/// own allocations only; Python's are its own.
+#[global_allocator]
+static ALLOC: aomap::simd::HugePageAlloc = aomap::simd::HugePageAlloc;
+
 mod arrays;
 mod compute;
 mod errors;

@@ -43,7 +43,8 @@
 //! * `search`: the AVX2 and AVX-512 kernels of the horizon's direct search of a short window.
 //! * `planes`: planes the line groups of one direction write in parallel, each texel by the
 //!   one task whose line stands for it (checked on every write).
-//! * `pages`: huge-page advice for large planes, cache prefetch hints.
+//! * `pages`: huge-page advice for large planes (and [`HugePageAlloc`], the front ends' global
+//!   allocator that gives it to every large block), cache prefetch hints.
 
 pub(crate) mod hull;
 pub(crate) mod pages;
@@ -52,6 +53,7 @@ pub(crate) mod runs;
 pub(crate) mod search;
 
 pub(crate) use crate::horizon::sweep::LANES;
+pub use pages::HugePageAlloc;
 
 // The vector kernels hold a run of LANES values in one AVX-512 register (two AVX2 ones).
 const _: () = assert!(LANES == 16);
