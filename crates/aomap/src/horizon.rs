@@ -24,7 +24,8 @@
 //!   outside occludes (interpolation at the very edge reads the edge texel twice).
 //!
 //! The sweep forwards along the line gives the horizon behind (side `−d`), the sweep backwards
-//! (over the reversed samples) the side `+d`, `d` being the forward direction of the line.
+//! (over the reversed samples) the side `+d`, `d` being the forward direction of the line. (A
+//! short window is searched both ways from one buffer of the line, which gives the same bits.)
 //!
 //! ## Radius
 //! Only samples within the horizontal distance `R` of a texel occlude it: the horizon of sample

@@ -7,6 +7,20 @@ use crate::simd::planes::Lines;
 use crate::simd::Vector;
 use crate::wrap::Wrap;
 
+/// Where [`Direction::fill`] puts the samples `t_lo .. t_hi` of a line group.
+pub(crate) enum FillTo<'a> {
+    /// The two sweeps' buffers: `fwd` the sentinel and then the samples from the first up to
+    /// the end of the image (`t < warm + M`), `bwd` the sentinel and then the samples from the
+    /// last down to the start of the image (`t ≥ warm`).
+    Sweeps {
+        fwd: &'a mut [f32],
+        bwd: &'a mut [f32],
+    },
+    /// One buffer for both sides ([`sweep::search_both`]): the sentinel, every sample in order
+    /// (sample `t` at `t − t_lo + 1`), and the sentinel again at `t_hi − t_lo + 1`.
+    Line(&'a mut [f32]),
+}
+
 /// The lines of one direction.
 #[derive(Debug, Clone)]
 pub(crate) struct Direction {
@@ -169,10 +183,8 @@ impl Direction {
         }
     }
 
-    /// Fills the sweep buffers of the lines `c0 .. c0 + LANES`: `fwd` with the sentinel and
-    /// then the samples from the first up to the end of the image (`t < warm + M`), `bwd` with
-    /// the sentinel and then the samples from the last down to the start of the image
-    /// (`t ≥ warm`), `LANES` values per sample. `first[m]` is the minor index of lane 0's texel
+    /// Fills the sweep buffers of the lines `c0 .. c0 + LANES` (`LANES` values per sample):
+    /// see [`FillTo`]. `first[m]` is the minor index of lane 0's texel
     /// at sample `m ∈ 0..M` when the lanes stand for `LANES` consecutive texels, `usize::MAX`
     /// otherwise (then [`Direction::texel_minor`] tells each lane's).
     ///
@@ -188,8 +200,7 @@ impl Direction {
         heights: &[f32],
         c0: isize,
         samples: std::ops::Range<usize>,
-        fwd: &mut [f32],
-        bwd: &mut [f32],
+        mut to: FillTo,
         first: &mut [usize],
     ) {
         let n = self.minor as isize;
@@ -198,8 +209,17 @@ impl Direction {
         let (warm, major) = (self.warm, self.major);
         let strips = self.strips;
         let at = |m: usize, i: isize| heights[strips.index(m, i as usize)];
-        fwd[..LANES].fill(SENTINEL);
-        bwd[..LANES].fill(SENTINEL);
+        match &mut to {
+            FillTo::Sweeps { fwd, bwd } => {
+                fwd[..LANES].fill(SENTINEL);
+                bwd[..LANES].fill(SENTINEL);
+            }
+            FillTo::Line(z) => {
+                let end = t_hi - t_lo + 1;
+                z[..LANES].fill(SENTINEL);
+                z[end * LANES..(end + 1) * LANES].fill(SENTINEL);
+            }
+        }
         let mut run = [0.0f32; LANES];
         for t in t_lo..t_hi {
             let mm = self.row[t];
@@ -246,13 +266,21 @@ impl Direction {
                     };
                 }
             }
-            if t < warm + major {
-                let f = t - t_lo + 1;
-                fwd[f * LANES..(f + 1) * LANES].copy_from_slice(&run);
-            }
-            if t >= warm {
-                let b = t_hi - t;
-                bwd[b * LANES..(b + 1) * LANES].copy_from_slice(&run);
+            match &mut to {
+                FillTo::Sweeps { fwd, bwd } => {
+                    if t < warm + major {
+                        let f = t - t_lo + 1;
+                        fwd[f * LANES..(f + 1) * LANES].copy_from_slice(&run);
+                    }
+                    if t >= warm {
+                        let b = t_hi - t;
+                        bwd[b * LANES..(b + 1) * LANES].copy_from_slice(&run);
+                    }
+                }
+                FillTo::Line(z) => {
+                    let p = t - t_lo + 1;
+                    z[p * LANES..(p + 1) * LANES].copy_from_slice(&run);
+                }
             }
             if (warm..warm + major).contains(&t) {
                 let r = c0 + rd;

@@ -1,10 +1,15 @@
 //! The parallel driver of one direction: its lines in groups of [`LANES`], [`TOGETHER`]
-//! groups to a task, each task filling its lines' samples ([`Direction::fill`]), sweeping them
-//! both ways ([`sweep`]) and handing the horizons to a [`Sink`], on rayon's workers with
-//! scratch buffers pooled across directions. The level's kernels are chosen once per call
+//! groups to a task, each task filling its lines' samples ([`Direction::fill`]), finding the
+//! horizons on both sides ([`sweep`]) and handing them to a [`Sink`], on rayon's workers with
+//! scratch buffers pooled across directions.
+//!
+//! A short window (the default radius) is searched directly: one buffer holds the line, both
+//! sides are searched from it a [`TILE`] of samples at a time, and the sink takes the tile's
+//! horizons while they are in cache. A long window is swept along the hull, forwards and over
+//! the reversed samples, each sweep writing the whole line's horizons before the sink runs. The level's kernels are chosen once per call
 //! ([`Isa`]) and every task runs compiled for it.
 
-use super::direction::Direction;
+use super::direction::{Direction, FillTo};
 use super::layout::{self, Strips};
 use super::sweep::{self, SweepSpec, LANES};
 use super::visibility::{slice_visibility, slice_visibility_bent};
@@ -14,6 +19,16 @@ use crate::simd::{Isa, Kernel, Vector};
 
 /// Line groups a task sweeps together (their dependent loads overlap).
 const TOGETHER: usize = 2;
+
+/// Samples per tile of a directly searched line: both sides' outputs of a tile (2 × 16 KiB)
+/// stay in the first-level cache until the sink has taken them.
+const TILE: usize = 128;
+
+/// Whether the lines of `dir` are searched directly (a window of at most
+/// [`sweep::DIRECT_WINDOW`] samples) rather than swept along the hull.
+fn direct(dir: &Direction) -> bool {
+    sweep::inverse_distances_window(&dir.inv_dist) <= sweep::DIRECT_WINDOW
+}
 
 /// How many samples ahead [`process_groups`] prefetches the normals and accumulators.
 const PREFETCH: usize = 16;
@@ -47,18 +62,18 @@ impl Scratch {
     /// Grows the buffers to what `dir` needs. Their contents are left as they are: every
     /// value is written before it is read.
     fn fit(&mut self, dir: &Direction) {
-        let len = (dir.warm + dir.major + 1) * LANES;
-        let out = dir.major * LANES;
-        // A short window is searched directly, without hull records.
-        let window = sweep::inverse_distances_window(&dir.inv_dist);
-        let hull = if window > sweep::DIRECT_WINDOW {
-            sweep::HULL * len
+        // A short window is searched directly, both sides from one buffer of the whole line
+        // ([`FillTo::Line`], in `fwd`), a tile of outputs at a time; a long one is swept
+        // along the hull, with a buffer, hull records and outputs per side.
+        let (len, bwd, hull, out) = if direct(dir) {
+            ((dir.samples() + 2) * LANES, 0, 0, TILE * LANES)
         } else {
-            0
+            let len = (dir.warm + dir.major + 1) * LANES;
+            (len, len, sweep::HULL * len, dir.major * LANES)
         };
         for (v, n) in [
             (&mut self.fwd, len),
-            (&mut self.bwd, len),
+            (&mut self.bwd, bwd),
             (&mut self.hull, hull),
             (&mut self.out_f, out),
             (&mut self.out_b, out),
@@ -226,23 +241,39 @@ fn process_groups<V: Vector>(v: V, task: Groups) {
     if samples.is_empty() {
         return;
     }
-    // Samples per sweep (the same both ways) and outputs per sweep; output r of the forward
-    // sweep is m = m_lo + r, of the backward sweep m = m_lo + outputs − 1 − r.
     let swept = samples.end.min(dir.warm + dir.major) - samples.start;
     let outputs = swept - dir.warm;
     let m_lo = samples.start;
+    if direct(dir) {
+        // Output r stands for m = m_lo + r, sample r + 1 + warm of the line buffer, whose
+        // closing sentinel is at `end`.
+        let end = samples.len() + 1;
+        for (p, s) in s[..count].iter_mut().enumerate() {
+            let to = FillTo::Line(&mut s.fwd);
+            dir.fill(v, heights, c0(p), samples.clone(), to, &mut s.first);
+            let z = &s.fwd[..(end + 1) * LANES];
+            for r0 in (0..outputs).step_by(TILE) {
+                let r1 = (r0 + TILE).min(outputs);
+                let (i0, i1) = (r0 + 1 + dir.warm, r1 + dir.warm);
+                let (behind, ahead) = (&mut s.out_f, &mut s.out_b);
+                sweep::search_both(v, z, &dir.inv_dist, i0, i1, end, behind, ahead);
+                for r in r0..r1 {
+                    let (minus, plus) = (lanes_of(&s.out_f, r - r0), lanes_of(&s.out_b, r - r0));
+                    deliver(v, dir, c0(p), m_lo + r, &s.first, minus, plus, sink, out);
+                }
+            }
+        }
+        return;
+    }
+    // Samples per sweep (the same both ways) and outputs per sweep; output r of the forward
+    // sweep is m = m_lo + r, of the backward sweep m = m_lo + outputs − 1 − r.
     let len = (swept + 1) * LANES;
     for (p, s) in s[..count].iter_mut().enumerate() {
-        let range = samples.clone();
-        dir.fill(
-            v,
-            heights,
-            c0(p),
-            range,
-            &mut s.fwd,
-            &mut s.bwd,
-            &mut s.first,
-        );
+        let to = FillTo::Sweeps {
+            fwd: &mut s.fwd,
+            bwd: &mut s.bwd,
+        };
+        dir.fill(v, heights, c0(p), samples.clone(), to, &mut s.first);
     }
     let spec = SweepSpec {
         step: dir.step,
@@ -263,33 +294,50 @@ fn process_groups<V: Vector>(v: V, task: Groups) {
     }
     for (p, s) in s[..count].iter().enumerate() {
         for r in 0..outputs {
-            let m = m_lo + r;
             let (minus, plus) = (lanes_of(&s.out_f, r), lanes_of(&s.out_b, outputs - 1 - r));
-            let at = Texels {
-                dir,
-                c0: c0(p),
-                m,
-                first: s.first[m],
-            };
-            match sink {
-                Sink::Planes => {
-                    scatter(v, out, 0, at, minus);
-                    scatter(v, out, 1, at, plus);
-                }
-                Sink::Visibility { normals, bent, d } => {
-                    if let Some(&f) = s.first.get(m + PREFETCH) {
-                        if let Some(positions) = run_positions(dir.strips, m + PREFETCH, f) {
-                            for at in positions {
-                                for plane in normals {
-                                    prefetch_index(plane, at);
-                                }
-                                out.prefetch(0, at);
-                            }
+            deliver(v, dir, c0(p), m_lo + r, &s.first, minus, plus, sink, out);
+        }
+    }
+}
+
+/// Hands the horizons of the lanes of sample `m` of the group from line `c0` to the sink
+/// (prefetching, for the accumulating sink, the texels [`PREFETCH`] samples ahead).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn deliver<V: Vector>(
+    v: V,
+    dir: &Direction,
+    c0: isize,
+    m: usize,
+    first: &[usize],
+    minus: &[f32; LANES],
+    plus: &[f32; LANES],
+    sink: Sink,
+    out: &mut TaskPlanes,
+) {
+    let at = Texels {
+        dir,
+        c0,
+        m,
+        first: first[m],
+    };
+    match sink {
+        Sink::Planes => {
+            scatter(v, out, 0, at, minus);
+            scatter(v, out, 1, at, plus);
+        }
+        Sink::Visibility { normals, bent, d } => {
+            if let Some(&f) = first.get(m + PREFETCH) {
+                if let Some(positions) = run_positions(dir.strips, m + PREFETCH, f) {
+                    for at in positions {
+                        for plane in normals {
+                            prefetch_index(plane, at);
                         }
+                        out.prefetch(0, at);
                     }
-                    accumulate(v, at, minus, plus, normals, out, bent, d);
                 }
             }
+            accumulate(v, at, minus, plus, normals, out, bent, d);
         }
     }
 }

@@ -174,14 +174,59 @@ pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mu
 /// The portable kernel of [`sweep_window`], one sample and lane after the other.
 pub(crate) fn sweep_window_portable(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
     let samples = z.len() / LANES - 1;
-    let first = spec.skip + 1;
-    for i in first..=samples {
-        let w = spec.window().min(i);
+    search_portable(z, spec.inv_dist, spec.skip + 1, samples, None, out);
+}
+
+/// The direct search of the samples `first ..= last` of one line buffer `z` (sample-major,
+/// `LANES` values per sample, sentinels at sample 0 and at sample `end`), both ways, with the
+/// kernels of `v`'s level: `behind` gets [`sweep_window`]'s slopes (offsets
+/// `1 ..= min(W, i)` towards sample 0), `ahead` the same search towards `end`
+/// (`(z_{i+o} − z_i)·inv_dist[o]` over `1 ..= min(W, end − i)`), each from its first value on.
+///
+/// `ahead` is, bit for bit, what [`sweep_window`] gives for the reversed samples (the same
+/// products and the same maximum), so one buffer serves both sides of a line, and a range of
+/// it can be searched while its outputs are still in cache.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn search_both<V: Vector>(
+    v: V,
+    z: &[f32],
+    inv_dist: &[f32],
+    first: usize,
+    last: usize,
+    end: usize,
+    behind: &mut [f32],
+    ahead: &mut [f32],
+) {
+    assert!(inverse_distances_window(inv_dist) <= DIRECT_WINDOW);
+    assert!(first >= 1 && (end + 1) * LANES == z.len() && last < end);
+    if !simd::search::sweep_window(v, z, inv_dist, first, last, behind) {
+        search_portable(z, inv_dist, first, last, None, behind);
+    }
+    if !simd::search::sweep_window_ahead(v, z, inv_dist, first, last, end, ahead) {
+        search_portable(z, inv_dist, first, last, Some(end), ahead);
+    }
+}
+
+/// The portable search of the samples `first ..= last`, one sample and lane after the other:
+/// behind (`end = None`) or ahead up to the sentinel at `end`.
+fn search_portable(
+    z: &[f32],
+    inv_dist: &[f32],
+    first: usize,
+    last: usize,
+    end: Option<usize>,
+    out: &mut [f32],
+) {
+    let window = inverse_distances_window(inv_dist);
+    for i in first..=last {
+        let w = window.min(end.map_or(i, |e| e - i));
         for l in 0..LANES {
             let zi = z[i * LANES + l];
             let mut best = f32::NEG_INFINITY;
-            for (o, &inv) in spec.inv_dist[..=w].iter().enumerate().skip(1) {
-                let t = (z[(i - o) * LANES + l] - zi) * inv;
+            for (o, &inv) in inv_dist[..=w].iter().enumerate().skip(1) {
+                let j = if end.is_some() { i + o } else { i - o };
+                let t = (z[j * LANES + l] - zi) * inv;
                 // Not `f32::max`: the same without NaNs, and what the vector kernels do.
                 best = if t > best { t } else { best };
             }
@@ -445,6 +490,101 @@ mod tests {
                     bits(&expected),
                     "{level}, n={n}, window={window}"
                 );
+            }
+        }
+    }
+
+    /// [`search_both`] of the samples `first ..= last` at one level.
+    struct Both<'a> {
+        z: &'a [f32],
+        inv: &'a [f32],
+        first: usize,
+        last: usize,
+    }
+
+    impl Kernel for Both<'_> {
+        type Output = (Vec<f32>, Vec<f32>);
+
+        fn run<V: Vector>(self, v: V) -> Self::Output {
+            let n = (self.last + 1 - self.first) * LANES;
+            let (mut behind, mut ahead) = (vec![f32::NAN; n], vec![f32::NAN; n]);
+            let end = self.z.len() / LANES - 1;
+            let (z, inv) = (self.z, self.inv);
+            search_both(
+                v,
+                z,
+                inv,
+                self.first,
+                self.last,
+                end,
+                &mut behind,
+                &mut ahead,
+            );
+            (behind, ahead)
+        }
+    }
+
+    #[test]
+    fn one_buffer_searches_both_sides_as_the_two_sweeps() {
+        let mut seed = 5;
+        for &(n, window, step) in &[
+            (1usize, 1usize, 1.0f32),
+            (7, 22, std::f32::consts::SQRT_2),
+            (300, 22, std::f32::consts::SQRT_2),
+            (300, 32, 1.0),
+            (61, DIRECT_WINDOW, 1.1),
+        ] {
+            // Samples 1 ..= n between the sentinels at 0 and n + 1.
+            let mut z = vec![SENTINEL; (n + 2) * LANES];
+            for v in &mut z[LANES..(n + 1) * LANES] {
+                *v = lcg(&mut seed) * 20.0;
+            }
+            let inv = inverse_distances(step, window);
+            let spec = SweepSpec {
+                step,
+                inv_dist: &inv,
+                skip: 0,
+            };
+            // The two sweeps: forwards over 0 ..= n, backwards over the reversed samples.
+            let mut behind = vec![0.0; n * LANES];
+            sweep_window_portable(&z[..(n + 1) * LANES], spec, &mut behind);
+            let mut reversed = vec![SENTINEL; (n + 1) * LANES];
+            for t in 1..=n {
+                let src = &z[(n + 1 - t) * LANES..(n + 2 - t) * LANES];
+                reversed[t * LANES..(t + 1) * LANES].copy_from_slice(src);
+            }
+            let mut ahead_reversed = vec![0.0; n * LANES];
+            sweep_window_portable(&reversed, spec, &mut ahead_reversed);
+            let ahead: Vec<f32> = ahead_reversed
+                .chunks(LANES)
+                .rev()
+                .flatten()
+                .copied()
+                .collect();
+            // Whole lines and ranges inside them (near both ends and in the middle).
+            for (first, last) in [
+                (1, n),
+                (1, n.min(3)),
+                (n.div_ceil(2), n),
+                (n / 3 + 1, n / 2 + 1),
+            ] {
+                let (first, last) = (first.min(n), last.min(n));
+                let range = (first - 1) * LANES..last * LANES;
+                for level in SimdLevel::ALL {
+                    if !level.is_supported() {
+                        continue;
+                    }
+                    let both = Both {
+                        z: &z,
+                        inv: &inv,
+                        first,
+                        last,
+                    };
+                    let (b, a) = Isa::new(level).run(both);
+                    let what = format!("{level}, n={n}, window={window}, {first}..={last}");
+                    assert_eq!(bits(&b), bits(&behind[range.clone()]), "{what}: behind");
+                    assert_eq!(bits(&a), bits(&ahead[range.clone()]), "{what}: ahead");
+                }
             }
         }
     }

@@ -1,4 +1,4 @@
-use super::direction::Direction;
+use super::direction::{Direction, FillTo};
 use super::driver::direction_horizons;
 use super::layout::{plane_to_strips, StripValue, UNIT_STEP};
 use super::sweep::{NO_HORIZON, SENTINEL};
@@ -49,15 +49,19 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
     let len = (dir.warm + dir.major + 1) * LANES;
     let (mut fwd, mut bwd) = (vec![0.0; len], vec![0.0; len]);
     let mut first = vec![0; dir.major];
-    dir.fill(
-        Portable,
-        heights,
-        c0,
-        0..total,
-        &mut fwd,
-        &mut bwd,
-        &mut first,
-    );
+    let to = FillTo::Sweeps {
+        fwd: &mut fwd,
+        bwd: &mut bwd,
+    };
+    dir.fill(Portable, heights, c0, 0..total, to, &mut first);
+    // The one-buffer fill holds the same samples in order, between two sentinels.
+    let mut line = vec![f32::NAN; (total + 2) * LANES];
+    let mut first_line = vec![0; dir.major];
+    let to = FillTo::Line(&mut line);
+    dir.fill(Portable, heights, c0, 0..total, to, &mut first_line);
+    assert_eq!(first_line, first);
+    assert!(line[..LANES].iter().all(|&v| v == SENTINEL));
+    assert!(line[(total + 1) * LANES..].iter().all(|&v| v == SENTINEL));
     let mut z = vec![f32::NAN; total * LANES];
     for t in 0..total {
         let src = if t < dir.warm + dir.major {
@@ -66,6 +70,7 @@ fn table(dir: &Direction, heights: &[f32], c0: isize) -> (Vec<f32>, Vec<Option<u
             &bwd[(total - t) * LANES..(total - t + 1) * LANES]
         };
         z[t * LANES..(t + 1) * LANES].copy_from_slice(src);
+        assert_eq!(src, &line[(t + 1) * LANES..(t + 2) * LANES]);
         if t >= dir.warm {
             // Both buffers hold the samples of the image.
             let b = &bwd[(total - t) * LANES..(total - t + 1) * LANES];

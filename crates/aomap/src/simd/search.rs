@@ -48,6 +48,46 @@ pub(crate) fn sweep_window<V: Vector>(
     }
 }
 
+/// [`sweep_window`] looking ahead: for the samples `first ..= last` of `z`, the clamped
+/// largest slope `(z_{i+o} − z_i)·inv[o]` over the offsets `1 ..= min(w, end − i)`, written
+/// from `out[0]` on; `false`, and nothing done, for the portable token. With the samples
+/// reversed (and `end` the sentinel's place) it is [`sweep_window`]'s search, bit for bit.
+///
+/// Panics unless `last < end < z.len() / LANES` and `out` holds the outputs.
+#[inline]
+pub(crate) fn sweep_window_ahead<V: Vector>(
+    _: V,
+    z: &[f32],
+    inv: &[f32],
+    first: usize,
+    last: usize,
+    end: usize,
+    out: &mut [f32],
+) -> bool {
+    if first > last {
+        return true;
+    }
+    assert!(last < end && (end + 1) * LANES <= z.len() && !inv.is_empty());
+    assert!(out.len() >= (last + 1 - first) * LANES);
+    match V::LEVEL {
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => {
+            // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
+            // were checked.
+            unsafe { avx512::sweep_window_ahead(z, inv, first, last, end, out) };
+            true
+        }
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => {
+            // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
+            // checked.
+            unsafe { avx2::sweep_window_ahead(z, inv, first, last, end, out) };
+            true
+        }
+        _ => false,
+    }
+}
+
 /// How `first ..= last` is searched: the samples `first .. blocks` (the ones whose window
 /// reaches the sentinel, each over the offsets `1 ..= i`) and `tail ..= last` one at a time,
 /// `blocks .. tail` in blocks of `b` over the whole window.
@@ -99,27 +139,78 @@ macro_rules! window_kernel {
                     // 1` of `out`, which the caller checked are there.
                     for i in first..blocks {
                         // SAFETY: as above, `w = i`, `C = 1`.
-                        unsafe { search::<1>(z, inv, i, i, out.add((i - first) * LANES)) };
+                        unsafe { search::<1, false>(z, inv, i, i, out.add((i - first) * LANES)) };
                     }
                     for i in (blocks..tail).step_by(B) {
                         // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
-                        unsafe { search::<B>(z, inv, i, window, out.add((i - first) * LANES)) };
+                        unsafe {
+                            search::<B, false>(z, inv, i, window, out.add((i - first) * LANES))
+                        };
                     }
                     for i in tail..=last {
                         // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
-                        unsafe { search::<1>(z, inv, i, window, out.add((i - first) * LANES)) };
+                        unsafe {
+                            search::<1, false>(z, inv, i, window, out.add((i - first) * LANES))
+                        };
+                    }
+                }
+            }
+
+            /// See [`super::sweep_window_ahead`].
+            ///
+            /// # Safety
+            /// The sizes pass the checks of [`super::sweep_window_ahead`].
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn sweep_window_ahead(
+                z: &[f32],
+                inv: &[f32],
+                first: usize,
+                last: usize,
+                end: usize,
+                out: &mut [f32],
+            ) {
+                let window = inv.len() - 1;
+                // The samples `i ≤ end − window` search the whole window: in blocks, then one
+                // at a time; the last ones up to the sentinel at `end`.
+                let full = (end + 1).saturating_sub(window).clamp(first, last + 1);
+                let tail = first + (full - first) / B * B;
+                for half in $halves {
+                    // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
+                    let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
+                    // SAFETY (the three loops): `search` reads the samples `i … i + C − 1 + w
+                    // ≤ end` of `z` and writes the outputs `i − first … i − first + C − 1` of
+                    // `out`, which the caller checked are there.
+                    for i in (first..tail).step_by(B) {
+                        // SAFETY: as above, `i + B − 1 < full ≤ end − window + 1`.
+                        unsafe {
+                            search::<B, true>(z, inv, i, window, out.add((i - first) * LANES))
+                        };
+                    }
+                    for i in tail..full {
+                        // SAFETY: as above, `i ≤ end − window`.
+                        unsafe {
+                            search::<1, true>(z, inv, i, window, out.add((i - first) * LANES))
+                        };
+                    }
+                    for i in full..=last {
+                        // SAFETY: as above, `w = end − i < window`.
+                        unsafe {
+                            search::<1, true>(z, inv, i, end - i, out.add((i - first) * LANES))
+                        };
                     }
                 }
             }
 
             /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from
-            /// `i`, stored to the `C` runs from `out`.
+            /// `i`, behind them (`AHEAD = false`, the samples `i + k − o`) or ahead (`i + k + o`),
+            /// stored to the `C` runs from `out`.
             ///
             /// # Safety
-            /// `z` holds the samples `i − w … i + C − 1` and `out` the `C` runs.
+            /// `z` holds the samples `i − w … i + C − 1` (ahead: `i … i + C − 1 + w`) and `out`
+            /// the `C` runs.
             #[inline]
             #[target_feature(enable = $feature)]
-            unsafe fn search<const C: usize>(
+            unsafe fn search<const C: usize, const AHEAD: bool>(
                 z: *const f32,
                 inv: &[f32],
                 i: usize,
@@ -133,7 +224,8 @@ macro_rules! window_kernel {
                 for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
                     let c = $set1(c);
                     for k in 0..C {
-                        let t = $mul($sub(load(i + k - o), zi[k]), c);
+                        let j = if AHEAD { i + k + o } else { i + k - o };
+                        let t = $mul($sub(load(j), zi[k]), c);
                         // `t > best ? t : best`, as the portable kernel.
                         best[k] = $max(t, best[k]);
                     }
