@@ -6,8 +6,9 @@
 //! A short window (the default radius) is searched directly: one buffer holds the line, both
 //! sides are searched from it a [`TILE`] of samples at a time, and the sink takes the tile's
 //! horizons while they are in cache. A long window is swept along the hull, forwards and over
-//! the reversed samples, each sweep writing the whole line's horizons before the sink runs. The level's kernels are chosen once per call
-//! ([`Isa`]) and every task runs compiled for it.
+//! the reversed samples, each sweep writing the whole line's horizons before the sink runs.
+//!
+//! The level's kernels are chosen once per call ([`Isa`]) and every task runs compiled for it.
 
 use super::direction::{Direction, FillTo};
 use super::layout::{self, Strips};
@@ -20,7 +21,7 @@ use crate::simd::{Isa, Kernel, Vector};
 /// Line groups a task sweeps together (their dependent loads overlap).
 const TOGETHER: usize = 2;
 
-/// Samples per tile of a directly searched line: both sides' outputs of a tile (2 × 16 KiB)
+/// Samples per tile of a directly searched line: both sides' outputs of a tile (2 × 8 KiB)
 /// stay in the first-level cache until the sink has taken them.
 const TILE: usize = 128;
 

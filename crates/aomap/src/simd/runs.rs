@@ -374,6 +374,16 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn read_run(src: *const f32, a: usize, b: usize, o: usize) -> [f32; LANES] {
+        if o == 0 {
+            // SAFETY: with `o = 0` the run is `src + a .. + LANES`, which the caller
+            // guarantees; two unaligned 256-bit loads.
+            return store(unsafe {
+                [
+                    _mm256_loadu_ps(src.add(a)),
+                    _mm256_loadu_ps(src.add(a + HALF)),
+                ]
+            });
+        }
         let head = head_masks(o);
         let tail = src.wrapping_add(b).wrapping_sub(LANES - o);
         store(std::array::from_fn(|h| {
@@ -400,20 +410,27 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn write_run(dst: *mut f32, a: usize, b: usize, o: usize, v: &[f32; LANES]) {
+        if o == 0 {
+            // SAFETY: with `o = 0` the run is `dst + a .. + LANES`, positions the caller
+            // guarantees; `v` holds 16 values.
+            unsafe {
+                _mm256_storeu_ps(dst.add(a), _mm256_loadu_ps(v.as_ptr()));
+                _mm256_storeu_ps(dst.add(a + HALF), _mm256_loadu_ps(v.as_ptr().add(HALF)));
+            }
+            return;
+        }
         let head = head_masks(o);
         let tail = dst.wrapping_add(b).wrapping_sub(LANES - o);
         for (h, &m) in head.iter().enumerate() {
             // SAFETY: `v` holds 16 values; half `h` is 8 of them.
             let x = unsafe { _mm256_loadu_ps(v.as_ptr().add(h * HALF)) };
             // SAFETY: a masked store touches only its enabled lanes, `dst + a .. + LANES − o`
-            // and (with `o > 0`) `dst + b .. + o`, the positions the caller guarantees
-            // (wrapping bases, as in `read_run`).
+            // and `dst + b .. + o`, the positions the caller guarantees (wrapping bases, as
+            // in `read_run`).
             unsafe {
                 _mm256_maskstore_ps(dst.wrapping_add(a + h * HALF), m, x);
-                if o > 0 {
-                    let not_m = _mm256_xor_si256(m, _mm256_set1_epi32(-1));
-                    _mm256_maskstore_ps(tail.wrapping_add(h * HALF), not_m, x);
-                }
+                let not_m = _mm256_xor_si256(m, _mm256_set1_epi32(-1));
+                _mm256_maskstore_ps(tail.wrapping_add(h * HALF), not_m, x);
             }
         }
     }
