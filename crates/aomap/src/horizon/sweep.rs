@@ -64,6 +64,7 @@
 //! which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
 //! about 1.5× faster for the whole horizon stage at the default radius.
 
+use crate::simd::search::Toward::{self, Ahead, Behind};
 use crate::simd::{self, Vector};
 
 /// Lines swept together.
@@ -166,7 +167,7 @@ pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mu
     let samples = z.len() / LANES - 1;
     let first = spec.skip + 1;
     assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
-    if !simd::search::sweep_window(v, z, spec.inv_dist, first, samples, out) {
+    if !simd::search::sweep_window(v, z, spec.inv_dist, first, samples, Behind, out) {
         sweep_window_portable(z, spec, out);
     }
 }
@@ -174,7 +175,7 @@ pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mu
 /// The portable kernel of [`sweep_window`], one sample and lane after the other.
 pub(crate) fn sweep_window_portable(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
     let samples = z.len() / LANES - 1;
-    search_portable(z, spec.inv_dist, spec.skip + 1, samples, None, out);
+    search_portable(z, spec.inv_dist, spec.skip + 1, samples, Behind, out);
 }
 
 /// The direct search of the samples `first ..= last` of one line buffer `z` (sample-major,
@@ -200,32 +201,35 @@ pub(crate) fn search_both<V: Vector>(
 ) {
     assert!(inverse_distances_window(inv_dist) <= DIRECT_WINDOW);
     assert!(first >= 1 && (end + 1) * LANES == z.len() && last < end);
-    if !simd::search::sweep_window(v, z, inv_dist, first, last, behind) {
-        search_portable(z, inv_dist, first, last, None, behind);
-    }
-    if !simd::search::sweep_window_ahead(v, z, inv_dist, first, last, end, ahead) {
-        search_portable(z, inv_dist, first, last, Some(end), ahead);
+    for (toward, out) in [(Behind, behind), (Ahead { end }, ahead)] {
+        if !simd::search::sweep_window(v, z, inv_dist, first, last, toward, out) {
+            search_portable(z, inv_dist, first, last, toward, out);
+        }
     }
 }
 
-/// The portable search of the samples `first ..= last`, one sample and lane after the other:
-/// behind (`end = None`) or ahead up to the sentinel at `end`.
+/// The portable search of the samples `first ..= last` (see [`simd::search::sweep_window`]),
+/// one sample and lane after the other.
 fn search_portable(
     z: &[f32],
     inv_dist: &[f32],
     first: usize,
     last: usize,
-    end: Option<usize>,
+    toward: Toward,
     out: &mut [f32],
 ) {
     let window = inverse_distances_window(inv_dist);
     for i in first..=last {
-        let w = window.min(end.map_or(i, |e| e - i));
+        let (reach, ahead) = match toward {
+            Behind => (i, false),
+            Ahead { end } => (end - i, true),
+        };
+        let w = window.min(reach);
         for l in 0..LANES {
             let zi = z[i * LANES + l];
             let mut best = f32::NEG_INFINITY;
             for (o, &inv) in inv_dist[..=w].iter().enumerate().skip(1) {
-                let j = if end.is_some() { i + o } else { i - o };
+                let j = if ahead { i + o } else { i - o };
                 let t = (z[j * LANES + l] - zi) * inv;
                 // Not `f32::max`: the same without NaNs, and what the vector kernels do.
                 best = if t > best { t } else { best };

@@ -10,11 +10,14 @@ use super::{SimdLevel, Vector};
 use crate::horizon::sweep::LANES;
 
 /// Searches with the vector kernel of `V`'s level: for the samples `first ..= last` of `z`
-/// (`LANES` values per sample), the clamped largest slope over the offsets `1 ..= min(w, i)`
-/// with `w = inv.len() − 1`, written from `out[0]` on; `false`, and nothing done, for the
-/// portable token.
+/// (`LANES` values per sample), the clamped largest slope `(z_j − z_i)·inv[o]` over the
+/// offsets `o = 1 ..= min(w, reach)` (`w = inv.len() − 1`), written from `out[0]` on; `false`,
+/// and nothing done, for the portable token. [`Toward::Behind`]: `j = i − o`, `reach = i`
+/// (the sentinel at sample 0); [`Toward::Ahead`]: `j = i + o`, `reach = end − i` (the
+/// sentinel at `end`), which for reversed samples is the search behind, bit for bit.
 ///
-/// Panics unless `1 ≤ first`, `last < z.len() / LANES` and `out` holds the outputs.
+/// Panics unless the samples searched lie in `z` (`1 ≤ first` behind, `last < end` ahead) and
+/// `out` holds the outputs.
 #[inline]
 pub(crate) fn sweep_window<V: Vector>(
     _: V,
@@ -22,70 +25,50 @@ pub(crate) fn sweep_window<V: Vector>(
     inv: &[f32],
     first: usize,
     last: usize,
+    toward: Toward,
     out: &mut [f32],
 ) -> bool {
     if first > last {
         return true;
     }
-    assert!(first >= 1 && (last + 1) * LANES <= z.len() && !inv.is_empty());
+    let top = match toward {
+        Toward::Behind => {
+            assert!(first >= 1);
+            last
+        }
+        Toward::Ahead { end } => {
+            assert!(last < end);
+            end
+        }
+    };
+    assert!((top + 1) * LANES <= z.len() && !inv.is_empty());
     assert!(out.len() >= (last + 1 - first) * LANES);
     match V::LEVEL {
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx512 => {
             // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
             // were checked.
-            unsafe { avx512::sweep_window(z, inv, first, last, out) };
+            unsafe { avx512::sweep_window(z, inv, first, last, toward, out) };
             true
         }
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx2 => {
             // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
             // checked.
-            unsafe { avx2::sweep_window(z, inv, first, last, out) };
+            unsafe { avx2::sweep_window(z, inv, first, last, toward, out) };
             true
         }
         _ => false,
     }
 }
 
-/// [`sweep_window`] looking ahead: for the samples `first ..= last` of `z`, the clamped
-/// largest slope `(z_{i+o} − z_i)·inv[o]` over the offsets `1 ..= min(w, end − i)`, written
-/// from `out[0]` on; `false`, and nothing done, for the portable token. With the samples
-/// reversed (and `end` the sentinel's place) it is [`sweep_window`]'s search, bit for bit.
-///
-/// Panics unless `last < end < z.len() / LANES` and `out` holds the outputs.
-#[inline]
-pub(crate) fn sweep_window_ahead<V: Vector>(
-    _: V,
-    z: &[f32],
-    inv: &[f32],
-    first: usize,
-    last: usize,
-    end: usize,
-    out: &mut [f32],
-) -> bool {
-    if first > last {
-        return true;
-    }
-    assert!(last < end && (end + 1) * LANES <= z.len() && !inv.is_empty());
-    assert!(out.len() >= (last + 1 - first) * LANES);
-    match V::LEVEL {
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => {
-            // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
-            // were checked.
-            unsafe { avx512::sweep_window_ahead(z, inv, first, last, end, out) };
-            true
-        }
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => {
-            // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
-            // checked.
-            unsafe { avx2::sweep_window_ahead(z, inv, first, last, end, out) };
-            true
-        }
-        _ => false,
-    }
+/// The side of each sample that [`sweep_window`] searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Toward {
+    /// The samples before it, down to the sentinel at sample 0.
+    Behind,
+    /// The samples after it, up to the sentinel at sample `end`.
+    Ahead { end: usize },
 }
 
 /// How `first ..= last` is searched: the samples `first .. blocks` (the ones whose window
@@ -110,7 +93,7 @@ macro_rules! window_kernel {
         $(#[$doc])*
         #[cfg(target_arch = "x86_64")]
         mod $name {
-            use super::{plan, LANES};
+            use super::{plan, Toward, LANES};
             use crate::horizon::sweep::NO_HORIZON;
             use std::arch::x86_64::*;
 
@@ -123,6 +106,28 @@ macro_rules! window_kernel {
             /// The sizes pass the checks of [`super::sweep_window`].
             #[target_feature(enable = $feature)]
             pub(super) unsafe fn sweep_window(
+                z: &[f32],
+                inv: &[f32],
+                first: usize,
+                last: usize,
+                toward: Toward,
+                out: &mut [f32],
+            ) {
+                match toward {
+                    // SAFETY: the caller's checks, passed on.
+                    Toward::Behind => unsafe { behind(z, inv, first, last, out) },
+                    // SAFETY: the caller's checks, passed on.
+                    Toward::Ahead { end } => unsafe { ahead(z, inv, first, last, end, out) },
+                }
+            }
+
+            /// [`sweep_window`] behind.
+            ///
+            /// # Safety
+            /// The sizes pass the checks of [`super::sweep_window`].
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn behind(
                 z: &[f32],
                 inv: &[f32],
                 first: usize,
@@ -156,12 +161,13 @@ macro_rules! window_kernel {
                 }
             }
 
-            /// See [`super::sweep_window_ahead`].
+            /// [`sweep_window`] ahead.
             ///
             /// # Safety
-            /// The sizes pass the checks of [`super::sweep_window_ahead`].
+            /// The sizes pass the checks of [`super::sweep_window`].
+            #[inline]
             #[target_feature(enable = $feature)]
-            pub(super) unsafe fn sweep_window_ahead(
+            unsafe fn ahead(
                 z: &[f32],
                 inv: &[f32],
                 first: usize,
