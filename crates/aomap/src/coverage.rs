@@ -38,28 +38,92 @@ pub fn is_no_data(x: f32, y: f32, z: f32) -> bool {
     !len2.is_finite() || len2 < 1e-6 || (x <= -0.99 && y.abs() >= 0.99 && z <= 0.0)
 }
 
+/// [`is_no_data`] for 8-bit RGB(A) texels, as three tables of the 256 channel values.
+///
+/// An 8-bit component is `t · 2/255 − 1`, whose smallest magnitude is 1/255, so a texel's
+/// squared length is at least `3/255² ≈ 4.6·10⁻⁵`, above the rule's `10⁻⁶`, and finite: only
+/// the pure-black test can hold, and it is one test per channel (`x ≤ −0.99`, `|y| ≥ 0.99`,
+/// `z ≤ 0`, on the decoded value; the sign of a DirectX green does not change `|y|`). The
+/// tables apply those tests to the decoded values themselves, and a test compares the tables
+/// with [`is_no_data`] on every one of the 2²⁴ texels.
+struct BlackBytes {
+    x: [bool; 256],
+    y: [bool; 256],
+    z: [bool; 256],
+}
+
+impl BlackBytes {
+    fn new() -> Self {
+        let table = |test: fn(f32) -> bool| {
+            std::array::from_fn(|t| test(crate::packed::decode_u8(t as u8)))
+        };
+        BlackBytes {
+            x: table(|v| v <= -0.99),
+            y: table(|v| v.abs() >= 0.99),
+            z: table(|v| v <= 0.0),
+        }
+    }
+
+    /// Whether the texel of channel values `(r, g, b)` has no data.
+    #[inline(always)]
+    fn is_black(&self, r: u8, g: u8, b: u8) -> bool {
+        self.x[usize::from(r)] & self.y[usize::from(g)] & self.z[usize::from(b)]
+    }
+
+    /// Marks the texels of `bytes` (`channels` per texel) in `out`; returns how many have no
+    /// data.
+    fn mark(&self, bytes: &[u8], channels: usize, out: &mut [bool]) -> usize {
+        let mut missing = 0;
+        for (v, px) in out.iter_mut().zip(bytes.chunks_exact(channels)) {
+            let black = self.is_black(px[0], px[1], px[2]);
+            *v = !black;
+            missing += usize::from(black);
+        }
+        missing
+    }
+}
+
 impl Coverage {
     /// The texels of `map` that hold a surface: every texel but the non-finite, zero-length and
     /// pure-black ones.
+    ///
+    /// 8-bit RGB(A) rows ([`NormalRows::rgb8_row`]) are tested on their bytes, with the rule
+    /// tabulated per channel value ([`BlackBytes`]); other sources are decoded.
     pub fn of_normals<R: NormalRows + ?Sized>(map: &R) -> Coverage {
         let (w, h) = (map.width(), map.height());
         let mut valid = vec![true; w * h];
-        valid.par_chunks_mut(w.max(1)).enumerate().for_each_init(
-            || (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]),
-            |(xs, ys, zs), (row, out)| {
-                let [x, y, z] = match map.borrowed_row(row) {
-                    Some(planes) => planes,
-                    None => {
-                        map.decode_row_into(row, xs, ys, zs);
-                        [&xs[..], &ys[..], &zs[..]]
+        let black = BlackBytes::new();
+        let missing = valid
+            .par_chunks_mut(w.max(1))
+            .enumerate()
+            .map_init(
+                || (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]),
+                |(xs, ys, zs), (row, out)| {
+                    if let Some((bytes, channels)) = map.rgb8_row(row) {
+                        return black.mark(bytes, channels, out);
                     }
-                };
-                for (i, v) in out.iter_mut().enumerate() {
-                    *v = !is_no_data(x[i], y[i], z[i]);
-                }
-            },
-        );
-        Self::from_valid(w, h, valid)
+                    let [x, y, z] = match map.borrowed_row(row) {
+                        Some(planes) => planes,
+                        None => {
+                            map.decode_row_into(row, xs, ys, zs);
+                            [&xs[..], &ys[..], &zs[..]]
+                        }
+                    };
+                    let mut missing = 0;
+                    for (i, v) in out.iter_mut().enumerate() {
+                        *v = !is_no_data(x[i], y[i], z[i]);
+                        missing += usize::from(!*v);
+                    }
+                    missing
+                },
+            )
+            .sum();
+        Coverage {
+            width: w,
+            height: h,
+            valid,
+            missing,
+        }
     }
 
     /// Coverage from a mask image (white = valid): texels above one half are valid; non-finite
@@ -184,6 +248,59 @@ mod tests {
         let c = Coverage::of_normals(&planes);
         assert_eq!(c.missing(), 3);
         assert!(c.is_valid(3));
+    }
+
+    #[test]
+    fn the_byte_tables_are_the_rule_on_every_8_bit_texel() {
+        let black = BlackBytes::new();
+        let d = crate::packed::decode_u8;
+        for r in 0..=255u8 {
+            for g in 0..=255u8 {
+                for b in 0..=255u8 {
+                    for sign in [1.0f32, -1.0] {
+                        assert_eq!(
+                            black.is_black(r, g, b),
+                            is_no_data(d(r), d(g) * sign, d(b)),
+                            "{r} {g} {b} {sign}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn packed_rows_give_the_coverage_of_their_planes() {
+        // Every 8-bit layout the fast path reads, and the ones it leaves to decoding, with
+        // black, nearly black and ordinary texels, in both conventions.
+        let texels: [[u8; 4]; 6] = [
+            [0, 0, 0, 255],
+            [1, 255, 127, 0],
+            [2, 0, 0, 0],
+            [0, 1, 128, 9],
+            [128, 128, 255, 255],
+            [0, 254, 0, 1],
+        ];
+        for channels in [2usize, 3, 4] {
+            let data: Vec<u8> = (0..36)
+                .flat_map(|i| texels[(i * 7 + i / 6) % 6][..channels].to_vec())
+                .collect();
+            for convention in [Convention::OpenGl, Convention::DirectX] {
+                let packed = crate::PackedNormals::new(
+                    6,
+                    6,
+                    channels,
+                    crate::PackedData::U8(data.clone()),
+                    convention,
+                )
+                .unwrap();
+                assert_eq!(packed.rgb8_row(0).is_some(), channels >= 3);
+                let got = Coverage::of_normals(&packed);
+                let want = Coverage::of_normals(&packed.to_normal_map());
+                assert_eq!(got, want, "{channels} channels, {convention:?}");
+                assert!(got.missing() > 0 && got.missing() < 36);
+            }
+        }
     }
 
     #[test]

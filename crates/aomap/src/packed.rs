@@ -137,6 +137,16 @@ impl PackedNormals {
         self
     }
 
+    /// Row `y`'s bytes and the channel count, when the texels are 8-bit with 3 or 4 channels
+    /// (see [`NormalRows::rgb8_row`](crate::rows::NormalRows::rgb8_row)).
+    pub(crate) fn rgb8_row(&self, y: usize) -> Option<(&[u8], usize)> {
+        let (w, c) = (self.width, self.channels);
+        match &self.data {
+            PackedData::U8(v) if c >= 3 => Some((&v[y * w * c..(y + 1) * w * c], c)),
+            _ => None,
+        }
+    }
+
     /// Decodes row `y` into the three component slices (each `width` long).
     pub fn decode_row(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         let (w, c) = (self.width, self.channels);
@@ -148,7 +158,7 @@ impl PackedNormals {
             y_sign: self.convention.y_sign(),
         };
         match &self.data {
-            PackedData::U8(v) => out.decode(&v[range], c, |t| t as f32 * (2.0 / 255.0) - 1.0),
+            PackedData::U8(v) => out.decode(&v[range], c, decode_u8),
             PackedData::U16(v) => out.decode(&v[range], c, |t| t as f32 * (2.0 / 65535.0) - 1.0),
             PackedData::F32(v) => {
                 let clean = |t: f32| if t.is_finite() { t } else { 0.0 };
@@ -178,6 +188,12 @@ impl PackedNormals {
             .expect("sizes checked on construction")
             .with_wrap(self.wrap)
     }
+}
+
+/// The component an 8-bit channel value `t` decodes to: `t · 2/255 − 1`.
+#[inline(always)]
+pub(crate) fn decode_u8(t: u8) -> f32 {
+    t as f32 * (2.0 / 255.0) - 1.0
 }
 
 /// The destination of one decoded row.

@@ -23,6 +23,13 @@ pub trait NormalRows: Sync {
     fn wrap(&self) -> Wrap;
     /// Row `y` as borrowed `[x, y, z]` component slices, when the source stores planes.
     fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]>;
+    /// Row `y` as stored bytes with their channel count (3 or 4), when the source holds 8-bit
+    /// RGB(A) texels that decode as `t · 2/255 − 1` per channel (the green negated for DirectX):
+    /// what lets a scan of the texels that needs no arithmetic read the bytes themselves
+    /// ([`Coverage::of_normals`](crate::coverage::Coverage::of_normals)).
+    fn rgb8_row(&self, _y: usize) -> Option<(&[u8], usize)> {
+        None
+    }
     /// Unpacks row `y` into the three component slices (each `width` long).
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]);
     /// Unpacks the band of rows from `y0` into the three component slices, row after row (each
@@ -78,6 +85,9 @@ impl NormalRows for PackedNormals {
     fn borrowed_row(&self, _y: usize) -> Option<[&[f32]; 3]> {
         None
     }
+    fn rgb8_row(&self, y: usize) -> Option<(&[u8], usize)> {
+        PackedNormals::rgb8_row(self, y)
+    }
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         self.decode_row(y, xs, ys, zs)
     }
@@ -117,6 +127,9 @@ impl<N: NormalRows + ?Sized> NormalRows for WithWrap<'_, N> {
     }
     fn borrowed_row(&self, y: usize) -> Option<[&[f32]; 3]> {
         self.rows.borrowed_row(y)
+    }
+    fn rgb8_row(&self, y: usize) -> Option<(&[u8], usize)> {
+        self.rows.rgb8_row(y)
     }
     fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
         self.rows.decode_row_into(y, xs, ys, zs)

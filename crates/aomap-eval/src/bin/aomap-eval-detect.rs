@@ -11,12 +11,19 @@
 //! crops of them (see [`aomap_eval::tiling`]); `SIZE` and the seeds choose the synthetic fields
 //! (default 384, seeds 1 and 2).
 //!
-//! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified.
+//! The convention run also measures the row sample that [`aomap::detect::detect_convention`]
+//! reads on large maps: on the synthetic kinds at 1024² and on the materials, it scores every
+//! phase of a sample of one band in [`MAX_STRIDE`] (a quarter of the rows, which on these maps
+//! is fewer rows than a large map's sample reads) against the whole map.
+//!
+//! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified
+//! or a sample decides otherwise than its whole map.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use aomap::detect::detect_convention;
+use aomap::detect::convention::MAX_STRIDE;
+use aomap::detect::{detect_convention, detect_convention_sampled, BandSample};
 use aomap::{Convention, PackedData, PackedNormals, Wrap};
 use aomap_synth::{generate, normals_from_height, Kind};
 
@@ -122,5 +129,75 @@ fn convention(dir: &std::path::Path) -> bool {
         real.add(&m.name, m.convention, p)
     });
     real.print("materials");
+
+    let mut agreement = Agreement::default();
+    for kind in Kind::ALL {
+        for seed in [1, 2] {
+            let n = 1024;
+            let normals = normals_from_height(&generate(kind, n, n, seed), Wrap::Repeat);
+            for truth in [Convention::OpenGl, Convention::DirectX] {
+                let packed = PackedNormals::new(
+                    n,
+                    n,
+                    3,
+                    PackedData::U8(normals.to_rgb8(truth)),
+                    Convention::OpenGl,
+                )
+                .expect("valid buffer");
+                let name = format!("synth {} seed {seed} {n}² as {}", kind.name(), truth.name());
+                all_ok &= agreement.add(&name, &packed);
+            }
+        }
+    }
+    all_ok &= aomap_eval::real::score_material_normals(dir, Some(Convention::OpenGl), |m, p| {
+        agreement.add(&m.name, p)
+    });
+    agreement.print();
     all_ok
+}
+
+/// Sampled scores against whole-map scores.
+#[derive(Default)]
+struct Agreement {
+    maps: usize,
+    samples: usize,
+    differing: usize,
+    /// The largest |sampled − whole| score.
+    worst: f32,
+}
+
+impl Agreement {
+    /// Scores every phase of the one-in-`MAX_STRIDE` sample of `packed` (decoded as stored)
+    /// against its whole map; true when every sample decides as the whole map does.
+    fn add(&mut self, name: &str, packed: &PackedNormals) -> bool {
+        let decoded_as = packed.convention();
+        let whole = detect_convention_sampled(packed, decoded_as, BandSample::WHOLE);
+        let decision = |e: &aomap::detect::ConventionEstimate| (e.convention, e.is_weak());
+        let mut line = format!("{name:<42} whole {:+.3}  samples", whole.score);
+        let mut ok = true;
+        for phase in 0..MAX_STRIDE {
+            let sample = BandSample {
+                stride: MAX_STRIDE,
+                phase,
+            };
+            let e = detect_convention_sampled(packed, decoded_as, sample);
+            let agrees = decision(&e) == decision(&whole);
+            line += &format!(" {:+.3}{}", e.score, if agrees { "" } else { "!" });
+            self.samples += 1;
+            self.differing += usize::from(!agrees);
+            self.worst = self.worst.max((e.score - whole.score).abs());
+            ok &= agrees;
+        }
+        self.maps += 1;
+        println!("{line}{}", if ok { "" } else { "  DIFFERS" });
+        ok
+    }
+
+    fn print(&self) {
+        println!(
+            "\nrow samples (one band in {MAX_STRIDE}, every phase): {} samples of {} maps, {} \
+             deciding otherwise than the whole map; largest score difference {:.3}\n",
+            self.samples, self.maps, self.differing, self.worst
+        );
+    }
 }

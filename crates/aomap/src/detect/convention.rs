@@ -32,6 +32,17 @@
 //!
 //! A map with no evidence either way (flat, or varying along one axis only) has `s ≈ 0`; callers
 //! should treat `|s|` below [`WEAK_CONFIDENCE`] as weak and keep their default.
+//!
+//! ## Large maps: a sample of the rows
+//! The score is a ratio of sums over the whole map, and a map of several million texels holds
+//! far more evidence than the decision needs. [`detect_convention`] reads the rows in bands of
+//! [`BAND`] and, on maps of more than [`SAMPLE_TEXELS`], only every second or fourth band (so
+//! that at least [`SAMPLE_TEXELS`] are read, spread down the whole map): a 2048² map is read at
+//! a quarter, as are larger ones. The coarse scales are formed from the same bands, and a cell
+//! counts only where both of its rows were read. Smaller maps are read whole. How closely the
+//! sampled score follows the whole map's is measured in `docs/detection.md` (every phase of
+//! every sample, on the synthetic and real sets); [`detect_convention_sampled`] takes the
+//! sample explicitly.
 
 use crate::convention::Convention;
 use crate::detect::{cell, slopes};
@@ -43,6 +54,51 @@ pub const MIN_NZ: f32 = 0.1;
 
 /// Convention scores with a smaller magnitude are weak evidence.
 pub const WEAK_CONFIDENCE: f32 = 0.05;
+
+/// Rows of a band: the unit in which [`detect_convention`] reads a map, and samples a large one.
+pub const BAND: usize = 32;
+
+/// Maps of more texels than this are read in a sample of their bands (see the module docs),
+/// which still covers at least this many texels: a whole 1024² map.
+pub const SAMPLE_TEXELS: usize = 1 << 20;
+
+/// The most bands a sample skips for one it reads: one band in `MAX_STRIDE`.
+pub const MAX_STRIDE: usize = 4;
+
+/// Which bands of [`BAND`] rows [`detect_convention_sampled`] reads: those whose index is
+/// `phase` modulo `stride` (`stride` 1: the whole map).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BandSample {
+    /// One band read in `stride` (at least 1).
+    pub stride: usize,
+    /// The first band read (below `stride`).
+    pub phase: usize,
+}
+
+impl BandSample {
+    /// Every band.
+    pub const WHOLE: BandSample = BandSample {
+        stride: 1,
+        phase: 0,
+    };
+
+    /// The sample [`detect_convention`] reads of a `width × height` map: every band up to
+    /// [`SAMPLE_TEXELS`], else one in 2 or 4 (the largest power of two up to [`MAX_STRIDE`]
+    /// that keeps at least [`SAMPLE_TEXELS`]), from the first.
+    pub fn for_size(width: usize, height: usize) -> BandSample {
+        let texels = width.saturating_mul(height);
+        let mut stride = 1;
+        while stride < MAX_STRIDE && texels / (2 * stride) >= SAMPLE_TEXELS {
+            stride *= 2;
+        }
+        BandSample { stride, phase: 0 }
+    }
+
+    /// Whether the band holding row `r` is read.
+    fn reads(self, r: usize) -> bool {
+        (r / BAND) % self.stride.max(1) == self.phase
+    }
+}
 
 /// The convention found for a map, with its evidence.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -179,10 +235,23 @@ impl<R: NormalRows + ?Sized> Kernel for Band<'_, R> {
 }
 
 /// Detects the convention of `rows`, decoded with `decoded_as` (the convention their rows were
-/// decoded with): the result is the convention of the stored data.
+/// decoded with): the result is the convention of the stored data. Large maps are read in a
+/// sample of their rows ([`BandSample::for_size`]; see the module docs).
 pub fn detect_convention<R: NormalRows + ?Sized>(
     rows: &R,
     decoded_as: Convention,
+) -> ConventionEstimate {
+    let sample = BandSample::for_size(rows.width(), rows.height());
+    detect_convention_sampled(rows, decoded_as, sample)
+}
+
+/// [`detect_convention`] reading the bands of `sample` only (every band with
+/// [`BandSample::WHOLE`]). A sample that reads no band (a phase past the last band) has no
+/// evidence: a weak estimate.
+pub fn detect_convention_sampled<R: NormalRows + ?Sized>(
+    rows: &R,
+    decoded_as: Convention,
+    sample: BandSample,
 ) -> ConventionEstimate {
     use rayon::prelude::*;
     let isa = Isa::current();
@@ -190,21 +259,31 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
     let (hw, hh) = (w / 2, h / 2);
     // Half-resolution slope planes, built while streaming the rows: bands of BAND rows in
     // parallel, each with the sums of its cells row by row; the rows' sums are then added in
-    // order, as a single pass down the map would.
-    const BAND: usize = 32;
-    let mut half_p = vec![0.0f32; hw * hh];
-    let mut half_t = vec![0.0f32; hw * hh];
+    // order, as a single pass down the map would. A band the sample skips is not read.
+    // The half-resolution planes hold the rows of the bands read, one after the other (the
+    // whole map's planes when every band is read).
     let bands = h.div_ceil(BAND);
-    let half_rows = (BAND / 2) * hw.max(1);
-    let mut half_bands: Vec<(&mut [f32], &mut [f32])> = half_p
-        .chunks_mut(half_rows)
-        .zip(half_t.chunks_mut(half_rows))
-        .collect();
-    half_bands.resize_with(bands, || (&mut [][..], &mut [][..]));
+    let read: Vec<usize> = (0..bands).filter(|&b| sample.reads(b * BAND)).collect();
+    // Band b's half-resolution rows: those of its rows r with r / 2 < hh.
+    let half_rows_of = |b: usize| {
+        let r1 = ((b + 1) * BAND).min(h);
+        r1.div_ceil(2).min(hh).saturating_sub(b * BAND / 2)
+    };
+    let compact_rows: usize = read.iter().map(|&b| half_rows_of(b)).sum();
+    let mut half_p = vec![0.0f32; hw * compact_rows];
+    let mut half_t = vec![0.0f32; hw * compact_rows];
+    let mut half_bands: Vec<(usize, &mut [f32], &mut [f32])> = Vec::with_capacity(read.len());
+    let (mut rest_p, mut rest_t) = (&mut half_p[..], &mut half_t[..]);
+    for &b in &read {
+        let n = half_rows_of(b) * hw;
+        let (bp, tp) = std::mem::take(&mut rest_p).split_at_mut(n);
+        let (bt, tt) = std::mem::take(&mut rest_t).split_at_mut(n);
+        half_bands.push((b, bp, bt));
+        (rest_p, rest_t) = (tp, tt);
+    }
     let row_sums: Vec<Vec<Sums>> = half_bands
         .into_par_iter()
-        .enumerate()
-        .map(|(band, (hp, ht))| {
+        .map(|(band, hp, ht)| {
             let (r0, r1) = (band * BAND, ((band + 1) * BAND).min(h));
             isa.run(Band {
                 rows,
@@ -219,9 +298,17 @@ pub fn detect_convention<R: NormalRows + ?Sized>(
         sums[0].ab += s.ab;
         sums[0].energy += s.energy;
     }
-    let (mut p, mut t, mut lw, mut lh) = (half_p, half_t, hw, hh);
-    for s in sums.iter_mut().skip(1) {
+    let (mut p, mut t, mut lw, mut lh) = (half_p, half_t, hw, compact_rows);
+    for (level, s) in sums.iter_mut().enumerate().skip(1) {
+        // At this scale a band has BAND >> level rows (the last one maybe fewer); two rows of
+        // the planes are neighbours in the map when every band is read, else when they are of
+        // one band.
+        let per_band = BAND >> level;
+        let neighbours = |r: usize| sample.stride == 1 || (r - 1) / per_band == r / per_band;
         for r in 1..lh {
+            if !neighbours(r) {
+                continue;
+            }
             let (a, b) = ((r - 1) * lw..r * lw, r * lw..(r + 1) * lw);
             add_cells(s, &p[a.clone()], &p[b.clone()], &t[a], &t[b]);
         }

@@ -5,12 +5,16 @@
 //! * [`tiling`] — whether the map tiles (its opposite borders continue each other), from the
 //!   integrability of the implied gradient field across the seam against next to it.
 //!
-//! Both stream the rows of any [`NormalRows`](crate::rows::NormalRows) source once.
+//! Both stream the rows of any [`NormalRows`](crate::rows::NormalRows) source once (the
+//! convention detector a sample of them on large maps).
 
 pub mod convention;
 pub mod tiling;
 
-pub use convention::{detect_convention, ConventionEstimate, MIN_NZ, WEAK_CONFIDENCE};
+pub use convention::{
+    detect_convention, detect_convention_sampled, BandSample, ConventionEstimate, MIN_NZ,
+    WEAK_CONFIDENCE,
+};
 pub use tiling::{detect_tiling, AxisTiling, TilingEstimate};
 
 /// The slopes `(p, t) = (−nx/nz, ny/nz)` implied by a normal, with `nz` clamped to [`MIN_NZ`]

@@ -1,4 +1,4 @@
-//! The convention detector on every synthetic kind, in both conventions.
+//! The convention detector on every synthetic kind, in both conventions, whole and sampled.
 
 use aomap::detect::*;
 use aomap::normals_from_height;
@@ -48,4 +48,59 @@ fn flat_maps_are_weak() {
     assert_eq!(e.convention, Convention::OpenGl);
     let tiny = NormalMap::from_planes(1, 1, vec![0.0], vec![0.0], vec![1.0]).unwrap();
     assert!(detect_convention(&tiny, Convention::OpenGl).is_weak());
+}
+
+#[test]
+fn large_maps_are_read_in_a_sample_of_bands() {
+    let whole = |w, h| BandSample::for_size(w, h) == BandSample::WHOLE;
+    assert!(whole(1024, 1024) && whole(1448, 1448) && whole(1, 1) && whole(0, 5));
+    assert_eq!(BandSample::for_size(1500, 1500).stride, 2);
+    for (w, h) in [(2048, 2048), (4096, 4096), (16384, 16384), (1 << 24, 1)] {
+        let s = BandSample::for_size(w, h);
+        assert_eq!(
+            s,
+            BandSample {
+                stride: 4,
+                phase: 0
+            },
+            "{w}x{h}"
+        );
+    }
+}
+
+#[test]
+fn every_phase_of_a_sample_decides_as_the_whole_map() {
+    // 512 rows: sixteen bands, four read by each phase (the last band short, 500 rows).
+    for kind in Kind::ALL {
+        let gl = normals_from_height(&generate(kind, 256, 500, 3), Wrap::Repeat);
+        for map in [&gl, &flipped(&gl)] {
+            let whole = detect_convention_sampled(map, Convention::OpenGl, BandSample::WHOLE);
+            assert_eq!(
+                whole,
+                detect_convention(map, Convention::OpenGl),
+                "{kind:?}"
+            );
+            for phase in 0..4 {
+                let sample = BandSample { stride: 4, phase };
+                let e = detect_convention_sampled(map, Convention::OpenGl, sample);
+                assert_eq!(e.convention, whole.convention, "{kind:?} {phase}: {e:?}");
+                assert!(!e.is_weak(), "{kind:?} {phase}: {e:?}");
+                assert!(
+                    (e.score - whole.score).abs() < 0.1,
+                    "{kind:?} {phase}: {e:?}"
+                );
+                assert_ne!(
+                    e.score, whole.score,
+                    "{kind:?} {phase}: a sample reads less"
+                );
+            }
+        }
+    }
+    // A phase past the last band reads nothing: no evidence.
+    let small = normals_from_height(&generate(Kind::Bricks, 64, 40, 1), Wrap::Repeat);
+    let none = BandSample {
+        stride: 4,
+        phase: 3,
+    };
+    assert!(detect_convention_sampled(&small, Convention::OpenGl, none).is_weak());
 }
