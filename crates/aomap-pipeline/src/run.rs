@@ -339,15 +339,23 @@ pub fn compute_height_report(
     let invalid = |e: aomap::Error| PipelineError::InvalidSetting(e.to_string());
     settings.height_params().validate().map_err(invalid)?;
     let (wrap, decision) = resolve_wrap(settings.wrap, normals);
-    // Texels without data integrate as flat, as in every AO method (see [`compute_covered`]).
-    let mut planes = normals.to_normal_map().with_wrap(wrap);
-    Coverage::of_normals(normals)
-        .flatten(&mut planes)
-        .map_err(PipelineError::Compute)?;
-    aomap::progress::stage("integrate");
-    let height =
-        integrate_normals(&planes, &settings.height_params()).map_err(PipelineError::Compute)?;
-    Ok((height, decision))
+    // Texels without data integrate as flat, as in every AO method (see [`compute_covered`]):
+    // only then are the normals unpacked into planes to be patched; otherwise the integration
+    // reads the packed rows, as the AO methods do.
+    let coverage = Coverage::of_normals(normals);
+    let params = settings.height_params();
+    let height = if coverage.is_complete() {
+        aomap::progress::stage("integrate");
+        integrate_normals(&WithWrap::new(normals, wrap), &params)
+    } else {
+        let mut planes = normals.to_normal_map().with_wrap(wrap);
+        coverage
+            .flatten(&mut planes)
+            .map_err(PipelineError::Compute)?;
+        aomap::progress::stage("integrate");
+        integrate_normals(&planes, &params)
+    };
+    Ok((height.map_err(PipelineError::Compute)?, decision))
 }
 
 #[cfg(test)]
