@@ -190,11 +190,24 @@ impl PackedNormals {
     }
 }
 
-/// The component an 8-bit channel value `t` decodes to: `t · 2/255 − 1`.
+/// The component an 8-bit channel value `t` decodes to: `t · 2/255 − 1`, from a table of the
+/// 256 values (one load per channel instead of a conversion, a product and a difference).
 #[inline(always)]
 pub(crate) fn decode_u8(t: u8) -> f32 {
-    t as f32 * (2.0 / 255.0) - 1.0
+    U8_COMPONENTS[usize::from(t)]
 }
+
+/// `t · 2/255 − 1` for every 8-bit `t`, in `f32` arithmetic (the same operations at compile
+/// time as at run time: IEEE arithmetic is exact to specify).
+const U8_COMPONENTS: [f32; 256] = {
+    let mut table = [0.0f32; 256];
+    let mut t = 0;
+    while t < 256 {
+        table[t] = t as f32 * (2.0 / 255.0) - 1.0;
+        t += 1;
+    }
+    table
+};
 
 /// The destination of one decoded row.
 struct Components<'a> {
@@ -298,5 +311,20 @@ impl NormalMap {
             convention,
         )?
         .to_normal_map())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_8_bit_table_is_the_formula_computed_at_run_time() {
+        for t in 0..=255u8 {
+            let at_run_time = std::hint::black_box(t) as f32 * std::hint::black_box(2.0f32 / 255.0)
+                - std::hint::black_box(1.0f32);
+            assert_eq!(decode_u8(t).to_bits(), at_run_time.to_bits(), "{t}");
+        }
+        assert_eq!((decode_u8(0), decode_u8(255)), (-1.0, 1.0));
     }
 }

@@ -135,27 +135,44 @@ impl ScalarMap {
         var.sqrt()
     }
 
-    /// Quantises to 8 bits: `round(clamp(v, 0, 1) · 255)`.
+    /// Quantises to 8 bits: `round(clamp(v, 0, 1) · 255)` (halves away from zero; NaN to 0).
+    /// In parallel over chunks of the map.
     pub fn to_u8(&self) -> Vec<u8> {
+        use rayon::prelude::*;
         self.data
-            .iter()
+            .par_iter()
+            .with_min_len(QUANTIZE_CHUNK)
             .map(|&v| quantize(v, 255.0) as u8)
             .collect()
     }
 
-    /// Quantises to 16 bits: `round(clamp(v, 0, 1) · 65535)`.
+    /// Quantises to 16 bits: `round(clamp(v, 0, 1) · 65535)` (halves away from zero; NaN to 0).
+    /// In parallel over chunks of the map.
     pub fn to_u16(&self) -> Vec<u16> {
+        use rayon::prelude::*;
         self.data
-            .iter()
+            .par_iter()
+            .with_min_len(QUANTIZE_CHUNK)
             .map(|&v| quantize(v, 65535.0) as u16)
             .collect()
     }
 }
 
-#[inline]
-fn quantize(v: f32, max: f32) -> f32 {
-    // NaN maps to 0 through `clamp`'s NaN propagation followed by the `as` cast.
-    (v.clamp(0.0, 1.0) * max).round()
+/// The fewest values one task of [`ScalarMap::to_u8`] and [`ScalarMap::to_u16`] quantises.
+const QUANTIZE_CHUNK: usize = 1 << 14;
+
+/// `round(clamp(v, 0, 1) · max)` for `max < 2²⁴`, rounding halves away from zero (as
+/// [`f32::round`]), NaN to 0.
+///
+/// Written without the library's `roundf`, so that the loops vectorise: for `x` in `[0, max]`
+/// the integer part `⌊x⌋` and the fraction `x − ⌊x⌋` are exact in `f32`, and `round(x)` is the
+/// integer part plus one where the fraction is at least ½. A NaN stays NaN through `clamp` and
+/// the product; its conversion gives 0, and no NaN compares at least ½.
+#[inline(always)]
+fn quantize(v: f32, max: f32) -> i32 {
+    let x = v.clamp(0.0, 1.0) * max;
+    let whole = x as i32;
+    whole + i32::from(x - whole as f32 >= 0.5)
 }
 
 pub(crate) fn check_size(width: usize, height: usize) -> Result<()> {
@@ -183,6 +200,36 @@ fn chunked_sum(data: &[f32], f: impl Fn(f32) -> f64 + Sync) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quantisation_is_the_rounding_of_the_scaled_value() {
+        // The reference: the library's rounding, as the definition states it.
+        let reference = |v: f32, max: f32| (v.clamp(0.0, 1.0) * max).round() as i32;
+        let next = |v: f32, ulps: i32| f32::from_bits((v.to_bits() as i32 + ulps) as u32);
+        for max in [255.0f32, 65535.0] {
+            let mut values = vec![
+                f32::NAN,
+                -f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                -0.0,
+                -1.0,
+                2.0,
+                f32::MIN_POSITIVE,
+                next(1.0, -1),
+            ];
+            // A dense grid, and every value a few ulps around each half step, where the
+            // rounding turns.
+            values.extend((0..=1 << 20).map(|k| k as f32 / (1 << 20) as f32));
+            for j in 0..max as i32 {
+                let half = (j as f32 + 0.5) / max;
+                values.extend((-8..=8).map(|u| next(half, u)));
+            }
+            for v in values {
+                assert_eq!(quantize(v, max), reference(v, max), "{v:e} at {max}");
+            }
+        }
+    }
 
     #[test]
     fn quantisation_rounds_and_clamps() {
