@@ -5,6 +5,20 @@
 
 use rayon::prelude::*;
 
+use crate::simd::pages::prefetch;
+
+/// Prefetches the cache line `offset` bytes past element `at` of `data` (any position: a
+/// prefetch never faults).
+#[inline(always)]
+fn prefetch_bytes<T>(data: &[T], at: usize, offset: usize) {
+    prefetch(
+        data.as_ptr()
+            .wrapping_add(at)
+            .cast::<u8>()
+            .wrapping_add(offset),
+    );
+}
+
 /// Neighbouring columns one task gathers (whole cache lines of them for `f32`).
 const GROUP: usize = 16;
 
@@ -28,12 +42,26 @@ pub(crate) fn gather<T: Copy + Default + Send + Sync>(
     if h == 0 {
         return;
     }
+    // The lines of the tile after the next one (a row of the group spans at most
+    // `GROUP · size_of::<T>()` bytes from its first column, plus a line where it is not aligned).
+    let lines = (GROUP * std::mem::size_of::<T>()).div_ceil(64) + 1;
     buf.par_chunks_mut(h * GROUP)
         .zip(cols.par_chunks(GROUP))
         .for_each(|(dst, group)| {
             let mut tile = [[T::default(); GROUP]; TILE_ROWS];
             for y0 in (0..h).step_by(TILE_ROWS) {
                 let n = TILE_ROWS.min(h - y0);
+                // Each row of a group is a short run a whole row length from the next, which
+                // the hardware prefetchers do not follow: ask for the rows two tiles ahead.
+                if let Some(&c0) = group.first() {
+                    let ahead = (y0 + 2 * TILE_ROWS).min(h);
+                    for y in ahead..(ahead + TILE_ROWS).min(h) {
+                        let at = y * w + c0;
+                        for l in 0..lines {
+                            prefetch_bytes(data, at, l * 64);
+                        }
+                    }
+                }
                 for (k, t) in tile[..n].iter_mut().enumerate() {
                     let row = &data[(y0 + k) * w..(y0 + k + 1) * w];
                     for (t, &c) in t.iter_mut().zip(group) {

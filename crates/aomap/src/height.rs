@@ -577,13 +577,15 @@ impl Kernel for SpectralFilter<'_> {
         if h == 0 {
             return;
         }
-        self.out[0] = one(0, zm[0].conj());
-        for (ky, (o, &m)) in self.out[1..]
-            .iter_mut()
-            .zip(zm[1..].iter().rev())
-            .enumerate()
-        {
-            *o = one(ky + 1, m.conj());
+        // `conj(zm[−ky])` first, into `out`, so that the filter itself is a loop over
+        // aligned indices that vectorises (the reversed reads would not let it).
+        let out = &mut self.out[..h];
+        out[0] = zm[0].conj();
+        for (o, m) in out[1..].iter_mut().zip(zm[1..].iter().rev()) {
+            *o = m.conj();
+        }
+        for (ky, o) in out.iter_mut().enumerate() {
+            *o = one(ky, *o);
         }
     }
 }
