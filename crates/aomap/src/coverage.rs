@@ -88,7 +88,7 @@ impl Coverage {
     /// pure-black ones.
     ///
     /// 8-bit RGB(A) rows ([`NormalRows::rgb8_row`]) are tested on their bytes, with the rule
-    /// tabulated per channel value ([`BlackBytes`]); other sources are decoded.
+    /// tabulated per channel value; other sources are decoded.
     pub fn of_normals<R: NormalRows + ?Sized>(map: &R) -> Coverage {
         let (w, h) = (map.width(), map.height());
         let mut valid = vec![true; w * h];

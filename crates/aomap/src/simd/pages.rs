@@ -48,7 +48,7 @@ pub(crate) fn prefetch_index<T>(plane: &[T], at: usize) {
 const HUGE_MIN: usize = 4 << 20;
 
 /// The global allocator of the front ends: the system's allocator, with every allocation of
-/// at least 4 MiB advised to be backed by transparent huge pages (as [`advise_huge_pages`])
+/// at least 4 MiB advised to be backed by transparent huge pages (`MADV_HUGEPAGE`)
 /// before its first touch.
 ///
 /// Why: a map's planes are allocated fresh for every stage and first touched once, and on
