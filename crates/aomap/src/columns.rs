@@ -5,19 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::simd::pages::prefetch;
-
-/// Prefetches the cache line `offset` bytes past element `at` of `data` (any position: a
-/// prefetch never faults).
-#[inline(always)]
-fn prefetch_bytes<T>(data: &[T], at: usize, offset: usize) {
-    prefetch(
-        data.as_ptr()
-            .wrapping_add(at)
-            .cast::<u8>()
-            .wrapping_add(offset),
-    );
-}
+use crate::simd::pages::prefetch_index;
 
 /// Neighbouring columns one task gathers (whole cache lines of them for `f32`).
 const GROUP: usize = 16;
@@ -42,9 +30,10 @@ pub(crate) fn gather<T: Copy + Default + Send + Sync>(
     if h == 0 {
         return;
     }
-    // The lines of the tile after the next one (a row of the group spans at most
-    // `GROUP · size_of::<T>()` bytes from its first column, plus a line where it is not aligned).
+    // The cache lines of one row of a group: its `GROUP · size_of::<T>()` bytes, plus one
+    // where they do not start a line; a line holds `per_line` values.
     let lines = (GROUP * std::mem::size_of::<T>()).div_ceil(64) + 1;
+    let per_line = (64 / std::mem::size_of::<T>().max(1)).max(1);
     buf.par_chunks_mut(h * GROUP)
         .zip(cols.par_chunks(GROUP))
         .for_each(|(dst, group)| {
@@ -58,7 +47,7 @@ pub(crate) fn gather<T: Copy + Default + Send + Sync>(
                     for y in ahead..(ahead + TILE_ROWS).min(h) {
                         let at = y * w + c0;
                         for l in 0..lines {
-                            prefetch_bytes(data, at, l * 64);
+                            prefetch_index(data, at + l * per_line);
                         }
                     }
                 }
