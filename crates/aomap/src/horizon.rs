@@ -279,7 +279,10 @@ fn compute<N: NormalRows + ?Sized>(
     // at a time. When the first one is done, its sums are carried over into the second
     // layout (transposed into the first one's height plane), and the second one's heights
     // are built in the first one's accumulator, its normals in the first one's normals: no
-    // fresh pages, and only one layout's planes at any time.
+    // fresh pages, and only one layout's planes at any time. Where the two layouts are each
+    // other's transpose tile for tile (`layout::transposes_in_place`: the common square
+    // texture), every plane is transposed where it is instead, which moves the values the
+    // rebuild would write without decoding the normals again.
     let pool = ScratchPool::default();
     let n_of = |shallow| Strips::of_image(w, h, shallow).len();
     let mut spare: Option<Spare> = None;
@@ -290,27 +293,50 @@ fn compute<N: NormalRows + ?Sized>(
         if these.is_empty() {
             continue;
         }
-        let (mut acc, mut bent_sums, spare_in) = match (sums.take(), spare.take()) {
+        let (
+            mut acc,
+            mut bent_sums,
+            Layout {
+                heights,
+                normals: unit,
+            },
+        ) = match (sums.take(), spare.take()) {
+            // A square image whose side is a multiple of the strip width: every plane
+            // of the first layout is turned into the second one where it is.
+            (Some((mut acc, mut bent_sums, _)), Some((mut heights, mut unit)))
+                if layout::transposes_in_place(w, h) =>
+            {
+                let planes = [&mut acc, &mut heights].into_iter();
+                let planes = planes.chain(bent_sums.iter_mut().flatten());
+                planes.for_each(|p| layout::transpose_in_place(p, w));
+                unit.iter_mut()
+                    .for_each(|p| layout::transpose_in_place(p, w));
+                (
+                    acc,
+                    bent_sums,
+                    Layout {
+                        heights,
+                        normals: unit,
+                    },
+                )
+            }
             (Some((acc, bent_sums, was_shallow)), Some((heights, unit))) => {
                 let carried = layout::to_other_layout(&acc, w, h, was_shallow, heights);
                 let bent_sums = bent_sums.map(|planes| {
                     planes.map(|p| layout::to_other_layout(&p, w, h, was_shallow, Vec::new()))
                 });
-                (carried, bent_sums, Some((acc, unit)))
+                let built = Layout::new(height, normals, shallow, Some((acc, unit)));
+                (carried, bent_sums, built)
             }
             _ => {
                 let n = n_of(shallow);
                 (
                     zeroed(n),
                     bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]),
-                    None,
+                    Layout::new(height, normals, shallow, None),
                 )
             }
         };
-        let Layout {
-            heights,
-            normals: unit,
-        } = Layout::new(height, normals, shallow, spare_in);
         for dir in these {
             if crate::progress::cancelled() {
                 return Err(Error::Cancelled);
@@ -333,16 +359,30 @@ fn compute<N: NormalRows + ?Sized>(
         sums = Some((acc, bent_sums, shallow));
     }
     drop(pool);
-    drop(spare);
+    // The results are written into planes that are done with: the AO into the heights, each
+    // bent-normal component into the plane the one before it was read from.
+    let (heights, unit) = spare.expect("at least one direction");
+    drop(unit);
     let (acc, bent_sums, shallow) = sums.expect("at least one direction");
     let inv = 1.0 / params.directions as f32;
-    let ao = from_strips(&[(&acc, shallow)], w, h, |a| (a * inv).clamp(0.0, 1.0));
-    drop(acc);
+    let ao = from_strips(
+        &[(&acc, shallow)],
+        w,
+        h,
+        |a| (a * inv).clamp(0.0, 1.0),
+        heights,
+    );
     let ao = ScalarMap::from_vec(w, h, ao)?;
     let Some(bent_sums) = bent_sums else {
         return Ok((ao, None));
     };
-    let [mut bx, mut by, mut bz] = bent_sums.map(|p| from_strips(&[(&p, shallow)], w, h, |v| v));
+    let mut free = acc;
+    let [mut bx, mut by, mut bz] = bent_sums.map(|p| {
+        let c = from_strips(&[(&p, shallow)], w, h, |v| v, std::mem::take(&mut free));
+        free = p;
+        c
+    });
+    drop(free);
     // Where no direction is visible at all, the bent normal is the texel's own normal.
     let (mut xs, mut ys, mut zs) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
     for y in 0..h {

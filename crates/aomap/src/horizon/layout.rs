@@ -329,6 +329,63 @@ pub(crate) fn to_other_layout(
     dst
 }
 
+/// Whether a `w × h` image's two layouts are each other's transpose tile for tile, in the
+/// same memory: a square whose side is a multiple of [`LANES`] (no padding), as
+/// [`transpose_in_place`] needs.
+pub(crate) fn transposes_in_place(w: usize, h: usize) -> bool {
+    w == h && w.is_multiple_of(LANES)
+}
+
+/// The plane `p` of an image for which [`transposes_in_place`] holds, turned in place from
+/// one strip layout into the other (either way: for a square the transposition is its own
+/// inverse). Both layouts are grids of `LANES × LANES` tiles of `LANES²` consecutive values:
+/// texel `(x, y)` is in the tile at grid position `(⌊x/L⌋, ⌊y/L⌋)` of the steep layout (offset
+/// `⌊x/L⌋·(N·L) + ⌊y/L⌋·L²`), row `y mod L`, column `x mod L`, and in the tile at the mirrored
+/// position `(⌊y/L⌋, ⌊x/L⌋)` of the shallow one, row `x mod L`, column `y mod L`. So each pair
+/// of mirrored tiles is swapped and both are transposed, and each tile on the diagonal is
+/// transposed where it is. Parallel over the pairs; the values are moved, never computed,
+/// so the result is what [`to_other_layout`] writes, without a second plane.
+pub(crate) fn transpose_in_place<T: Copy + Send>(p: &mut [T], n: usize) {
+    use rayon::prelude::*;
+    const TILE: usize = LANES * LANES;
+    assert!(n.is_multiple_of(LANES) && p.len() == n * n);
+    let tiles = n / LANES;
+    // Tile (a, b) is `grid[a·tiles + b]`; each pair is taken out of the grid once.
+    let mut grid: Vec<Option<&mut [T]>> = p.chunks_exact_mut(TILE).map(Some).collect();
+    let mut pairs = Vec::with_capacity(tiles * (tiles + 1) / 2);
+    for a in 0..tiles {
+        let diagonal = grid[a * tiles + a].take().expect("each tile is taken once");
+        pairs.push((diagonal, None));
+        for b in a + 1..tiles {
+            let t = grid[a * tiles + b].take().expect("each tile is taken once");
+            let u = grid[b * tiles + a].take().expect("each tile is taken once");
+            pairs.push((t, Some(u)));
+        }
+    }
+    pairs.into_par_iter().with_min_len(64).for_each(|(t, u)| {
+        let t: &mut [T; TILE] = t.try_into().expect("a tile");
+        match u {
+            None => transpose_tile(t),
+            Some(u) => {
+                let u: &mut [T; TILE] = u.try_into().expect("a tile");
+                std::mem::swap(t, u);
+                transpose_tile(t);
+                transpose_tile(u);
+            }
+        }
+    });
+}
+
+/// One `LANES × LANES` tile (row-major) transposed in place.
+#[inline(always)]
+fn transpose_tile<T: Copy>(t: &mut [T; LANES * LANES]) {
+    for r in 0..LANES {
+        for c in r + 1..LANES {
+            t.swap(r * LANES + c, c * LANES + r);
+        }
+    }
+}
+
 /// One plane in the strip layout, unchanged (see [`to_strips`]).
 #[cfg(test)]
 pub(crate) fn plane_to_strips(
@@ -343,12 +400,16 @@ pub(crate) fn plane_to_strips(
 }
 
 /// The `w × h` row-major plane `f(Σ parts)`: the sum, texel by texel, of strip-layout planes
-/// (each with its `shallow` flag, see [`to_strips`]) mapped through `f`. Built in parallel.
+/// (each with its `shallow` flag, see [`to_strips`]) mapped through `f`. Built in parallel,
+/// in `reuse` when it holds at least `w·h` values (a plane that is done with, whose pages are
+/// already mapped; its contents do not matter, and what it holds beyond `w·h` is given back),
+/// else in fresh memory.
 pub(crate) fn from_strips(
     parts: &[(&[f32], bool)],
     w: usize,
     h: usize,
     f: impl Fn(f32) -> f32 + Sync,
+    reuse: Vec<f32>,
 ) -> Vec<f32> {
     use rayon::prelude::*;
     let layouts: Vec<(&[f32], Strips, bool)> = parts
@@ -359,7 +420,15 @@ pub(crate) fn from_strips(
             (p, s, shallow)
         })
         .collect();
-    let mut out = zeroed(w * h);
+    let mut out = if reuse.len() >= w * h {
+        let mut out = reuse;
+        out.truncate(w * h);
+        out.shrink_to_fit();
+        out
+    } else {
+        drop(reuse);
+        zeroed(w * h)
+    };
     // Bands of LANES rows: a shallow layout's strip is read once per band.
     out.par_chunks_mut(w * LANES)
         .enumerate()
@@ -488,6 +557,8 @@ mod tests {
             (33, 35),
             (40, 16),
             (16, 33),
+            (16, 16),
+            (48, 48),
         ] {
             let src: Vec<f32> = (0..w * h).map(|i| i as f32 + 1.0).collect();
             for shallow in [false, true] {
@@ -567,8 +638,23 @@ mod tests {
                     let got = Isa::new(level).run(UnitRuns { l: &units, s });
                     assert_eq!(got, expected, "{level}");
                 }
-                let back = from_strips(&[(&l, shallow), (&l, shallow)], w, h, |v| v + 0.5);
-                assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));
+                if transposes_in_place(w, h) {
+                    let mut turned = l.clone();
+                    transpose_in_place(&mut turned, w);
+                    assert_eq!(turned, other, "{w}x{h} shallow {shallow}");
+                    let mut units_turned = units.clone();
+                    transpose_in_place(&mut units_turned, w);
+                    let units_other: Vec<i16> =
+                        other.iter().map(|v| i16::store(v / 4096.0)).collect();
+                    assert_eq!(units_turned, units_other);
+                }
+                // Into fresh memory, or into a plane too short or long (dirty, cut to size).
+                for reuse in [Vec::new(), vec![9.0; w * h - 1], vec![9.0; w * h + 40]] {
+                    let parts = [(&l[..], shallow), (&l[..], shallow)];
+                    let back = from_strips(&parts, w, h, |v| v + 0.5, reuse);
+                    assert_eq!(back.len(), w * h);
+                    assert!(back.iter().zip(&src).all(|(b, s)| *b == 2.0 * s + 0.5));
+                }
             }
         }
     }

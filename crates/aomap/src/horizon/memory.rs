@@ -4,7 +4,8 @@
 //!
 //! A call holds one strip layout at a time (heights and the accumulator in `f32`, the three
 //! normal components in 16-bit fixed point: 14 bytes per texel, 12 more for bent normals), the
-//! second layout being built in the first one's buffers; at 2048² a layout is about 59 MB, some
+//! second layout being built (or, for a square of whole strips, transposed) in the first one's
+//! buffers, and the results written into planes that are done with; at 2048² a layout is about 59 MB, some
 //! 14 000 pages of 4 KiB, each a fault on first touch. Advising the
 //! kernel (`madvise(MADV_HUGEPAGE)`, honoured when `/sys/kernel/mm/transparent_hugepage/enabled`
 //! is `always` or `madvise`) maps them 2 MiB at a time: `perf stat -e page-faults` on

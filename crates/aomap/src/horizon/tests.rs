@@ -273,100 +273,104 @@ fn slice_integral_matches_quadrature() {
 /// visibility integral applied texel by texel afterwards.
 #[test]
 fn fused_visibility_matches_the_planes() {
-    let (w, h) = (45usize, 38usize);
-    let field = random_field(w, h, 11, 6.0);
-    let normals = NormalMap::from_fn(w, h, |x, y| {
-        let a = (x as f32 * 0.7).sin() * 0.5;
-        let b = (y as f32 * 0.4).cos() * 0.4;
-        [a, b, 1.0]
-    })
-    .unwrap()
-    .normalized();
-    for wrap in [Wrap::Repeat, Wrap::Clamp] {
-        for radius in [f32::INFINITY, 5.0] {
-            let params = HorizonParams {
-                directions: 7,
-                radius,
-            };
-            let normals = normals.clone().with_wrap(wrap);
-            let mut acc = vec![0.0f32; w * h];
-            // The same with the normals as given, before the layout's fixed point.
-            let mut exact = vec![0.0f32; w * h];
-            let mut bent = [
-                vec![0.0f32; w * h],
-                vec![0.0f32; w * h],
-                vec![0.0f32; w * h],
-            ];
-            for k in 0..params.directions {
-                let dir = Direction::new(k, params.directions, w, h, wrap, radius);
-                let layout = layout_of(&field, &dir);
-                let mut minus = vec![f32::NAN; layout.len()];
-                let mut plus = vec![f32::NAN; layout.len()];
-                direction_horizons(
-                    Isa::new(SimdLevel::Scalar),
-                    &layout,
-                    &dir,
-                    &mut minus,
-                    &mut plus,
-                );
-                for y in 0..h {
-                    for x in 0..w {
-                        let (m, i) = if dir.steep { (y, x) } else { (x, y) };
-                        let t = dir.strips.index(m, i);
-                        let given = normals.get(x, y);
-                        let (a, _) = slice_visibility_bent(
-                            minus[t], plus[t], given[0], given[1], given[2], dir.d,
-                        );
-                        exact[y * w + x] += a;
-                        // The layout stores the renormalised normal in 16-bit fixed point.
-                        let [nx, ny, nz] = crate::normal_map::unit_or(given, [0.0, 0.0, 1.0])
-                            .map(|c| <i16 as StripValue>::store(c) as f32 * UNIT_STEP);
-                        let (a, b) = slice_visibility_bent(minus[t], plus[t], nx, ny, nz, dir.d);
-                        acc[y * w + x] += a;
-                        for (p, v) in bent.iter_mut().zip(b) {
-                            p[y * w + x] += v;
+    // The first size rebuilds the second layout; the second, a square of whole strips,
+    // transposes the first one's planes in place.
+    for (w, h) in [(45usize, 38usize), (48, 48)] {
+        let field = random_field(w, h, 11, 6.0);
+        let normals = NormalMap::from_fn(w, h, |x, y| {
+            let a = (x as f32 * 0.7).sin() * 0.5;
+            let b = (y as f32 * 0.4).cos() * 0.4;
+            [a, b, 1.0]
+        })
+        .unwrap()
+        .normalized();
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            for radius in [f32::INFINITY, 5.0] {
+                let params = HorizonParams {
+                    directions: 7,
+                    radius,
+                };
+                let normals = normals.clone().with_wrap(wrap);
+                let mut acc = vec![0.0f32; w * h];
+                // The same with the normals as given, before the layout's fixed point.
+                let mut exact = vec![0.0f32; w * h];
+                let mut bent = [
+                    vec![0.0f32; w * h],
+                    vec![0.0f32; w * h],
+                    vec![0.0f32; w * h],
+                ];
+                for k in 0..params.directions {
+                    let dir = Direction::new(k, params.directions, w, h, wrap, radius);
+                    let layout = layout_of(&field, &dir);
+                    let mut minus = vec![f32::NAN; layout.len()];
+                    let mut plus = vec![f32::NAN; layout.len()];
+                    direction_horizons(
+                        Isa::new(SimdLevel::Scalar),
+                        &layout,
+                        &dir,
+                        &mut minus,
+                        &mut plus,
+                    );
+                    for y in 0..h {
+                        for x in 0..w {
+                            let (m, i) = if dir.steep { (y, x) } else { (x, y) };
+                            let t = dir.strips.index(m, i);
+                            let given = normals.get(x, y);
+                            let (a, _) = slice_visibility_bent(
+                                minus[t], plus[t], given[0], given[1], given[2], dir.d,
+                            );
+                            exact[y * w + x] += a;
+                            // The layout stores the renormalised normal in 16-bit fixed point.
+                            let [nx, ny, nz] = crate::normal_map::unit_or(given, [0.0, 0.0, 1.0])
+                                .map(|c| <i16 as StripValue>::store(c) as f32 * UNIT_STEP);
+                            let (a, b) =
+                                slice_visibility_bent(minus[t], plus[t], nx, ny, nz, dir.d);
+                            acc[y * w + x] += a;
+                            for (p, v) in bent.iter_mut().zip(b) {
+                                p[y * w + x] += v;
+                            }
                         }
                     }
                 }
-            }
-            let inv = 1.0 / params.directions as f32;
-            let expected: Vec<f32> = acc.iter().map(|a| (a * inv).clamp(0.0, 1.0)).collect();
-            on_every_level(|isa| {
-                let (ao, (ao2, bn)) = crate::simd::with_level(isa.level(), || {
-                    (
-                        horizon_ao(&field, &normals, &params).unwrap(),
-                        horizon_ao_with_bent_normals(&field, &normals, &params).unwrap(),
-                    )
-                });
-                for (i, e) in expected.iter().enumerate() {
-                    let (x, y) = (i % w, i / w);
-                    assert!(
-                        (ao.get(x, y) - e).abs() < 1e-6,
-                        "{wrap} r={radius} ({x},{y})"
-                    );
-                    assert!(
-                        (ao2.get(x, y) - e).abs() < 1e-6,
-                        "{wrap} r={radius} ({x},{y})"
-                    );
-                    // The fixed point moves the AO by about its own step (3.1·10⁻⁵), what a
-                    // 16-bit normal map's quantisation does too; a hundredth of an 8-bit
-                    // output's step.
-                    let unquantised = (exact[i] * inv).clamp(0.0, 1.0);
-                    assert!(
-                        (ao.get(x, y) - unquantised).abs() < 4e-5,
-                        "{wrap} r={radius} ({x},{y}): {} against {unquantised}",
-                        ao.get(x, y)
-                    );
-                    let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
-                    let got = bn.get(x, y);
-                    for c in 0..3 {
+                let inv = 1.0 / params.directions as f32;
+                let expected: Vec<f32> = acc.iter().map(|a| (a * inv).clamp(0.0, 1.0)).collect();
+                on_every_level(|isa| {
+                    let (ao, (ao2, bn)) = crate::simd::with_level(isa.level(), || {
+                        (
+                            horizon_ao(&field, &normals, &params).unwrap(),
+                            horizon_ao_with_bent_normals(&field, &normals, &params).unwrap(),
+                        )
+                    });
+                    for (i, e) in expected.iter().enumerate() {
+                        let (x, y) = (i % w, i / w);
                         assert!(
-                            (got[c] - bent[c][i] / l).abs() < 1e-5,
-                            "{wrap} bent ({x},{y})"
+                            (ao.get(x, y) - e).abs() < 1e-6,
+                            "{w}x{h} {wrap} r={radius} ({x},{y})"
                         );
+                        assert!(
+                            (ao2.get(x, y) - e).abs() < 1e-6,
+                            "{w}x{h} {wrap} r={radius} ({x},{y})"
+                        );
+                        // The fixed point moves the AO by about its own step (3.1·10⁻⁵), what a
+                        // 16-bit normal map's quantisation does too; a hundredth of an 8-bit
+                        // output's step.
+                        let unquantised = (exact[i] * inv).clamp(0.0, 1.0);
+                        assert!(
+                            (ao.get(x, y) - unquantised).abs() < 4e-5,
+                            "{wrap} r={radius} ({x},{y}): {} against {unquantised}",
+                            ao.get(x, y)
+                        );
+                        let l = bent.iter().map(|p| p[i] * p[i]).sum::<f32>().sqrt();
+                        let got = bn.get(x, y);
+                        for c in 0..3 {
+                            assert!(
+                                (got[c] - bent[c][i] / l).abs() < 1e-5,
+                                "{wrap} bent ({x},{y})"
+                            );
+                        }
                     }
-                }
-            });
+                });
+            }
         }
     }
 }
