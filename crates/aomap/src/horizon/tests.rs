@@ -2,7 +2,7 @@ use super::direction::{Direction, FillTo};
 use super::driver::direction_horizons;
 use super::layout::{plane_to_strips, StripValue, UNIT_STEP};
 use super::sweep::{NO_HORIZON, SENTINEL};
-use super::visibility::{fast_atan2_right, side, slice_visibility_bent};
+use super::visibility::{fast_atan2_right, side, slice_visibility, slice_visibility_bent};
 use super::*;
 use crate::simd::{Isa, Portable, SimdLevel};
 use crate::Wrap;
@@ -267,6 +267,70 @@ fn slice_integral_matches_quadrature() {
             assert!((sh as f64 - h.sin()).abs() < 1e-5 && (ch as f64 - h.cos()).abs() < 1e-5);
         }
     }
+}
+
+/// A slice's visibility against the definition, in `f64`: the normal projected on the slice
+/// plane, its angle `γ` from the zenith, each side's horizon clamped to the normal's
+/// hemisphere, and `|n_p|·Σ ¼·(−cos(2h − γ_s) + cos γ_s + 2h·sin γ_s)`; normals facing along,
+/// across and away from the slice, below the horizon, and horizons from none to overhead.
+#[test]
+fn slice_visibility_matches_its_definition() {
+    let reference = |minus: f64, plus: f64, n: [f64; 3], d: [f64; 2]| {
+        let nd = n[0] * d[0] + n[1] * d[1];
+        let nz = n[2].max(0.0);
+        let np = (nd * nd + nz * nz).sqrt();
+        if np == 0.0 {
+            return 0.0;
+        }
+        let g = nd.atan2(nz);
+        let side = |t: f64, g: f64| {
+            let h = (std::f64::consts::FRAC_PI_2 - t.atan()).min(g + std::f64::consts::FRAC_PI_2);
+            0.25 * (-(2.0 * h - g).cos() + g.cos() + 2.0 * h * g.sin())
+        };
+        np * (side(plus, g) + side(minus, -g))
+    };
+    let slopes = [
+        NO_HORIZON, -40.0, -3.0, -1.0, -0.6, -0.1, 0.0, 0.2, 0.9, 1.0, 1.7, 30.0,
+    ];
+    let mut worst = 0.0f64;
+    for &(ax, ay, az) in &[
+        (0.0f32, 0.0f32, 1.0f32),
+        (0.3, -0.2, 0.93),
+        (-0.7, 0.1, 0.7),
+        (0.9, 0.4, 0.17),
+        (1.0, 0.0, 0.0),
+        (0.0, -1.0, 0.0),
+        (0.6, 0.0, -0.8),
+        (0.0, 0.0, -1.0),
+    ] {
+        let l = (ax * ax + ay * ay + az * az).sqrt();
+        let n = [ax / l, ay / l, az / l];
+        for k in 0..8 {
+            let phi = k as f32 * std::f32::consts::PI / 8.0;
+            let d = [phi.cos(), phi.sin()];
+            for &minus in &slopes {
+                for &plus in &slopes {
+                    let got = slice_visibility(minus, plus, n[0], n[1], n[2], d) as f64;
+                    let want = reference(
+                        minus as f64,
+                        plus as f64,
+                        n.map(|c| c as f64),
+                        d.map(|c| c as f64),
+                    );
+                    let err = (got - want).abs();
+                    worst = worst.max(err);
+                    assert!(
+                        err < 2e-6,
+                        "n={n:?} d={d:?} t=({minus}, {plus}): {got} vs {want}"
+                    );
+                    // With the bent normals asked for, the same visibility.
+                    let (with_bent, _) = slice_visibility_bent(minus, plus, n[0], n[1], n[2], d);
+                    assert_eq!(with_bent, got as f32);
+                }
+            }
+        }
+    }
+    println!("largest difference from the definition: {worst:e}");
 }
 
 /// The fused pass (visibility added per line group) against the horizon planes with the

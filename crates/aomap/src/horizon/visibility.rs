@@ -35,6 +35,20 @@ pub(crate) fn fast_atan2_right(y: f32, x: f32) -> f32 {
     p.copysign(y)
 }
 
+/// `q = 1/(1 + t²)` and `atan t` of a horizon slope `t`, with one division for both: for
+/// `|t| > 1`, `r = 1/(|t|·(1 + t²))` gives `q = r·|t|` and the `1/|t| = r·(1 + t²)` of the
+/// arctangent's reflection; else `r = q`.
+#[inline(always)]
+fn slope_terms(t: f32) -> (f32, f32) {
+    let a = t.abs();
+    let big = a > 1.0;
+    let den = 1.0 + t * t;
+    let r = 1.0 / if big { a * den } else { den };
+    let q = if big { r * a } else { r };
+    let p = atan_unit(if big { r * den } else { a });
+    (q, if big { FRAC_PI_2 - p } else { p }.copysign(t))
+}
+
 /// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`, `γ`.
 #[inline(always)]
 pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32, f32) {
@@ -52,20 +66,11 @@ pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32,
 
 /// One side of a slice: the horizon slope `t`, and `γ_s` with its cosine and sine. Returns
 /// `(â, sin h, cos h)` for the clamped horizon angle `h`.
-///
-/// One division serves both `1/(1 + t²)` and, for `|t| > 1`, the `1/|t|` of the arctangent.
 #[inline(always)]
 pub(crate) fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
     let hmax = g + FRAC_PI_2;
     let t2 = t * t;
-    let a = t.abs();
-    let big = a > 1.0;
-    let den = 1.0 + t2;
-    // big: r = 1/(|t|·(1 + t²)), q = r·|t|, 1/|t| = r·(1 + t²); else r = q = 1/(1 + t²).
-    let r = 1.0 / if big { a * den } else { den };
-    let q = if big { r * a } else { r };
-    let p = atan_unit(if big { r * den } else { a });
-    let atan_t = if big { FRAC_PI_2 - p } else { p }.copysign(t);
+    let (q, atan_t) = slope_terms(t);
     let h_free = FRAC_PI_2 - atan_t;
     let clamped = h_free > hmax;
     let h = if clamped { hmax } else { h_free };
@@ -81,6 +86,19 @@ pub(crate) fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
 
 /// One slice's visibility `|n_p|·(â₊ + â₋)` of a texel with unit normal `(nx, ny, nz)` and
 /// horizon slopes `minus` (side `−d`) and `plus` (side `+d`).
+///
+/// Written without `|n_p|`, `cos γ` and `sin γ`: with `a = |n_p|·cos γ = n_z` and
+/// `b = |n_p|·sin γ = n_d`, and for the free horizon `h = π/2 − atan t`, where
+/// `cos 2h = (t² − 1)/(1 + t²)` and `sin 2h = 2t/(1 + t²)`,
+///
+/// ```text
+/// |n_p|·â(h, γ) = ¼·(a·(1 − cos 2h) + b·(2h − sin 2h))  =  ½·(a·q + b·(h − t·q)),  q = 1/(1 + t²)
+/// ```
+///
+/// and for the clamped one, `h = γ + π/2` (which is where `atan(−t) > γ`, that is `−t·a > b`),
+/// `½·(a + b·(γ + π/2))`; the two agree on the boundary. So the square root of `|n_p|` and the
+/// division by it drop out, and `γ` only enters the clamped sides. (The same value as
+/// [`side`]'s `â` times `|n_p|`, up to rounding.)
 #[inline(always)]
 pub(crate) fn slice_visibility(
     minus: f32,
@@ -90,10 +108,25 @@ pub(crate) fn slice_visibility(
     nz: f32,
     d: [f32; 2],
 ) -> f32 {
-    let (np, cg, sg, g) = project(nx, ny, nz, d);
-    let (ap, _, _) = side(plus, cg, sg, g);
-    let (am, _, _) = side(minus, cg, -sg, -g);
-    np * (ap + am)
+    let b = nx * d[0] + ny * d[1];
+    let a = nz.max(0.0);
+    let g = fast_atan2_right(b, a);
+    weighted_side(plus, a, b, g) + weighted_side(minus, a, -b, -g)
+}
+
+/// `|n_p|·â` of one side of a slice (see [`slice_visibility`]): horizon slope `t`,
+/// `a = |n_p|·cos γ_s`, `b = |n_p|·sin γ_s`, `g = γ_s`.
+#[inline(always)]
+fn weighted_side(t: f32, a: f32, b: f32, g: f32) -> f32 {
+    let (q, atan_t) = slope_terms(t);
+    let h = FRAC_PI_2 - atan_t;
+    let free = 0.5 * (a * q + b * (h - t * q));
+    let clamped = 0.5 * (a + b * (g + FRAC_PI_2));
+    if -t * a > b {
+        clamped
+    } else {
+        free
+    }
 }
 
 /// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
@@ -116,10 +149,12 @@ pub(crate) fn slice_visibility_bent(
         )
     };
     let (np, cg, sg, g) = project(nx, ny, nz, d);
-    let (ap, shp, chp) = side(plus, cg, sg, g);
-    let (am, shm, chm) = side(minus, cg, -sg, -g);
+    let (_, shp, chp) = side(plus, cg, sg, g);
+    let (_, shm, chm) = side(minus, cg, -sg, -g);
     let (xp, zp) = xz(shp, chp, cg, sg);
     let (xm, zm) = xz(shm, chm, cg, -sg);
     let x = np * (xp - xm);
-    (np * (ap + am), [x * d[0], x * d[1], np * (zp + zm)])
+    // The visibility as without the bent normals, so that asking for them changes no AO.
+    let v = slice_visibility(minus, plus, nx, ny, nz, d);
+    (v, [x * d[0], x * d[1], np * (zp + zm)])
 }
