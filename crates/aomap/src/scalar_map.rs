@@ -186,13 +186,31 @@ pub(crate) fn check_size(width: usize, height: usize) -> Result<()> {
 /// Values per partial sum of [`chunked_sum`].
 const SUM_CHUNK: usize = 1 << 16;
 
-/// `Σ f(v)` in `f64`: partial sums over fixed chunks of [`SUM_CHUNK`] values, in parallel, then
-/// added in order, so the result does not depend on the number of threads.
+/// Running sums per chunk of [`chunked_sum`]: value `i` of a chunk goes to sum `i mod
+/// SUM_LANES`. One running sum is a chain of dependent additions, each waiting for the one
+/// before (four cycles on current cores); eight chains overlap.
+const SUM_LANES: usize = 8;
+
+/// `Σ f(v)` in `f64`: partial sums over fixed chunks of [`SUM_CHUNK`] values (each the sum, in
+/// order, of its [`SUM_LANES`] running sums), in parallel, then added in order, so the result
+/// does not depend on the number of threads.
 fn chunked_sum(data: &[f32], f: impl Fn(f32) -> f64 + Sync) -> f64 {
     use rayon::prelude::*;
     let partial: Vec<f64> = data
         .par_chunks(SUM_CHUNK)
-        .map(|c| c.iter().map(|&v| f(v)).sum::<f64>())
+        .map(|c| {
+            let mut sums = [0.0f64; SUM_LANES];
+            let mut groups = c.chunks_exact(SUM_LANES);
+            for g in &mut groups {
+                for (s, &v) in sums.iter_mut().zip(g) {
+                    *s += f(v);
+                }
+            }
+            for (s, &v) in sums.iter_mut().zip(groups.remainder()) {
+                *s += f(v);
+            }
+            sums.iter().sum::<f64>()
+        })
         .collect();
     partial.iter().sum()
 }
@@ -200,6 +218,47 @@ fn chunked_sum(data: &[f32], f: impl Fn(f32) -> f64 + Sync) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mean_and_spread_are_the_plain_sums() {
+        // Sizes around the chunk and the running sums: empty remainders, partial ones, one
+        // chunk and several.
+        for n in [
+            1usize,
+            7,
+            8,
+            9,
+            1000,
+            SUM_CHUNK,
+            SUM_CHUNK + 3,
+            3 * SUM_CHUNK + 13,
+        ] {
+            let mut x = 0x2545_f491u32;
+            let data: Vec<f32> = (0..n)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 17;
+                    x ^= x << 5;
+                    (x % 20_001) as f32 / 1000.0 - 10.0
+                })
+                .collect();
+            let m = ScalarMap::from_vec(n, 1, data.clone()).unwrap();
+            // Integers times 1/1000 summed in f64: the plain running sum.
+            let plain: f64 = data.iter().map(|&v| v as f64).sum();
+            let mean = plain / n as f64;
+            let var: f64 = data.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n as f64;
+            assert!((m.mean() - mean).abs() <= 1e-12 * (1.0 + mean.abs()), "{n}");
+            assert!(
+                (m.std_dev() - var.sqrt()).abs() <= 1e-12 * var.sqrt().max(1.0),
+                "{n}"
+            );
+            // Whole numbers are summed exactly, in any order.
+            let whole: Vec<f32> = data.iter().map(|v| v.round()).collect();
+            let exact: f64 = whole.iter().map(|&v| v as f64).sum();
+            let w = ScalarMap::from_vec(n, 1, whole).unwrap();
+            assert_eq!(w.mean(), exact / n as f64, "{n}");
+        }
+    }
 
     #[test]
     fn quantisation_is_the_rounding_of_the_scaled_value() {
