@@ -72,7 +72,7 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
     let (w, h) = (map.width(), map.height());
     let geometry = Geometry::new(params, map.wrap(), w, h);
     let mut out = vec![0.0f32; w * h];
-    let rows_per_task = (16384 / w).clamp(1, 64);
+    let rows_per_task = (ROWS_TASK_TEXELS / w).clamp(4, 64);
     out.par_chunks_mut(w * rows_per_task)
         .enumerate()
         .for_each_init(
@@ -107,7 +107,7 @@ pub fn mean_differential_ao<S: NormalRows + ?Sized>(
         .collect();
     let inv = 1.0 / params.len().max(1) as f32;
     let mut out = vec![0.0f32; w * h];
-    let rows_per_task = (16384 / w.max(1)).clamp(1, 64);
+    let rows_per_task = (ROWS_TASK_TEXELS / w.max(1)).clamp(4, 64);
     out.par_chunks_mut(w * rows_per_task)
         .enumerate()
         .for_each_init(
@@ -133,6 +133,26 @@ pub fn mean_differential_ao<S: NormalRows + ?Sized>(
     ScalarMap::from_vec(w, h, out)
 }
 
+/// Texels per task of [`differential_ao`] and [`mean_differential_ao`] (whole rows, 4 to 64 of
+/// them): with a packed source a task decodes the rows its band reads once each, plus those
+/// of its step above and below it, so a band of many rows decodes few rows twice.
+const ROWS_TASK_TEXELS: usize = 1 << 17;
+
+/// Rows a packed source's cache holds for geometry `g`: a row reads the rows `⌊s⌋` and
+/// `⌊s⌋ + 1` above and below it, so the `2⌊s⌋ + 3` rows around it are all that the next rows
+/// read too; beyond [`MAX_CACHED_ROWS`] the cache holds only the five rows of one row.
+fn cached_rows(g: &Geometry) -> usize {
+    let span = 2 * g.iy + 3;
+    if span <= MAX_CACHED_ROWS {
+        span.max(5)
+    } else {
+        5
+    }
+}
+
+/// The most rows a packed source's cache holds per step (steps up to 15 texels).
+const MAX_CACHED_ROWS: usize = 33;
+
 /// Per-worker buffers: the padded current row, for packed sources unpacked rows, and for
 /// fractional steps the twelve blended sample components.
 struct Scratch {
@@ -146,7 +166,10 @@ impl Scratch {
         let w = map.width();
         Self {
             padded: PaddedRows::new(w, g.pad),
-            cache: map.borrowed_row(0).is_none().then(|| RowCache::new(w, 5)),
+            cache: map
+                .borrowed_row(0)
+                .is_none()
+                .then(|| RowCache::new(w, cached_rows(g))),
             blend: if g.frac == 0.0 {
                 Vec::new()
             } else {

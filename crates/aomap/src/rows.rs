@@ -146,10 +146,14 @@ impl<N: NormalRows + ?Sized> NormalRows for WithWrap<'_, N> {
 /// unpacks each row about once.
 pub(crate) struct RowCache {
     slots: Vec<CachedRow>,
+    /// Requests served so far: the clock of the slots' last use.
+    clock: u64,
 }
 
 struct CachedRow {
     row: usize,
+    /// When the row was last requested ([`RowCache::clock`]).
+    used: u64,
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
@@ -160,29 +164,39 @@ impl RowCache {
     pub(crate) fn new(width: usize, capacity: usize) -> Self {
         let empty = || CachedRow {
             row: usize::MAX,
+            used: 0,
             x: vec![0.0; width],
             y: vec![0.0; width],
             z: vec![0.0; width],
         };
         Self {
             slots: (0..capacity).map(|_| empty()).collect(),
+            clock: 0,
         }
     }
 
-    /// Makes every row of `needed` available (`needed.len()` must not exceed the capacity).
+    /// Makes every row of `needed` available (`needed.len()` must not exceed the capacity),
+    /// decoding a missing row into the slot used least recently among those not needed: a
+    /// caller walking down the rows keeps the ones it will read again for as long as the
+    /// capacity allows.
     pub(crate) fn ensure<S: NormalRows + ?Sized>(&mut self, src: &S, needed: &[usize]) {
         debug_assert!(needed.len() <= self.slots.len());
+        self.clock += 1;
+        let now = self.clock;
         for &r in needed {
-            if self.slots.iter().any(|s| s.row == r) {
+            if let Some(hit) = self.slots.iter_mut().find(|s| s.row == r) {
+                hit.used = now;
                 continue;
             }
             let slot = self
                 .slots
                 .iter_mut()
-                .find(|s| !needed.contains(&s.row))
+                .filter(|s| !needed.contains(&s.row))
+                .min_by_key(|s| s.used)
                 .expect("capacity covers every requested row");
             src.decode_row_into(r, &mut slot.x, &mut slot.y, &mut slot.z);
             slot.row = r;
+            slot.used = now;
         }
     }
 

@@ -199,6 +199,42 @@ fn packed_rows_give_exactly_the_plane_result() {
     }
 }
 
+/// The multi-step mean over a packed map (rows decoded into each worker's cache, tasks of
+/// bands of rows) against the same mean over its planes (rows read in place), on a map tall
+/// enough for several tasks, with steps whose rows the cache must keep from row to row, and
+/// steps too large for it.
+#[test]
+fn packed_rows_give_the_plane_result_for_several_steps_and_bands() {
+    use aomap::differential::mean_differential_ao;
+    let mut rng = Rng(11);
+    let (w, h) = (40, 333);
+    let bytes: Vec<u8> = (0..w * h * 3)
+        .map(|_| (rng.next_u64() & 0xff) as u8)
+        .collect();
+    let packed = PackedNormals::new(w, h, 3, PackedData::U8(bytes), Convention::OpenGl).unwrap();
+    let planes = packed.to_normal_map();
+    for steps in [
+        &[1.0f32, 2.0, 4.0][..],
+        &[1.5, 3.0, 6.0],
+        &[0.5, 16.0, 21.5],
+    ] {
+        let params: Vec<DifferentialParams> = steps
+            .iter()
+            .map(|&step| DifferentialParams {
+                step,
+                strength: 1.0,
+            })
+            .collect();
+        for wrap in [Wrap::Repeat, Wrap::Clamp] {
+            assert_eq!(
+                mean_differential_ao(&packed.clone().with_wrap(wrap), &params).unwrap(),
+                mean_differential_ao(&planes.clone().with_wrap(wrap), &params).unwrap(),
+                "steps {steps:?}, {wrap}"
+            );
+        }
+    }
+}
+
 /// Every SIMD level this CPU supports gives the scalar level's AO bit for bit (the row kernels
 /// are the same code compiled per level, IEEE arithmetic in the same order), for whole and
 /// fractional steps, plane and packed sources; a level the CPU lacks is skipped with a note.
