@@ -142,8 +142,9 @@ impl<N: NormalRows + ?Sized> NormalRows for WithWrap<'_, N> {
 /// A small cache of unpacked rows, for sources that cannot lend planes.
 ///
 /// Each slot holds one row's three components. [`RowCache::ensure`] unpacks the rows asked for
-/// that are missing, evicting only rows outside the request, so a worker walking down the image
-/// unpacks each row about once.
+/// that are missing, evicting the least recently used row outside the request, so a worker
+/// walking down the image with a cache as tall as the rows one row reads unpacks each row
+/// about once.
 pub(crate) struct RowCache {
     slots: Vec<CachedRow>,
     /// Requests served so far: the clock of the slots' last use.
