@@ -20,6 +20,10 @@ impl Rng {
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
+    /// `n` random bytes.
+    fn bytes(&mut self, n: usize) -> Vec<u8> {
+        (0..n).map(|_| (self.next_u64() & 0xff) as u8).collect()
+    }
 }
 
 /// A random, not normalised normal map: x, y in [−1, 1], z in [0, 1].
@@ -159,11 +163,8 @@ fn matches_reference_with_the_listing_strength() {
 
 #[test]
 fn matches_reference_on_decoded_8_bit_data() {
-    let mut rng = Rng(99);
     let (w, h) = (31, 23);
-    let bytes: Vec<u8> = (0..w * h * 3)
-        .map(|_| (rng.next_u64() & 0xff) as u8)
-        .collect();
+    let bytes = Rng(99).bytes(w * h * 3);
     let map = NormalMap::from_interleaved_u8(w, h, 3, &bytes, Convention::OpenGl).unwrap();
     for step in STEPS {
         assert_matches_reference(&map, step, 1.0, Wrap::Repeat);
@@ -206,11 +207,8 @@ fn packed_rows_give_exactly_the_plane_result() {
 #[test]
 fn packed_rows_give_the_plane_result_for_several_steps_and_bands() {
     use aomap::differential::mean_differential_ao;
-    let mut rng = Rng(11);
     let (w, h) = (40, 333);
-    let bytes: Vec<u8> = (0..w * h * 3)
-        .map(|_| (rng.next_u64() & 0xff) as u8)
-        .collect();
+    let bytes = Rng(11).bytes(w * h * 3);
     let packed = PackedNormals::new(w, h, 3, PackedData::U8(bytes), Convention::OpenGl).unwrap();
     let planes = packed.to_normal_map();
     for steps in [
