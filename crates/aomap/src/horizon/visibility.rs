@@ -66,11 +66,16 @@ pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32,
 
 /// One side of a slice: the horizon slope `t`, and `γ_s` with its cosine and sine. Returns
 /// `(â, sin h, cos h)` for the clamped horizon angle `h`.
-#[inline(always)]
+#[cfg(test)]
 pub(crate) fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
+    side_with(t, slope_terms(t), cg, sg, g)
+}
+
+/// [`side`] with the slope's `(1/(1 + t²), atan t)` ([`slope_terms`]) given.
+#[inline(always)]
+fn side_with(t: f32, (q, atan_t): (f32, f32), cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
     let hmax = g + FRAC_PI_2;
     let t2 = t * t;
-    let (q, atan_t) = slope_terms(t);
     let h_free = FRAC_PI_2 - atan_t;
     let clamped = h_free > hmax;
     let h = if clamped { hmax } else { h_free };
@@ -108,17 +113,32 @@ pub(crate) fn slice_visibility(
     nz: f32,
     d: [f32; 2],
 ) -> f32 {
+    let terms = (slope_terms(minus), slope_terms(plus));
+    visibility_with(minus, plus, terms, nx, ny, nz, d)
+}
+
+/// [`slice_visibility`] with the two sides' [`slope_terms`] given (`(minus, plus)`).
+#[inline(always)]
+fn visibility_with(
+    minus: f32,
+    plus: f32,
+    (tm, tp): ((f32, f32), (f32, f32)),
+    nx: f32,
+    ny: f32,
+    nz: f32,
+    d: [f32; 2],
+) -> f32 {
     let b = nx * d[0] + ny * d[1];
     let a = nz.max(0.0);
     let g = fast_atan2_right(b, a);
-    weighted_side(plus, a, b, g) + weighted_side(minus, a, -b, -g)
+    weighted_side(plus, tp, a, b, g) + weighted_side(minus, tm, a, -b, -g)
 }
 
 /// `|n_p|·â` of one side of a slice (see [`slice_visibility`]): horizon slope `t`,
-/// `a = |n_p|·cos γ_s`, `b = |n_p|·sin γ_s`, `g = γ_s`.
+/// its [`slope_terms`] `(1/(1 + t²), atan t)`, `a = |n_p|·cos γ_s`, `b = |n_p|·sin γ_s`,
+/// `g = γ_s`.
 #[inline(always)]
-fn weighted_side(t: f32, a: f32, b: f32, g: f32) -> f32 {
-    let (q, atan_t) = slope_terms(t);
+fn weighted_side(t: f32, (q, atan_t): (f32, f32), a: f32, b: f32, g: f32) -> f32 {
     let h = FRAC_PI_2 - atan_t;
     let free = 0.5 * (a * q + b * (h - t * q));
     let clamped = 0.5 * (a + b * (g + FRAC_PI_2));
@@ -149,12 +169,15 @@ pub(crate) fn slice_visibility_bent(
         )
     };
     let (np, cg, sg, g) = project(nx, ny, nz, d);
-    let (_, shp, chp) = side(plus, cg, sg, g);
-    let (_, shm, chm) = side(minus, cg, -sg, -g);
+    // Each side's division and arctangent serve both its horizon angle and the visibility.
+    let (tp, tm) = (slope_terms(plus), slope_terms(minus));
+    let (_, shp, chp) = side_with(plus, tp, cg, sg, g);
+    let (_, shm, chm) = side_with(minus, tm, cg, -sg, -g);
     let (xp, zp) = xz(shp, chp, cg, sg);
     let (xm, zm) = xz(shm, chm, cg, -sg);
     let x = np * (xp - xm);
-    // The visibility as without the bent normals, so that asking for them changes no AO.
-    let v = slice_visibility(minus, plus, nx, ny, nz, d);
+    // The visibility as `slice_visibility` computes it, so that asking for the bent normals
+    // changes no AO.
+    let v = visibility_with(minus, plus, (tm, tp), nx, ny, nz, d);
     (v, [x * d[0], x * d[1], np * (zp + zm)])
 }
