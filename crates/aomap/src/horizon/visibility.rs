@@ -2,7 +2,7 @@
 //! share of the bent normal (the formulas are in "Visibility of a slice" of the
 //! [`horizon`](super) docs), with the fast arctangents they use.
 
-use std::f32::consts::FRAC_PI_2;
+use std::f32::consts::{FRAC_PI_2, PI};
 
 /// `atan x` for `|x| ≤ 1`: Abramowitz & Stegun 4.4.49, `|error| ≤ 2·10⁻⁸` (plus f32 rounding).
 #[inline(always)]
@@ -101,9 +101,23 @@ fn side_with(t: f32, (q, atan_t): (f32, f32), cg: f32, sg: f32, g: f32) -> (f32,
 /// ```
 ///
 /// and for the clamped one, `h = γ + π/2` (which is where `atan(−t) > γ`, that is `−t·a > b`),
-/// `½·(a + b·(γ + π/2))`; the two agree on the boundary. So the square root of `|n_p|` and the
-/// division by it drop out, and `γ` only enters the clamped sides. (The same value as
-/// [`side`]'s `â` times `|n_p|`, up to rounding.)
+/// `½·(a + b·(γ + π/2))`, which is the free form at the tangent plane's own slope `t = −b/a`.
+///
+/// So each side is the free form of a horizon direction `(c, s)`, `(1, t)` when free and
+/// `(a, −b)` when clamped, and is invariant to the direction's length: with `N = c² + s²`,
+/// `q = c²/N`, `t·q = c·s/N` and `atan t = θ = atan2(s, c)`. On the side `−d`, `b` changes
+/// sign, so the two `b·π/2` cancel and the arctangents meet as a difference:
+///
+/// ```text
+/// V = ½·( c₊·(a·c₊ − b·s₊)/N₊ + c₋·(a·c₋ + b·s₋)/N₋ + b·(θ₋ − θ₊) ),
+/// θ₋ − θ₊ = atan2(s₋·c₊ − s₊·c₋, c₋·c₊ + s₋·s₊)
+/// ```
+///
+/// (the angle of `(c₋ + i·s₋)·conj(c₊ + i·s₊)`, inside `(−π, π)` since both `c ≥ 0`). One
+/// division, `1/(N₊·N₋·max(|x|, |y|))` for the arctangent `atan2(y, x)`, gives both `1/N`
+/// and the arctangent's ratio, and one polynomial the angle. A side whose `|n_p|² = a² + b²` is
+/// below [`CLAMP_MIN_NP2`] is taken as free: its share is at most `π·|n_p|/2` either way, and
+/// the product stays a normal `f32`.
 #[inline(always)]
 pub(crate) fn slice_visibility(
     minus: f32,
@@ -113,41 +127,40 @@ pub(crate) fn slice_visibility(
     nz: f32,
     d: [f32; 2],
 ) -> f32 {
-    let terms = (slope_terms(minus), slope_terms(plus));
-    visibility_with(minus, plus, terms, nx, ny, nz, d)
-}
-
-/// [`slice_visibility`] with the two sides' [`slope_terms`] given (`(minus, plus)`).
-#[inline(always)]
-fn visibility_with(
-    minus: f32,
-    plus: f32,
-    (tm, tp): ((f32, f32), (f32, f32)),
-    nx: f32,
-    ny: f32,
-    nz: f32,
-    d: [f32; 2],
-) -> f32 {
     let b = nx * d[0] + ny * d[1];
     let a = nz.max(0.0);
-    let g = fast_atan2_right(b, a);
-    weighted_side(plus, tp, a, b, g) + weighted_side(minus, tm, a, -b, -g)
+    let may_clamp = a * a + b * b >= CLAMP_MIN_NP2;
+    // The horizon direction of each side: the slope's, or the tangent plane's where that is
+    // higher (`−t·a > b_s`, b_s = ±b).
+    let (cp, sp) = if may_clamp && -plus * a > b {
+        (a, -b)
+    } else {
+        (1.0, plus)
+    };
+    let (cm, sm) = if may_clamp && -minus * a > -b {
+        (a, b)
+    } else {
+        (1.0, minus)
+    };
+    let (np, nm) = (cp * cp + sp * sp, cm * cm + sm * sm);
+    let (x, y) = (cm * cp + sm * sp, sm * cp - sp * cm);
+    let (ax, ay) = (x.abs(), y.abs());
+    let big = ay > ax;
+    let (num, den) = if big { (ax, ay) } else { (ay, ax) };
+    let nn = np * nm;
+    let r = 1.0 / (nn * den);
+    let p = atan_unit(num * nn * r);
+    let p = if big { FRAC_PI_2 - p } else { p };
+    let p = if x < 0.0 { PI - p } else { p };
+    let rd = r * den;
+    let free = cp * (a * cp - b * sp) * (rd * nm) + cm * (a * cm + b * sm) * (rd * np);
+    0.5 * (free + b * p.copysign(y))
 }
 
-/// `|n_p|·â` of one side of a slice (see [`slice_visibility`]): horizon slope `t`,
-/// its [`slope_terms`] `(1/(1 + t²), atan t)`, `a = |n_p|·cos γ_s`, `b = |n_p|·sin γ_s`,
-/// `g = γ_s`.
-#[inline(always)]
-fn weighted_side(t: f32, (q, atan_t): (f32, f32), a: f32, b: f32, g: f32) -> f32 {
-    let h = FRAC_PI_2 - atan_t;
-    let free = 0.5 * (a * q + b * (h - t * q));
-    let clamped = 0.5 * (a + b * (g + FRAC_PI_2));
-    if -t * a > b {
-        clamped
-    } else {
-        free
-    }
-}
+/// The smallest `|n_p|² = a² + b²` for which a side's horizon may be clamped to the tangent
+/// plane in [`slice_visibility`]: `N₊·N₋·max(|x|, |y|) ≥ 10⁻³⁶` stays a normal `f32`, and the
+/// sides below it (`|n_p| < 10⁻⁶`) contribute at most `π/2·10⁻⁶` whichever form they take.
+pub(crate) const CLAMP_MIN_NP2: f32 = 1e-12;
 
 /// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
 #[inline(always)]
@@ -169,7 +182,6 @@ pub(crate) fn slice_visibility_bent(
         )
     };
     let (np, cg, sg, g) = project(nx, ny, nz, d);
-    // Each side's division and arctangent serve both its horizon angle and the visibility.
     let (tp, tm) = (slope_terms(plus), slope_terms(minus));
     let (_, shp, chp) = side_with(plus, tp, cg, sg, g);
     let (_, shm, chm) = side_with(minus, tm, cg, -sg, -g);
@@ -178,6 +190,6 @@ pub(crate) fn slice_visibility_bent(
     let x = np * (xp - xm);
     // The visibility as `slice_visibility` computes it, so that asking for the bent normals
     // changes no AO.
-    let v = visibility_with(minus, plus, (tm, tp), nx, ny, nz, d);
+    let v = slice_visibility(minus, plus, nx, ny, nz, d);
     (v, [x * d[0], x * d[1], np * (zp + zm)])
 }
