@@ -35,6 +35,7 @@ use crate::height::{gradient_rows, HeightParams};
 use crate::rows::NormalRows;
 use crate::sample::sample_scalar;
 use crate::scalar_map::ScalarMap;
+use crate::simd::Isa;
 use crate::wrap::Wrap;
 use rayon::prelude::*;
 
@@ -99,6 +100,7 @@ fn fit_depth_sampled<N: NormalRows + ?Sized>(
     };
     params.validate()?;
     let cap = params.slope_cap();
+    let isa = Isa::current();
     let stride = ((w * h) as f64 / max_texels.max(1) as f64)
         .sqrt()
         .ceil()
@@ -122,7 +124,7 @@ fn fit_depth_sampled<N: NormalRows + ?Sized>(
                 for j in 0..k {
                     let rows = j * w..(j + 1) * w;
                     let (pr, qr) = (&mut p[rows.clone()], &mut q[rows.clone()]);
-                    gradient_rows(normals, wy(j), min_nz, cap, buf, pr, qr);
+                    gradient_rows(isa, normals, wy(j), min_nz, cap, buf, pr, qr);
                     central_gradient_row(height, wy(j), wrap, &mut gx[rows.clone()], &mut gy[rows]);
                 }
                 let mut out = Vec::with_capacity(2 * xs.len());

@@ -79,6 +79,7 @@ use crate::scalar_map::ScalarMap;
 use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
 use rayon::prelude::*;
+use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;
@@ -178,6 +179,7 @@ pub fn gradients_from_normals<N: NormalRows + ?Sized>(
     }
     .validate()?;
     let cap = slope_cap(min_nz);
+    let isa = Isa::current();
     let (w, h) = (map.width(), map.height());
     let mut p = vec![0.0f32; w * h];
     let mut q = vec![0.0f32; w * h];
@@ -187,7 +189,7 @@ pub fn gradients_from_normals<N: NormalRows + ?Sized>(
         .zip(q.par_chunks_mut(band))
         .enumerate()
         .for_each_init(Vec::new, |buf, (b, (pr, qr))| {
-            gradient_rows(map, b * rows, min_nz, cap, buf, pr, qr)
+            gradient_rows(isa, map, b * rows, min_nz, cap, buf, pr, qr)
         });
     Ok((ScalarMap::from_vec(w, h, p)?, ScalarMap::from_vec(w, h, q)?))
 }
@@ -257,7 +259,7 @@ fn integrate<N: NormalRows + ?Sized>(
         Wrap::Clamp => {
             let div = neumann_divergence(w, h, |y0, pr, qr| {
                 let mut buf = Vec::new();
-                gradient_rows(map, y0, min_nz, cap, &mut buf, pr, qr)
+                gradient_rows(isa, map, y0, min_nz, cap, &mut buf, pr, qr)
             });
             solve_poisson_neumann(w, h, div, params.height_scale)
         }
@@ -265,8 +267,11 @@ fn integrate<N: NormalRows + ?Sized>(
     ScalarMap::from_vec(w, h, out)
 }
 
-/// The gradients `(p, q)` of the band of rows of `map` from `y0` (as many as `pr` holds).
+/// The gradients `(p, q)` of the band of rows of `map` from `y0` (as many as `pr` holds), with
+/// the kernels of `isa`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn gradient_rows<N: NormalRows + ?Sized>(
+    isa: Isa,
     map: &N,
     y0: usize,
     min_nz: f32,
@@ -275,9 +280,37 @@ pub(crate) fn gradient_rows<N: NormalRows + ?Sized>(
     pr: &mut [f32],
     qr: &mut [f32],
 ) {
-    let [xs, ys, zs] = rows_of(map, y0, pr.len() / map.width().max(1), buf);
-    for i in 0..pr.len() {
-        (pr[i], qr[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+    let rows = rows_of(map, y0, pr.len() / map.width().max(1), buf);
+    isa.run(GradientSplit {
+        rows,
+        min_nz,
+        cap,
+        p: pr,
+        q: qr,
+    });
+}
+
+/// [`texel_gradient`] of every texel of `rows` into `p` and `q`, compiled for the level it
+/// runs on (the same operations at every level, so the same bits).
+struct GradientSplit<'a> {
+    rows: [&'a [f32]; 3],
+    min_nz: f32,
+    cap: f32,
+    p: &'a mut [f32],
+    q: &'a mut [f32],
+}
+
+impl Kernel for GradientSplit<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let [xs, ys, zs] = self.rows;
+        let n = self.p.len();
+        let (xs, ys, zs, q) = (&xs[..n], &ys[..n], &zs[..n], &mut self.q[..n]);
+        for (i, p) in self.p.iter_mut().enumerate() {
+            (*p, q[i]) = texel_gradient(xs[i], ys[i], zs[i], self.min_nz, self.cap);
+        }
     }
 }
 
@@ -353,6 +386,17 @@ fn plans(len: usize) -> (Arc<dyn Fft<f32>>, Arc<dyn Fft<f32>>) {
     (planner.plan_fft_forward(len), planner.plan_fft_inverse(len))
 }
 
+/// The inverse real transform of length `len` (a spectrum of `len/2 + 1` values in, `len` real
+/// values out, unnormalised like [`plans`]' inverse), planned once per length.
+fn real_inverse_plan(len: usize) -> Arc<dyn ComplexToReal<f32>> {
+    static PLANNER: OnceLock<Mutex<RealFftPlanner<f32>>> = OnceLock::new();
+    PLANNER
+        .get_or_init(|| Mutex::new(RealFftPlanner::new()))
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .plan_fft_inverse(len)
+}
+
 /// Rows per rayon task: enough tasks to balance, few enough to amortise the scratch.
 fn rows_per_task(rows: usize) -> usize {
     (rows / (rayon::current_num_threads() * 8)).clamp(1, 64)
@@ -424,10 +468,13 @@ fn zeroed<T: Default + Send>(n: usize) -> Vec<T> {
 /// `p + i·q` by `fill(y0, rows)` (rows `y0 ..`, as many as `rows` holds).
 ///
 /// Passes: fill and FFT the rows of `a` (`h × w`); then, a few hundred columns at a time, gather
-/// the pairs of columns `kx`, `−kx` into a small buffer, FFT them, apply the filter and inverse
-/// FFT them while they are in cache, and put them back; inverse FFT the rows and keep the real
-/// part. The columns are gathered a slice of the image at a time instead of transposing the
-/// whole of `a` (which would need a second `8·w·h`-byte buffer): the FFTs see the same values.
+/// the pairs of columns `kx`, `−kx` into a small buffer, FFT them, apply the filter to column
+/// `kx` and inverse FFT it while it is in cache, and put it back; then inverse the rows with a
+/// real transform. The height is real, so its spectrum is Hermitian,
+/// `Ĥ(−kx, −ky) = conj Ĥ(kx, ky)`: the columns `0 ..= w/2` hold all of it, and the mirrors are
+/// needed only as the forward transform's input (for `Z̄m`), never filtered, inverted or put back.
+/// The columns are gathered a slice of the image at a time instead of transposing the whole of
+/// `a` (which would need a second `8·w·h`-byte buffer): the FFTs see the same values.
 fn solve_periodic(
     w: usize,
     h: usize,
@@ -435,7 +482,8 @@ fn solve_periodic(
     blur: Option<(&[f32], &[f32])>,
     fill: impl Fn(usize, &mut [C32]) + Sync,
 ) -> Vec<f32> {
-    let (fwd_w, inv_w) = plans(w);
+    let (fwd_w, _) = plans(w);
+    let inv_w = real_inverse_plan(w);
     let (fwd_h, inv_h) = plans(h);
     let n = w * h;
     let mut a: Vec<C32> = zeroed(n);
@@ -495,47 +543,48 @@ fn solve_periodic(
             .into_par_iter()
             .enumerate()
             .for_each_init(
-                || {
-                    (
-                        vec![C32::default(); scratch_len],
-                        vec![C32::default(); 2 * h],
-                    )
-                },
-                |(scratch, tmp), (i, (col, mirror))| {
+                || (vec![C32::default(); scratch_len], vec![C32::default(); h]),
+                |(scratch, filtered), (i, (col, mirror))| {
                     let kx = slice[i];
-                    let (ta, tb) = tmp.split_at_mut(h);
                     fwd_h.process_with_scratch(col, scratch);
                     match mirror {
                         Some(m) => {
                             fwd_h.process_with_scratch(m, scratch);
-                            filter(kx, col, m, ta);
-                            filter((w - kx) % w, m, col, tb);
-                            inv_h.process_with_scratch(ta, scratch);
-                            inv_h.process_with_scratch(tb, scratch);
-                            col.copy_from_slice(ta);
-                            m.copy_from_slice(tb);
+                            filter(kx, col, m, filtered);
                         }
-                        None => {
-                            filter(kx, col, col, ta);
-                            inv_h.process_with_scratch(ta, scratch);
-                            col.copy_from_slice(ta);
-                        }
+                        None => filter(kx, col, col, filtered),
                     }
+                    inv_h.process_with_scratch(filtered, scratch);
+                    col.copy_from_slice(filtered);
                 },
             );
-        columns::scatter(&buf, slice, &mut a, w, h, rpt);
+        // Only the columns `kx ≤ w/2` go back; the mirrors' places are not read again.
+        let own = k1 - k0;
+        columns::scatter(&buf[..own * h], &slice[..own], &mut a, w, h, rpt);
     }
     drop(buf);
+    // Each row's first `w/2 + 1` values are the row's half spectrum. Its values at 0 and (even
+    // `w`) at w/2 are real up to rounding; the real transform takes them as real.
+    let half = w / 2 + 1;
     let mut out = vec![0.0f32; n];
     out.par_chunks_mut(w * rpt)
         .zip(a.par_chunks_mut(w * rpt))
-        .for_each(|(o, chunk)| {
-            let mut scratch = vec![C32::default(); inv_w.get_inplace_scratch_len()];
-            inv_w.process_with_scratch(chunk, &mut scratch);
-            for (d, s) in o.iter_mut().zip(chunk.iter()) {
-                *d = s.re;
-            }
-        });
+        .for_each_init(
+            || vec![C32::default(); inv_w.get_scratch_len()],
+            |scratch, (o, chunk)| {
+                for (row, spectrum) in o.chunks_exact_mut(w).zip(chunk.chunks_exact_mut(w)) {
+                    let spectrum = &mut spectrum[..half];
+                    spectrum[0].im = 0.0;
+                    if w.is_multiple_of(2) {
+                        spectrum[half - 1].im = 0.0;
+                    }
+                    // Lengths are the plan's and the imaginary parts it needs zero are zero,
+                    // so this cannot fail.
+                    let done = inv_w.process_with_scratch(spectrum, row, scratch);
+                    debug_assert!(done.is_ok(), "{done:?}");
+                }
+            },
+        );
     out
 }
 
@@ -835,11 +884,27 @@ fn neumann_divergence(
                 if w > 1 {
                     d[w - 1] = diff(pr.get(w.wrapping_sub(2)).copied(), pr[w - 1], None);
                 }
-                let up = (row > 0).then(|| q_row(row - 1));
-                let down = (row + 1 < h).then(|| q_row(row + 1));
+                // `diff` down the column, one loop per case so that each vectorises.
                 let cur = q_row(row);
-                for x in 0..w {
-                    d[x] += diff(up.map(|r| r[x]), cur[x], down.map(|r| r[x]));
+                match (row > 0, row + 1 < h) {
+                    (true, true) => {
+                        let (up, down) = (q_row(row - 1), q_row(row + 1));
+                        for ((d, &a), &b) in d.iter_mut().zip(up).zip(down) {
+                            *d += 0.5 * (b - a);
+                        }
+                    }
+                    (false, true) => {
+                        for ((d, &c), &b) in d.iter_mut().zip(cur).zip(q_row(row + 1)) {
+                            *d += 0.5 * (c + b);
+                        }
+                    }
+                    (true, false) => {
+                        for ((d, &a), &c) in d.iter_mut().zip(q_row(row - 1)).zip(cur) {
+                            *d += -0.5 * (a + c);
+                        }
+                    }
+                    // (Adding the zero keeps the sign rule of the sum: −0 + 0 = +0.)
+                    (false, false) => d.iter_mut().for_each(|d| *d += 0.0),
                 }
             }
         },
@@ -1180,6 +1245,95 @@ mod tests {
         let scaled = integrate_normals(&normals, &params).unwrap();
         for (a, b) in one.data().iter().zip(scaled.data()) {
             assert!((a * -2.5 - b).abs() < 1e-4);
+        }
+    }
+
+    /// The periodic solver against its formula evaluated with naive f64 DFTs: `Ĥ = −i·(sx·P̂ +
+    /// sy·Q̂) / (|Dx|² + |Dy|²)`, `Ĥ(0) = 0`, for even and odd sizes (the Nyquist columns and
+    /// rows, the half spectrum the inverse rows take).
+    #[test]
+    fn periodic_solver_matches_naive_transforms() {
+        use std::f64::consts::PI;
+        let dft = |data: &[(f64, f64)], w: usize, h: usize, sign: f64| {
+            let mut out = vec![(0.0, 0.0); w * h];
+            for ky in 0..h {
+                for kx in 0..w {
+                    let (mut re, mut im) = (0.0, 0.0);
+                    for y in 0..h {
+                        for x in 0..w {
+                            let a = sign
+                                * 2.0
+                                * PI
+                                * ((kx * x) as f64 / w as f64 + (ky * y) as f64 / h as f64);
+                            let (c, s) = (a.cos(), a.sin());
+                            let (dr, di) = data[y * w + x];
+                            re += dr * c - di * s;
+                            im += dr * s + di * c;
+                        }
+                    }
+                    out[ky * w + kx] = (re, im);
+                }
+            }
+            out
+        };
+        let signed_sin = |k: usize, n: usize| {
+            if k == 0 || 2 * k == n {
+                0.0
+            } else {
+                let k = if 2 * k > n {
+                    k as f64 - n as f64
+                } else {
+                    k as f64
+                };
+                2.0 * (PI * k / n as f64).sin()
+            }
+        };
+        let power = |k: usize, n: usize| 4.0 * (PI * k as f64 / n as f64).sin().powi(2);
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            ((seed >> 40) as f64 / (1u64 << 24) as f64) - 0.5
+        };
+        for (w, h) in [(1usize, 1usize), (2, 3), (5, 4), (6, 7), (8, 8), (9, 6)] {
+            let p: Vec<f32> = (0..w * h).map(|_| next() as f32).collect();
+            let q: Vec<f32> = (0..w * h).map(|_| next() as f32).collect();
+            let pf = dft(
+                &p.iter().map(|&v| (v as f64, 0.0)).collect::<Vec<_>>(),
+                w,
+                h,
+                -1.0,
+            );
+            let qf = dft(
+                &q.iter().map(|&v| (v as f64, 0.0)).collect::<Vec<_>>(),
+                w,
+                h,
+                -1.0,
+            );
+            let mut spectrum = vec![(0.0, 0.0); w * h];
+            for ky in 0..h {
+                for kx in 0..w {
+                    let den = power(kx, w) + power(ky, h);
+                    if den == 0.0 {
+                        continue;
+                    }
+                    let (sx, sy) = (signed_sin(kx, w), signed_sin(ky, h));
+                    let i = ky * w + kx;
+                    let (re, im) = (sx * pf[i].0 + sy * qf[i].0, sx * pf[i].1 + sy * qf[i].1);
+                    spectrum[i] = (im / den, -re / den); // −i·(re + i·im) / den
+                }
+            }
+            let want = dft(&spectrum, w, h, 1.0);
+            let got = integrate_gradients(
+                &ScalarMap::from_vec(w, h, p).unwrap(),
+                &ScalarMap::from_vec(w, h, q).unwrap(),
+                Wrap::Repeat,
+            )
+            .unwrap();
+            for (g, &(re, im)) in got.data().iter().zip(&want) {
+                let (re, im) = (re / (w * h) as f64, im / (w * h) as f64);
+                assert!(im.abs() < 1e-9, "{w}×{h}: the reference is real");
+                assert!((*g as f64 - re).abs() < 2e-5, "{w}×{h}: {g} vs {re}");
+            }
         }
     }
 
