@@ -13,8 +13,8 @@
 //!
 //! The convention run also measures the row sample that [`aomap::detect::detect_convention`]
 //! reads on large maps: on the synthetic kinds at 1024² and on the materials, it scores every
-//! phase of a sample of one band in [`MAX_STRIDE`] (a quarter of the rows, which on these maps
-//! is fewer rows than a large map's sample reads) against the whole map.
+//! phase of a sample of one band in [`MAX_STRIDE`] (a sixteenth of the rows, which on these
+//! maps is far fewer rows than a large map's sample reads) against the whole map.
 //!
 //! Prints one line per map and a confusion table per set; exits 1 when any map is misclassified
 //! or a sample decides otherwise than its whole map.

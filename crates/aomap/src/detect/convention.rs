@@ -36,9 +36,9 @@
 //! ## Large maps: a sample of the rows
 //! The score is a ratio of sums over the whole map, and a map of several million texels holds
 //! far more evidence than the decision needs. [`detect_convention`] reads the rows in bands of
-//! [`BAND`] and, on maps of more than [`SAMPLE_TEXELS`], only every second or fourth band (so
-//! that at least [`SAMPLE_TEXELS`] are read, spread down the whole map): a 2048² map is read at
-//! a quarter, as are larger ones. At full resolution a band's first row also makes cells with
+//! [`BAND`] and, on maps of more than [`SAMPLE_TEXELS`], only one band in 2, 4, 8 or 16 (the
+//! largest step that still reads at least [`SAMPLE_TEXELS`], spread down the whole map): a 2048²
+//! map is read at a quarter, a 4096² one at a sixteenth, as are larger ones. At full resolution a band's first row also makes cells with
 //! the row above it; the coarse scales are formed from the bands read, and there a cell counts
 //! only where both of its rows are of one band read. Smaller maps are read whole. How closely the
 //! sampled score follows the whole map's is measured in `docs/detection.md` (every phase of
@@ -64,7 +64,7 @@ pub const BAND: usize = 32;
 pub const SAMPLE_TEXELS: usize = 1 << 20;
 
 /// The most bands a sample skips for one it reads: one band in `MAX_STRIDE`.
-pub const MAX_STRIDE: usize = 4;
+pub const MAX_STRIDE: usize = 16;
 
 /// Which bands of [`BAND`] rows [`detect_convention_sampled`] reads: those whose index is
 /// `phase` modulo `stride` (`stride` 1: the whole map).
@@ -84,8 +84,8 @@ impl BandSample {
     };
 
     /// The sample [`detect_convention`] reads of a `width × height` map: every band up to
-    /// [`SAMPLE_TEXELS`], else one in 2 or 4 (the largest power of two up to [`MAX_STRIDE`]
-    /// that keeps at least [`SAMPLE_TEXELS`]), from the first.
+    /// [`SAMPLE_TEXELS`], else one in 2, 4, 8 or 16 (the largest power of two up to
+    /// [`MAX_STRIDE`] that keeps at least [`SAMPLE_TEXELS`]), from the first.
     pub fn for_size(width: usize, height: usize) -> BandSample {
         let texels = width.saturating_mul(height);
         let mut stride = 1;

@@ -55,16 +55,18 @@ fn large_maps_are_read_in_a_sample_of_bands() {
     let whole = |w, h| BandSample::for_size(w, h) == BandSample::WHOLE;
     assert!(whole(1024, 1024) && whole(1448, 1448) && whole(1, 1) && whole(0, 5));
     assert_eq!(BandSample::for_size(1500, 1500).stride, 2);
-    for (w, h) in [(2048, 2048), (4096, 4096), (16384, 16384), (1 << 24, 1)] {
+    for (w, h, stride) in [
+        (2048, 2048, 4),
+        (2800, 2800, 4),
+        (2048, 4096, 8),
+        (4096, 4096, 16),
+        (16384, 16384, 16),
+        (1 << 24, 1, 16),
+    ] {
         let s = BandSample::for_size(w, h);
-        assert_eq!(
-            s,
-            BandSample {
-                stride: 4,
-                phase: 0
-            },
-            "{w}x{h}"
-        );
+        assert_eq!(s, BandSample { stride, phase: 0 }, "{w}x{h}");
+        // At least 2²⁰ texels read, as long as the map has them.
+        assert!(w * h / stride >= 1 << 20, "{w}x{h}");
     }
 }
 
