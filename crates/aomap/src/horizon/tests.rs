@@ -302,6 +302,9 @@ fn slice_visibility_matches_its_definition() {
         (0.0, -1.0, 0.0),
         (0.6, 0.0, -0.8),
         (0.0, 0.0, -1.0),
+        // Almost perpendicular to the slices along x: |n_p| about 10⁻⁷, never clamped.
+        (1.0e-7, 1.0, 0.0),
+        (1.0e-7, -1.0, 1.0e-7),
     ] {
         let l = (ax * ax + ay * ay + az * az).sqrt();
         let n = [ax / l, ay / l, az / l];

@@ -158,8 +158,9 @@ pub(crate) fn slice_visibility(
 }
 
 /// The smallest `|n_p|² = a² + b²` for which a side's horizon may be clamped to the tangent
-/// plane in [`slice_visibility`]: `N₊·N₋·max(|x|, |y|) ≥ 10⁻³⁶` stays a normal `f32`, and the
-/// sides below it (`|n_p| < 10⁻⁶`) contribute at most `π/2·10⁻⁶` whichever form they take.
+/// plane in [`slice_visibility`]: the product `N₊·N₋·max(|x|, |y|) ≥ 10⁻²⁴·10⁻¹²/√2` stays a
+/// normal `f32` (whose smallest is 1.2·10⁻³⁸), and the sides below it (`|n_p| < 10⁻⁶`)
+/// contribute at most `π/2·10⁻⁶` whichever form they take.
 pub(crate) const CLAMP_MIN_NP2: f32 = 1e-12;
 
 /// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
