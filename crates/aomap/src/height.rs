@@ -143,26 +143,46 @@ fn texel_gradient(nx: f32, ny: f32, nz: f32, min_nz: f32, cap: f32) -> (f32, f32
     ((-x * rz).clamp(-cap, cap), (y * rz).clamp(-cap, cap))
 }
 
-/// `dst[i] = p + i·q` of the texels of `rows` ([`texel_gradient`]), compiled for the level it
-/// runs on.
-struct GradientFill<'a> {
+/// [`texel_gradient`] of every texel of `rows`, into [`GradientsTo`], compiled for the level it
+/// runs on (the same operations at every level, so the same bits).
+struct Gradients<'a> {
     rows: [&'a [f32]; 3],
     min_nz: f32,
     cap: f32,
-    dst: &'a mut [C32],
+    to: GradientsTo<'a>,
 }
 
-impl Kernel for GradientFill<'_> {
+/// Where [`Gradients`] writes.
+enum GradientsTo<'a> {
+    /// `p + i·q`, the periodic solver's input.
+    Complex(&'a mut [C32]),
+    /// `p` and `q` apart.
+    Split(&'a mut [f32], &'a mut [f32]),
+}
+
+impl Kernel for Gradients<'_> {
     type Output = ();
 
     #[inline(always)]
     fn run<V: Vector>(self, _: V) {
         let [xs, ys, zs] = self.rows;
-        let n = self.dst.len();
-        let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
-        for (i, d) in self.dst.iter_mut().enumerate() {
-            let (p, q) = texel_gradient(xs[i], ys[i], zs[i], self.min_nz, self.cap);
-            *d = C32::new(p, q);
+        let (min_nz, cap) = (self.min_nz, self.cap);
+        match self.to {
+            GradientsTo::Complex(dst) => {
+                let n = dst.len();
+                let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
+                for (i, d) in dst.iter_mut().enumerate() {
+                    let (p, q) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+                    *d = C32::new(p, q);
+                }
+            }
+            GradientsTo::Split(p, q) => {
+                let n = p.len();
+                let (xs, ys, zs, q) = (&xs[..n], &ys[..n], &zs[..n], &mut q[..n]);
+                for (i, p) in p.iter_mut().enumerate() {
+                    (*p, q[i]) = texel_gradient(xs[i], ys[i], zs[i], min_nz, cap);
+                }
+            }
         }
     }
 }
@@ -249,11 +269,11 @@ fn integrate<N: NormalRows + ?Sized>(
         Wrap::Repeat => solve_periodic(w, h, params.height_scale, blur, |y0, dst| {
             let mut buf = Vec::new();
             let rows = rows_of(map, y0, dst.len() / w.max(1), &mut buf);
-            isa.run(GradientFill {
+            isa.run(Gradients {
                 rows,
                 min_nz,
                 cap,
-                dst,
+                to: GradientsTo::Complex(dst),
             });
         }),
         Wrap::Clamp => {
@@ -281,37 +301,12 @@ pub(crate) fn gradient_rows<N: NormalRows + ?Sized>(
     qr: &mut [f32],
 ) {
     let rows = rows_of(map, y0, pr.len() / map.width().max(1), buf);
-    isa.run(GradientSplit {
+    isa.run(Gradients {
         rows,
         min_nz,
         cap,
-        p: pr,
-        q: qr,
+        to: GradientsTo::Split(pr, qr),
     });
-}
-
-/// [`texel_gradient`] of every texel of `rows` into `p` and `q`, compiled for the level it
-/// runs on (the same operations at every level, so the same bits).
-struct GradientSplit<'a> {
-    rows: [&'a [f32]; 3],
-    min_nz: f32,
-    cap: f32,
-    p: &'a mut [f32],
-    q: &'a mut [f32],
-}
-
-impl Kernel for GradientSplit<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn run<V: Vector>(self, _: V) {
-        let [xs, ys, zs] = self.rows;
-        let n = self.p.len();
-        let (xs, ys, zs, q) = (&xs[..n], &ys[..n], &zs[..n], &mut self.q[..n]);
-        for (i, p) in self.p.iter_mut().enumerate() {
-            (*p, q[i]) = texel_gradient(xs[i], ys[i], zs[i], self.min_nz, self.cap);
-        }
-    }
 }
 
 /// Rows `y0 .. y0 + n` of `map` as `[x, y, z]` slices (row after row): borrowed when it is one
@@ -1276,16 +1271,14 @@ mod tests {
             }
             out
         };
+        // `2·sin(π·k̃/n)` for the signed frequency k̃: the sine's sign flips above n/2
+        // (sin(π(k − n)/n) = −sin(πk/n)), and at Nyquist the shift has no sign (0).
         let signed_sin = |k: usize, n: usize| {
-            if k == 0 || 2 * k == n {
-                0.0
-            } else {
-                let k = if 2 * k > n {
-                    k as f64 - n as f64
-                } else {
-                    k as f64
-                };
-                2.0 * (PI * k / n as f64).sin()
+            let s = 2.0 * (PI * k as f64 / n as f64).sin();
+            match (2 * k).cmp(&n) {
+                std::cmp::Ordering::Less => s,
+                std::cmp::Ordering::Greater => -s,
+                std::cmp::Ordering::Equal => 0.0,
             }
         };
         let power = |k: usize, n: usize| 4.0 * (PI * k as f64 / n as f64).sin().powi(2);
