@@ -276,12 +276,28 @@ impl<N: NormalRows + ?Sized> Kernel for SmoothedBand<'_, '_, N> {
                 convolve_row(plane, &src.kernel, r, wrap, &mut ext);
             }
         }
-        // Down the columns: output row i sums source rows i .. i + 2r of the band, tap by tap.
+        // Down the columns: output row i sums source rows i .. i + 2r of the band, tap by tap,
+        // a run of `RUN` texels at a time in registers (the same sums in the same order).
+        const RUN: usize = 32;
         for (out, rows) in [(&mut *xs, &*rx), (&mut *ys, &*ry), (&mut *zs, &*rz)] {
             for (i, o) in out.chunks_exact_mut(w).enumerate() {
+                let mut runs = o.chunks_exact_mut(RUN);
+                for (k, o) in (&mut runs).enumerate() {
+                    let mut acc = [-0.0f32; RUN];
+                    for (t, &kt) in src.kernel.iter().enumerate() {
+                        let at = (i + t) * w + k * RUN;
+                        let row: &[f32; RUN] = rows[at..at + RUN].try_into().expect("a run");
+                        for (a, &v) in acc.iter_mut().zip(row) {
+                            *a += kt * v;
+                        }
+                    }
+                    o.copy_from_slice(&acc);
+                }
+                let o = runs.into_remainder();
+                let x0 = w - o.len();
                 o.fill(-0.0);
                 for (t, &kt) in src.kernel.iter().enumerate() {
-                    let row = &rows[(i + t) * w..(i + t + 1) * w];
+                    let row = &rows[(i + t) * w + x0..(i + t + 1) * w];
                     for (o, &v) in o.iter_mut().zip(row) {
                         *o += kt * v;
                     }
