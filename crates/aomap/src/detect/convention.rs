@@ -38,8 +38,8 @@
 //! far more evidence than the decision needs. [`detect_convention`] reads the rows in bands of
 //! [`BAND`] and, on maps of more than [`SAMPLE_TEXELS`], only one band in 2, 4, 8 or 16 (the
 //! largest step that still reads at least [`SAMPLE_TEXELS`], spread down the whole map): a 2048²
-//! map is read at a quarter, a 4096² one at a sixteenth, as are larger ones. At full resolution a band's first row also makes cells with
-//! the row above it; the coarse scales are formed from the bands read, and there a cell counts
+//! map is read at a quarter, a 4096² one at a sixteenth, as are larger ones. At full
+//! resolution a band's first row also makes cells with the row above it; the coarse scales are formed from the bands read, and there a cell counts
 //! only where both of its rows are of one band read. Smaller maps are read whole. How closely the
 //! sampled score follows the whole map's is measured in `docs/detection.md` (every phase of
 //! every sample, on the synthetic and real sets); [`detect_convention_sampled`] takes the
