@@ -109,15 +109,30 @@ mod properties {
 
     use aomap::{Convention, NormalMap, PackedData, PackedNormals, Wrap};
     use proptest::prelude::*;
+    use proptest::test_runner::RngSeed;
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(12))]
+        // A fixed seed: the detector is a statistic with thresholds, so its rare misses must
+        // show on every run alike rather than on one run in many. 48 cases take about a second.
+        #![proptest_config(ProptestConfig {
+            cases: 48,
+            rng_seed: RngSeed::Fixed(0x7111_e5ee_d5ca_1e5d),
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
 
         /// Any crop of a tileable field that keeps between 55 % and 85 % of each period, at any
-        /// offset, in either convention, quantised to 8 bits, is told apart from a tile. (Not
-        /// the rivets: their panels are flat between the rivet rows, and a seam joining two flat
-        /// panels is seamless; nor the weave, whose threads repeat many times across the image,
-        /// so that many crop sizes are whole periods of the weave.)
+        /// offset, in either convention, quantised to 8 bits, is never confidently taken for a
+        /// tile; for fields without flat faces (cobbles, scratches, rock) it is always told
+        /// apart from one.
+        ///
+        /// A brick wall repeats every brick along a course and every two courses down the wall,
+        /// and its faces are flat: a crop a whole number of bricks wide, or one whose seams run
+        /// through flat faces of courses of the same parity, joins texels that continue each
+        /// other (about one brick crop in 600 of this range). The detector then reports weak evidence
+        /// (the command line warns) and never a confident `Repeat`. (Not the rivets: their
+        /// panels are flat between the rivet rows; nor the weave, whose threads repeat many
+        /// times across the image, so that many crop sizes are whole periods of the weave.)
         #[test]
         fn crops_never_tile(
             kind in prop::sample::select(vec![
@@ -139,7 +154,11 @@ mod properties {
                 w, h, 3, PackedData::U8(crop.to_rgb8(convention)), Convention::OpenGl,
             ).unwrap();
             let e = detect_tiling(&packed);
-            prop_assert_eq!(e.wrap, Wrap::Clamp, "{:?} {}x{} at ({}, {}): {:?}", kind, w, h, x, y, e);
+            let what = format!("{kind:?} {w}x{h} at ({x}, {y}): {e:?}");
+            prop_assert!(e.wrap == Wrap::Clamp || e.is_weak(), "confident Repeat: {}", what);
+            if kind != Kind::Bricks {
+                prop_assert_eq!(e.wrap, Wrap::Clamp, "{}", what);
+            }
         }
     }
 }
