@@ -13,6 +13,8 @@ Both use every core they can; the medians of a few runs are printed with the rat
 Last, the whole `aomap` command as a user runs it (`target/release/aomap`: decode the 2048²
 normal map of the same sample, detect its convention, integrate its height, sweep 8 slices,
 encode the PNG) against the same snowy sweep, which is given the height field in memory.
+`--height none` keeps the command from taking the sample's height map, which lies next to the
+normal map, in place of the integration.
 """
 import os
 import subprocess
@@ -59,7 +61,8 @@ def main():
     for _ in range(5):
         t = time.perf_counter()
         subprocess.run([AOMAP, os.path.join(tmp, "n.png"), "-o", os.path.join(tmp, "ao.png"),
-                        "--method", "horizon", "--directions", "8", "--overwrite", "-q"],
+                        "--method", "horizon", "--directions", "8", "--height", "none",
+                        "--overwrite", "-q"],
                        check=True)
         whole.append(time.perf_counter() - t)
     whole_s = sorted(whole)[len(whole) // 2]

@@ -6,20 +6,30 @@ use std::f32::consts::{FRAC_PI_2, PI};
 
 /// `atan x` for `|x| ≤ 1`: Abramowitz & Stegun 4.4.49, `|error| ≤ 2·10⁻⁸` (plus f32 rounding).
 #[inline(always)]
-#[allow(clippy::excessive_precision)] // the coefficients as published
 pub(crate) fn atan_unit(x: f32) -> f32 {
-    // Horner's rule with fused multiply-adds (one rounding per step; native on x86-64 with
-    // FMA, i.e. every CPU the vector paths run on, and on ARMv8).
-    let x2 = x * x;
-    let p = 0.0028662257f32.mul_add(x2, -0.0161657367);
-    let p = p.mul_add(x2, 0.0429096138);
-    let p = p.mul_add(x2, -0.0752896400);
-    let p = p.mul_add(x2, 0.1065626393);
-    let p = p.mul_add(x2, -0.1420889944);
-    let p = p.mul_add(x2, 0.1999355085);
-    let p = p.mul_add(x2, -0.3333314528);
-    let p = p.mul_add(x2, 1.0);
-    x * p
+    x * atan_poly(x * x)
+}
+
+/// The polynomial `P` of [`atan_unit`], `atan x = x·P(x²)`, at `x2 = x²`.
+///
+/// Evaluated by Estrin's scheme: the pairs `c₂ₖ + c₂ₖ₊₁·x²` are formed together and joined
+/// with `x⁴` and `x⁸`, so the longest chain is four fused multiply-adds after `x⁸`, not eight
+/// one after the other as with Horner's rule. The visibility waits on this chain for every
+/// texel and slice. One rounding per fused step; fused multiply-adds are native on x86-64
+/// with FMA, which every CPU the vector paths run on has, and on ARMv8.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // the coefficients as published
+pub(crate) fn atan_poly(x2: f32) -> f32 {
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let c01 = (-0.3333314528f32).mul_add(x2, 1.0);
+    let c23 = (-0.1420889944f32).mul_add(x2, 0.1999355085);
+    let c45 = (-0.0752896400f32).mul_add(x2, 0.1065626393);
+    let c67 = (-0.0161657367f32).mul_add(x2, 0.0429096138);
+    let c03 = c23.mul_add(x4, c01);
+    let c47 = c67.mul_add(x4, c45);
+    let c07 = c47.mul_add(x8, c03);
+    (0.0028662257f32 * x8).mul_add(x8, c07)
 }
 
 /// `atan2(y, x)` for `x ≥ 0` (0 when both are 0), with one division:
@@ -113,11 +123,15 @@ fn side_with(t: f32, (q, atan_t): (f32, f32), cg: f32, sg: f32, g: f32) -> (f32,
 /// θ₋ − θ₊ = atan2(s₋·c₊ − s₊·c₋, c₋·c₊ + s₋·s₊)
 /// ```
 ///
-/// (the angle of `(c₋ + i·s₋)·conj(c₊ + i·s₊)`, inside `(−π, π)` since both `c ≥ 0`). One
-/// division, `1/(N₊·N₋·max(|x|, |y|))` for the arctangent `atan2(y, x)`, gives both `1/N`
-/// and the arctangent's ratio, and one polynomial the angle. A side whose `|n_p|² = a² + b²` is
-/// below [`CLAMP_MIN_NP2`] is taken as free: its share is at most `π·|n_p|/2` either way, and
-/// the product stays a normal `f32`.
+/// (the angle of `(c₋ + i·s₋)·conj(c₊ + i·s₊)`, inside `(−π, π)` since both `c ≥ 0`). Two
+/// divisions, `1/(N₊·N₋)` for both `1/N` and `min(|x|, |y|)/max(|x|, |y|)` for the arctangent
+/// `atan2(y, x)`, and one polynomial `P` give it. The reflections of the arctangent fold
+/// into the factors around the polynomial, `atan2(y, x) = ±(o + k·r·P(r²))` with
+/// `o ∈ {0, π/2, π}` and `k = ±1` by octant. So `V = c₁·P + c₀` is one fused step after it,
+/// and the chain of dependent operations stays short: the pass waits on that chain more than
+/// on the number of operations. A side whose `|n_p|² = a² + b²` is below
+/// [`CLAMP_MIN_NP2`] is taken as free: its share is at most `π·|n_p|/2` either way, and
+/// `N₊·N₋` stays a normal `f32`.
 #[inline(always)]
 pub(crate) fn slice_visibility(
     minus: f32,
@@ -147,20 +161,35 @@ pub(crate) fn slice_visibility(
     let (ax, ay) = (x.abs(), y.abs());
     let big = ay > ax;
     let (num, den) = if big { (ax, ay) } else { (ay, ax) };
-    let nn = np * nm;
-    let r = 1.0 / (nn * den);
-    let p = atan_unit(num * nn * r);
-    let p = if big { FRAC_PI_2 - p } else { p };
-    let p = if x < 0.0 { PI - p } else { p };
-    let rd = r * den;
-    let free = cp * (a * cp - b * sp) * (rd * nm) + cm * (a * cm + b * sm) * (rd * np);
-    0.5 * (free + b * p.copysign(y))
+    // The two divisions depend on nothing computed after them, so they overlap each other
+    // and the arctangent's octant logic.
+    let inv_nn = 1.0 / (np * nm);
+    let ratio = num / den;
+    let poly = atan_poly(ratio * ratio);
+    // atan2(y, x) = ±(o + k·ratio·P), signed like y: o = π/2, k = −1 for |y| > |x| (the
+    // reflection about π/4), then o → π − o, k → −k for x < 0.
+    let off = if big {
+        FRAC_PI_2
+    } else if x < 0.0 {
+        PI
+    } else {
+        0.0
+    };
+    let half_b = if y.is_sign_negative() {
+        -0.5 * b
+    } else {
+        0.5 * b
+    };
+    let slope = if big != (x < 0.0) { -half_b } else { half_b } * ratio;
+    let free = cp * (a * cp - b * sp) * (nm * inv_nn) + cm * (a * cm + b * sm) * (np * inv_nn);
+    // V = ½·free + ½·b·atan2(y, x): everything but the polynomial is ready before it.
+    slope.mul_add(poly, 0.5 * free + half_b * off)
 }
 
 /// The smallest `|n_p|² = a² + b²` for which a side's horizon may be clamped to the tangent
-/// plane in [`slice_visibility`]: the product `N₊·N₋·max(|x|, |y|) ≥ 10⁻²⁴·10⁻¹²/√2` stays a
-/// normal `f32` (whose smallest is 1.2·10⁻³⁸), and the sides below it (`|n_p| < 10⁻⁶`)
-/// contribute at most `π/2·10⁻⁶` whichever form they take.
+/// plane in [`slice_visibility`]: the product `N₊·N₋ ≥ 10⁻²⁴` stays a normal `f32` (whose
+/// smallest is 1.2·10⁻³⁸), and so does the ratio's divisor `max(|x|, |y|) ≥ 10⁻¹²/√2`; the
+/// sides below it (`|n_p| < 10⁻⁶`) contribute at most `π/2·10⁻⁶` whichever form they take.
 pub(crate) const CLAMP_MIN_NP2: f32 = 1e-12;
 
 /// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
