@@ -272,16 +272,7 @@ pub(crate) fn read_unit_run<V: Vector>(
 ) -> [f32; LANES] {
     let o = first % LANES;
     let at = s.index(m, first - o);
-    let row =
-        |at: usize| -> &[i16; LANES] { src[at..at + LANES].try_into().expect("LANES values") };
-    // The next strip's row is needed only for o > 0 (it is past the layout's end for the last
-    // strip's o = 0).
-    let next = if o > 0 {
-        row(at + s.strip_len())
-    } else {
-        row(at)
-    };
-    runs::unit_run(v, row(at), next, o, UNIT_STEP)
+    runs::unit_run_in(v, src, at, at + s.strip_len(), o, UNIT_STEP)
 }
 
 /// The plane `src`, in the strip layout of steep (`shallow = false`) or shallow directions,
@@ -463,10 +454,7 @@ pub(crate) fn lerp_run<V: Vector>(
 ) -> [f32; LANES] {
     let o = i0 % LANES;
     let a = s.index(m, i0 - o);
-    let b = a + s.strip_len();
-    let run =
-        |at: usize| -> &[f32; LANES] { heights[at..at + LANES].try_into().expect("LANES values") };
-    runs::lerp_run(v, run(a), run(b), o, f)
+    runs::lerp_run_in(v, heights, a, a + s.strip_len(), o, f)
 }
 
 /// The `LANES` values at minor indices `first ..` (`first + LANES ≤ N`) of major index `m`

@@ -7,6 +7,14 @@
 //! blended; `vmaskmovps`). The portable code is a loop per lane, which the compiler does not
 //! vectorise for a split that varies from run to run: on an AVX2 CPU these runs were about a
 //! tenth of the horizon stage before they had kernels of their own.
+//!
+//! The runs the sweep reads most, the interpolated heights and the fixed-point normals, are
+//! read on AVX2 straight from the layout where it holds the values around both rows
+//! ([`lerp_run_in`], [`unit_run_in`]): one unaligned load from `o` into the first row (running
+//! on into the values after it), one ending at `o` in the second row (starting in the values
+//! before it), blended by lane. That is two loads and a blend per run of normals, where the
+//! two-row table takes four loads, four permutes and two blends; the 4096² horizon stage took
+//! 1 347 → 1 261 ms (medians of seven alternating runs), with the same output bit for bit.
 
 use super::{SimdLevel, Vector, LANES};
 
@@ -74,6 +82,76 @@ pub(crate) fn unit_run<V: Vector>(
         *d = x as f32 * step;
     }
     v
+}
+
+/// [`lerp_run`] of the rows `src[a .. a + LANES]` and `src[b .. b + LANES]`, from the layout
+/// itself: on AVX2, where the layout holds the values around both rows, each of the two runs
+/// (at `o` and `o + 1`) is two unaligned loads across the rows' neighbours, blended, instead
+/// of four loads and four permutes (the same values, so the same result).
+#[inline(always)]
+pub(crate) fn lerp_run_in<V: Vector>(
+    v: V,
+    src: &[f32],
+    a: usize,
+    b: usize,
+    o: usize,
+    f: f32,
+) -> [f32; LANES] {
+    assert!(o < LANES);
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2
+        && b + o >= LANES
+        && a + o + LANES < src.len()
+        && b + o < src.len()
+    {
+        let lo = src[a + o..a + o + LANES + 1]
+            .try_into()
+            .expect("LANES + 1 values");
+        let hi = src[b + o - LANES..b + o + 1]
+            .try_into()
+            .expect("LANES + 1 values");
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+        return unsafe { avx2::lerp_blend(lo, hi, o, f) };
+    }
+    let row =
+        |at: usize| -> &[f32; LANES] { src[at..at + LANES].try_into().expect("LANES values") };
+    lerp_run(v, row(a), row(b), o, f)
+}
+
+/// [`unit_run`] of the rows `src[a .. a + LANES]` and (for `o > 0`) `src[b .. b + LANES]`, from
+/// the layout itself: on AVX2, where the layout holds the values around both rows, one
+/// unaligned load across each row's neighbours, blended, instead of four loads and four
+/// permutes (the same values, so the same result).
+#[inline(always)]
+pub(crate) fn unit_run_in<V: Vector>(
+    v: V,
+    src: &[i16],
+    a: usize,
+    b: usize,
+    o: usize,
+    step: f32,
+) -> [f32; LANES] {
+    assert!(o < LANES);
+    let row =
+        |at: usize| -> &[i16; LANES] { src[at..at + LANES].try_into().expect("LANES values") };
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        if o == 0 {
+            let r = row(a);
+            // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+            return unsafe { avx2::unit_blend(r, r, 0, step) };
+        }
+        if b + o >= LANES && a + o + LANES <= src.len() && b + o <= src.len() {
+            let lo = src[a + o..a + o + LANES].try_into().expect("LANES values");
+            let hi = src[b + o - LANES..b + o].try_into().expect("LANES values");
+            // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+            return unsafe { avx2::unit_blend(lo, hi, o, step) };
+        }
+    }
+    // The second row is needed only for o > 0 (it is past the layout's end for the last
+    // strip's o = 0).
+    let next = if o > 0 { row(b) } else { row(a) };
+    unit_run(v, row(a), next, o, step)
 }
 
 /// The run of `src` whose lanes `..LANES − o` are `src[a ..]` and whose lanes `LANES − o ..`
@@ -310,6 +388,74 @@ mod avx2 {
             _mm256_storeu_ps(out.as_mut_ptr().add(HALF), v[1]);
         }
         out
+    }
+
+    /// See [`super::lerp_run_in`]: `lo` and `hi` are the 17 values from `o` of the first row
+    /// and up to `o + 1` of the second, with their neighbours in the layout; the run at `o`
+    /// takes its lanes `..LANES − o` from `lo`, the run at `o + 1` its lanes `..LANES − 1 − o`
+    /// from `lo[1..]`, the rest from `hi` and `hi[1..]`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn lerp_blend(
+        lo: &[f32; LANES + 1],
+        hi: &[f32; LANES + 1],
+        o: usize,
+        f: f32,
+    ) -> [f32; LANES] {
+        let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let (n0, n1) = (
+            _mm256_set1_epi32((LANES - o) as i32),
+            _mm256_set1_epi32((LANES - o) as i32 - 1),
+        );
+        let f = _mm256_set1_ps(f);
+        store(std::array::from_fn(|h| {
+            let lane = _mm256_add_epi32(iota, _mm256_set1_epi32((h * HALF) as i32));
+            let (m0, m1) = (
+                _mm256_castsi256_ps(_mm256_cmpgt_epi32(n0, lane)),
+                _mm256_castsi256_ps(_mm256_cmpgt_epi32(n1, lane)),
+            );
+            // SAFETY: `h·8 + 1 + 8 ≤ 17`: unaligned 256-bit loads inside both arrays.
+            let (l0, l1, h0, h1) = unsafe {
+                let (lo, hi) = (lo.as_ptr().add(h * HALF), hi.as_ptr().add(h * HALF));
+                (
+                    _mm256_loadu_ps(lo),
+                    _mm256_loadu_ps(lo.add(1)),
+                    _mm256_loadu_ps(hi),
+                    _mm256_loadu_ps(hi.add(1)),
+                )
+            };
+            let (w0, w1) = (_mm256_blendv_ps(h0, l0, m0), _mm256_blendv_ps(h1, l1, m1));
+            // `w0 + (w1 − w0)·f` with a separate product and sum, as the portable kernel.
+            _mm256_add_ps(w0, _mm256_mul_ps(_mm256_sub_ps(w1, w0), f))
+        }))
+    }
+
+    /// See [`super::unit_run_in`]: lanes `..LANES − o` from `lo` (the first row's values from
+    /// `o`), the others from `hi` (the second row's values up to `o`), widened and scaled.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn unit_blend(
+        lo: &[i16; LANES],
+        hi: &[i16; LANES],
+        o: usize,
+        step: f32,
+    ) -> [f32; LANES] {
+        // SAFETY: both arrays hold 16 values of 2 bytes, one unaligned 256-bit load each.
+        let (l, h) = unsafe {
+            (
+                _mm256_loadu_si256(lo.as_ptr().cast()),
+                _mm256_loadu_si256(hi.as_ptr().cast()),
+            )
+        };
+        let lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let take_lo = _mm256_cmpgt_epi16(_mm256_set1_epi16((LANES - o) as i16), lane);
+        let x = _mm256_blendv_epi8(h, l, take_lo);
+        let step = _mm256_set1_ps(step);
+        let widen = |v: __m128i| _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(v)), step);
+        store([
+            widen(_mm256_castsi256_si128(x)),
+            widen(_mm256_extracti128_si256::<1>(x)),
+        ])
     }
 
     /// See [`super::lerp_run`]: the two rows as one table, the runs at `o` and `o + 1`.
