@@ -13,8 +13,8 @@
 //! ([`lerp_run_in`], [`unit_run_in`]): one unaligned load from `o` into the first row (running
 //! on into the values after it), one ending at `o` in the second row (starting in the values
 //! before it), blended by lane. That is two loads and a blend per run of normals, where the
-//! two-row table takes four loads, four permutes and two blends; the 4096² horizon stage took
-//! 1 347 → 1 261 ms (medians of seven alternating runs), with the same output bit for bit.
+//! two-row table takes four loads, four permutes and two blends; the values, and so the
+//! results, are the same.
 
 use super::{SimdLevel, Vector, LANES};
 
