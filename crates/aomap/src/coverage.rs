@@ -27,6 +27,8 @@ use rayon::prelude::*;
 pub struct Coverage {
     width: usize,
     height: usize,
+    /// One flag per texel, row-major; empty when every texel is valid (`missing == 0`), so
+    /// that a map without gaps, the usual case, costs no mask.
     valid: Vec<bool>,
     missing: usize,
 }
@@ -91,33 +93,50 @@ impl Coverage {
     /// tabulated per channel value; other sources are decoded.
     pub fn of_normals<R: NormalRows + ?Sized>(map: &R) -> Coverage {
         let (w, h) = (map.width(), map.height());
-        let mut valid = vec![true; w * h];
         let black = BlackBytes::new();
-        let missing = valid
-            .par_chunks_mut(w.max(1))
-            .enumerate()
+        // Marks row `row` into `out` and counts its no-data texels.
+        let mark =
+            |(xs, ys, zs): &mut (Vec<f32>, Vec<f32>, Vec<f32>), row: usize, out: &mut [bool]| {
+                if let Some((bytes, channels)) = map.rgb8_row(row) {
+                    return black.mark(bytes, channels, out);
+                }
+                let [x, y, z] = match map.borrowed_row(row) {
+                    Some(planes) => planes,
+                    None => {
+                        map.decode_row_into(row, xs, ys, zs);
+                        [&xs[..], &ys[..], &zs[..]]
+                    }
+                };
+                let mut missing = 0;
+                for (i, v) in out.iter_mut().enumerate() {
+                    *v = !is_no_data(x[i], y[i], z[i]);
+                    missing += usize::from(!*v);
+                }
+                missing
+            };
+        let scratch = || (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]);
+        // Most maps have no gaps: count first, into one row per task, and build the mask only
+        // for the rows that have some.
+        let per_row: Vec<usize> = (0..h)
+            .into_par_iter()
             .map_init(
-                || (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]),
-                |(xs, ys, zs), (row, out)| {
-                    if let Some((bytes, channels)) = map.rgb8_row(row) {
-                        return black.mark(bytes, channels, out);
-                    }
-                    let [x, y, z] = match map.borrowed_row(row) {
-                        Some(planes) => planes,
-                        None => {
-                            map.decode_row_into(row, xs, ys, zs);
-                            [&xs[..], &ys[..], &zs[..]]
-                        }
-                    };
-                    let mut missing = 0;
-                    for (i, v) in out.iter_mut().enumerate() {
-                        *v = !is_no_data(x[i], y[i], z[i]);
-                        missing += usize::from(!*v);
-                    }
-                    missing
-                },
+                || (scratch(), vec![true; w]),
+                |(planes, out), row| mark(planes, row, out),
             )
-            .sum();
+            .collect();
+        let missing = per_row.iter().sum();
+        if missing == 0 {
+            return Self::complete(w, h);
+        }
+        let mut valid = vec![true; w * h];
+        valid
+            .par_chunks_mut(w.max(1))
+            .zip(per_row.par_iter())
+            .enumerate()
+            .filter(|(_, (_, &n))| n > 0)
+            .for_each_init(scratch, |planes, (row, (out, _))| {
+                mark(planes, row, out);
+            });
         Coverage {
             width: w,
             height: h,
@@ -135,6 +154,9 @@ impl Coverage {
 
     fn from_valid(width: usize, height: usize, valid: Vec<bool>) -> Coverage {
         let missing = valid.iter().filter(|v| !**v).count();
+        if missing == 0 {
+            return Self::complete(width, height);
+        }
         Coverage {
             width,
             height,
@@ -153,8 +175,22 @@ impl Coverage {
         self.height
     }
 
+    /// Every texel of a `width × height` map valid (no mask is held).
+    fn complete(width: usize, height: usize) -> Coverage {
+        Coverage {
+            width,
+            height,
+            valid: Vec::new(),
+            missing: 0,
+        }
+    }
+
     /// Whether texel `i` (row-major) holds a surface.
     pub fn is_valid(&self, i: usize) -> bool {
+        if self.missing == 0 {
+            assert!(i < self.width * self.height, "texel {i} outside the map");
+            return true;
+        }
         self.valid[i]
     }
 
@@ -171,6 +207,12 @@ impl Coverage {
     /// The texels valid in both `self` and `other`; [`Error::BufferSize`] when their sizes differ.
     pub fn intersect(&self, other: &Coverage) -> Result<Coverage> {
         self.check_size(other.width, other.height)?;
+        if self.is_complete() {
+            return Ok(other.clone());
+        }
+        if other.is_complete() {
+            return Ok(self.clone());
+        }
         let valid = self
             .valid
             .iter()
@@ -248,6 +290,40 @@ mod tests {
         let c = Coverage::of_normals(&planes);
         assert_eq!(c.missing(), 3);
         assert!(c.is_valid(3));
+    }
+
+    #[test]
+    fn complete_maps_hold_no_mask_and_gaps_mark_only_their_texels() {
+        let flat = NormalMap::flat(3, 4).unwrap();
+        let full = Coverage::of_normals(&flat);
+        assert!(full.is_complete() && full.valid.is_empty());
+        assert!((0..12).all(|i| full.is_valid(i)));
+        assert_eq!(full, Coverage::from_valid(3, 4, vec![true; 12]));
+        // Gaps in rows 1 and 3 only: the other rows' texels stay valid.
+        let gaps = NormalMap::from_fn(3, 4, |x, y| match (x, y) {
+            (0, 1) | (2, 3) => [0.0, 0.0, 0.0],
+            _ => [0.0, 0.0, 1.0],
+        })
+        .unwrap();
+        let part = Coverage::of_normals(&gaps);
+        let expected: Vec<bool> = (0..12).map(|i| i != 3 && i != 11).collect();
+        assert_eq!(part, Coverage::from_valid(3, 4, expected.clone()));
+        assert_eq!(
+            (0..12).map(|i| part.is_valid(i)).collect::<Vec<_>>(),
+            expected
+        );
+        assert_eq!(part.missing(), 2);
+        assert_eq!(full.intersect(&part).unwrap(), part);
+        assert_eq!(part.intersect(&full).unwrap(), part);
+        // Nothing to flatten or fill on a complete map.
+        let mut map = gaps.clone();
+        full.flatten(&mut map).unwrap();
+        assert_eq!(map, gaps);
+        let mut ao = ScalarMap::from_vec(3, 4, vec![0.5; 12]).unwrap();
+        full.fill(&mut ao, 1.0).unwrap();
+        assert!(ao.data().iter().all(|&v| v == 0.5));
+        part.fill(&mut ao, 1.0).unwrap();
+        assert_eq!(ao.data().iter().filter(|&&v| v == 1.0).count(), 2);
     }
 
     #[test]

@@ -37,8 +37,8 @@
 //! The score is a ratio of sums over the whole map, and a map of several million texels holds
 //! far more evidence than the decision needs. [`detect_convention`] reads the rows in bands of
 //! [`BAND`] and, on maps of more than [`SAMPLE_TEXELS`], only one band in 2, 4, 8 or 16 (the
-//! largest step that still reads at least [`SAMPLE_TEXELS`], spread down the whole map): a 2048²
-//! map is read at a quarter, a 4096² one at a sixteenth, as are larger ones. At full
+//! largest step that still reads at least [`SAMPLE_TEXELS`], spread down the whole map): a 1024²
+//! map is read at a quarter, a 2048² one at a sixteenth, as are larger ones. At full
 //! resolution a band's first row also makes cells with the row above it; the coarse scales are formed from the bands read, and there a cell counts
 //! only where both of its rows are of one band read. Smaller maps are read whole. How closely the
 //! sampled score follows the whole map's is measured in `docs/detection.md` (every phase of
@@ -60,8 +60,9 @@ pub const WEAK_CONFIDENCE: f32 = 0.05;
 pub const BAND: usize = 32;
 
 /// Maps of more texels than this are read in a sample of their bands (see the module docs),
-/// which still covers at least this many texels: a whole 1024² map.
-pub const SAMPLE_TEXELS: usize = 1 << 20;
+/// which still covers at least this many texels: a whole 512² map, four times the samples
+/// that `docs/detection.md` finds deciding as their whole maps in every phase.
+pub const SAMPLE_TEXELS: usize = 1 << 18;
 
 /// The most bands a sample skips for one it reads: one band in `MAX_STRIDE`.
 pub const MAX_STRIDE: usize = 16;

@@ -1,5 +1,6 @@
 //! The convention detector on every synthetic kind, in both conventions, whole and sampled.
 
+use aomap::detect::convention::SAMPLE_TEXELS;
 use aomap::detect::*;
 use aomap::normals_from_height;
 use aomap::Wrap;
@@ -53,20 +54,22 @@ fn flat_maps_are_weak() {
 #[test]
 fn large_maps_are_read_in_a_sample_of_bands() {
     let whole = |w, h| BandSample::for_size(w, h) == BandSample::WHOLE;
-    assert!(whole(1024, 1024) && whole(1448, 1448) && whole(1, 1) && whole(0, 5));
-    assert_eq!(BandSample::for_size(1500, 1500).stride, 2);
+    assert!(whole(512, 512) && whole(724, 724) && whole(1, 1) && whole(0, 5));
+    assert_eq!(BandSample::for_size(800, 800).stride, 2);
     for (w, h, stride) in [
-        (2048, 2048, 4),
-        (2800, 2800, 4),
-        (2048, 4096, 8),
+        (1024, 1024, 4),
+        (1448, 1448, 4),
+        (1500, 1500, 8),
+        (2048, 2048, 16),
+        (2048, 4096, 16),
         (4096, 4096, 16),
         (16384, 16384, 16),
         (1 << 24, 1, 16),
     ] {
         let s = BandSample::for_size(w, h);
         assert_eq!(s, BandSample { stride, phase: 0 }, "{w}x{h}");
-        // At least 2²⁰ texels read, as long as the map has them.
-        assert!(w * h / stride >= 1 << 20, "{w}x{h}");
+        // At least SAMPLE_TEXELS read, as long as the map has them.
+        assert!(w * h / stride >= SAMPLE_TEXELS, "{w}x{h}");
     }
 }
 
