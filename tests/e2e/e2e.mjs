@@ -124,8 +124,13 @@ try {
     });
     // The sample is 512², so a 256 px live preview is a real (2×) downscale.
     await page.selectOption("#proxy-size", "256");
-    await page.waitForFunction(() => document.body.dataset.aoKind === "proxy");
+    // The observer's record, not the current state: a fast full-resolution refresh may
+    // replace the proxy before a poll sees it.
+    await page.waitForFunction(() => window.__kinds.includes("proxy"));
     await page.waitForFunction(() => !document.querySelector("#status.busy"));
+    await page.evaluate(() => {
+      window.__kinds = [];
+    });
     const slider = page.locator("#param-step-range");
     const box = await slider.boundingBox();
     const [min, max] = await slider.evaluate((el) => [Number(el.min), Number(el.max)]);

@@ -161,8 +161,8 @@ pub(crate) fn slice_visibility(
     let (ax, ay) = (x.abs(), y.abs());
     let big = ay > ax;
     let (num, den) = if big { (ax, ay) } else { (ay, ax) };
-    // The two divisions depend on nothing computed after them, so they overlap each other
-    // and the arctangent's octant logic.
+    // The two divisions need only the two directions, so they run side by side, and beside
+    // the arctangent's octant logic.
     let inv_nn = 1.0 / (np * nm);
     let ratio = num / den;
     let poly = atan_poly(ratio * ratio);
