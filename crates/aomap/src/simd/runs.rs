@@ -3,18 +3,18 @@
 //! `LANES − o` values of that row and the first `o` of the same row of the next strip.
 //!
 //! AVX-512 reads and writes such a run with masked loads and stores, or two-table permutes;
-//! AVX2 with the same on two halves of eight lanes (`vpermps` of each half and its neighbour,
-//! blended; `vmaskmovps`). The portable code is a loop per lane, which the compiler does not
-//! vectorise for a split that varies from run to run: on an AVX2 CPU these runs were about a
-//! tenth of the horizon stage before they had kernels of their own.
+//! AVX2 with masked loads and stores on two halves of eight lanes (`vmaskmovps`). The portable
+//! code is a loop per lane, which the compiler does not vectorise for a split that varies from
+//! run to run: on an AVX2 CPU these runs were about a tenth of the horizon stage before they
+//! had kernels of their own.
 //!
 //! The runs the sweep reads most, the interpolated heights and the fixed-point normals, are
 //! read on AVX2 straight from the layout where it holds the values around both rows
 //! ([`lerp_run_in`], [`unit_run_in`]): one unaligned load from `o` into the first row (running
 //! on into the values after it), one ending at `o` in the second row (starting in the values
-//! before it), blended by lane. That is two loads and a blend per run of normals, where the
-//! two-row table takes four loads, four permutes and two blends; the values, and so the
-//! results, are the same.
+//! before it), blended by lane; two loads and a blend per run of normals. At the layout's
+//! edges, and for [`lerp_run`] and [`unit_run`] given two rows, the same kernel reads the two
+//! rows copied side by side. The values, and so the results, are those of the portable code.
 
 use super::{SimdLevel, Vector, LANES};
 
@@ -35,14 +35,16 @@ pub(crate) fn lerp_run<V: Vector>(
         // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F.
         return unsafe { avx512::lerp_run(a, b, o, f) };
     }
-    #[cfg(target_arch = "x86_64")]
-    if V::LEVEL == SimdLevel::Avx2 {
-        // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
-        return unsafe { avx2::lerp_run(a, b, o, f) };
-    }
     let mut run = [0.0f32; 2 * LANES];
     run[..LANES].copy_from_slice(a);
     run[LANES..].copy_from_slice(b);
+    #[cfg(target_arch = "x86_64")]
+    if V::LEVEL == SimdLevel::Avx2 {
+        // The two rows side by side hold both runs: the blend takes every lane from them.
+        let r: &[f32; LANES + 1] = run[o..o + LANES + 1].try_into().expect("LANES + 1 values");
+        // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
+        return unsafe { avx2::lerp_blend(r, r, o, f) };
+    }
     let r = &run[o..o + LANES + 1];
     let mut v = [0.0f32; LANES];
     for l in 0..LANES {
@@ -70,8 +72,13 @@ pub(crate) fn unit_run<V: Vector>(
     }
     #[cfg(target_arch = "x86_64")]
     if V::LEVEL == SimdLevel::Avx2 {
+        // The two rows side by side hold the run: the blend takes every lane from them.
+        let mut run = [0i16; 2 * LANES];
+        run[..LANES].copy_from_slice(a);
+        run[LANES..].copy_from_slice(b);
+        let r: &[i16; LANES] = run[o..o + LANES].try_into().expect("LANES values");
         // SAFETY: an AVX2 token exists only where the CPU supports AVX2.
-        return unsafe { avx2::unit_run(a, b, o, step) };
+        return unsafe { avx2::unit_blend(r, r, o, step) };
     }
     let mut v = [0.0f32; LANES];
     let (lo, hi) = v.split_at_mut(LANES - o);
@@ -86,8 +93,8 @@ pub(crate) fn unit_run<V: Vector>(
 
 /// [`lerp_run`] of the rows `src[a .. a + LANES]` and `src[b .. b + LANES]`, from the layout
 /// itself: on AVX2, where the layout holds the values around both rows, each of the two runs
-/// (at `o` and `o + 1`) is two unaligned loads across the rows' neighbours, blended, instead
-/// of four loads and four permutes (the same values, so the same result).
+/// (at `o` and `o + 1`) is two unaligned loads across the rows' neighbours, blended, with no
+/// copy of the rows (the same values, so the same result).
 #[inline(always)]
 pub(crate) fn lerp_run_in<V: Vector>(
     v: V,
@@ -120,8 +127,8 @@ pub(crate) fn lerp_run_in<V: Vector>(
 
 /// [`unit_run`] of the rows `src[a .. a + LANES]` and (for `o > 0`) `src[b .. b + LANES]`, from
 /// the layout itself: on AVX2, where the layout holds the values around both rows, one
-/// unaligned load across each row's neighbours, blended, instead of four loads and four
-/// permutes (the same values, so the same result).
+/// unaligned load across each row's neighbours, blended, with no copy of the rows (the same
+/// values, so the same result).
 #[inline(always)]
 pub(crate) fn unit_run_in<V: Vector>(
     v: V,
@@ -349,34 +356,6 @@ mod avx2 {
     /// Eight lanes: a run of `LANES` is two of them.
     const HALF: usize = LANES / 2;
 
-    /// The four halves `a[..8], a[8..], b[..8], b[8..]` of the 32 values `a ++ b`.
-    type Table = [__m256; 4];
-
-    /// The two halves of the run `r[s .. s + LANES]` of the table `r` (`s ≤ LANES`): half `h`
-    /// starts at `s + 8h`, in table half `k = (s + 8h)/8`, `s mod 8` values in; its lanes are
-    /// that half and the next one rotated by `s mod 8` (one permute each) and blended.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn window(t: &Table, s: usize) -> [__m256; 2] {
-        debug_assert!(s <= LANES);
-        let r = (s % HALF) as i32;
-        let idx = _mm256_add_epi32(
-            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-            _mm256_set1_epi32(r),
-        );
-        // Lanes whose index passed the end of the half come from the next one (the permute
-        // reads only the index's three low bits).
-        let next = _mm256_castsi256_ps(_mm256_cmpgt_epi32(idx, _mm256_set1_epi32(7)));
-        std::array::from_fn(|h| {
-            let k = s / HALF + h;
-            let lo = _mm256_permutevar8x32_ps(t[k], idx);
-            // With r = 0 no lane takes the next half (which for s = LANES, h = 1 is past the
-            // table): any half will do.
-            let hi = _mm256_permutevar8x32_ps(t[(k + 1).min(3)], idx);
-            _mm256_blendv_ps(lo, hi, next)
-        })
-    }
-
     /// The halves stored as one run.
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -458,50 +437,6 @@ mod avx2 {
         ])
     }
 
-    /// See [`super::lerp_run`]: the two rows as one table, the runs at `o` and `o + 1`.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn lerp_run(ra: &[f32; LANES], rb: &[f32; LANES], o: usize, f: f32) -> [f32; LANES] {
-        // SAFETY: both arrays hold 16 values, two unaligned 256-bit loads each.
-        let t: Table = unsafe {
-            [
-                _mm256_loadu_ps(ra.as_ptr()),
-                _mm256_loadu_ps(ra.as_ptr().add(HALF)),
-                _mm256_loadu_ps(rb.as_ptr()),
-                _mm256_loadu_ps(rb.as_ptr().add(HALF)),
-            ]
-        };
-        let (lo, hi) = (window(&t, o), window(&t, o + 1));
-        let f = _mm256_set1_ps(f);
-        // `lo + (hi − lo)·f` with a separate product and sum, as the portable kernel.
-        store(std::array::from_fn(|h| {
-            _mm256_add_ps(lo[h], _mm256_mul_ps(_mm256_sub_ps(hi[h], lo[h]), f))
-        }))
-    }
-
-    /// See [`super::unit_run`]: both rows widened to `f32` as one table, one run.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) fn unit_run(
-        ra: &[i16; LANES],
-        rb: &[i16; LANES],
-        o: usize,
-        step: f32,
-    ) -> [f32; LANES] {
-        // SAFETY: both arrays hold 16 values of 2 bytes, two unaligned 128-bit loads each.
-        let t: Table = unsafe {
-            [
-                ra.as_ptr(),
-                ra.as_ptr().add(HALF),
-                rb.as_ptr(),
-                rb.as_ptr().add(HALF),
-            ]
-            .map(|p| _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128(p.cast()))))
-        };
-        let step = _mm256_set1_ps(step);
-        store(window(&t, o).map(|v| _mm256_mul_ps(v, step)))
-    }
-
     /// Per half, the lanes `..LANES − o` (a run starting `o` values into a strip's row) as
     /// a load/store mask.
     #[inline]
@@ -578,6 +513,37 @@ mod avx2 {
                 let not_m = _mm256_xor_si256(m, _mm256_set1_epi32(-1));
                 _mm256_maskstore_ps(tail.wrapping_add(h * HALF), not_m, x);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::{Isa, Kernel};
+
+    /// [`lerp_run`] and [`unit_run`] of two fixed rows at every offset, at one level.
+    struct TwoRows;
+
+    impl Kernel for TwoRows {
+        type Output = Vec<[f32; LANES]>;
+
+        fn run<V: Vector>(self, v: V) -> Self::Output {
+            let a: [f32; LANES] = std::array::from_fn(|l| (l * l) as f32 * 0.37 - 3.0);
+            let b: [f32; LANES] = std::array::from_fn(|l| 50.0 - (l as f32) * 1.3);
+            let ia: [i16; LANES] = std::array::from_fn(|l| (l as i16 - 7) * 2003);
+            let ib: [i16; LANES] = std::array::from_fn(|l| i16::MIN + (l as i16) * 4001);
+            (0..LANES)
+                .flat_map(|o| [lerp_run(v, &a, &b, o, 0.3), unit_run(v, &ia, &ib, o, 0.5)])
+                .collect()
+        }
+    }
+
+    #[test]
+    fn two_row_runs_match_the_portable_code_at_every_offset() {
+        let want = Isa::new(SimdLevel::Scalar).run(TwoRows);
+        for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
+            assert_eq!(Isa::new(level).run(TwoRows), want, "{level}");
         }
     }
 }
