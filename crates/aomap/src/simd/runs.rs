@@ -532,7 +532,8 @@ mod tests {
             let a: [f32; LANES] = std::array::from_fn(|l| (l * l) as f32 * 0.37 - 3.0);
             let b: [f32; LANES] = std::array::from_fn(|l| 50.0 - (l as f32) * 1.3);
             let ia: [i16; LANES] = std::array::from_fn(|l| (l as i16 - 7) * 2003);
-            let ib: [i16; LANES] = std::array::from_fn(|l| i16::MIN + (l as i16) * 4001);
+            let ib: [i16; LANES] =
+                std::array::from_fn(|l| (i32::from(i16::MIN) + l as i32 * 4001) as i16);
             (0..LANES)
                 .flat_map(|o| [lerp_run(v, &a, &b, o, 0.3), unit_run(v, &ia, &ib, o, 0.5)])
                 .collect()
