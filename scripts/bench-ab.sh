@@ -8,11 +8,13 @@
 # `aomap INPUT -o OUT.png --overwrite -q ARGS...` with the old build, then with the new one
 # (`aomap height INPUT ...` when ARGS begins with `height`). Prints, per build, the median and
 # the smallest wall time of the RUNS runs and the largest peak resident set (`/usr/bin/time`),
-# then the change of the median. Examples:
+# then the change of the median. `EXT=exr` (or tif, tga, dds) writes that format instead of PNG.
+# Examples:
 #
 #   scripts/bench-ab.sh old/aomap target/release/aomap 4096 7 --method horizon
 #   scripts/bench-ab.sh old/aomap target/release/aomap 2048 8 --method horizon --directions 8
 #   scripts/bench-ab.sh old/aomap target/release/aomap 4096 8 height
+#   EXT=exr scripts/bench-ab.sh old/aomap target/release/aomap 4096 7 --method differential
 set -euo pipefail
 old=$(realpath "$1")
 new=$(realpath "$2")
@@ -35,7 +37,7 @@ target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null 2>&1
 for ((r = 0; r < runs; r++)); do
   for side in old new; do
     /usr/bin/time -f "$side %e %M" -a -o "$work/times" \
-      "${!side}" "${sub[@]}" "$input" -o "$work/out_$side.png" --overwrite -q "$@"
+      "${!side}" "${sub[@]}" "$input" -o "$work/out_$side.${EXT:-png}" --overwrite -q "$@"
   done
 done
 

@@ -72,15 +72,17 @@ impl BitDepth {
     }
 }
 
-/// PNG (deflate) compression effort. Only PNG outputs are affected.
+/// Deflate compression effort of PNG and OpenEXR outputs; the other formats ignore it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Compression {
-    /// The PNG encoder's fast mode (a deflate implementation tuned for PNG rows): 10–50× faster
-    /// than the default zlib level for files only ~5% larger. AO maps are written often and
-    /// read rarely, so this is the default.
+    /// PNG: the encoder's fast mode (a deflate implementation tuned for PNG rows), 10–50×
+    /// faster than the default zlib level for files only ~5% larger. OpenEXR: zlib level 1 for
+    /// its ZIP blocks, about a third of level 4's time for files up to a fifth larger (float
+    /// texels compress poorly at any level). AO maps are written often and read rarely, so this
+    /// is the default.
     #[default]
     Fast,
-    /// A balanced zlib level.
+    /// A balanced zlib level (OpenEXR: level 4, the OpenEXR library's own).
     Default,
     /// The highest zlib level: slowest, smallest files.
     Best,

@@ -87,7 +87,7 @@ fn encode_scalar(
     check_dimensions(map.width(), map.height(), format)?;
     let raw = |samples| RawImage::from_scalar(map, samples);
     match (format, opts.bits) {
-        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32)),
+        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32), opts.compression),
         (OutputFormat::Dds, _) => dds::encode(raw(Samples::F32), opts.dds_format()),
         (OutputFormat::Tga, BitDepth::Sixteen) => Err(IoErrorKind::UnsupportedOutput(
             "TGA has no 16-bit greyscale; use PNG or TIFF for 16-bit output".to_string(),
@@ -127,7 +127,7 @@ fn encode_normals(
     check_dimensions(map.width(), map.height(), format)?;
     let raw = |samples| RawImage::from_normals(map, convention, samples);
     match (format, opts.bits) {
-        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32)),
+        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32), opts.compression),
         (OutputFormat::Dds, _) => Err(IoErrorKind::UnsupportedOutput(
             "normal maps are not written as DDS; use PNG, TIFF, TGA or EXR".to_string(),
         )),

@@ -16,14 +16,19 @@
 //! ## Writing
 //!
 //! Scalar maps are one `f32` channel named [`EXR_SCALAR_CHANNEL`], normal maps `f32` R, G and B;
-//! both ZIP-compressed (lossless), the values stored unchanged.
+//! both ZIP-compressed (lossless), the values stored unchanged. The writer is this module's own
+//! ([`encode`]): the blocks are deflated in parallel, at the zlib level of the output's
+//! [`Compression`].
 
-use std::io::{BufRead, Cursor, Seek, SeekFrom};
+use std::io::{BufRead, Seek, SeekFrom};
 
 use aomap::PackedData;
 use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel, Vec2};
 
+use rayon::prelude::*;
+
 use crate::error::IoErrorKind;
+use crate::options::Compression;
 use crate::raw::{check_pixels, RawImage};
 
 /// The name of the single channel of an OpenEXR scalar map.
@@ -264,32 +269,162 @@ fn exr_error(error: exr::error::Error) -> IoErrorKind {
     }
 }
 
+/// Scan lines per chunk of OpenEXR's `ZIP_COMPRESSION`.
+const ZIP_LINES: usize = 16;
+
+/// The zlib level of each compression setting: 1 for [`Compression::Fast`], the OpenEXR
+/// library's and the `exr` crate's 4 for [`Compression::Default`], 9 for [`Compression::Best`].
+fn zlib_level(compression: Compression) -> u8 {
+    match compression {
+        Compression::Fast => 1,
+        Compression::Default => 4,
+        Compression::Best => 9,
+    }
+}
+
 /// Encodes `f32` texels: one channel as [`EXR_SCALAR_CHANNEL`], three as R, G and B.
-pub(crate) fn encode(raw: &RawImage) -> Result<Vec<u8>, IoErrorKind> {
-    use exr::prelude::{Encoding, Image, SpecificChannels, WritableImage};
+///
+/// The file is a single-part scan-line image with `ZIP_COMPRESSION` (blocks of
+/// [`ZIP_LINES`] lines, lossless), written here rather than by the `exr` crate so that the
+/// zlib level follows `compression` and the blocks are compressed in parallel. The layout
+/// (OpenEXR's "File Layout" document): the magic number and version 2, the header's
+/// attributes (`channels`, `compression`, `dataWindow`, `displayWindow`, `lineOrder`,
+/// `pixelAspectRatio`, `screenWindowCenter`, `screenWindowWidth`), a null byte, the table of
+/// the blocks' file offsets, then each block as its first line (`i32`), its size (`i32`) and
+/// its data. A block's data are its lines one after the other, each line the channels in the
+/// order of their names (B, G, R), each channel `width` little-endian `f32` values. ZIP splits
+/// those bytes into the even-indexed and the odd-indexed ones, one half after the other,
+/// replaces each byte after the first by its difference to the one before plus 128 (mod 256),
+/// and deflates the result into a zlib stream. A block whose stream would not be smaller than
+/// its data is stored as the data, which readers tell by its size.
+pub(crate) fn encode(raw: &RawImage, compression: Compression) -> Result<Vec<u8>, IoErrorKind> {
     let PackedData::F32(data) = &raw.data else {
         unreachable!("OpenEXR is written as f32")
     };
-    let (w, h) = (raw.width, raw.height);
-    let mut out = Vec::new();
-    let written = if raw.channels == 1 {
-        let channels = SpecificChannels::build()
-            .with_channel(EXR_SCALAR_CHANNEL)
-            .with_pixel_fn(|p: Vec2<usize>| (data[p.y() * w + p.x()],));
-        Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
-            .write()
-            .to_buffered(Cursor::new(&mut out))
-    } else {
-        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-            let i = (p.y() * w + p.x()) * 3;
-            (data[i], data[i + 1], data[i + 2])
-        });
-        Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
-            .write()
-            .to_buffered(Cursor::new(&mut out))
+    let (w, h, channels) = (raw.width, raw.height, raw.channels);
+    // Stored in the order of their names; `order[k]` is the interleaved index of channel k.
+    let (names, order): (&[&str], &[usize]) = match channels {
+        1 => (&[EXR_SCALAR_CHANNEL], &[0]),
+        3 => (&["B", "G", "R"], &[2, 1, 0]),
+        n => unreachable!("OpenEXR is written with 1 or 3 channels, not {n}"),
     };
-    written.map_err(|e| IoErrorKind::UnsupportedOutput(format!("OpenEXR encoding failed: {e}")))?;
+    if w == 0 || h == 0 || w > i32::MAX as usize || h > i32::MAX as usize {
+        return Err(IoErrorKind::UnsupportedOutput(format!(
+            "OpenEXR cannot hold a {w}x{h} image"
+        )));
+    }
+    let level = zlib_level(compression);
+    let blocks: Vec<Vec<u8>> = (0..h.div_ceil(ZIP_LINES))
+        .into_par_iter()
+        .map(|b| {
+            let y0 = b * ZIP_LINES;
+            let lines = &data[y0 * w * channels..(y0 + ZIP_LINES).min(h) * w * channels];
+            if channels == 1 {
+                return zip_block(lines, level);
+            }
+            let mut values = Vec::with_capacity(lines.len());
+            for row in lines.chunks_exact(w * channels) {
+                for &c in order {
+                    values.extend(row.iter().skip(c).step_by(channels));
+                }
+            }
+            zip_block(&values, level)
+        })
+        .collect();
+    let header = header(names, w, h);
+    let table = 8 * blocks.len();
+    let total = header.len() + table + blocks.iter().map(|b| 8 + b.len()).sum::<usize>();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(&header);
+    let mut at = (header.len() + table) as u64;
+    for block in &blocks {
+        out.extend_from_slice(&at.to_le_bytes());
+        at += 8 + block.len() as u64;
+    }
+    for (b, block) in blocks.iter().enumerate() {
+        out.extend_from_slice(&((b * ZIP_LINES) as i32).to_le_bytes());
+        let size = i32::try_from(block.len()).map_err(|_| {
+            IoErrorKind::UnsupportedOutput(format!(
+                "a {w}-texel-wide line is too long for an OpenEXR block"
+            ))
+        })?;
+        out.extend_from_slice(&size.to_le_bytes());
+        out.extend_from_slice(block);
+    }
+    debug_assert_eq!(out.len(), total);
     Ok(out)
+}
+
+/// One block of `ZIP_COMPRESSION` holding `values` (in the file's order) as little-endian
+/// bytes: reordered, differenced and deflated at `level`, or the bytes themselves where that
+/// is not smaller (see [`encode`]).
+fn zip_block(values: &[f32], level: u8) -> Vec<u8> {
+    // Byte `4k + j` of the data is value `k`'s byte `j`: the even bytes (j = 0, 2) go to the
+    // first half, the odd ones (j = 1, 3) to the second.
+    let n = values.len();
+    let mut t = vec![0u8; 4 * n];
+    let (even, odd) = t.split_at_mut(2 * n);
+    for ((v, e), o) in values
+        .iter()
+        .zip(even.chunks_exact_mut(2))
+        .zip(odd.chunks_exact_mut(2))
+    {
+        let [b0, b1, b2, b3] = v.to_le_bytes();
+        e.copy_from_slice(&[b0, b2]);
+        o.copy_from_slice(&[b1, b3]);
+    }
+    // Each byte after the first becomes its difference to the one before, plus 128: from the
+    // end, so that every byte read is still the original.
+    for i in (1..t.len()).rev() {
+        t[i] = t[i].wrapping_sub(t[i - 1]).wrapping_add(128);
+    }
+    let packed = miniz_oxide::deflate::compress_to_vec_zlib(&t, level);
+    if packed.len() < t.len() {
+        packed
+    } else {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+}
+
+/// The magic number, the version field and the header of a single-part scan-line file of
+/// `f32` channels `names` (sorted) and `w × h` texels with `ZIP_COMPRESSION`.
+fn header(names: &[&str], w: usize, h: usize) -> Vec<u8> {
+    fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
+        out.extend_from_slice(name.as_bytes());
+        out.push(0);
+        out.extend_from_slice(kind.as_bytes());
+        out.push(0);
+        out.extend_from_slice(&(value.len() as i32).to_le_bytes());
+        out.extend_from_slice(value);
+    }
+    let ints = |v: &[i32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let mut out = vec![0x76, 0x2f, 0x31, 0x01];
+    // Version 2, no flags: single part, scan lines, short names.
+    out.extend_from_slice(&2u32.to_le_bytes());
+    let mut list = Vec::new();
+    for name in names {
+        list.extend_from_slice(name.as_bytes());
+        list.push(0);
+        // Pixel type 2 (FLOAT), not perceptually linear, three reserved bytes, sampling 1 × 1.
+        list.extend_from_slice(&2i32.to_le_bytes());
+        list.extend_from_slice(&[0, 0, 0, 0]);
+        list.extend_from_slice(&ints(&[1, 1]));
+    }
+    list.push(0);
+    attribute(&mut out, "channels", "chlist", &list);
+    // 3 = ZIP_COMPRESSION.
+    attribute(&mut out, "compression", "compression", &[3]);
+    let window = ints(&[0, 0, w as i32 - 1, h as i32 - 1]);
+    attribute(&mut out, "dataWindow", "box2i", &window);
+    attribute(&mut out, "displayWindow", "box2i", &window);
+    // 0 = INCREASING_Y.
+    attribute(&mut out, "lineOrder", "lineOrder", &[0]);
+    attribute(&mut out, "pixelAspectRatio", "float", &floats(&[1.0]));
+    attribute(&mut out, "screenWindowCenter", "v2f", &floats(&[0.0, 0.0]));
+    attribute(&mut out, "screenWindowWidth", "float", &floats(&[1.0]));
+    out.push(0);
+    out
 }
 
 #[cfg(test)]

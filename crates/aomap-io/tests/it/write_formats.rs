@@ -144,6 +144,181 @@ fn exr_keeps_raw_floats_in_one_channel() {
     assert_eq!(values, map.data());
 }
 
+/// An OpenEXR file's channels, each as its name and `f32` values.
+type ExrChannels = Vec<(String, Vec<f32>)>;
+
+/// The `f32` channels of an OpenEXR file as the `exr` crate reads them, with its size.
+fn read_exr_channels(bytes: &[u8]) -> ((usize, usize), ExrChannels) {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .unwrap();
+    let layer = image.layer_data;
+    let channels = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| match &c.sample_data {
+            FlatSamples::F32(v) => (c.name.to_string(), v.clone()),
+            other => panic!("{}: not f32 samples: {other:?}", c.name),
+        })
+        .collect();
+    ((layer.size.width(), layer.size.height()), channels)
+}
+
+/// Bit patterns from a fixed-seed xorshift: NaNs with payloads, infinities, subnormals and
+/// negative zero all turn up, and they do not compress.
+fn noise_bits(n: usize, seed: u32) -> Vec<f32> {
+    let mut s = seed | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            f32::from_bits(s)
+        })
+        .collect()
+}
+
+#[test]
+fn exr_keeps_every_bit_at_every_size_and_compression() {
+    // One block, several with a partial last block, a width of one; smooth rows (which the
+    // deflate stream shrinks) and noise rows (which it cannot, so those blocks are stored).
+    for (w, h) in [(1, 1), (1, 40), (37, 35), (16, 32), (64, 17)] {
+        let noise = noise_bits(w * h, (w * 131 + h) as u32);
+        let data: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                match y % 20 {
+                    0..=9 => (x as f32 * 0.37 + y as f32 * 0.11).sin() * 3.0,
+                    10 => [
+                        0.0,
+                        -0.0,
+                        f32::INFINITY,
+                        f32::NEG_INFINITY,
+                        f32::MIN_POSITIVE / 8.0,
+                    ][x % 5],
+                    _ => noise[i],
+                }
+            })
+            .collect();
+        let map = ScalarMap::from_vec(w, h, data.clone()).unwrap();
+        let mut sizes = Vec::new();
+        for &compression in Compression::ALL {
+            let bytes = encode_scalar_map(
+                &map,
+                OutputFormat::Exr,
+                &WriteOptions {
+                    compression,
+                    ..WriteOptions::default()
+                },
+            )
+            .unwrap();
+            let (size, channels) = read_exr_channels(&bytes);
+            assert_eq!(size, (w, h), "{w}x{h} {compression:?}");
+            assert_eq!(channels.len(), 1);
+            assert_eq!(channels[0].0, EXR_SCALAR_CHANNEL);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<u32>>();
+            assert_eq!(bits(&channels[0].1), bits(&data), "{w}x{h} {compression:?}");
+            sizes.push(bytes.len());
+        }
+        // Never larger than the values themselves plus the header and the block table.
+        let raw = 4 * w * h + 8 * h.div_ceil(16) + 8 * h.div_ceil(16);
+        assert!(
+            sizes.iter().all(|&n| n <= raw + 400),
+            "{w}x{h}: {sizes:?} for {raw}"
+        );
+    }
+}
+
+#[test]
+fn exr_compression_levels_trade_size_for_time() {
+    // A smooth 256² map of AO-like values: each level's file is no larger than the faster
+    // level's.
+    let map = ScalarMap::from_fn(256, 256, |x, y| {
+        0.6 + 0.3 * (x as f32 * 0.05).sin() * (y as f32 * 0.031).cos()
+    })
+    .unwrap();
+    let size = |compression| {
+        let opts = WriteOptions {
+            compression,
+            ..WriteOptions::default()
+        };
+        encode_scalar_map(&map, OutputFormat::Exr, &opts)
+            .unwrap()
+            .len()
+    };
+    let (fast, default, best) = (
+        size(Compression::Fast),
+        size(Compression::Default),
+        size(Compression::Best),
+    );
+    assert!(best <= default && default < fast, "{best} {default} {fast}");
+    assert!(
+        fast < 4 * 256 * 256,
+        "the fast level still compresses: {fast}"
+    );
+}
+
+#[test]
+fn exr_normal_maps_store_r_g_b_by_name() {
+    // Three different components, so that a channel stored in the wrong place shows.
+    let map = NormalMap::from_fn(19, 21, |x, y| {
+        let (a, b) = (x as f32 / 40.0 - 0.2, y as f32 / 50.0 - 0.1);
+        let c = (1.0 - a * a - b * b).sqrt();
+        [a, b, c]
+    })
+    .unwrap();
+    for convention in [Convention::OpenGl, Convention::DirectX] {
+        let bytes = encode_normal_map(
+            &map,
+            convention,
+            OutputFormat::Exr,
+            &WriteOptions::default(),
+        )
+        .unwrap();
+        let (size, channels) = read_exr_channels(&bytes);
+        assert_eq!(size, (19, 21));
+        let channel = |name: &str| {
+            channels
+                .iter()
+                .find(|(n, _)| n == name)
+                .unwrap_or_else(|| panic!("no {name} channel"))
+                .1
+                .clone()
+        };
+        let sign = if convention == Convention::DirectX {
+            -1.0
+        } else {
+            1.0
+        };
+        let encoded = |v: f32| ((v + 1.0) / 2.0).clamp(0.0, 1.0);
+        for (i, ((r, g), b)) in channel("R")
+            .iter()
+            .zip(channel("G"))
+            .zip(channel("B"))
+            .enumerate()
+        {
+            let want = [
+                encoded(map.x()[i]),
+                encoded(sign * map.y()[i]),
+                encoded(map.z()[i]),
+            ];
+            for (got, want) in [*r, g, b].into_iter().zip(want) {
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "{convention} texel {i}: {got} vs {want}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn normal_maps_round_trip_in_both_conventions() {
     let rgb = rgb8_data();

@@ -259,9 +259,9 @@ settings_table! {
             group: Group::Output,
             ..Meta::DEFAULT
         };
-        /// PNG compression effort.
+        /// PNG and OpenEXR compression effort.
         compression: Compression = Compression::Fast, Meta {
-            help: "PNG compression effort: fast is far quicker for slightly larger files.",
+            help: "PNG and EXR compression effort: fast is far quicker for slightly larger files.",
             value_name: "LEVEL",
             group: Group::Output,
             height_command: true,
