@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use aomap::{Convention, NormalMap, ScalarMap};
+use aomap::{Convention, NormalMap, PackedData, ScalarMap};
 
 use crate::error::{IoError, IoErrorKind};
 use crate::files::write_atomic;
@@ -87,7 +87,10 @@ fn encode_scalar(
     check_dimensions(map.width(), map.height(), format)?;
     let raw = |samples| RawImage::from_scalar(map, samples);
     match (format, opts.bits) {
-        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32), opts.compression),
+        // The map's own values, without a copy.
+        (OutputFormat::Exr, _) => {
+            exr::encode(map.data(), map.width(), map.height(), 1, opts.compression)
+        }
         (OutputFormat::Dds, _) => dds::encode(raw(Samples::F32), opts.dds_format()),
         (OutputFormat::Tga, BitDepth::Sixteen) => Err(IoErrorKind::UnsupportedOutput(
             "TGA has no 16-bit greyscale; use PNG or TIFF for 16-bit output".to_string(),
@@ -127,7 +130,13 @@ fn encode_normals(
     check_dimensions(map.width(), map.height(), format)?;
     let raw = |samples| RawImage::from_normals(map, convention, samples);
     match (format, opts.bits) {
-        (OutputFormat::Exr, _) => exr::encode(&raw(Samples::F32), opts.compression),
+        (OutputFormat::Exr, _) => {
+            let raw = raw(Samples::F32);
+            let PackedData::F32(data) = &raw.data else {
+                unreachable!("asked for f32 samples")
+            };
+            exr::encode(data, raw.width, raw.height, raw.channels, opts.compression)
+        }
         (OutputFormat::Dds, _) => Err(IoErrorKind::UnsupportedOutput(
             "normal maps are not written as DDS; use PNG, TIFF, TGA or EXR".to_string(),
         )),

@@ -297,61 +297,71 @@ fn zlib_level(compression: Compression) -> u8 {
 /// replaces each byte after the first by its difference to the one before plus 128 (mod 256),
 /// and deflates the result into a zlib stream. A block whose stream would not be smaller than
 /// its data is stored as the data, which readers tell by its size.
-pub(crate) fn encode(raw: &RawImage, compression: Compression) -> Result<Vec<u8>, IoErrorKind> {
-    let PackedData::F32(data) = &raw.data else {
-        unreachable!("OpenEXR is written as f32")
-    };
-    let (w, h, channels) = (raw.width, raw.height, raw.channels);
+pub(crate) fn encode(
+    data: &[f32],
+    w: usize,
+    h: usize,
+    channels: usize,
+    compression: Compression,
+) -> Result<Vec<u8>, IoErrorKind> {
+    assert_eq!(data.len(), w * h * channels, "{w}x{h}x{channels} texels");
     // Stored in the order of their names; `order[k]` is the interleaved index of channel k.
     let (names, order): (&[&str], &[usize]) = match channels {
         1 => (&[EXR_SCALAR_CHANNEL], &[0]),
         3 => (&["B", "G", "R"], &[2, 1, 0]),
         n => unreachable!("OpenEXR is written with 1 or 3 channels, not {n}"),
     };
-    if w == 0 || h == 0 || w > i32::MAX as usize || h > i32::MAX as usize {
-        return Err(IoErrorKind::UnsupportedOutput(format!(
-            "OpenEXR cannot hold a {w}x{h} image"
-        )));
+    let too_long = || {
+        IoErrorKind::UnsupportedOutput(format!(
+            "OpenEXR cannot hold {w}x{h} texels of {channels} channels"
+        ))
+    };
+    // The data window's ends are `i32`, and so is a block's size in bytes.
+    if w == 0
+        || h == 0
+        || i32::try_from(ZIP_LINES * w * channels * 4).is_err()
+        || h > i32::MAX as usize
+    {
+        return Err(too_long());
     }
     let level = zlib_level(compression);
-    let blocks: Vec<Vec<u8>> = (0..h.div_ceil(ZIP_LINES))
-        .into_par_iter()
-        .map(|b| {
-            let y0 = b * ZIP_LINES;
-            let lines = &data[y0 * w * channels..(y0 + ZIP_LINES).min(h) * w * channels];
-            if channels == 1 {
-                return zip_block(lines, level);
-            }
-            let mut values = Vec::with_capacity(lines.len());
-            for row in lines.chunks_exact(w * channels) {
-                for &c in order {
-                    values.extend(row.iter().skip(c).step_by(channels));
-                }
-            }
-            zip_block(&values, level)
-        })
-        .collect();
+    let count = h.div_ceil(ZIP_LINES);
     let header = header(names, w, h);
-    let table = 8 * blocks.len();
-    let total = header.len() + table + blocks.iter().map(|b| 8 + b.len()).sum::<usize>();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(&header);
-    let mut at = (header.len() + table) as u64;
-    for block in &blocks {
-        out.extend_from_slice(&at.to_le_bytes());
-        at += 8 + block.len() as u64;
+    // The offset table is filled in once the blocks' sizes are known.
+    let mut out = header;
+    let table = out.len();
+    out.resize(table + 8 * count, 0);
+    // A few blocks per thread at a time, so that only those are held twice (compressed and
+    // copied into the file) rather than the whole image.
+    let batch = 4 * rayon::current_num_threads().max(1);
+    for first in (0..count).step_by(batch) {
+        let blocks: Vec<Vec<u8>> = (first..(first + batch).min(count))
+            .into_par_iter()
+            .map(|b| {
+                let y0 = b * ZIP_LINES;
+                let lines = &data[y0 * w * channels..(y0 + ZIP_LINES).min(h) * w * channels];
+                if channels == 1 {
+                    return zip_block(lines, level);
+                }
+                let mut values = Vec::with_capacity(lines.len());
+                for row in lines.chunks_exact(w * channels) {
+                    for &c in order {
+                        values.extend(row.iter().skip(c).step_by(channels));
+                    }
+                }
+                zip_block(&values, level)
+            })
+            .collect();
+        for (k, block) in blocks.iter().enumerate() {
+            let b = first + k;
+            let at = out.len() as u64;
+            out[table + 8 * b..table + 8 * b + 8].copy_from_slice(&at.to_le_bytes());
+            out.extend_from_slice(&((b * ZIP_LINES) as i32).to_le_bytes());
+            // Never more than the block's raw bytes, which fit an `i32` (checked above).
+            out.extend_from_slice(&(block.len() as i32).to_le_bytes());
+            out.extend_from_slice(block);
+        }
     }
-    for (b, block) in blocks.iter().enumerate() {
-        out.extend_from_slice(&((b * ZIP_LINES) as i32).to_le_bytes());
-        let size = i32::try_from(block.len()).map_err(|_| {
-            IoErrorKind::UnsupportedOutput(format!(
-                "a {w}-texel-wide line is too long for an OpenEXR block"
-            ))
-        })?;
-        out.extend_from_slice(&size.to_le_bytes());
-        out.extend_from_slice(block);
-    }
-    debug_assert_eq!(out.len(), total);
     Ok(out)
 }
 
