@@ -218,7 +218,7 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
         let bar = ProgressBar::new(tasks.len() as u64);
         bar.set_style(
             ProgressStyle::with_template(
-                "{bar:40.cyan/blue} {pos}/{len} [{elapsed}<{eta}] {wide_msg}",
+                "{bar:24.cyan/blue} {pos}/{len} [{elapsed}<{eta}] {wide_msg}",
             )
             .expect("valid template")
             .progress_chars("=> "),
@@ -323,20 +323,37 @@ impl aomap::progress::Observer for StageBar {
 
     fn progress(&self, done: f32) {
         let (name, start) = *self.stage.lock().unwrap_or_else(|e| e.into_inner());
-        let elapsed = start.elapsed().as_secs_f64();
-        let left = if done > 0.01 && elapsed > 2.0 {
-            let s = elapsed * (1.0 - done as f64) / done as f64;
-            if s >= 90.0 {
-                format!(", about {:.0} min left", s / 60.0)
-            } else {
-                format!(", about {s:.0} s left")
-            }
-        } else {
-            String::new()
-        };
-        self.bar
-            .set_message(format!("{}: {name} {:.0}%{left}", self.file, 100.0 * done));
+        self.bar.set_message(stage_message(
+            &self.file,
+            name,
+            done,
+            start.elapsed().as_secs_f64(),
+        ));
     }
+}
+
+/// The bar's message for `file` whose stage `name` has done `done` of its work in `elapsed`
+/// seconds. Below 10 % the percentage has a decimal, so that a long stage (the ray tracer at
+/// 4K takes a quarter of an hour) visibly moves. From two seconds in, with any work done, the
+/// time left is estimated at the rate so far.
+fn stage_message(file: &str, name: &str, done: f32, elapsed: f64) -> String {
+    let percent = 100.0 * done as f64;
+    let percent = if percent < 10.0 {
+        format!("{percent:.1}%")
+    } else {
+        format!("{percent:.0}%")
+    };
+    let left = if done > 0.0 && elapsed > 2.0 {
+        let s = elapsed * (1.0 - done as f64) / done as f64;
+        if s >= 90.0 {
+            format!(", about {:.0} min left", s / 60.0)
+        } else {
+            format!(", about {s:.0} s left")
+        }
+    } else {
+        String::new()
+    };
+    format!("{file}: {name} {percent}{left}")
 }
 
 /// An automatic decision's score for messages: "no evidence" rather than NaN.
@@ -514,6 +531,32 @@ mod tests {
 
     fn io_message(e: &IoError) -> String {
         aomap_pipeline::batch::io_message(e, &Hints::CLI)
+    }
+
+    #[test]
+    fn stage_messages_estimate_the_time_left_early() {
+        // No estimate in the first two seconds, nor before any work is done.
+        assert_eq!(
+            stage_message("a.png", "horizon", 0.5, 1.0),
+            "a.png: horizon 50%"
+        );
+        assert_eq!(
+            stage_message("a.png", "raytrace", 0.0, 5.0),
+            "a.png: raytrace 0.0%"
+        );
+        // A ray tracer 0.2 % in after 2.4 s: about 20 minutes at that rate.
+        assert_eq!(
+            stage_message("a.png", "raytrace", 0.002, 2.4),
+            "a.png: raytrace 0.2%, about 20 min left"
+        );
+        assert_eq!(
+            stage_message("a.png", "horizon", 0.25, 3.0),
+            "a.png: horizon 25%, about 9 s left"
+        );
+        assert_eq!(
+            stage_message("a.png", "horizon", 1.0, 3.0),
+            "a.png: horizon 100%, about 0 s left"
+        );
     }
 
     #[test]
