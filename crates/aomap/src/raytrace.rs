@@ -14,8 +14,9 @@
 //! first step where it is below the bilinear height field ([`crate::sample::sample_scalar`]).
 //! With [`Wrap::Repeat`] the field tiles; with [`Wrap::Clamp`] a ray that leaves the image
 //! rectangle `[−½, w − ½] × [−½, h − ½]` escapes (nothing beyond the border occludes, as in
-//! [`crate::horizon`]). A ray above the highest point of the field that is not descending
-//! escapes at once.
+//! [`crate::horizon`]). A ray that is not descending escapes as soon as it is above every
+//! texel within its reach (the bound of `LocalTops`), since no later step can then be below
+//! the field.
 //!
 //! ## Unlimited radius
 //! `radius = +∞` means no limit, within a bound that keeps every ray finite. The march is the
@@ -23,6 +24,7 @@
 //!
 //! * A ray that is not descending and is above the highest texel escapes (as for any radius):
 //!   the bilinear field never exceeds its highest texel, so nothing can occlude it after that.
+//!   (The bound within reach is that texel when the reach spans the image.)
 //! * [`Wrap::Clamp`]: the reach is the diagonal of the image rectangle plus one texel, farther
 //!   than any ray can travel inside it, so every ray either is occluded or leaves the image
 //!   first: the result is the one of any radius at least that long, exactly.
@@ -139,12 +141,12 @@ pub fn raytrace_ao(
     let (w, h) = (height.width(), height.height());
     let unit = normals.normalized();
     let wrap = normals.wrap();
-    let (_, top) = height.min_max();
     let reach = if params.radius.is_finite() {
         params.radius
     } else {
         unlimited_reach(w, h, wrap)
     };
+    let tops = LocalTops::new(height, reach, wrap);
     let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
     let rows = params.rays.div_ceil(cols);
     let mut out = vec![0.0f32; w * h];
@@ -162,6 +164,7 @@ pub fn raytrace_ao(
             let (t, b) = basis(n);
             let rot = rng.next_f32() * std::f32::consts::TAU;
             let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
+            let top = tops.at(x, y);
             let mut free = 0u32;
             for r in 0..params.rays {
                 let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
@@ -190,8 +193,98 @@ pub fn raytrace_ao(
     ScalarMap::from_vec(w, h, out)
 }
 
+/// Texels a side of a tile of [`LocalTops`].
+const TOP_TILE: usize = 16;
+
+/// For every tile of [`TOP_TILE`]² texels, an upper bound of the height field over every texel
+/// that a ray from the tile can sample: the largest texel within `⌈reach⌉ + 2` texels of the
+/// tile on each axis (across the borders with [`Wrap::Repeat`]). A ray travels at most `reach`
+/// horizontally and a bilinear sample reads the texels one step around it, so no sample a ray
+/// from the tile takes exceeds the bound, and a rising ray above it can never be occluded:
+/// [`occluded`] stops there with the answer it would reach by marching on. The bound is the
+/// whole field's highest texel for a reach as wide as the image. It changes no result, only
+/// how soon the rays that escape stop (each tile's maximum, then the maximum over the tiles in
+/// reach).
+struct LocalTops {
+    tiles_x: usize,
+    tops: Vec<f32>,
+}
+
+impl LocalTops {
+    fn new(height: &ScalarMap, reach: f32, wrap: Wrap) -> Self {
+        let (w, h) = (height.width(), height.height());
+        let (tiles_x, tiles_y) = (w.div_ceil(TOP_TILE), h.div_ceil(TOP_TILE));
+        let data = height.data();
+        // Each tile's own maximum (NaN texels never occlude and are left out).
+        let own: Vec<f32> = (0..tiles_x * tiles_y)
+            .into_par_iter()
+            .map(|t| {
+                let (tx, ty) = (t % tiles_x, t / tiles_x);
+                let mut m = f32::NEG_INFINITY;
+                for y in ty * TOP_TILE..((ty + 1) * TOP_TILE).min(h) {
+                    for &v in
+                        &data[y * w + tx * TOP_TILE..(y * w + (tx + 1) * TOP_TILE).min(y * w + w)]
+                    {
+                        m = m.max(v);
+                    }
+                }
+                m
+            })
+            .collect();
+        // The tiles each tile's rays reach, per axis.
+        let margin = if reach.is_finite() {
+            reach.ceil() as usize + 2
+        } else {
+            usize::MAX
+        };
+        let near = |tiles: usize, n: usize| -> Vec<Vec<usize>> {
+            (0..tiles)
+                .map(|t| {
+                    let (first, last) = (t * TOP_TILE, ((t + 1) * TOP_TILE).min(n) - 1);
+                    if margin >= n {
+                        return (0..tiles).collect();
+                    }
+                    let texels: Vec<usize> = match wrap {
+                        Wrap::Clamp => {
+                            (first.saturating_sub(margin)..=(last + margin).min(n - 1)).collect()
+                        }
+                        Wrap::Repeat => (first + n - margin..=last + n + margin)
+                            .map(|i| i % n)
+                            .collect(),
+                    };
+                    let mut out: Vec<usize> = texels.into_iter().map(|i| i / TOP_TILE).collect();
+                    out.sort_unstable();
+                    out.dedup();
+                    out
+                })
+                .collect()
+        };
+        let (near_x, near_y) = (near(tiles_x, w), near(tiles_y, h));
+        let tops = (0..tiles_x * tiles_y)
+            .into_par_iter()
+            .map(|t| {
+                let (tx, ty) = (t % tiles_x, t / tiles_x);
+                let mut m = f32::NEG_INFINITY;
+                for &j in &near_y[ty] {
+                    for &i in &near_x[tx] {
+                        m = m.max(own[j * tiles_x + i]);
+                    }
+                }
+                m
+            })
+            .collect();
+        Self { tiles_x, tops }
+    }
+
+    /// The bound for rays from texel `(x, y)`.
+    fn at(&self, x: usize, y: usize) -> f32 {
+        self.tops[(y / TOP_TILE) * self.tiles_x + x / TOP_TILE]
+    }
+}
+
 /// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
-/// the horizontal distance `reach` (finite).
+/// the horizontal distance `reach` (finite). `top` bounds every height the ray can sample
+/// ([`LocalTops`]): a rising ray above it escapes.
 fn occluded(
     height: &ScalarMap,
     origin: [f32; 3],
@@ -291,6 +384,80 @@ mod tests {
             let short = run(2.0, wrap);
             assert!(short.mean() > unlimited.mean(), "{wrap}");
             assert!(short.mean() < 1.0 && unlimited.mean() > 0.0);
+        }
+    }
+
+    /// The march of [`occluded`] with the whole field's highest texel as the bound: what the
+    /// ray tracer computed before the bounds within reach.
+    fn occluded_naive(h: &ScalarMap, o: [f32; 3], d: [f32; 3], reach: f32, wrap: Wrap) -> bool {
+        let horiz = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
+        let length = reach / horiz;
+        let step = (0.5 / horiz).min(length);
+        let top = h.min_max().1;
+        let (w, hh) = (h.width() as f32, h.height() as f32);
+        for k in 1..=(length / step).ceil() as u32 {
+            let s = (k as f32 * step).min(length);
+            let p = [o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2]];
+            if d[2] >= 0.0 && p[2] > top {
+                return false;
+            }
+            if wrap == Wrap::Clamp
+                && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > hh - 0.5)
+            {
+                return false;
+            }
+            if p[2] < sample_scalar(h, p[0], p[1], wrap) {
+                return true;
+            }
+        }
+        false
+    }
+
+    #[test]
+    fn bounds_within_reach_change_no_ray() {
+        // A field with one tall spike far from most texels (the global top), relief elsewhere,
+        // sizes that are and are not whole tiles, and rays in every direction from every texel.
+        for (w, h) in [(80, 64), (67, 45)] {
+            let height = ScalarMap::from_fn(w, h, |x, y| {
+                let (xf, yf) = (x as f32, y as f32);
+                let spike = if (x, y) == (w - 3, h - 2) { 40.0 } else { 0.0 };
+                2.0 * (xf * 0.31).sin() * (yf * 0.23).cos() + spike
+            })
+            .unwrap();
+            for wrap in [Wrap::Clamp, Wrap::Repeat] {
+                for reach in [3.0, 9.5, 20.0, unlimited_reach(w, h, wrap)] {
+                    let tops = LocalTops::new(&height, reach, wrap);
+                    let global = height.min_max().1;
+                    let (mut differ, mut tighter) = (0, 0);
+                    for y in (0..h).step_by(3) {
+                        for x in (0..w).step_by(2) {
+                            let top = tops.at(x, y);
+                            assert!(top <= global, "{wrap} {reach}: {top} above {global}");
+                            tighter += usize::from(top < global);
+                            let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
+                            for k in 0..24 {
+                                let a = k as f32 * 0.2618 + 0.1;
+                                let e = [0.05f32, 0.3, 0.7, -0.1][k % 4];
+                                let dir = [
+                                    a.cos() * (1.0 - e * e).sqrt(),
+                                    a.sin() * (1.0 - e * e).sqrt(),
+                                    e,
+                                ];
+                                let fast = occluded(&height, origin, dir, top, reach, wrap);
+                                differ += usize::from(
+                                    fast != occluded_naive(&height, origin, dir, reach, wrap),
+                                );
+                            }
+                        }
+                    }
+                    assert_eq!(differ, 0, "{w}x{h} {wrap} reach {reach}");
+                    // The short reaches do tighten the bound (the test would prove nothing
+                    // otherwise); the unlimited one is the global top.
+                    if reach < 10.0 {
+                        assert!(tighter > 0, "{w}x{h} {wrap} reach {reach}");
+                    }
+                }
+            }
         }
     }
 
