@@ -7,7 +7,8 @@
 #
 # The sample map (examples/bricks_normal.png) gets the full matrix; with MATERIALS_DIR (a folder
 # of material folders, e.g. the ten development materials), every normal map in it gets every
-# method at PNG and a packing run. Exit status 1 when any output differs.
+# method at PNG and a packing run. OpenEXR outputs are compared by their decoded texels
+# (`aomap-eval same-exr`), the others byte for byte. Exit status 1 when any output differs.
 set -euo pipefail
 old=$(realpath "$1")
 new=$(realpath "$2")
@@ -15,6 +16,7 @@ materials=${3:-}
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+(cd "$root" && cargo build --release -q -p aomap-eval)
 
 # run LABEL ARGS...: runs both binaries with ARGS, in $work/old and $work/new, where `OUT`
 # in ARGS stands for that side's output folder.
@@ -94,7 +96,13 @@ count=0
 while IFS= read -r -d '' f; do
   rel=${f#"$work/old/"}
   count=$((count + 1))
-  if ! cmp -s "$f" "$work/new/$rel"; then
+  if [[ "$f" == *.exr ]]; then
+    # The texels, not the bytes: the same values compressed at another level still match.
+    if ! "$root/target/release/aomap-eval" same-exr "$f" "$work/new/$rel" >/dev/null 2>&1; then
+      echo "differs: $rel"
+      status=1
+    fi
+  elif ! cmp -s "$f" "$work/new/$rel"; then
     echo "differs: $rel"
     status=1
   fi
