@@ -327,9 +327,12 @@ pub(crate) fn encode(
     let level = zlib_level(compression);
     let count = h.div_ceil(ZIP_LINES);
     let header = header(names, w, h);
-    // The offset table is filled in once the blocks' sizes are known.
-    let mut out = header;
-    let table = out.len();
+    // The offset table is filled in once the blocks' sizes are known. No block is larger than
+    // its raw bytes, so the file's largest size is reserved at once (pages are only touched as
+    // they are written) and the vector is never copied to grow.
+    let table = header.len();
+    let mut out = Vec::with_capacity(table + 16 * count + 4 * data.len());
+    out.extend_from_slice(&header);
     out.resize(table + 8 * count, 0);
     // A few blocks per thread at a time, so that only those are held twice (compressed and
     // copied into the file) rather than the whole image.
