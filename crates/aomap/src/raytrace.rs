@@ -194,7 +194,7 @@ pub fn raytrace_ao(
 }
 
 /// Texels a side of a tile of [`LocalTops`].
-const TOP_TILE: usize = 16;
+const TOP_TILE: usize = 8;
 
 /// For every tile of [`TOP_TILE`]² texels, an upper bound of the height field over every texel
 /// that a ray from the tile can sample: the largest texel within `⌈reach⌉ + 2` texels of the
