@@ -198,7 +198,8 @@ const TOP_TILE: usize = 8;
 
 /// For every tile of [`TOP_TILE`]² texels, an upper bound of the height field over every texel
 /// that a ray from the tile can sample: the largest texel within `⌈reach⌉ + 2` texels of the
-/// tile on each axis (across the borders with [`Wrap::Repeat`]). A ray travels at most `reach`
+/// tile on each axis (across the borders with [`Wrap::Repeat`]), raised by a margin for the
+/// rounding of the bilinear blend and capped at the field's highest texel. A ray travels at most `reach`
 /// horizontally and a bilinear sample reads the texels one step around it, so no sample a ray
 /// from the tile takes exceeds the bound, and a rising ray above it can never be occluded:
 /// [`occluded`] stops there with the answer it would reach by marching on. The bound is the
@@ -260,6 +261,12 @@ impl LocalTops {
                 .collect()
         };
         let (near_x, near_y) = (near(tiles_x, w), near(tiles_y, h));
+        // A bilinear blend can round a few units in the last place above its largest texel, so
+        // each bound stands that much higher (2⁻²⁰ of the field's largest magnitude), and never
+        // above the field's highest texel, the bound the march had before: where a ray stops
+        // early it can have no occluded step left, and nowhere does it stop later.
+        let (lo, hi) = height.min_max();
+        let slack = lo.abs().max(hi.abs()) * (1.0 / (1u32 << 20) as f32);
         let tops = (0..tiles_x * tiles_y)
             .into_par_iter()
             .map(|t| {
@@ -270,7 +277,7 @@ impl LocalTops {
                         m = m.max(own[j * tiles_x + i]);
                     }
                 }
-                m
+                (m + slack).min(hi)
             })
             .collect();
         Self { tiles_x, tops }
