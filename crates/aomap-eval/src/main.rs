@@ -174,46 +174,22 @@ fn main() -> ExitCode {
 
 /// `Ok` when the two OpenEXR files decode to the same texels (see `Command::SameExr`).
 fn same_exr(a: &std::path::Path, b: &std::path::Path) -> Result<(), String> {
-    use exr::prelude::*;
-    type Texels = ((usize, usize), Vec<(String, Vec<u32>)>);
-    let load = |path: &std::path::Path| -> std::result::Result<Texels, String> {
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_file(path)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        let layer = image.layer_data;
-        let channels = layer
-            .channel_data
-            .list
-            .iter()
-            .map(|c| {
-                let bits = match &c.sample_data {
-                    FlatSamples::F16(v) => v.iter().map(|h| u32::from(h.to_bits())).collect(),
-                    FlatSamples::F32(v) => v.iter().map(|f| f.to_bits()).collect(),
-                    FlatSamples::U32(v) => v.clone(),
-                };
-                (c.name.to_string(), bits)
-            })
-            .collect();
-        Ok(((layer.size.width(), layer.size.height()), channels))
-    };
-    let (x, y) = (load(a)?, load(b)?);
-    if x.0 != y.0 {
-        return Err(format!("sizes differ: {:?} and {:?}", x.0, y.0));
-    }
-    let names = |t: &Texels| t.1.iter().map(|c| c.0.clone()).collect::<Vec<_>>();
-    if names(&x) != names(&y) {
+    use aomap_testkit::exr::read_exr;
+    let (x, y) = (read_exr(a)?, read_exr(b)?);
+    if (x.width, x.height) != (y.width, y.height) {
         return Err(format!(
-            "channels differ: {:?} and {:?}",
-            names(&x),
-            names(&y)
+            "sizes differ: {}x{} and {}x{}",
+            x.width, x.height, y.width, y.height
         ));
     }
-    for ((name, u), (_, v)) in x.1.iter().zip(&y.1) {
+    if x.names() != y.names() {
+        return Err(format!(
+            "channels differ: {:?} and {:?}",
+            x.names(),
+            y.names()
+        ));
+    }
+    for ((name, u), (_, v)) in x.channels.iter().zip(&y.channels) {
         if let Some(i) = u.iter().zip(v).position(|(p, q)| p != q) {
             return Err(format!("channel {name} differs first at texel {i}"));
         }

@@ -7,6 +7,7 @@ use aomap_io::{
     encode_normal_map, encode_scalar_map, read_normal_map, write_normal_map, write_scalar_map,
     BitDepth, Compression, OutputFormat, ReadOptions, WriteOptions, EXR_SCALAR_CHANNEL,
 };
+use aomap_testkit::exr::decode_exr;
 use aomap_testkit::tga::read_strict_tga;
 use image::DynamicImage;
 
@@ -101,30 +102,21 @@ fn png_compression_levels_all_decode_the_same() {
 
 /// Reads a single-channel EXR: (channel names, sample type is f32, values).
 fn read_exr_scalar(bytes: &[u8]) -> (Vec<String>, bool, Vec<f32>) {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .unwrap();
-    let layer = image.layer_data;
-    assert_eq!(
-        (layer.size.width(), layer.size.height()),
-        (W as usize, H as usize)
-    );
-    let names = layer
-        .channel_data
+    let back = decode_exr(bytes).unwrap();
+    assert_eq!((back.width, back.height), (W as usize, H as usize));
+    let is_f32 = exr_sample_types(bytes).iter().all(|&f| f);
+    (back.names(), is_f32, back.f32(&back.names()[0]).unwrap())
+}
+
+/// For each channel of the OpenEXR file in `bytes`, whether its samples are 32-bit floats.
+fn exr_sample_types(bytes: &[u8]) -> Vec<bool> {
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).unwrap();
+    meta.headers[0]
+        .channels
         .list
         .iter()
-        .map(|c| c.name.to_string())
-        .collect();
-    let channel = &layer.channel_data.list[0];
-    let is_f32 = matches!(channel.sample_data, FlatSamples::F32(_));
-    let values = channel.sample_data.values_as_f32().collect();
-    (names, is_f32, values)
+        .map(|c| c.sample_type == exr::meta::attribute::SampleType::F32)
+        .collect()
 }
 
 #[test]
@@ -144,44 +136,12 @@ fn exr_keeps_raw_floats_in_one_channel() {
     assert_eq!(values, map.data());
 }
 
-/// An OpenEXR file's channels, each as its name and `f32` values.
-type ExrChannels = Vec<(String, Vec<f32>)>;
-
-/// The `f32` channels of an OpenEXR file as the `exr` crate reads them, with its size.
-fn read_exr_channels(bytes: &[u8]) -> ((usize, usize), ExrChannels) {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .unwrap();
-    let layer = image.layer_data;
-    let channels = layer
-        .channel_data
-        .list
-        .iter()
-        .map(|c| match &c.sample_data {
-            FlatSamples::F32(v) => (c.name.to_string(), v.clone()),
-            other => panic!("{}: not f32 samples: {other:?}", c.name),
-        })
-        .collect();
-    ((layer.size.width(), layer.size.height()), channels)
-}
-
-/// Bit patterns from a fixed-seed xorshift: NaNs with payloads, infinities, subnormals and
-/// negative zero all turn up, and they do not compress.
-fn noise_bits(n: usize, seed: u32) -> Vec<f32> {
-    let mut s = seed | 1;
-    (0..n)
-        .map(|_| {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            f32::from_bits(s)
-        })
+/// Bit patterns from fixed-seed noise: NaNs with payloads, infinities, subnormals and negative
+/// zero all turn up, and they do not compress.
+fn noise_bits(n: usize, seed: u64) -> Vec<f32> {
+    noise_bytes(4 * n, seed)
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
         .collect()
 }
 
@@ -190,7 +150,7 @@ fn exr_keeps_every_bit_at_every_size_and_compression() {
     // One block, several with a partial last block, a width of one; smooth rows (which the
     // deflate stream shrinks) and noise rows (which it cannot, so those blocks are stored).
     for (w, h) in [(1, 1), (1, 40), (37, 35), (16, 32), (64, 17)] {
-        let noise = noise_bits(w * h, (w * 131 + h) as u32);
+        let noise = noise_bits(w * h, (w * 131 + h) as u64);
         let data: Vec<f32> = (0..w * h)
             .map(|i| {
                 let (x, y) = (i % w, i / w);
@@ -219,12 +179,11 @@ fn exr_keeps_every_bit_at_every_size_and_compression() {
                 },
             )
             .unwrap();
-            let (size, channels) = read_exr_channels(&bytes);
-            assert_eq!(size, (w, h), "{w}x{h} {compression:?}");
-            assert_eq!(channels.len(), 1);
-            assert_eq!(channels[0].0, EXR_SCALAR_CHANNEL);
-            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<u32>>();
-            assert_eq!(bits(&channels[0].1), bits(&data), "{w}x{h} {compression:?}");
+            let back = decode_exr(&bytes).unwrap();
+            assert_eq!((back.width, back.height), (w, h), "{w}x{h} {compression:?}");
+            assert_eq!(back.names(), [EXR_SCALAR_CHANNEL]);
+            let bits: Vec<u32> = data.iter().map(|f| f.to_bits()).collect();
+            assert_eq!(back.channels[0].1, bits, "{w}x{h} {compression:?}");
             sizes.push(bytes.len());
         }
         // Never larger than the values themselves plus the header and the block table.
@@ -282,15 +241,11 @@ fn exr_normal_maps_store_r_g_b_by_name() {
             &WriteOptions::default(),
         )
         .unwrap();
-        let (size, channels) = read_exr_channels(&bytes);
-        assert_eq!(size, (19, 21));
+        let back = decode_exr(&bytes).unwrap();
+        assert_eq!((back.width, back.height), (19, 21));
         let channel = |name: &str| {
-            channels
-                .iter()
-                .find(|(n, _)| n == name)
+            back.f32(name)
                 .unwrap_or_else(|| panic!("no {name} channel"))
-                .1
-                .clone()
         };
         let sign = if convention == Convention::DirectX {
             -1.0
