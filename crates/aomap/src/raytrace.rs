@@ -179,7 +179,7 @@ pub fn raytrace_ao(
                     l0 * t[2] + l1 * b[2] + l2 * n[2],
                 ];
                 let step_dir = [wd[0], -wd[1], wd[2]];
-                if !occluded(height, origin, step_dir, top, reach, wrap) {
+                if !occluded(height, &tops, origin, step_dir, top, reach, wrap) {
                     free += 1;
                 }
             }
@@ -209,6 +209,10 @@ const TOP_TILE: usize = 8;
 struct LocalTops {
     tiles_x: usize,
     tops: Vec<f32>,
+    /// Per tile, the largest texel a bilinear sample whose footprint starts in it reads (the
+    /// tile and the next column and row), with the same margin: a step above it cannot be
+    /// occluded, and [`occluded`] does not sample the field there.
+    cells: Vec<f32>,
 }
 
 impl LocalTops {
@@ -280,7 +284,31 @@ impl LocalTops {
                 (m + slack).min(hi)
             })
             .collect();
-        Self { tiles_x, tops }
+        let cells = (0..tiles_x * tiles_y)
+            .into_par_iter()
+            .map(|t| {
+                let (tx, ty) = (t % tiles_x, t / tiles_x);
+                let mut m = f32::NEG_INFINITY;
+                for y in ty * TOP_TILE..=(ty + 1) * TOP_TILE {
+                    let y = wrap.index(y as isize, h);
+                    for x in tx * TOP_TILE..=(tx + 1) * TOP_TILE {
+                        m = m.max(data[y * w + wrap.index(x as isize, w)]);
+                    }
+                }
+                m + slack
+            })
+            .collect();
+        Self {
+            tiles_x,
+            tops,
+            cells,
+        }
+    }
+
+    /// The bound of a bilinear sample whose footprint starts at texel `(x0, y0)`.
+    #[inline]
+    fn cell(&self, x0: usize, y0: usize) -> f32 {
+        self.cells[(y0 / TOP_TILE) * self.tiles_x + x0 / TOP_TILE]
     }
 
     /// The bound for rays from texel `(x, y)`.
@@ -291,9 +319,11 @@ impl LocalTops {
 
 /// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
 /// the horizontal distance `reach` (finite). `top` bounds every height the ray can sample
-/// ([`LocalTops`]): a rising ray above it escapes.
+/// ([`LocalTops`]): a rising ray above it escapes. A step above the bound of its own tile
+/// (`cells`) is not occluded, without a bilinear sample.
 fn occluded(
     height: &ScalarMap,
+    cells: &LocalTops,
     origin: [f32; 3],
     dir: [f32; 3],
     top: f32,
@@ -318,6 +348,13 @@ fn occluded(
         }
         if wrap == Wrap::Clamp && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5) {
             return false;
+        }
+        let (x0, y0) = (
+            wrap.index(p[0].floor() as isize, height.width()),
+            wrap.index(p[1].floor() as isize, height.height()),
+        );
+        if p[2] > cells.cell(x0, y0) {
+            continue;
         }
         if p[2] < sample_scalar(height, p[0], p[1], wrap) {
             return true;
@@ -450,7 +487,7 @@ mod tests {
                                     a.sin() * (1.0 - e * e).sqrt(),
                                     e,
                                 ];
-                                let fast = occluded(&height, origin, dir, top, reach, wrap);
+                                let fast = occluded(&height, &tops, origin, dir, top, reach, wrap);
                                 differ += usize::from(
                                     fast != occluded_naive(&height, origin, dir, reach, wrap),
                                 );
