@@ -13,7 +13,7 @@ pub struct ExrTexels {
 }
 
 impl ExrTexels {
-    /// The channel `name`'s samples as `f32` (meaningful for float channels).
+    /// The channel `name`'s samples as `f32` (meaningful for 32-bit float channels only).
     pub fn f32(&self, name: &str) -> Option<Vec<f32>> {
         let (_, bits) = self.channels.iter().find(|(n, _)| n == name)?;
         Some(bits.iter().map(|&b| f32::from_bits(b)).collect())

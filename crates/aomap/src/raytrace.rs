@@ -199,9 +199,9 @@ const TOP_TILE: usize = 8;
 /// For every tile of [`TOP_TILE`]² texels, an upper bound of the height field over every texel
 /// that a ray from the tile can sample: the largest texel within `⌈reach⌉ + 2` texels of the
 /// tile on each axis (across the borders with [`Wrap::Repeat`]), raised by a margin for the
-/// rounding of the bilinear blend and capped at the field's highest texel. A ray travels at most `reach`
-/// horizontally and a bilinear sample reads the texels one step around it, so no sample a ray
-/// from the tile takes exceeds the bound, and a rising ray above it can never be occluded:
+/// rounding of the bilinear blend and capped at the field's highest texel. A ray travels at
+/// most `reach` horizontally and a bilinear sample reads the texels one step around it, so no
+/// sample a ray from the tile takes exceeds the bound, and a rising ray above it can never be occluded:
 /// [`occluded`] stops there with the answer it would reach by marching on. The bound is the
 /// whole field's highest texel for a reach as wide as the image. It changes no result, only
 /// how soon the rays that escape stop (each tile's maximum, then the maximum over the tiles in
@@ -319,11 +319,11 @@ impl LocalTops {
 
 /// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
 /// the horizontal distance `reach` (finite). `top` bounds every height the ray can sample
-/// ([`LocalTops`]): a rising ray above it escapes. A step above the bound of its own tile
-/// (`cells`) is not occluded, without a bilinear sample.
+/// (`bounds.at`, for the ray's origin): a rising ray above it escapes. A step above the bound
+/// of its own tile (`bounds.cell`) is not occluded, without a bilinear sample.
 fn occluded(
     height: &ScalarMap,
-    cells: &LocalTops,
+    bounds: &LocalTops,
     origin: [f32; 3],
     dir: [f32; 3],
     top: f32,
@@ -349,11 +349,13 @@ fn occluded(
         if wrap == Wrap::Clamp && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5) {
             return false;
         }
+        // Only the first texel, for the tile's bound; the blend finds its four again. Finding
+        // the whole footprint once for both measured slower: most steps stop at the bound.
         let (x0, y0) = (
             wrap.index(p[0].floor() as isize, height.width()),
             wrap.index(p[1].floor() as isize, height.height()),
         );
-        if p[2] > cells.cell(x0, y0) {
+        if p[2] > bounds.cell(x0, y0) {
             continue;
         }
         if p[2] < sample_scalar(height, p[0], p[1], wrap) {
