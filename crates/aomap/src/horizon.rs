@@ -207,6 +207,7 @@ impl Layout {
     /// has no direction) in the layout of steep or `shallow` directions, written into `spare`
     /// when given.
     fn new<N: NormalRows + ?Sized>(
+        isa: Isa,
         height: &ScalarMap,
         normals: &N,
         shallow: bool,
@@ -220,6 +221,7 @@ impl Layout {
         let (heights, normals) = rayon::join(
             || {
                 let [p] = layout::rows_to_strips(
+                    isa,
                     w,
                     h,
                     shallow,
@@ -232,6 +234,7 @@ impl Layout {
             },
             || {
                 layout::rows_to_strips(
+                    isa,
                     w,
                     h,
                     shallow,
@@ -325,7 +328,7 @@ fn compute<N: NormalRows + ?Sized>(
                 let bent_sums = bent_sums.map(|planes| {
                     planes.map(|p| layout::to_other_layout(&p, w, h, was_shallow, Vec::new()))
                 });
-                let built = Layout::new(height, normals, shallow, Some((acc, unit)));
+                let built = Layout::new(isa, height, normals, shallow, Some((acc, unit)));
                 (carried, bent_sums, built)
             }
             _ => {
@@ -333,7 +336,7 @@ fn compute<N: NormalRows + ?Sized>(
                 (
                     zeroed(n),
                     bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]),
-                    Layout::new(height, normals, shallow, None),
+                    Layout::new(isa, height, normals, shallow, None),
                 )
             }
         };

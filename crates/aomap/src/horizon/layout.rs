@@ -25,7 +25,7 @@
 
 use super::memory::zeroed;
 use super::sweep::LANES;
-use crate::simd::{runs, Vector};
+use crate::simd::{runs, Isa, Kernel, Vector};
 
 /// Sizes of one strip layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,7 +121,10 @@ pub(crate) fn to_strips<const K: usize>(
 /// those [`to_strips`] stores for the same planes.
 ///
 /// The values are stored as `T` ([`StripValue::store`]): `f32` unchanged, or `i16` fixed point.
+/// `f` and the conversion run compiled for `isa`'s level (the same values on every level).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn rows_to_strips<T: StripValue, const K: usize>(
+    isa: Isa,
     w: usize,
     h: usize,
     shallow: bool,
@@ -169,61 +172,112 @@ pub(crate) fn rows_to_strips<T: StripValue, const K: usize>(
     }
     pieces.into_par_iter().enumerate().for_each_init(
         || vec![0.0f32; K * LANES * w],
-        |buf, (b, mut piece)| {
-            let y0 = b * LANES;
-            let rows = (h - y0).min(LANES);
-            for r in 0..rows {
-                let mut planes: Vec<&mut [f32]> = buf
-                    .chunks_exact_mut(LANES * w)
-                    .map(|p| &mut p[r * w..(r + 1) * w])
-                    .collect();
-                row(y0 + r, &mut planes);
-            }
-            // buf[k][r][x] is plane k's texel (x, y0 + r).
-            let at = |k: usize, r: usize, x: usize| buf[(k * LANES + r) * w + x];
-            let mut run = [[0.0f32; LANES]; K];
-            if shallow {
-                for m in 0..w {
-                    for (k, r_k) in run.iter_mut().enumerate() {
-                        for (o, v) in r_k.iter_mut().enumerate().take(rows) {
-                            *v = at(k, o, m);
-                        }
-                    }
-                    f(&mut run);
-                    for k in 0..K {
-                        run[k][rows..].fill(pad[k]);
-                        store(&mut piece[k][0][m * LANES..(m + 1) * LANES], &run[k]);
-                    }
-                }
-            } else {
-                // `piece[k][a]` is strip a's run of this band, for every plane k.
-                #[allow(clippy::needless_range_loop)]
-                for a in 0..piece[0].len() {
-                    let first = a * LANES;
-                    let valid = (w - first).min(LANES);
-                    for r in 0..rows {
-                        for (k, r_k) in run.iter_mut().enumerate() {
-                            for (o, v) in r_k.iter_mut().enumerate().take(valid) {
-                                *v = at(k, r, first + o);
-                            }
-                        }
-                        f(&mut run);
-                        for k in 0..K {
-                            run[k][valid..].fill(pad[k]);
-                            let strip: &mut [T] = piece[k][a];
-                            store(&mut strip[r * LANES..(r + 1) * LANES], &run[k]);
-                        }
-                    }
-                }
-            }
+        |buf, (b, piece)| {
+            isa.run(StripBand {
+                buf,
+                piece,
+                y0: b * LANES,
+                w,
+                h,
+                shallow,
+                pad,
+                row: &row,
+                f: &f,
+            })
         },
     );
     dst
 }
 
+/// One band of [`LANES`] image rows of [`rows_to_strips`]: its rows decoded into `buf`
+/// (`buf[k][r][x]`, plane `k`'s texel `(x, y0 + r)`), then passed through `f` a run at a time
+/// and stored into the band's `piece`s. Compiled for the level it runs on, so that the runs'
+/// arithmetic and their conversion to `T` are vector code.
+struct StripBand<'a, 'p, T, const K: usize, R, F> {
+    buf: &'a mut [f32],
+    /// Shallow layout: strip `⌊y0/LANES⌋` of every plane; steep: the band's run of every
+    /// strip of every plane (`piece[k][a]`, strip `a`).
+    piece: [Vec<&'p mut [T]>; K],
+    y0: usize,
+    w: usize,
+    h: usize,
+    shallow: bool,
+    pad: [f32; K],
+    row: &'a R,
+    f: &'a F,
+}
+
+impl<T, const K: usize, R, F> Kernel for StripBand<'_, '_, T, K, R, F>
+where
+    T: StripValue,
+    R: Fn(usize, &mut [&mut [f32]]),
+    F: Fn(&mut [[f32; LANES]; K]),
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let StripBand {
+            buf,
+            mut piece,
+            y0,
+            w,
+            h,
+            shallow,
+            pad,
+            row,
+            f,
+        } = self;
+        let rows = (h - y0).min(LANES);
+        for r in 0..rows {
+            let mut planes: Vec<&mut [f32]> = buf
+                .chunks_exact_mut(LANES * w)
+                .map(|p| &mut p[r * w..(r + 1) * w])
+                .collect();
+            row(y0 + r, &mut planes);
+        }
+        let buf = &*buf;
+        let mut run = [[0.0f32; LANES]; K];
+        if shallow {
+            // buf[k][r][x] is plane k's texel (x, y0 + r).
+            let at = |k: usize, r: usize, x: usize| buf[(k * LANES + r) * w + x];
+            for m in 0..w {
+                for (k, r_k) in run.iter_mut().enumerate() {
+                    for (o, v) in r_k.iter_mut().enumerate().take(rows) {
+                        *v = at(k, o, m);
+                    }
+                }
+                f(&mut run);
+                for k in 0..K {
+                    run[k][rows..].fill(pad[k]);
+                    store(&mut piece[k][0][m * LANES..(m + 1) * LANES], &run[k]);
+                }
+            }
+        } else {
+            // Row `r` of the band is `LANES` consecutive texels of each strip.
+            for r in 0..rows {
+                let src: [&[f32]; K] =
+                    std::array::from_fn(|k| &buf[(k * LANES + r) * w..(k * LANES + r + 1) * w]);
+                for (a, first) in (0..w).step_by(LANES).enumerate() {
+                    let valid = (w - first).min(LANES);
+                    for k in 0..K {
+                        run[k][..valid].copy_from_slice(&src[k][first..first + valid]);
+                    }
+                    f(&mut run);
+                    for k in 0..K {
+                        run[k][valid..].fill(pad[k]);
+                        store(&mut piece[k][a][r * LANES..(r + 1) * LANES], &run[k]);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// `dst[l] = T::store(run[l])`.
 #[inline(always)]
 fn store<T: StripValue>(dst: &mut [T], run: &[f32; LANES]) {
+    let dst: &mut [T; LANES] = dst.try_into().expect("a run of LANES values");
     for (d, &v) in dst.iter_mut().zip(run) {
         *d = T::store(v);
     }
@@ -248,11 +302,20 @@ impl StripValue for f32 {
 impl StripValue for i16 {
     #[inline(always)]
     fn store(v: f32) -> Self {
-        // Rounded half away from zero (`as` truncates; written out so that it vectorises
-        // instead of calling `roundf`). `as` saturates and takes NaN to 0: every input has
-        // a stored form.
+        // Rounded half away from zero, saturated, NaN to 0: the value of
+        // `(x + 0.5f32.copysign(x)) as i16`, written out in operations that vectorise (the
+        // compiler makes a saturating `as` scalar code). The clamped integral value `c` is
+        // converted exactly by the bits of `c + 1.5·2²³`, whose low 16 bits are `c`'s two's
+        // complement (exact for |c| ≤ 2²²).
         let x = v / UNIT_STEP;
-        (x + 0.5f32.copysign(x)) as i16
+        let t = (x + 0.5f32.copysign(x)).trunc();
+        let c = t.max(f32::from(i16::MIN)).min(f32::from(i16::MAX));
+        let k = (c + 12_582_912.0).to_bits() as i32 - 0x4B40_0000;
+        if t.is_nan() {
+            0
+        } else {
+            k as i16
+        }
     }
 }
 
@@ -531,8 +594,30 @@ mod tests {
             (2.0, i16::MAX),
             (-2.0, i16::MIN),
             (f32::NAN, 0),
+            (-f32::NAN, 0),
+            (f32::INFINITY, i16::MAX),
+            (f32::NEG_INFINITY, i16::MIN),
+            (1e30, i16::MAX),
+            (-1e30, i16::MIN),
+            (32767.4 * UNIT_STEP, i16::MAX),
+            (-32768.4 * UNIT_STEP, i16::MIN),
+            (-32767.6 * UNIT_STEP, i16::MIN),
         ] {
             assert_eq!(i16::store(v), k, "{v}");
+        }
+        // The definition, `as` rounding and saturating, on a spread of bit patterns (every
+        // sign and exponent) and on the values around each step's rounding point.
+        let definition = |v: f32| {
+            let x = v / UNIT_STEP;
+            (x + 0.5f32.copysign(x)) as i16
+        };
+        let spread = (0..u32::MAX).step_by(65_537).map(f32::from_bits);
+        let edges = (-33_000i32..33_000).flat_map(|k| {
+            let v = (k as f32 + 0.5) * UNIT_STEP;
+            [v, v.next_down(), v.next_up()]
+        });
+        for v in spread.chain(edges) {
+            assert_eq!(i16::store(v), definition(v), "{v:e}");
         }
     }
 
@@ -590,24 +675,27 @@ mod tests {
                     assert_eq!(Isa::new(level).run(Runs { l: &l, s }), expected, "{level}");
                 }
                 // Row by row, into fresh or reused (wrong-sized, dirty) buffers: the same values.
-                for reuse in [None, Some([vec![9.0; 3], vec![9.0; s.len() + 40]])] {
-                    let by_rows = rows_to_strips(
-                        w,
-                        h,
-                        shallow,
-                        [0.0, 7.0],
-                        |y, planes| {
-                            planes[0].copy_from_slice(&src[y * w..(y + 1) * w]);
-                            planes[1].copy_from_slice(&neg[y * w..(y + 1) * w]);
-                        },
-                        |[a, b]| {
-                            for l in 0..LANES {
-                                (a[l], b[l]) = (a[l] - b[l], 3.0 * b[l]);
-                            }
-                        },
-                        reuse,
-                    );
-                    assert_eq!(by_rows, [p.clone(), q.clone()], "{w}x{h} shallow {shallow}");
+                // On every level, and in fixed point (saturated where out of range).
+                let rows = |y: usize, planes: &mut [&mut [f32]]| {
+                    planes[0].copy_from_slice(&src[y * w..(y + 1) * w]);
+                    planes[1].copy_from_slice(&neg[y * w..(y + 1) * w]);
+                };
+                let map = |[a, b]: &mut [[f32; LANES]; 2]| {
+                    for l in 0..LANES {
+                        (a[l], b[l]) = (a[l] - b[l], 3.0 * b[l]);
+                    }
+                };
+                let fixed = [&p, &q].map(|v| v.iter().map(|&v| i16::store(v)).collect::<Vec<_>>());
+                for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
+                    let isa = Isa::new(level);
+                    for reuse in [None, Some([vec![9.0; 3], vec![9.0; s.len() + 40]])] {
+                        let by_rows =
+                            rows_to_strips(isa, w, h, shallow, [0.0, 7.0], rows, map, reuse);
+                        assert_eq!(by_rows, [p.clone(), q.clone()], "{w}x{h} {shallow} {level}");
+                    }
+                    let by_rows =
+                        rows_to_strips::<i16, 2>(isa, w, h, shallow, [0.0, 7.0], rows, map, None);
+                    assert_eq!(by_rows, fixed, "{w}x{h} shallow {shallow} {level}");
                 }
                 // Into the other layout: what building that layout gives (padding 0).
                 let other = plane_to_strips(&src, w, h, !shallow, 0.0);
