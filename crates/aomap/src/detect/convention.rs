@@ -149,7 +149,12 @@ const CELL_LANES: usize = 8;
 /// and one that vectorises.
 #[inline(always)]
 fn add_cells(sums: &mut Sums, p0: &[f32], p1: &[f32], t0: &[f32], t1: &[f32]) {
-    let cells = p0.len().saturating_sub(1);
+    // A row of fewer than two texels (a coarse scale of a map one to three texels wide) has
+    // no cell.
+    if p0.len() < 2 {
+        return;
+    }
+    let cells = p0.len() - 1;
     let (p0, p1, t0, t1) = (
         &p0[..cells + 1],
         &p1[..cells + 1],

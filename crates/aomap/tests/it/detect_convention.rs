@@ -109,3 +109,30 @@ fn every_phase_of_a_sample_decides_as_the_whole_map() {
     };
     assert!(detect_convention_sampled(&small, Convention::OpenGl, none).is_weak());
 }
+
+#[test]
+fn maps_one_to_a_few_texels_wide_or_high_have_an_estimate() {
+    // Each coarser scale halves the size: a map 1 to 3 texels wide has scales 0 texels wide.
+    for (w, h) in [
+        (1, 1),
+        (1, 7),
+        (7, 1),
+        (2, 9),
+        (3, 1000),
+        (1000, 3),
+        (5, 2),
+        (1, 64),
+    ] {
+        let height = generate(Kind::ALL[0], w, h, 1);
+        let map = normals_from_height(&height, Wrap::Repeat);
+        for decoded_as in [Convention::OpenGl, Convention::DirectX] {
+            let e = detect_convention(&map, decoded_as);
+            assert!(
+                e.score.is_nan() || (-1.0..=1.0).contains(&e.score),
+                "{w}x{h} {e:?}"
+            );
+            let whole = detect_convention_sampled(&map, decoded_as, BandSample::WHOLE);
+            assert_eq!(e.convention, whole.convention, "{w}x{h}");
+        }
+    }
+}
