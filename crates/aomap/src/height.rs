@@ -524,17 +524,19 @@ fn solve_periodic(
     let pairs = w / 2 + 1;
     let per_slice = pairs.div_ceil(8);
     let mut cols = Vec::new();
-    let mut buf: Vec<C32> = Vec::new();
+    // Sized once for the largest slice (its columns and their mirrors), its pages first
+    // touched in parallel: growing it slice by slice moved it once more.
+    let mut whole_buf: Vec<C32> = zeroed((2 * per_slice).min(w) * h);
     for k0 in (0..pairs).step_by(per_slice) {
         let k1 = (k0 + per_slice).min(pairs);
         // The slice's columns: kx ascending, then the mirrors that are other columns.
         cols.clear();
         cols.extend(k0..k1);
         cols.extend((k0..k1).map(|k| (w - k) % w).filter(|&m| m >= k1 || m < k0));
-        buf.resize(cols.len() * h, C32::default());
-        columns::gather(&a, w, h, &cols, &mut buf);
+        let buf = &mut whole_buf[..cols.len() * h];
+        columns::gather(&a, w, h, &cols, buf);
         let slice = &cols;
-        column_pairs(&mut buf, h, &slice[..k1 - k0], w)
+        column_pairs(buf, h, &slice[..k1 - k0], w)
             .into_par_iter()
             .enumerate()
             .for_each_init(
@@ -557,7 +559,7 @@ fn solve_periodic(
         let own = k1 - k0;
         columns::scatter(&buf[..own * h], &slice[..own], &mut a, w, h, rpt);
     }
-    drop(buf);
+    drop(whole_buf);
     // Each row's first `w/2 + 1` values are the row's half spectrum. Its values at 0 and (even
     // `w`) at w/2 are real up to rounding; the real transform takes them as real.
     let half = w / 2 + 1;
