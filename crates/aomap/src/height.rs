@@ -323,13 +323,23 @@ fn rows_of<'a, N: NormalRows + ?Sized>(
             return row;
         }
     }
-    let w = map.width();
-    buf.resize(3 * n * w, 0.0);
-    let (xs, rest) = buf.split_at_mut(n * w);
-    let (ys, zs) = rest.split_at_mut(n * w);
+    let len = map.width() * n;
+    let stride = len + PLANE_GAP;
+    buf.resize(2 * stride + len, 0.0);
+    let (xs, rest) = buf.split_at_mut(stride);
+    let (ys, zs) = rest.split_at_mut(stride);
+    let (xs, ys, zs) = (&mut xs[..len], &mut ys[..len], &mut zs[..len]);
     map.decode_rows_into(y0, xs, ys, zs);
     [&*xs, &*ys, &*zs]
 }
+
+/// Values left between the planes [`rows_of`] decodes into, so that the three do not start a
+/// whole number of 4 KiB pages apart: decoding 66 rows of 4096 (or 8192) texels into planes
+/// that did, as the Neumann solver's bands with their two halo rows did, took 14–15 ns per
+/// texel instead of 1.1–1.5 on the development machine (the three stores of a texel alias at
+/// the same page offset). Gaps of 16, 64 and 1024 values were measured; 64 was the first
+/// gap that gave 1.1–1.2 ns at every width and row count tried (2048 to 8192, 64 to 68 rows).
+const PLANE_GAP: usize = 64;
 
 /// Integrates gradient maps `p = ∂h/∂x`, `q = ∂h/∂row` (texel units, given at texel centres) into
 /// a mean-zero height map, with the boundary handling of `wrap` (see the module documentation).
