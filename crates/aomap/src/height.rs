@@ -333,12 +333,14 @@ fn rows_of<'a, N: NormalRows + ?Sized>(
     [&*xs, &*ys, &*zs]
 }
 
-/// Values left between the planes [`rows_of`] decodes into, so that the three do not start a
-/// whole number of 4 KiB pages apart: decoding 66 rows of 4096 (or 8192) texels into planes
-/// that did, as the Neumann solver's bands with their two halo rows did, took 14–15 ns per
-/// texel instead of 1.1–1.5 on the development machine (the three stores of a texel alias at
-/// the same page offset). Gaps of 16, 64 and 1024 values were measured; 64 was the first
-/// gap that gave 1.1–1.2 ns at every width and row count tried (2048 to 8192, 64 to 68 rows).
+/// Values left between the planes [`rows_of`] decodes into. Without a gap, decoding 66 rows
+/// of 4096 or 8192 texels (the Neumann solver's bands of 64 rows with their two halo rows)
+/// into three planes back to back took 14–15 ns per texel instead of 1.1–1.5 on the
+/// development machine, and 68 rows of 1024 or 2048 texels 3 ns; 64 rows were fast at every
+/// width although their planes are a whole number of pages apart too, so the cause is some
+/// conflict of those particular distances in the caches, not isolated. Gaps of 16, 64 and
+/// 1024 values were measured; 64 is the first that gave 1.1–1.2 ns at every width and row
+/// count tried (2048 to 8192 texels, 64 to 68 rows).
 const PLANE_GAP: usize = 64;
 
 /// Integrates gradient maps `p = ∂h/∂x`, `q = ∂h/∂row` (texel units, given at texel centres) into
