@@ -16,7 +16,7 @@ pub(crate) enum FillTo<'a> {
         fwd: &'a mut [f32],
         bwd: &'a mut [f32],
     },
-    /// One buffer for both sides ([`sweep::search_both`]): the sentinel, every sample in order
+    /// One buffer for both sides ([`sweep::search_pairs`]): the sentinel, every sample in order
     /// (sample `t` at `t − t_lo + 1`), and the sentinel again at `t_hi − t_lo + 1`.
     Line(&'a mut [f32]),
 }

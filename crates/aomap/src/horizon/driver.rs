@@ -4,8 +4,8 @@
 //! scratch buffers pooled across directions.
 //!
 //! A short window (the default radius) is searched directly: one buffer holds the line, both
-//! sides are searched from it a [`TILE`] of samples at a time, and the sink takes the tile's
-//! horizons while they are in cache. A long window is swept along the hull, forwards and over
+//! sides are searched from it at once, a [`CHUNK`] of samples at a time, and the sink takes
+//! each sample's horizons as soon as its window ahead is searched, while they are in cache. A long window is swept along the hull, forwards and over
 //! the reversed samples, each sweep writing the whole line's horizons before the sink runs.
 //!
 //! The level's kernels are chosen once per call ([`Isa`]) and every task runs compiled for it.
@@ -21,9 +21,13 @@ use crate::simd::{Isa, Kernel, Vector};
 /// Line groups a task sweeps together (their dependent loads overlap).
 const TOGETHER: usize = 2;
 
-/// Samples per tile of a directly searched line: both sides' outputs of a tile (2 × 8 KiB)
-/// stay in the first-level cache until the sink has taken them.
-const TILE: usize = 128;
+/// Samples searched at once along a directly searched line, a whole number of the kernels'
+/// blocks (six samples on AVX2, eight on AVX-512): with the window behind them, the rings'
+/// slots of the samples delivered next (2 × 10 KiB at the default radius, 2 × 18 KiB at the
+/// longest direct window) stay in the first-level cache until the sink has taken them.
+const CHUNK: usize = 48;
+
+const _: () = assert!(CHUNK + sweep::DIRECT_WINDOW + 8 <= sweep::RING);
 
 /// Whether the lines of `dir` are searched directly (a window of at most
 /// [`sweep::DIRECT_WINDOW`] samples) rather than swept along the hull.
@@ -43,6 +47,8 @@ pub(crate) struct Scratch {
     /// Outputs of the forward and the backward sweep.
     out_f: Vec<f32>,
     out_b: Vec<f32>,
+    /// The rings of a directly searched line.
+    rings: sweep::PairRings,
     first: Vec<usize>,
 }
 
@@ -54,6 +60,7 @@ impl Scratch {
             hull: Vec::new(),
             out_f: Vec::new(),
             out_b: Vec::new(),
+            rings: sweep::PairRings::default(),
             first: Vec::new(),
         };
         s.fit(dir);
@@ -64,10 +71,10 @@ impl Scratch {
     /// value is written before it is read.
     fn fit(&mut self, dir: &Direction) {
         // A short window is searched directly, both sides from one buffer of the whole line
-        // ([`FillTo::Line`], in `fwd`), a tile of outputs at a time; a long one is swept
-        // along the hull, with a buffer, hull records and outputs per side.
+        // ([`FillTo::Line`], in `fwd`), into the rings; a long one is swept along the hull,
+        // with a buffer, hull records and outputs per side.
         let (len, bwd, hull, out) = if direct(dir) {
-            ((dir.samples() + 2) * LANES, 0, 0, TILE * LANES)
+            ((dir.samples() + 2) * LANES, 0, 0, 0)
         } else {
             let len = (dir.warm + dir.major + 1) * LANES;
             (len, len, sweep::HULL * len, dir.major * LANES)
@@ -247,21 +254,32 @@ fn process_groups<V: Vector>(v: V, task: Groups) {
     let m_lo = samples.start;
     if direct(dir) {
         // Output r stands for m = m_lo + r, sample r + 1 + warm of the line buffer, whose
-        // closing sentinel is at `end`.
+        // closing sentinel is at `end`. The samples are searched a chunk at a time, and each
+        // output is delivered once its window ahead has been searched, while its rings' slots
+        // are in cache.
         let end = samples.len() + 1;
+        let window = sweep::inverse_distances_window(&dir.inv_dist);
+        let (first, last) = (1 + dir.warm, outputs + dir.warm);
         for (p, s) in s[..count].iter_mut().enumerate() {
             let to = FillTo::Line(&mut s.fwd);
             dir.fill(v, heights, c0(p), samples.clone(), to, &mut s.first);
             let z = &s.fwd[..(end + 1) * LANES];
-            for r0 in (0..outputs).step_by(TILE) {
-                let r1 = (r0 + TILE).min(outputs);
-                let (i0, i1) = (r0 + 1 + dir.warm, r1 + dir.warm);
-                let (behind, ahead) = (&mut s.out_f, &mut s.out_b);
-                sweep::search_both(v, z, &dir.inv_dist, i0, i1, end, behind, ahead);
-                for r in r0..r1 {
-                    let (minus, plus) = (lanes_of(&s.out_f, r - r0), lanes_of(&s.out_b, r - r0));
-                    deliver(v, dir, c0(p), m_lo + r, &s.first, minus, plus, sink, out);
+            let (mut next, mut due) = (first, first);
+            while due <= last {
+                let hi = (next + CHUNK - 1).min(end);
+                sweep::search_pairs(v, z, &dir.inv_dist, next, hi, &mut s.rings);
+                next = hi + 1;
+                let ready = if hi == end {
+                    last
+                } else {
+                    hi.saturating_sub(window).min(last)
+                };
+                for t in due..=ready {
+                    let (minus, plus) = s.rings.horizons(t);
+                    let m = m_lo + t - first;
+                    deliver(v, dir, c0(p), m, &s.first, minus, &plus, sink, out);
                 }
+                due = due.max(ready + 1);
             }
         }
         return;

@@ -64,7 +64,6 @@
 //! which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
 //! about 1.5× faster for the whole horizon stage at the default radius.
 
-use crate::simd::search::Toward::{self, Ahead, Behind};
 use crate::simd::{self, Vector};
 
 /// Lines swept together.
@@ -135,7 +134,7 @@ pub(crate) fn sweep<V: Vector>(
     out: &mut [f32],
 ) {
     if spec.window() <= DIRECT_WINDOW {
-        sweep_window(v, z, spec, out);
+        sweep_window(z, spec, out);
     } else if !simd::hull::sweep(v, z, spec, hull, out) {
         sweep_scalar(z, spec, hull, out);
     }
@@ -148,93 +147,130 @@ pub(crate) fn sweep<V: Vector>(
 /// "The horizon sweep").
 pub(crate) const DIRECT_WINDOW: usize = 96;
 
-/// [`sweep`] for a finite window of `W ≤` [`DIRECT_WINDOW`] samples, by direct search with
-/// the kernel of `v`'s level: for every sample `i > spec.skip`,
+/// [`sweep`] for a finite window of `W ≤` [`DIRECT_WINDOW`] samples, by direct search: for
+/// every sample `i > spec.skip`,
 ///
 /// ```text
-/// out[(i − 1 − skip)·LANES + lane] = clamp(max over o = 1 ..= min(W, i) of (z_{i−o} − z_i)·inv_dist[o])
+/// out[(i − 1 − skip)·LANES + lane] = clamp(max over o = 1 ..= min(W, i) of (z_{i−o} − z_i)·inv_dist[o]) + 0
 /// ```
 ///
-/// (`z_0` is the sentinel), the same maximum that [`sweep`]'s hull finds, each slope rounded
-/// as a product with the tabled `1/(o·step)` (the hull's own tangent is a quotient, which can
-/// differ in the last bit). The maximum of the rounded slopes does not depend on the order in
-/// which they are taken, so every level gives the same bits.
-#[inline(always)]
-pub(crate) fn sweep_window<V: Vector>(v: V, z: &[f32], spec: SweepSpec, out: &mut [f32]) {
+/// (`z_0` is the sentinel; `+ 0` makes a zero slope `+0`), the same maximum that [`sweep`]'s
+/// hull finds, each slope rounded as a product with the tabled `1/(o·step)` (the hull's own
+/// tangent is a quotient, which can differ in the last bit). This is the definition, one
+/// sample and lane after the other; the horizon stage searches both sides of a line at once
+/// ([`search_pairs`]), which gives these bits.
+pub(crate) fn sweep_window(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
     let window = spec.window();
     assert!(window <= DIRECT_WINDOW && spec.inv_dist.len() == window + 1);
     assert!(z.len() >= LANES && z.len().is_multiple_of(LANES));
     let samples = z.len() / LANES - 1;
-    let first = spec.skip + 1;
     assert!(out.len() >= samples.saturating_sub(spec.skip) * LANES);
-    if !simd::search::sweep_window(v, z, spec.inv_dist, first, samples, Behind, out) {
-        sweep_window_portable(z, spec, out);
-    }
-}
-
-/// The portable kernel of [`sweep_window`], one sample and lane after the other.
-pub(crate) fn sweep_window_portable(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
-    let samples = z.len() / LANES - 1;
-    search_portable(z, spec.inv_dist, spec.skip + 1, samples, Behind, out);
-}
-
-/// The direct search of the samples `first ..= last` of one line buffer `z` (sample-major,
-/// `LANES` values per sample, sentinels at sample 0 and at sample `end`), both ways, with the
-/// kernels of `v`'s level: `behind` gets [`sweep_window`]'s slopes (offsets
-/// `1 ..= min(W, i)` towards sample 0), `ahead` the same search towards `end`
-/// (`(z_{i+o} − z_i)·inv_dist[o]` over `1 ..= min(W, end − i)`), each from its first value on.
-///
-/// `ahead` is, bit for bit, what [`sweep_window`] gives for the reversed samples (the same
-/// products and the same maximum), so one buffer serves both sides of a line, and a range of
-/// it can be searched while its outputs are still in cache.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn search_both<V: Vector>(
-    v: V,
-    z: &[f32],
-    inv_dist: &[f32],
-    first: usize,
-    last: usize,
-    end: usize,
-    behind: &mut [f32],
-    ahead: &mut [f32],
-) {
-    assert!(inverse_distances_window(inv_dist) <= DIRECT_WINDOW);
-    assert!(first >= 1 && (end + 1) * LANES == z.len() && last < end);
-    for (toward, out) in [(Behind, behind), (Ahead { end }, ahead)] {
-        if !simd::search::sweep_window(v, z, inv_dist, first, last, toward, out) {
-            search_portable(z, inv_dist, first, last, toward, out);
+    for i in spec.skip + 1..=samples {
+        for l in 0..LANES {
+            let zi = z[i * LANES + l];
+            let mut best = f32::NEG_INFINITY;
+            for (o, &inv) in spec.inv_dist[..=window.min(i)].iter().enumerate().skip(1) {
+                let t = (z[(i - o) * LANES + l] - zi) * inv;
+                best = if t > best { t } else { best };
+            }
+            out[(i - 1 - spec.skip) * LANES + l] = best.clamp(NO_HORIZON, -NO_HORIZON) + 0.0;
         }
     }
 }
 
-/// The portable search of the samples `first ..= last` (see [`simd::search::sweep_window`]),
-/// one sample and lane after the other.
-fn search_portable(
+/// Samples held by the rings of [`search_pairs`]: more than the samples searched at once plus
+/// the window.
+pub(crate) const RING: usize = 256;
+
+/// The two rings of a line's [`search_pairs`], `RING` runs of `LANES` values each, sample `s`
+/// in slot `s mod RING`: the horizon slope behind each sample, and the least slope
+/// `(z_s − z_i)·inv_dist[i − s]` over the later samples `i` searched so far (minus the
+/// horizon slope ahead, once every `i` within the window has been searched).
+pub(crate) struct PairRings {
+    pub behind: Vec<f32>,
+    pub low: Vec<f32>,
+}
+
+impl Default for PairRings {
+    fn default() -> Self {
+        Self {
+            behind: vec![0.0; RING * LANES],
+            low: vec![0.0; RING * LANES],
+        }
+    }
+}
+
+impl PairRings {
+    /// The horizon slopes of sample `s` behind (towards sample 0) and ahead (towards the
+    /// end), once [`search_pairs`] has searched every sample up to `s + W` or to the closing
+    /// sentinel: the same bits as [`sweep_window`] over the samples in order, and over them
+    /// reversed.
+    #[inline(always)]
+    pub(crate) fn horizons(&self, s: usize) -> (&[f32; LANES], [f32; LANES]) {
+        let at = (s % RING) * LANES..(s % RING + 1) * LANES;
+        let behind = self.behind[at.clone()].try_into().expect("LANES values");
+        let low: &[f32; LANES] = self.low[at].try_into().expect("LANES values");
+        // `0 − x` is `−x` exactly, and `+0` for a zero either way.
+        (
+            behind,
+            low.map(|x| (0.0 - x).clamp(NO_HORIZON, -NO_HORIZON)),
+        )
+    }
+}
+
+/// The direct search of a line (sample-major, `LANES` values per sample, sample 0 the
+/// sentinel, `W = inv_dist.len() − 1 ≤` [`DIRECT_WINDOW`]) for the samples `lo ..= hi`,
+/// with the kernels of `v`'s level: every pair of samples `j < i` with `lo ≤ i ≤ hi` and
+/// `i − j ≤ W` gives the slope `t = (z_j − z_i)·inv_dist[i − j]`, which is the slope of `j`
+/// seen from `i` and, negated exactly, that of `i` seen from `j`. So each sample `i` gets its
+/// horizon behind (the largest `t`, clamped, as [`sweep_window`]) in the ring `behind`, and
+/// each earlier sample `j` the least `t` so far in `low` (a sample's own slot starts at `+∞`
+/// when it is searched).
+///
+/// A line is searched in order, each call's `lo` the previous call's `hi + 1`. The results of
+/// sample `s` are complete once the samples up to `s + W` (or to the closing sentinel) are
+/// searched, and stay in the rings until sample `s + RING` is: take them
+/// ([`PairRings::horizons`]) in between.
+#[inline(always)]
+pub(crate) fn search_pairs<V: Vector>(
+    v: V,
     z: &[f32],
     inv_dist: &[f32],
-    first: usize,
-    last: usize,
-    toward: Toward,
-    out: &mut [f32],
+    lo: usize,
+    hi: usize,
+    rings: &mut PairRings,
 ) {
-    let window = inverse_distances_window(inv_dist);
-    for i in first..=last {
-        let (reach, ahead) = match toward {
-            Behind => (i, false),
-            Ahead { end } => (end - i, true),
-        };
-        let w = window.min(reach);
+    assert!(inverse_distances_window(inv_dist) <= DIRECT_WINDOW);
+    let (behind, low) = (&mut rings.behind, &mut rings.low);
+    if !simd::search::search_pairs(v, z, inv_dist, lo, hi, behind, low) {
+        search_pairs_portable(z, inv_dist, lo, hi, behind, low);
+    }
+}
+
+/// The portable kernel of [`search_pairs`], one sample and lane after the other.
+fn search_pairs_portable(
+    z: &[f32],
+    inv_dist: &[f32],
+    lo: usize,
+    hi: usize,
+    behind: &mut [f32],
+    low: &mut [f32],
+) {
+    assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv_dist.is_empty());
+    let w = inv_dist.len() - 1;
+    let slot = |s: usize| (s % RING) * LANES;
+    for i in lo..=hi {
         for l in 0..LANES {
+            low[slot(i) + l] = f32::INFINITY;
             let zi = z[i * LANES + l];
             let mut best = f32::NEG_INFINITY;
-            for (o, &inv) in inv_dist[..=w].iter().enumerate().skip(1) {
-                let j = if ahead { i + o } else { i - o };
-                let t = (z[j * LANES + l] - zi) * inv;
-                // Not `f32::max`: the same without NaNs, and what the vector kernels do.
+            for j in i.saturating_sub(w)..i {
+                let t = (z[j * LANES + l] - zi) * inv_dist[i - j];
                 best = if t > best { t } else { best };
+                let am = &mut low[slot(j) + l];
+                *am = if t < *am { t } else { *am };
             }
-            out[(i - first) * LANES + l] = best.clamp(NO_HORIZON, -NO_HORIZON);
+            behind[slot(i) + l] = best.clamp(NO_HORIZON, -NO_HORIZON) + 0.0;
         }
     }
 }
@@ -420,25 +456,8 @@ mod tests {
         }
     }
 
-    /// [`sweep_window`] of one group at one level.
-    struct Direct<'a> {
-        z: &'a [f32],
-        spec: SweepSpec<'a>,
-        outputs: usize,
-    }
-
-    impl Kernel for Direct<'_> {
-        type Output = Vec<f32>;
-
-        fn run<V: Vector>(self, v: V) -> Vec<f32> {
-            let mut out = vec![f32::NAN; self.outputs];
-            sweep_window(v, self.z, self.spec, &mut out);
-            out
-        }
-    }
-
     #[test]
-    fn direct_search_finds_the_hulls_horizon_at_every_level() {
+    fn direct_search_finds_the_hulls_horizon() {
         let mut seed = 11;
         // Lines shorter and longer than the window, with and without warm-up samples, and
         // windows of one sample, of the diagonal's default (32 texels at step √2) and the
@@ -468,7 +487,7 @@ mod tests {
             };
             let outputs = n.saturating_sub(skip) * LANES;
             let mut expected = vec![0.0; outputs];
-            sweep_window_portable(&z, spec, &mut expected);
+            sweep_window(&z, spec, &mut expected);
             // The hull (an independent algorithm) finds the same horizon; its tangent is a
             // quotient, the search's a product with the tabled reciprocal.
             let mut hull = vec![0.0; HULL * z.len()];
@@ -480,114 +499,122 @@ mod tests {
                     "n={n} window={window} output {k}: search {a}, hull {b}"
                 );
             }
-            for level in SimdLevel::ALL {
-                if !level.is_supported() {
-                    continue;
-                }
-                let got = Isa::new(level).run(Direct {
-                    z: &z,
-                    spec,
-                    outputs,
-                });
-                assert_eq!(
-                    bits(&got),
-                    bits(&expected),
-                    "{level}, n={n}, window={window}"
-                );
-            }
         }
     }
 
-    /// [`search_both`] of the samples `first ..= last` at one level.
-    struct Both<'a> {
+    /// [`search_pairs`] of a whole line (`z`, samples `first ..= end`, `end` the closing
+    /// sentinel) in calls of `chunk` samples at one level, each sample's horizons taken once
+    /// its window ahead is searched, as the driver does.
+    struct Pairs<'a> {
         z: &'a [f32],
         inv: &'a [f32],
         first: usize,
-        last: usize,
+        chunk: usize,
     }
 
-    impl Kernel for Both<'_> {
+    impl Kernel for Pairs<'_> {
         type Output = (Vec<f32>, Vec<f32>);
 
         fn run<V: Vector>(self, v: V) -> Self::Output {
-            let n = (self.last + 1 - self.first) * LANES;
-            let (mut behind, mut ahead) = (vec![f32::NAN; n], vec![f32::NAN; n]);
             let end = self.z.len() / LANES - 1;
-            let (z, inv) = (self.z, self.inv);
-            search_both(
-                v,
-                z,
-                inv,
-                self.first,
-                self.last,
-                end,
-                &mut behind,
-                &mut ahead,
-            );
+            let w = self.inv.len() - 1;
+            let mut rings = PairRings::default();
+            // Stale values in the rings must not matter.
+            rings.behind.fill(f32::NAN);
+            rings.low.fill(-7.0);
+            let (mut behind, mut ahead) = (Vec::new(), Vec::new());
+            let (mut next, mut due) = (self.first, self.first);
+            while due < end {
+                let hi = (next + self.chunk - 1).min(end);
+                search_pairs(v, self.z, self.inv, next, hi, &mut rings);
+                next = hi + 1;
+                let ready = if hi == end {
+                    end - 1
+                } else {
+                    hi.saturating_sub(w)
+                };
+                for s in due..=ready {
+                    let (b, a) = rings.horizons(s);
+                    behind.extend_from_slice(b);
+                    ahead.extend_from_slice(&a);
+                }
+                due = due.max(ready + 1);
+            }
             (behind, ahead)
         }
     }
 
     #[test]
-    fn one_buffer_searches_both_sides_as_the_two_sweeps() {
+    fn the_pair_search_finds_both_sides_as_the_two_sweeps() {
         let mut seed = 5;
-        for &(n, window, step) in &[
-            (1usize, 1usize, 1.0f32),
-            (7, 22, std::f32::consts::SQRT_2),
-            (300, 22, std::f32::consts::SQRT_2),
-            (300, 32, 1.0),
-            (61, DIRECT_WINDOW, 1.1),
+        for &(n, window, step, first) in &[
+            (1usize, 1usize, 1.0f32, 1usize),
+            (40, 0, std::f32::consts::SQRT_2, 1),
+            (7, 22, std::f32::consts::SQRT_2, 1),
+            (300, 22, std::f32::consts::SQRT_2, 1),
+            (300, 32, 1.0, 33),
+            (300, 3, 1.0, 1),
+            (61, DIRECT_WINDOW, 1.1, 1),
+            (700, DIRECT_WINDOW, 1.0, 97),
         ] {
             // Samples 1 ..= n between the sentinels at 0 and n + 1.
             let mut z = vec![SENTINEL; (n + 2) * LANES];
             for v in &mut z[LANES..(n + 1) * LANES] {
-                *v = lcg(&mut seed) * 20.0;
+                *v = lcg(&mut seed) * 20.0 - 25.0;
+            }
+            // Two plateaus above everything else, whose samples' horizons are slopes of zero:
+            // one of +0 and −0 (a zero slope of either sign), one of equal heights.
+            for (t, v) in z[LANES * (n / 2 + 1)..LANES * (n / 2 + 1 + n.min(8) / 2)]
+                .iter_mut()
+                .enumerate()
+            {
+                *v = if t % 3 == 0 { -0.0 } else { 0.0 };
+            }
+            for v in &mut z[LANES * (n / 5 + 1)..LANES * (n / 5 + 1 + n.min(6) / 2)] {
+                *v = 3.0;
             }
             let inv = inverse_distances(step, window);
             let spec = SweepSpec {
                 step,
                 inv_dist: &inv,
-                skip: 0,
+                skip: first - 1,
             };
-            // The two sweeps: forwards over 0 ..= n, backwards over the reversed samples.
-            let mut behind = vec![0.0; n * LANES];
-            sweep_window_portable(&z[..(n + 1) * LANES], spec, &mut behind);
+            // The definition, both ways: forwards over 0 ..= n, backwards over the reversed
+            // samples.
+            let outputs = (n + 1 - first) * LANES;
+            let mut behind = vec![0.0; outputs];
+            sweep_window(&z[..(n + 1) * LANES], spec, &mut behind);
             let mut reversed = vec![SENTINEL; (n + 1) * LANES];
             for t in 1..=n {
                 let src = &z[(n + 1 - t) * LANES..(n + 2 - t) * LANES];
                 reversed[t * LANES..(t + 1) * LANES].copy_from_slice(src);
             }
             let mut ahead_reversed = vec![0.0; n * LANES];
-            sweep_window_portable(&reversed, spec, &mut ahead_reversed);
+            let all = SweepSpec { skip: 0, ..spec };
+            sweep_window(&reversed, all, &mut ahead_reversed);
             let ahead: Vec<f32> = ahead_reversed
                 .chunks(LANES)
                 .rev()
                 .flatten()
+                .skip((first - 1) * LANES)
                 .copied()
                 .collect();
-            // Whole lines and ranges inside them (near both ends and in the middle).
-            for (first, last) in [
-                (1, n),
-                (1, n.min(3)),
-                (n.div_ceil(2), n),
-                (n / 3 + 1, n / 2 + 1),
-            ] {
-                let (first, last) = (first.min(n), last.min(n));
-                let range = (first - 1) * LANES..last * LANES;
+            // Calls of one sample, of a block, of odd lengths and of the driver's length.
+            for chunk in [1, 6, 8, 13, 48, RING - window.max(1)] {
                 for level in SimdLevel::ALL {
                     if !level.is_supported() {
                         continue;
                     }
-                    let both = Both {
+                    let pairs = Pairs {
                         z: &z,
                         inv: &inv,
                         first,
-                        last,
+                        chunk,
                     };
-                    let (b, a) = Isa::new(level).run(both);
-                    let what = format!("{level}, n={n}, window={window}, {first}..={last}");
-                    assert_eq!(bits(&b), bits(&behind[range.clone()]), "{what}: behind");
-                    assert_eq!(bits(&a), bits(&ahead[range.clone()]), "{what}: ahead");
+                    let (b, a) = Isa::new(level).run(pairs);
+                    let what = format!("{level}, n={n}, window={window}, chunk={chunk}");
+                    assert_eq!(bits(&b), bits(&behind), "{what}: behind");
+                    assert_eq!(bits(&a), bits(&ahead), "{what}: ahead");
                 }
             }
         }

@@ -161,7 +161,8 @@ fn hull_sweep_matches_brute_force() {
                 // The brute force always reads a full period of warm-up (Repeat), so it also
                 // checks that the shorter warm-up of a finite radius loses nothing.
                 let full = Direction::new(k, dirs, w, h, wrap, f32::INFINITY);
-                for radius in [f32::INFINITY, 6.0, 2.5] {
+                // Radius 1 leaves the diagonals a window of no sample at all.
+                for radius in [f32::INFINITY, 6.0, 2.5, 1.0] {
                     let dir = Direction::new(k, dirs, w, h, wrap, radius);
                     let layout = layout_of(&field, &dir);
                     let (bm, bp) = brute_force(&field, &full, radius);

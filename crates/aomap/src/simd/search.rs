@@ -1,263 +1,217 @@
-//! The AVX-512 and AVX2 kernels of the horizon's direct search over a short window; the
-//! definition and the portable kernel are `horizon::sweep::sweep_window`, whose results these
-//! reproduce bit for bit (the same products, and maxima taken in the same order of offsets).
+//! The AVX-512 and AVX2 kernels of the horizon's direct search over a short window, both sides
+//! of a line at once; the definition and the portable kernel are in `horizon::sweep`
+//! (`search_pairs`), whose results these reproduce bit for bit.
 //!
-//! A block of samples is searched together, each with its own running maximum in a register,
-//! so that consecutive maxima do not wait on each other: per offset and sample one load, one
-//! subtraction, one multiplication by the broadcast `1/(o·step)` and one maximum.
+//! Each pair of samples `j < i` at most `W` apart gives one slope `t = (z_j − z_i)·inv[i − j]`:
+//! the slope of `j` seen from `i` (behind `i`), and, negated, the slope of `i` seen from `j`
+//! (ahead of `j`), because `(z_i − z_j)·c = −((z_j − z_i)·c)` exactly. So one subtraction and
+//! one multiplication serve both sides: a maximum into `i`'s horizon behind and a minimum into
+//! `j`'s least slope ahead.
+//!
+//! A block of samples `i` is searched together, each with its running maximum in a register,
+//! against every earlier sample `j` its window reaches, one `j` at a time: one load of `z_j`
+//! and of its running minimum, and per sample of the block one subtraction, one
+//! multiplication by the broadcast `1/((i − j)·step)`, one maximum and one minimum.
 
 use super::{SimdLevel, Vector};
-use crate::horizon::sweep::LANES;
+use crate::horizon::sweep::{LANES, RING};
 
-/// Searches with the vector kernel of `V`'s level: for the samples `first ..= last` of `z`
-/// (`LANES` values per sample), the clamped largest slope `(z_j − z_i)·inv[o]` over the
-/// offsets `o = 1 ..= min(w, reach)` (`w = inv.len() − 1`), written from `out[0]` on; `false`,
-/// and nothing done, for the portable token. [`Toward::Behind`]: `j = i − o`, `reach = i`
-/// (the sentinel at sample 0); [`Toward::Ahead`]: `j = i + o`, `reach = end − i` (the
-/// sentinel at `end`), which for reversed samples is the search behind, bit for bit.
+/// Searches with the vector kernel of `V`'s level the samples `lo ..= hi` of `z` (`LANES`
+/// values per sample) against the samples `max(0, i − W) .. i` before each (`W = inv.len() −
+/// 1`): writes the clamped largest slope behind `i` to ring slot `i mod RING` of `behind`,
+/// sets slot `i mod RING` of `low` to `+∞` and lowers the slots of the earlier samples to the
+/// slopes of `lo ..= hi` (see `horizon::sweep::search_pairs`); `false`, and nothing done, for
+/// the portable token.
 ///
-/// Panics unless the samples searched lie in `z` (`1 ≤ first` behind, `last < end` ahead) and
-/// `out` holds the outputs.
+/// Panics unless `1 ≤ lo`, `hi` is a sample of `z`, `inv` is not empty, and both rings hold
+/// `RING` runs.
 #[inline]
-pub(crate) fn sweep_window<V: Vector>(
+pub(crate) fn search_pairs<V: Vector>(
     _: V,
     z: &[f32],
     inv: &[f32],
-    first: usize,
-    last: usize,
-    toward: Toward,
-    out: &mut [f32],
+    lo: usize,
+    hi: usize,
+    behind: &mut [f32],
+    low: &mut [f32],
 ) -> bool {
-    if first > last {
+    if lo > hi {
         return true;
     }
-    let top = match toward {
-        Toward::Behind => {
-            assert!(first >= 1);
-            last
-        }
-        Toward::Ahead { end } => {
-            assert!(last < end);
-            end
-        }
-    };
-    assert!((top + 1) * LANES <= z.len() && !inv.is_empty());
-    assert!(out.len() >= (last + 1 - first) * LANES);
+    assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv.is_empty());
+    assert!(behind.len() == RING * LANES && low.len() == RING * LANES);
     match V::LEVEL {
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx512 => {
             // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
             // were checked.
-            unsafe { avx512::sweep_window(z, inv, first, last, toward, out) };
+            unsafe { avx512::search_pairs(z, inv, lo, hi, behind, low) };
             true
         }
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx2 => {
             // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
             // checked.
-            unsafe { avx2::sweep_window(z, inv, first, last, toward, out) };
+            unsafe { avx2::search_pairs(z, inv, lo, hi, behind, low) };
             true
         }
         _ => false,
     }
 }
 
-/// The side of each sample that [`sweep_window`] searches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Toward {
-    /// The samples before it, down to the sentinel at sample 0.
-    Behind,
-    /// The samples after it, up to the sentinel at sample `end`.
-    Ahead { end: usize },
-}
-
-/// How `first ..= last` is searched: the samples `first .. blocks` (the ones whose window
-/// reaches the sentinel, each over the offsets `1 ..= i`) and `tail ..= last` one at a time,
-/// `blocks .. tail` in blocks of `b` over the whole window.
-#[inline(always)]
-fn plan(first: usize, last: usize, window: usize, b: usize) -> (usize, usize) {
-    let blocks = first.max(window + 1).min(last + 1);
-    let tail = blocks + (last + 1 - blocks) / b * b;
-    (blocks, tail)
-}
-
-/// One level's kernel module: blocks of `$block` samples, the
-/// `LANES` lanes of a sample in the vectors starting at the offsets `$halves`, with that
-/// level's intrinsics. Written once for both levels so that they stay the same arithmetic.
-macro_rules! window_kernel {
+/// One level's kernel module: blocks of `$block` samples, the `LANES` lanes of a sample in the
+/// vectors starting at the offsets `$halves`, with that level's intrinsics. Written once for
+/// both levels so that they stay the same arithmetic.
+macro_rules! pair_kernel {
     (
         $(#[$doc:meta])*
         mod $name:ident: $feature:literal, $vec:ty, block $block:literal, halves $halves:expr,
-        $load:ident, $store:ident, $set1:ident, $sub:ident, $mul:ident, $max:ident, $min:ident
+        $load:ident, $store:ident, $set1:ident, $add:ident, $sub:ident, $mul:ident, $max:ident,
+        $min:ident
     ) => {
         $(#[$doc])*
         #[cfg(target_arch = "x86_64")]
         mod $name {
-            use super::{plan, Toward, LANES};
+            use super::{LANES, RING};
             use crate::horizon::sweep::NO_HORIZON;
             use std::arch::x86_64::*;
 
-            /// Samples per block: their running maxima and heights stay in registers.
+            /// Samples per block: their running maxima stay in registers.
             const B: usize = $block;
 
-            /// See [`super::sweep_window`].
+            /// See [`super::search_pairs`].
             ///
             /// # Safety
-            /// The sizes pass the checks of [`super::sweep_window`].
+            /// The sizes pass the checks of [`super::search_pairs`].
             #[target_feature(enable = $feature)]
-            pub(super) unsafe fn sweep_window(
+            pub(super) unsafe fn search_pairs(
                 z: &[f32],
                 inv: &[f32],
-                first: usize,
-                last: usize,
-                toward: Toward,
-                out: &mut [f32],
+                lo: usize,
+                hi: usize,
+                behind: &mut [f32],
+                low: &mut [f32],
             ) {
-                match toward {
-                    // SAFETY: the caller's checks, passed on.
-                    Toward::Behind => unsafe { behind(z, inv, first, last, out) },
-                    // SAFETY: the caller's checks, passed on.
-                    Toward::Ahead { end } => unsafe { ahead(z, inv, first, last, end, out) },
-                }
-            }
-
-            /// [`sweep_window`] behind.
-            ///
-            /// # Safety
-            /// The sizes pass the checks of [`super::sweep_window`].
-            #[inline]
-            #[target_feature(enable = $feature)]
-            unsafe fn behind(
-                z: &[f32],
-                inv: &[f32],
-                first: usize,
-                last: usize,
-                out: &mut [f32],
-            ) {
-                let window = inv.len() - 1;
-                let (blocks, tail) = plan(first, last, window, B);
+                let w = inv.len() - 1;
+                let tail = lo + (hi + 1 - lo) / B * B;
                 for half in $halves {
-                    // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
-                    let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
-                    // SAFETY (the three loops): `search` reads the samples `i − w ≥ 0 … i + C
-                    // − 1 ≤ last` of `z` and writes the outputs `i − first … i − first + C −
-                    // 1` of `out`, which the caller checked are there.
-                    for i in first..blocks {
-                        // SAFETY: as above, `w = i`, `C = 1`.
-                        unsafe { search::<1, false>(z, inv, i, i, out.add((i - first) * LANES)) };
+                    // SAFETY: `half < LANES`, inside every buffer.
+                    let (z, behind, low) = unsafe {
+                        (
+                            z.as_ptr().add(half),
+                            behind.as_mut_ptr().add(half),
+                            low.as_mut_ptr().add(half),
+                        )
+                    };
+                    // `block` reads the samples `i0 − min(w, i0) … i0 + C − 1 ≤ hi` of `z`, the
+                    // entries `≤ w` of `inv`, and ring slots (always reduced mod RING) of
+                    // `behind` and `low`, all checked by the caller.
+                    for i0 in (lo..tail).step_by(B) {
+                        // SAFETY: as above, `i0 + B − 1 < tail ≤ hi + 1`.
+                        unsafe { block::<B>(z, inv, w, i0, behind, low) };
                     }
-                    for i in (blocks..tail).step_by(B) {
-                        // SAFETY: as above, `i ≥ blocks > window`, `i + B − 1 < tail ≤ last + 1`.
-                        unsafe {
-                            search::<B, false>(z, inv, i, window, out.add((i - first) * LANES))
-                        };
-                    }
-                    for i in tail..=last {
-                        // SAFETY: as above, `i ≥ tail ≥ blocks > window`.
-                        unsafe {
-                            search::<1, false>(z, inv, i, window, out.add((i - first) * LANES))
-                        };
+                    for i0 in tail..=hi {
+                        // SAFETY: as above, `i0 ≤ hi`.
+                        unsafe { block::<1>(z, inv, w, i0, behind, low) };
                     }
                 }
             }
 
-            /// [`sweep_window`] ahead.
+            /// The pairs of the `C` samples from `i0` with the samples before them.
             ///
             /// # Safety
-            /// The sizes pass the checks of [`super::sweep_window`].
+            /// `z` holds the samples `0 ..= i0 + C − 1`, `inv` the entries `0 ..= w`, and
+            /// `behind` and `low` `RING` runs each.
             #[inline]
             #[target_feature(enable = $feature)]
-            unsafe fn ahead(
-                z: &[f32],
-                inv: &[f32],
-                first: usize,
-                last: usize,
-                end: usize,
-                out: &mut [f32],
-            ) {
-                let window = inv.len() - 1;
-                // The samples `i ≤ end − window` search the whole window: in blocks, then one
-                // at a time; the last ones up to the sentinel at `end`.
-                let full = (end + 1).saturating_sub(window).clamp(first, last + 1);
-                let tail = first + (full - first) / B * B;
-                for half in $halves {
-                    // SAFETY: `half < LANES ≤ z.len()`, and `out` holds at least one run.
-                    let (z, out) = unsafe { (z.as_ptr().add(half), out.as_mut_ptr().add(half)) };
-                    // SAFETY (the three loops): `search` reads the samples `i … i + C − 1 + w
-                    // ≤ end` of `z` and writes the outputs `i − first … i − first + C − 1` of
-                    // `out`, which the caller checked are there.
-                    for i in (first..tail).step_by(B) {
-                        // SAFETY: as above, `i + B − 1 < full ≤ end − window + 1`.
-                        unsafe {
-                            search::<B, true>(z, inv, i, window, out.add((i - first) * LANES))
-                        };
-                    }
-                    for i in tail..full {
-                        // SAFETY: as above, `i ≤ end − window`.
-                        unsafe {
-                            search::<1, true>(z, inv, i, window, out.add((i - first) * LANES))
-                        };
-                    }
-                    for i in full..=last {
-                        // SAFETY: as above, `w = end − i < window`.
-                        unsafe {
-                            search::<1, true>(z, inv, i, end - i, out.add((i - first) * LANES))
-                        };
-                    }
-                }
-            }
-
-            /// The clamped largest slope over the offsets `1 ..= w` of the `C` samples from
-            /// `i`, behind them (`AHEAD = false`, the samples `i + k − o`) or ahead (`i + k + o`),
-            /// stored to the `C` runs from `out`.
-            ///
-            /// # Safety
-            /// `z` holds the samples `i − w … i + C − 1` (ahead: `i … i + C − 1 + w`) and `out`
-            /// the `C` runs.
-            #[inline]
-            #[target_feature(enable = $feature)]
-            unsafe fn search<const C: usize, const AHEAD: bool>(
+            unsafe fn block<const C: usize>(
                 z: *const f32,
                 inv: &[f32],
-                i: usize,
                 w: usize,
-                out: *mut f32,
+                i0: usize,
+                behind: *mut f32,
+                low: *mut f32,
             ) {
-                // SAFETY: within the samples the caller vouches for.
+                let slot = |s: usize| (s % RING) * LANES;
+                // SAFETY: every sample loaded is one of `0 ..= i0 + C − 1`, which the caller
+                // vouches for.
                 let load = |s: usize| unsafe { $load(z.add(s * LANES)) };
-                let zi: [$vec; C] = std::array::from_fn(|k| load(i + k));
+                // SAFETY: every offset is `1 ..= w` (the pairs' `i − j`), an entry of `inv`.
+                let c = |o: usize| $set1(unsafe { *inv.get_unchecked(o) });
+                let zi: [$vec; C] = std::array::from_fn(|k| load(i0 + k));
+                for k in 0..C {
+                    // SAFETY: a ring slot.
+                    unsafe { $store(low.add(slot(i0 + k)), $set1(f32::INFINITY)) };
+                }
                 let mut best = [$set1(f32::NEG_INFINITY); C];
-                for (o, &c) in inv[..=w].iter().enumerate().skip(1) {
-                    let c = $set1(c);
+                // The samples `j` that every sample of the block reaches (`all .. i0`), and
+                // before and after them the ones that only some reach.
+                let first = i0.saturating_sub(w);
+                let all = (i0 + C - 1).saturating_sub(w).clamp(first, i0);
+                // One `j` against the block samples `k` that `reach(k)`.
+                let mut row = |j: usize, reach: &dyn Fn(usize) -> bool| {
+                    let zj = load(j);
+                    // SAFETY: a ring slot.
+                    let mut am = unsafe { $load(low.add(slot(j))) };
                     for k in 0..C {
-                        let j = if AHEAD { i + k + o } else { i + k - o };
-                        let t = $mul($sub(load(j), zi[k]), c);
-                        // `t > best ? t : best`, as the portable kernel.
-                        best[k] = $max(t, best[k]);
+                        if reach(k) {
+                            let t = $mul($sub(zj, zi[k]), c(i0 + k - j));
+                            // `t > best ? t : best` and `t < am ? t : am`, as the portable
+                            // kernel.
+                            best[k] = $max(t, best[k]);
+                            am = $min(t, am);
+                        }
+                    }
+                    // SAFETY: a ring slot.
+                    unsafe { $store(low.add(slot(j)), am) };
+                };
+                if i0 >= w && w + 1 >= C {
+                    // The whole window lies in the line and spans the block: the partial
+                    // `j` reach a fixed set of `k` (unrolled, without tests).
+                    for d in 0..C - 1 {
+                        row(first + d, &|k| k <= d);
+                    }
+                    for j in all..i0 {
+                        row(j, &|_| true);
+                    }
+                    for d in 0..C - 1 {
+                        row(i0 + d, &|k| k > d);
+                    }
+                } else {
+                    for j in first..all {
+                        row(j, &|k| i0 + k <= j + w);
+                    }
+                    for j in all..i0 {
+                        row(j, &|_| true);
+                    }
+                    for j in i0..i0 + C - 1 {
+                        row(j, &|k| k > j - i0 && i0 + k <= j + w);
                     }
                 }
-                let (lo, hi) = ($set1(NO_HORIZON), $set1(-NO_HORIZON));
+                let (lo, hi, zero) = ($set1(NO_HORIZON), $set1(-NO_HORIZON), $set1(0.0));
                 for (k, &b) in best.iter().enumerate() {
-                    // SAFETY: run `k < C` of `out`.
-                    unsafe { $store(out.add(k * LANES), $min($max(b, lo), hi)) };
+                    // Clamped, and a zero slope as +0 (`x + 0 = x` otherwise).
+                    let b = $add($min($max(b, lo), hi), zero);
+                    // SAFETY: a ring slot.
+                    unsafe { $store(behind.add(slot(i0 + k)), b) };
                 }
             }
         }
     };
 }
 
-window_kernel! {
-    /// AVX-512: a sample's sixteen lanes in one vector, eight samples per block (sixteen of the
-    /// thirty-two registers for their maxima and heights).
+pair_kernel! {
+    /// AVX-512: a sample's sixteen lanes in one vector, eight samples per block.
     mod avx512: "avx512f", __m512, block 8, halves [0],
-    _mm512_loadu_ps, _mm512_storeu_ps, _mm512_set1_ps, _mm512_sub_ps, _mm512_mul_ps,
-    _mm512_max_ps, _mm512_min_ps
+    _mm512_loadu_ps, _mm512_storeu_ps, _mm512_set1_ps, _mm512_add_ps, _mm512_sub_ps,
+    _mm512_mul_ps, _mm512_max_ps, _mm512_min_ps
 }
 
-window_kernel! {
-    /// AVX2: the two halves of eight lanes one after the other, six samples per block (with the
-    /// broadcast and the slope, fourteen of the sixteen registers).
+pair_kernel! {
+    /// AVX2: the two halves of eight lanes one after the other, six samples per block (their
+    /// heights and maxima, with `z_j`, its running minimum, the broadcast and the slope, the
+    /// sixteen registers).
     mod avx2: "avx2", __m256, block 6, halves [0, LANES / 2],
-    _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps, _mm256_sub_ps, _mm256_mul_ps,
-    _mm256_max_ps, _mm256_min_ps
+    _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps, _mm256_add_ps, _mm256_sub_ps,
+    _mm256_mul_ps, _mm256_max_ps, _mm256_min_ps
 }
