@@ -260,9 +260,8 @@ impl<N: NormalRows + ?Sized> Kernel for SmoothedBand<'_, '_, N> {
         let n = xs.len() / w;
         let span = n + 2 * r;
         // Source rows y0 − r .. y0 + n + r, each convolved along the row.
-        let mut rows = vec![0.0f32; 3 * span * w];
-        let (rx, rest) = rows.split_at_mut(span * w);
-        let (ry, rz) = rest.split_at_mut(span * w);
+        let mut rows = Vec::new();
+        let [rx, ry, rz] = crate::rows::band_planes(&mut rows, span * w);
         let mut ext = Vec::new();
         for (j, ((x, y), z)) in rx
             .chunks_exact_mut(w)

@@ -74,7 +74,7 @@ use crate::columns;
 use crate::error::{require_finite, Error, Result};
 #[cfg(test)]
 use crate::normal_map::NormalMap;
-use crate::rows::NormalRows;
+use crate::rows::{band_planes, NormalRows};
 use crate::scalar_map::ScalarMap;
 use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
@@ -323,25 +323,10 @@ fn rows_of<'a, N: NormalRows + ?Sized>(
             return row;
         }
     }
-    let len = map.width() * n;
-    let stride = len + PLANE_GAP;
-    buf.resize(2 * stride + len, 0.0);
-    let (xs, rest) = buf.split_at_mut(stride);
-    let (ys, zs) = rest.split_at_mut(stride);
-    let (xs, ys, zs) = (&mut xs[..len], &mut ys[..len], &mut zs[..len]);
+    let [xs, ys, zs] = band_planes(buf, map.width() * n);
     map.decode_rows_into(y0, xs, ys, zs);
     [&*xs, &*ys, &*zs]
 }
-
-/// Values left between the planes [`rows_of`] decodes into. Without a gap, decoding 66 rows
-/// of 4096 or 8192 texels (the Neumann solver's bands of 64 rows with their two halo rows)
-/// into three planes back to back took 14–15 ns per texel instead of 1.1–1.5 on the
-/// development machine, and 68 rows of 1024 or 2048 texels 3 ns; 64 rows were fast at every
-/// width although their planes are a whole number of pages apart too, so the cause is some
-/// conflict of those particular distances in the caches, not isolated. Gaps of 16, 64 and
-/// 1024 values were measured; 64 is the first that gave 1.1–1.2 ns at every width and row
-/// count tried (2048 to 8192 texels, 64 to 68 rows).
-const PLANE_GAP: usize = 64;
 
 /// Integrates gradient maps `p = ∂h/∂x`, `q = ∂h/∂row` (texel units, given at texel centres) into
 /// a mean-zero height map, with the boundary handling of `wrap` (see the module documentation).

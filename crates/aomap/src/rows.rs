@@ -49,6 +49,30 @@ pub trait NormalRows: Sync {
     }
 }
 
+/// Three planes of `len` values each in `buf` (grown as needed; the values are left as they
+/// are), for a band of rows to be decoded into ([`NormalRows::decode_rows_into`]), with
+/// [`PLANE_GAP`] values between them.
+pub(crate) fn band_planes(buf: &mut Vec<f32>, len: usize) -> [&mut [f32]; 3] {
+    let stride = len + PLANE_GAP;
+    if buf.len() < 2 * stride + len {
+        buf.resize(2 * stride + len, 0.0);
+    }
+    let (xs, rest) = buf.split_at_mut(stride);
+    let (ys, zs) = rest.split_at_mut(stride);
+    [&mut xs[..len], &mut ys[..len], &mut zs[..len]]
+}
+
+/// Values left between the planes of [`band_planes`]. Back to back, the three planes of a band
+/// can sit at distances that the caches handle badly: on the development machine decoding 66
+/// rows of 4096 or 8192 texels (the Neumann solver's bands of 64 rows with their two halo
+/// rows) ran at 14–15 ns per texel instead of 1.1–1.5, 68 rows of 1024 or 2048 texels at
+/// 3 ns, while 64 rows were fast at every width although their planes are a whole number of
+/// pages apart too; the cause is not isolated. Gaps of 16, 64 and 1024 values were measured;
+/// 64 is the first that gave 1.1–1.2 ns at every width and row count tried (2048 to 8192
+/// texels, 64 to 68 rows). The smoothed normals' bands of 70 rows at 4096 texels
+/// ([`SmoothedNormals`](crate::filter::SmoothedNormals)) are also faster with it.
+pub(crate) const PLANE_GAP: usize = 64;
+
 impl NormalRows for NormalMap {
     fn width(&self) -> usize {
         NormalMap::width(self)
