@@ -5,8 +5,9 @@
 //!
 //! A short window (the default radius) is searched directly: one buffer holds the line, both
 //! sides are searched from it at once, a [`CHUNK`] of samples at a time, and the sink takes
-//! each sample's horizons as soon as its window ahead is searched, while they are in cache. A long window is swept along the hull, forwards and over
-//! the reversed samples, each sweep writing the whole line's horizons before the sink runs.
+//! each sample's horizons as soon as its window ahead is searched, while they are in cache. A
+//! long window is swept along the hull, forwards and over the reversed samples, each sweep
+//! writing the whole line's horizons before the sink runs.
 //!
 //! The level's kernels are chosen once per call ([`Isa`]) and every task runs compiled for it.
 
@@ -27,7 +28,10 @@ const TOGETHER: usize = 2;
 /// longest direct window) stay in the first-level cache until the sink has taken them.
 const CHUNK: usize = 48;
 
-const _: () = assert!(CHUNK + sweep::DIRECT_WINDOW + 8 <= sweep::RING);
+// The oldest sample not yet delivered is at most a window behind the last one searched, and
+// a call searches a chunk beyond that: the rings must hold both, or a sample's slots would be
+// taken over before it is delivered (see `sweep::search_pairs`).
+const _: () = assert!(CHUNK + sweep::DIRECT_WINDOW <= sweep::RING);
 
 /// Whether the lines of `dir` are searched directly (a window of at most
 /// [`sweep::DIRECT_WINDOW`] samples) rather than swept along the hull.

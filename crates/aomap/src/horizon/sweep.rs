@@ -62,7 +62,8 @@
 //! A window of at most [`DIRECT_WINDOW`] samples (the default radius of 32 texels is 22 to 32)
 //! skips the hull altogether: every sample's window is searched directly ([`sweep_window`]),
 //! which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
-//! about 1.5× faster for the whole horizon stage at the default radius.
+//! about 1.5× faster for the whole horizon stage at the default radius. The horizon stage
+//! searches both sides of a line at once, one slope per pair of samples ([`search_pairs`]).
 
 use crate::simd::{self, Vector};
 
