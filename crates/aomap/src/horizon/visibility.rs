@@ -160,7 +160,10 @@ pub(crate) fn slice_visibility(
     let (x, y) = (cm * cp + sm * sp, sm * cp - sp * cm);
     let (ax, ay) = (x.abs(), y.abs());
     let big = ay > ax;
-    let (num, den) = if big { (ax, ay) } else { (ay, ax) };
+    // `min` and `max`, not a choice by `big`: the compiler turns `if big { ax / ay } else
+    // { ay / ax }` into both divisions and both polynomials, then picks one. (Neither is NaN:
+    // a free side's direction is `(1, t)`, a clamped one's is at least 10⁻⁶ long.)
+    let (num, den) = (ax.min(ay), ax.max(ay));
     // The two divisions need only the two directions, so they run side by side, and beside
     // the arctangent's octant logic.
     let inv_nn = 1.0 / (np * nm);
