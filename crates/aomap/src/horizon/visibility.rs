@@ -38,7 +38,8 @@ pub(crate) fn atan_poly(x2: f32) -> f32 {
 pub(crate) fn fast_atan2_right(y: f32, x: f32) -> f32 {
     let a = y.abs();
     let big = a > x;
-    let (num, den) = if big { (x, a) } else { (a, x) };
+    // `min` and `max` rather than a choice by `big` (see `slice_visibility`).
+    let (num, den) = (a.min(x), a.max(x));
     let r = if den > 0.0 { num / den } else { 0.0 };
     let p = atan_unit(r);
     let p = if big { FRAC_PI_2 - p } else { p };
