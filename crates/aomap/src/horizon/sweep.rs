@@ -60,8 +60,8 @@
 //! per offset `o`, all lanes at once).
 //!
 //! A window of at most [`DIRECT_WINDOW`] samples (the default radius of 32 texels is 22 to 32)
-//! skips the hull altogether: every sample's window is searched directly ([`sweep_window`]),
-//! which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
+//! skips the hull altogether: every sample's window is searched directly (`sweep_window`
+//! defines it), which costs more arithmetic than the hull's walk but none of its dependent gathers, and is
 //! about 1.5× faster for the whole horizon stage at the default radius. The horizon stage
 //! searches both sides of a line at once, one slope per pair of samples ([`search_pairs`]).
 
@@ -134,22 +134,21 @@ pub(crate) fn sweep<V: Vector>(
     hull: &mut [f32],
     out: &mut [f32],
 ) {
-    if spec.window() <= DIRECT_WINDOW {
-        sweep_window(z, spec, out);
-    } else if !simd::hull::sweep(v, z, spec, hull, out) {
+    if !simd::hull::sweep(v, z, spec, hull, out) {
         sweep_scalar(z, spec, hull, out);
     }
 }
 
-/// The longest finite window swept by direct search ([`sweep_window`]) instead of the hull:
+/// The longest finite window searched directly ([`search_pairs`]) instead of swept along the
+/// hull ([`sweep`]):
 /// a search costs a subtraction, a multiplication and a maximum per offset and sample, with no
 /// dependent loads, and beats the hull's walk (its gathers, and its scan of the window
 /// whenever the hull's horizon lies beyond it) up to about this length (BENCHMARKS.md,
 /// "The horizon sweep").
 pub(crate) const DIRECT_WINDOW: usize = 96;
 
-/// [`sweep`] for a finite window of `W ≤` [`DIRECT_WINDOW`] samples, by direct search: for
-/// every sample `i > spec.skip`,
+/// The direct search of one side of a line, by its definition (the oracle of the tests): for a
+/// finite window of `W ≤` [`DIRECT_WINDOW`] samples and every sample `i > spec.skip`,
 ///
 /// ```text
 /// out[(i − 1 − skip)·LANES + lane] = clamp(max over o = 1 ..= min(W, i) of (z_{i−o} − z_i)·inv_dist[o]) + 0
@@ -157,9 +156,10 @@ pub(crate) const DIRECT_WINDOW: usize = 96;
 ///
 /// (`z_0` is the sentinel; `+ 0` makes a zero slope `+0`), the same maximum that [`sweep`]'s
 /// hull finds, each slope rounded as a product with the tabled `1/(o·step)` (the hull's own
-/// tangent is a quotient, which can differ in the last bit). This is the definition, one
-/// sample and lane after the other; the horizon stage searches both sides of a line at once
-/// ([`search_pairs`]), which gives these bits.
+/// tangent is a quotient, which can differ in the last bit), one sample and lane after the
+/// other. The horizon stage searches both sides of a line at once ([`search_pairs`]), which
+/// gives these bits.
+#[cfg(test)]
 pub(crate) fn sweep_window(z: &[f32], spec: SweepSpec, out: &mut [f32]) {
     let window = spec.window();
     assert!(window <= DIRECT_WINDOW && spec.inv_dist.len() == window + 1);
@@ -204,7 +204,7 @@ impl Default for PairRings {
 impl PairRings {
     /// The horizon slopes of sample `s` behind (towards sample 0) and ahead (towards the
     /// end), once [`search_pairs`] has searched every sample up to `s + W` or to the closing
-    /// sentinel: the same bits as [`sweep_window`] over the samples in order, and over them
+    /// sentinel: the same bits as `sweep_window` over the samples in order, and over them
     /// reversed.
     #[inline(always)]
     pub(crate) fn horizons(&self, s: usize) -> (&[f32; LANES], [f32; LANES]) {
@@ -224,7 +224,7 @@ impl PairRings {
 /// with the kernels of `v`'s level: every pair of samples `j < i` with `lo ≤ i ≤ hi` and
 /// `i − j ≤ W` gives the slope `t = (z_j − z_i)·inv_dist[i − j]`, which is the slope of `j`
 /// seen from `i` and, negated exactly, that of `i` seen from `j`. So each sample `i` gets its
-/// horizon behind (the largest `t`, clamped, as [`sweep_window`]) in the ring `behind`, and
+/// horizon behind (the largest `t`, clamped, as `sweep_window`) in the ring `behind`, and
 /// each earlier sample `j` the least `t` so far in `low` (a sample's own slot starts at `+∞`
 /// when it is searched).
 ///
@@ -291,8 +291,7 @@ pub(crate) fn sweep_many<V: Vector, const P: usize>(
     mut groups: [SweepBuffers; P],
     spec: SweepSpec,
 ) {
-    // A window searched directly has no walks to overlap: one group after the other.
-    if spec.window() <= DIRECT_WINDOW || !simd::hull::sweep_many(v, &mut groups, spec) {
+    if !simd::hull::sweep_many(v, &mut groups, spec) {
         for g in groups {
             sweep(v, g.z, spec, g.hull, g.out);
         }
@@ -417,8 +416,8 @@ mod tests {
             (300, 40, usize::MAX),
             (257, 0, 120),
             (400, 130, 130),
+            (300, 32, 22),
         ] {
-            assert!(window > DIRECT_WINDOW, "these windows take the hull");
             let mut z = vec![SENTINEL; (n + 1) * LANES];
             for v in &mut z[LANES..] {
                 *v = lcg(&mut seed) * 20.0;
