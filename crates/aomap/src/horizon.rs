@@ -88,7 +88,7 @@ use crate::simd::Isa;
 use direction::Direction;
 use driver::{run_direction, ScratchPool, Sink};
 use layout::{from_strips, Strips};
-use memory::zeroed;
+use memory::Plane;
 use sweep::LANES;
 
 /// Parameters of [`horizon_ao`].
@@ -191,16 +191,24 @@ pub fn horizon_ao_with_bent_normals<N: NormalRows + ?Sized>(
 /// in 16-bit fixed point ([`layout::UNIT_STEP`]: a numerical change of at most 1.5·10⁻⁵ per component,
 /// below the step of any 8- or 16-bit normal map, for 6 bytes per texel instead of 12).
 struct Layout {
-    heights: Vec<f32>,
-    normals: [Vec<i16>; 3],
+    heights: Plane<f32>,
+    normals: [Plane<i16>; 3],
 }
 
 /// The input planes of a layout that is done, to build the next one in (no fresh pages).
-type Spare = (Vec<f32>, [Vec<i16>; 3]);
+type Spare = (Plane<f32>, [Plane<i16>; 3]);
 
 /// The accumulators of the directions swept so far (the visibility, and the bent-normal
 /// integral when asked for) and whether they are in the transposed (shallow) layout.
-type Sums = (Vec<f32>, Option<[Vec<f32>; 3]>, bool);
+type Sums = (Plane<f32>, Option<[Plane<f32>; 3]>, bool);
+
+/// Where the accumulator starts among a call's planes ([`Plane::zeroed`]), the normals being
+/// planes 0, 1 and 2 (the heights, read at other times, plane 0 too): it is read and written
+/// with them.
+const ACCUMULATOR_PLANE: usize = 3;
+
+/// The first of the three bent-normal sums' planes, read and written with the accumulator.
+const BENT_PLANE: usize = 4;
 
 impl Layout {
     /// The heights and the unit normals (renormalised on the way, `(0, 0, 1)` where a normal
@@ -309,8 +317,8 @@ fn compute<N: NormalRows + ?Sized>(
             (Some((mut acc, mut bent_sums, _)), Some((mut heights, mut unit)))
                 if layout::transposes_in_place(w, h) =>
             {
-                let planes = [&mut acc, &mut heights].into_iter();
-                let planes = planes.chain(bent_sums.iter_mut().flatten());
+                let planes = [&mut acc[..], &mut heights[..]].into_iter();
+                let planes = planes.chain(bent_sums.iter_mut().flatten().map(|p| &mut p[..]));
                 planes.for_each(|p| layout::transpose_in_place(p, w));
                 unit.iter_mut()
                     .for_each(|p| layout::transpose_in_place(p, w));
@@ -326,7 +334,12 @@ fn compute<N: NormalRows + ?Sized>(
             (Some((acc, bent_sums, was_shallow)), Some((heights, unit))) => {
                 let carried = layout::to_other_layout(&acc, w, h, was_shallow, heights);
                 let bent_sums = bent_sums.map(|planes| {
-                    planes.map(|p| layout::to_other_layout(&p, w, h, was_shallow, Vec::new()))
+                    let mut k = BENT_PLANE;
+                    planes.map(|p| {
+                        let fresh = Plane::zeroed(n_of(shallow), k);
+                        k += 1;
+                        layout::to_other_layout(&p, w, h, was_shallow, fresh)
+                    })
                 });
                 let built = Layout::new(isa, height, normals, shallow, Some((acc, unit)));
                 (carried, bent_sums, built)
@@ -334,8 +347,8 @@ fn compute<N: NormalRows + ?Sized>(
             _ => {
                 let n = n_of(shallow);
                 (
-                    zeroed(n),
-                    bent.then(|| [zeroed(n), zeroed(n), zeroed(n)]),
+                    Plane::zeroed(n, ACCUMULATOR_PLANE),
+                    bent.then(|| std::array::from_fn(|i| Plane::zeroed(n, BENT_PLANE + i))),
                     Layout::new(isa, height, normals, shallow, None),
                 )
             }
@@ -347,7 +360,7 @@ fn compute<N: NormalRows + ?Sized>(
             crate::progress::report(swept as f32 / dirs.len() as f32);
             swept += 1;
             let sink = Sink::Visibility {
-                normals: [&unit[0], &unit[1], &unit[2]],
+                normals: unit.each_ref().map(|p| &p[..]),
                 bent: bent_sums.is_some(),
                 d: dir.d,
             };
@@ -373,16 +386,16 @@ fn compute<N: NormalRows + ?Sized>(
         w,
         h,
         |a| (a * inv).clamp(0.0, 1.0),
-        heights,
+        heights.into_buffer(),
     );
     let ao = ScalarMap::from_vec(w, h, ao)?;
     let Some(bent_sums) = bent_sums else {
         return Ok((ao, None));
     };
-    let mut free = acc;
+    let mut free = acc.into_buffer();
     let [mut bx, mut by, mut bz] = bent_sums.map(|p| {
         let c = from_strips(&[(&p, shallow)], w, h, |v| v, std::mem::take(&mut free));
-        free = p;
+        free = p.into_buffer();
         c
     });
     drop(free);

@@ -23,7 +23,7 @@
 //! columns. Per-texel work that does not care about order (the visibility integral) runs over
 //! the layout directly, padding included; the results are added back to the image at the end.
 
-use super::memory::zeroed;
+use super::memory::{zeroed, Plane};
 use super::sweep::LANES;
 use crate::simd::{runs, Isa, Kernel, Vector};
 
@@ -116,8 +116,9 @@ pub(crate) fn to_strips<const K: usize>(
 /// [`to_strips`] for `K` planes delivered row by row: `row(y, planes)` writes image row `y` of
 /// each plane (`w` values each). The rows are read once, in bands of [`LANES`] rows decoded in
 /// parallel, so the source never needs to exist as planes (a packed 8-bit normal map is
-/// unpacked band by band). `reuse` are buffers of an earlier layout to write into instead of
-/// fresh memory (their contents do not matter: every value is written). The values stored are
+/// unpacked band by band). `reuse` are planes of an earlier layout to write into instead of
+/// fresh memory (their contents do not matter: every value is written); fresh planes start
+/// apart ([`Plane::zeroed`], plane `k` the `k`-th). The values stored are
 /// those [`to_strips`] stores for the same planes.
 ///
 /// The values are stored as `T` ([`StripValue::store`]): `f32` unchanged, or `i16` fixed point.
@@ -131,23 +132,17 @@ pub(crate) fn rows_to_strips<T: StripValue, const K: usize>(
     pad: [f32; K],
     row: impl Fn(usize, &mut [&mut [f32]]) + Sync,
     f: impl Fn(&mut [[f32; LANES]; K]) + Sync,
-    reuse: Option<[Vec<T>; K]>,
-) -> [Vec<T>; K] {
+    reuse: Option<[Plane<T>; K]>,
+) -> [Plane<T>; K] {
     use rayon::prelude::*;
     let s = Strips::of_image(w, h, shallow);
     let n = s.len();
-    let mut dst: [Vec<T>; K] = match reuse {
+    let mut dst: [Plane<T>; K] = match reuse {
         Some(mut planes) => {
-            for p in &mut planes {
-                if p.len() < n {
-                    p.resize(n, T::default());
-                } else {
-                    p.truncate(n);
-                }
-            }
+            planes.iter_mut().for_each(|p| p.fit(n));
             planes
         }
-        None => std::array::from_fn(|_| zeroed(n)),
+        None => std::array::from_fn(|k| Plane::zeroed(n, k)),
     };
     if n == 0 {
         return dst;
@@ -347,15 +342,15 @@ pub(crate) fn to_other_layout(
     w: usize,
     h: usize,
     shallow: bool,
-    mut dst: Vec<f32>,
-) -> Vec<f32> {
+    mut dst: Plane<f32>,
+) -> Plane<f32> {
     use rayon::prelude::*;
     let (from, to) = (
         Strips::of_image(w, h, shallow),
         Strips::of_image(w, h, !shallow),
     );
     assert_eq!(src.len(), from.len());
-    dst.resize(to.len(), 0.0);
+    dst.fit(to.len());
     if to.len() == 0 {
         return dst;
     }
@@ -688,18 +683,37 @@ mod tests {
                 let fixed = [&p, &q].map(|v| v.iter().map(|&v| i16::store(v)).collect::<Vec<_>>());
                 for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
                     let isa = Isa::new(level);
-                    for reuse in [None, Some([vec![9.0; 3], vec![9.0; s.len() + 40]])] {
+                    // Fresh planes, or dirty ones too short or too long, starting at their
+                    // buffers' starts or a few lines into them.
+                    let dirty = |n: usize, k: usize| {
+                        let mut plane = Plane::zeroed(n, k);
+                        plane.fill(9.0);
+                        plane
+                    };
+                    for reuse in [
+                        None,
+                        Some([dirty(3, 0), dirty(s.len() + 40, 1)]),
+                        Some([dirty(1, 2), dirty(s.len(), 0)]),
+                    ] {
                         let by_rows =
                             rows_to_strips(isa, w, h, shallow, [0.0, 7.0], rows, map, reuse);
-                        assert_eq!(by_rows, [p.clone(), q.clone()], "{w}x{h} {shallow} {level}");
+                        let by_rows = by_rows.each_ref().map(|p| &p[..]);
+                        assert_eq!(by_rows, [&p[..], &q[..]], "{w}x{h} {shallow} {level}");
                     }
                     let by_rows =
                         rows_to_strips::<i16, 2>(isa, w, h, shallow, [0.0, 7.0], rows, map, None);
-                    assert_eq!(by_rows, fixed, "{w}x{h} shallow {shallow} {level}");
+                    let (by_rows, fixed) = (by_rows.each_ref(), fixed.each_ref());
+                    assert_eq!(
+                        by_rows.map(|p| &p[..]),
+                        fixed.map(|v| &v[..]),
+                        "{w}x{h} {shallow}"
+                    );
                 }
                 // Into the other layout: what building that layout gives (padding 0).
                 let other = plane_to_strips(&src, w, h, !shallow, 0.0);
-                assert_eq!(to_other_layout(&l, w, h, shallow, vec![7.0; 5]), other);
+                let mut dirty = Plane::zeroed(5, 1);
+                dirty.fill(7.0);
+                assert_eq!(&to_other_layout(&l, w, h, shallow, dirty)[..], &other[..]);
                 // Fixed-point runs, read on every level: the stored values, converted.
                 let units: Vec<i16> = l.iter().map(|v| i16::store(v / 4096.0)).collect();
                 let mut expected = Vec::new();

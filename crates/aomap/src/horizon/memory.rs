@@ -13,6 +13,10 @@
 //! at once) went from 140 000 to 38 000
 //! faults, the time change within the noise. Where the advice is refused or unknown the planes
 //! are ordinary memory: results never depend on it.
+//!
+//! The planes start on cache lines, a few lines apart from each other ([`Plane`]), so that a
+//! strip row is whole cache lines and the values of one sample do not compete for the same
+//! cache sets.
 
 use crate::simd::pages::advise_huge_pages;
 use rayon::prelude::*;
@@ -29,9 +33,92 @@ pub(crate) fn zeroed<T: Copy + Default + Send + Sync>(n: usize) -> Vec<T> {
     v
 }
 
+/// Where the planes of one layout start: on a cache line, plane `k` of a call `k` × nine lines
+/// into a page further than plane 0 ([`Plane::zeroed`]).
+///
+/// Why: the planes are large allocations, each starting at the same offset into a page (16
+/// bytes past it, with glibc), and a strip is a whole number of pages long. A strip row then
+/// straddles two cache lines, and the values a line group reads at one sample (the same row of
+/// the same strips of every plane) all fall into one set of the first- and second-level
+/// caches, where they take each other's places before they are read. Nine lines apart, the
+/// sixteen rows of a plane that the sweep prefetches ahead (eight lines of 16-bit values,
+/// sixteen of `f32`) cross the next plane's only where the two advance at different speeds.
+const STAGGER_BYTES: usize = 9 * 64;
+
+/// The cache line, bytes.
+const LINE: usize = 64;
+
+/// A plane of a strip layout, its values starting where [`STAGGER_BYTES`] says inside a
+/// slightly larger buffer; it reads and writes as the slice of its values.
+pub(crate) struct Plane<T> {
+    buf: Vec<T>,
+    start: usize,
+}
+
+impl<T: Copy + Default + Send + Sync> Plane<T> {
+    /// Plane `k` of a call: `n` zeros in a buffer allocated with [`zeroed`], starting on a
+    /// cache line, `k` × [`STAGGER_BYTES`] past the first line boundary of the buffer.
+    pub(crate) fn zeroed(n: usize, k: usize) -> Self {
+        let size = std::mem::size_of::<T>().max(1);
+        let (line, stagger) = (LINE / size, (k * STAGGER_BYTES) / size);
+        let mut buf: Vec<T> = zeroed(n + line + stagger);
+        // An offset that cannot be found (or none is needed) leaves the values unaligned:
+        // slower, never different.
+        let to_line = buf.as_ptr().align_offset(LINE);
+        let start = if to_line < line { to_line } else { 0 } + stagger;
+        buf.truncate(start + n);
+        Self { buf, start }
+    }
+
+    /// Holds `n` values from now on, where it starts (the buffer grows or is cut; the values
+    /// kept are not cleared, nor meant to be read before they are written).
+    pub(crate) fn fit(&mut self, n: usize) {
+        self.buf.resize(self.start + n, T::default());
+    }
+
+    /// The whole buffer, to be written into afresh (the plane's values are not at its start).
+    pub(crate) fn into_buffer(self) -> Vec<T> {
+        self.buf
+    }
+}
+
+impl<T> std::ops::Deref for Plane<T> {
+    type Target = [T];
+
+    fn deref(&self) -> &[T] {
+        &self.buf[self.start..]
+    }
+}
+
+impl<T> std::ops::DerefMut for Plane<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.buf[self.start..]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn planes_start_on_lines_apart_and_keep_their_values() {
+        for k in 0..7 {
+            let p: Plane<i16> = Plane::zeroed(1000, k);
+            assert_eq!(p.len(), 1000);
+            assert!(p.iter().all(|&v| v == 0));
+            let first_line = p.buf.as_ptr() as usize + p.buf.as_ptr().align_offset(LINE) * 2;
+            assert_eq!(p.as_ptr() as usize, first_line + k * STAGGER_BYTES);
+            assert_eq!(p.as_ptr() as usize % LINE, 0);
+        }
+        let mut p: Plane<f32> = Plane::zeroed(10, 2);
+        p.iter_mut().enumerate().for_each(|(i, v)| *v = i as f32);
+        p.fit(12);
+        assert_eq!(&p[..10], &(0..10).map(|i| i as f32).collect::<Vec<_>>()[..]);
+        p.fit(4);
+        assert_eq!(&p[..], &[0.0, 1.0, 2.0, 3.0]);
+        let start = p.start;
+        assert_eq!(p.into_buffer().len(), start + 4);
+    }
 
     #[test]
     fn zeroed_planes_hold_zeros() {
