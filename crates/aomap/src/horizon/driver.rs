@@ -13,6 +13,7 @@
 
 use super::direction::{Direction, FillTo};
 use super::layout::{self, Strips};
+use super::memory::Plane;
 use super::sweep::{self, SweepSpec, LANES};
 use super::visibility::{slice_visibility, slice_visibility_bent};
 use crate::simd::pages::prefetch_index;
@@ -44,8 +45,10 @@ const PREFETCH: usize = 16;
 
 /// Per-worker buffers of one line group.
 pub(crate) struct Scratch {
-    fwd: Vec<f32>,
-    bwd: Vec<f32>,
+    /// The samples of a directly searched line, or of the forward sweep, then of the backward
+    /// sweep ([`FillTo`]): each sample's `LANES` values one cache line.
+    fwd: Plane<f32>,
+    bwd: Plane<f32>,
     /// The hull records ([`sweep`]).
     hull: Vec<f32>,
     /// Outputs of the forward and the backward sweep.
@@ -59,8 +62,8 @@ pub(crate) struct Scratch {
 impl Scratch {
     fn new(dir: &Direction) -> Self {
         let mut s = Self {
-            fwd: Vec::new(),
-            bwd: Vec::new(),
+            fwd: Plane::zeroed(0, 0),
+            bwd: Plane::zeroed(0, 1),
             hull: Vec::new(),
             out_f: Vec::new(),
             out_b: Vec::new(),
@@ -83,9 +86,14 @@ impl Scratch {
             let len = (dir.warm + dir.major + 1) * LANES;
             (len, len, sweep::HULL * len, dir.major * LANES)
         };
+        // The lines' samples on cache lines (a sample's 16 values are one line), each side's
+        // apart from the other's (see `Plane::zeroed`).
+        for (k, (v, n)) in [(&mut self.fwd, len), (&mut self.bwd, bwd)].into_iter().enumerate() {
+            if v.len() < n {
+                *v = Plane::zeroed(n, k);
+            }
+        }
         for (v, n) in [
-            (&mut self.fwd, len),
-            (&mut self.bwd, bwd),
             (&mut self.hull, hull),
             (&mut self.out_f, out),
             (&mut self.out_b, out),
@@ -103,9 +111,9 @@ impl Scratch {
     /// output.
     fn sweep_buffers(&mut self, forward: bool, len: usize) -> sweep::SweepBuffers<'_> {
         let (z, out) = if forward {
-            (&self.fwd, &mut self.out_f)
+            (&self.fwd[..], &mut self.out_f)
         } else {
-            (&self.bwd, &mut self.out_b)
+            (&self.bwd[..], &mut self.out_b)
         };
         sweep::SweepBuffers {
             z: &z[..len],
