@@ -40,7 +40,8 @@ fn direct(dir: &Direction) -> bool {
     sweep::inverse_distances_window(&dir.inv_dist) <= sweep::DIRECT_WINDOW
 }
 
-/// How many samples ahead [`process_groups`] prefetches the normals and accumulators.
+/// How many samples ahead [`process_groups`] prefetches the normals and every plane the sink
+/// adds to (the accumulator, and the bent-normal sums when asked for).
 const PREFETCH: usize = 16;
 
 /// Per-worker buffers of one line group.
@@ -88,7 +89,10 @@ impl Scratch {
         };
         // The lines' samples on cache lines (a sample's 16 values are one line), each side's
         // apart from the other's (see `Plane::zeroed`).
-        for (k, (v, n)) in [(&mut self.fwd, len), (&mut self.bwd, bwd)].into_iter().enumerate() {
+        for (k, (v, n)) in [(&mut self.fwd, len), (&mut self.bwd, bwd)]
+            .into_iter()
+            .enumerate()
+        {
             if v.len() < n {
                 *v = Plane::zeroed(n, k);
             }
@@ -364,7 +368,7 @@ fn deliver<V: Vector>(
                         for plane in normals {
                             prefetch_index(plane, at);
                         }
-                        out.prefetch(0, at);
+                        out.prefetch(at);
                     }
                 }
             }

@@ -218,10 +218,12 @@ impl TaskPlanes<'_> {
         }
     }
 
-    /// Hints that index `at` of plane `k` (any index, even outside it) will be used soon.
+    /// Hints that index `at` of every plane (any index, even outside them) will be used soon.
     #[inline(always)]
-    pub(crate) fn prefetch(&self, k: usize, at: usize) {
-        super::pages::prefetch(self.plane(k).wrapping_add(at));
+    pub(crate) fn prefetch(&self, at: usize) {
+        for &p in &self.raw.ptrs[..self.raw.count] {
+            super::pages::prefetch(p.wrapping_add(at));
+        }
     }
 }
 
