@@ -2,11 +2,10 @@ use super::direction::{Direction, FillTo};
 use super::driver::direction_horizons;
 use super::layout::{plane_to_strips, StripValue, UNIT_STEP};
 use super::sweep::{NO_HORIZON, SENTINEL};
-use super::visibility::{fast_atan2_right, side, slice_visibility, slice_visibility_bent};
+use super::visibility::{atan_poly, slice_visibility, slice_visibility_bent};
 use super::*;
 use crate::simd::{Isa, Portable, SimdLevel};
 use crate::Wrap;
-use std::f32::consts::FRAC_PI_2;
 
 /// Runs `f` with every level this CPU supports (a note for each one it lacks).
 fn on_every_level(mut f: impl FnMut(Isa)) {
@@ -227,45 +226,77 @@ fn every_texel_is_covered_once_per_direction() {
 }
 
 #[test]
-fn fast_arctangents_are_accurate() {
+fn the_arctangent_polynomial_is_accurate() {
+    // `atan x = x·P(x²)` on `|x| ≤ 1`, the ratios the visibility takes it of.
     let mut worst = 0.0f64;
-    for i in -20000..=20000 {
-        let x = i as f32 * 0.001;
-        for v in [x, x * x * x, 1.0 / (x + 1e-3)] {
-            worst = worst.max((fast_atan2_right(v, 1.0) as f64 - (v as f64).atan()).abs());
-        }
+    for i in -100_000..=100_000 {
+        let x = i as f32 * 1e-5;
+        worst = worst.max(((x * atan_poly(x * x)) as f64 - (x as f64).atan()).abs());
     }
-    assert!(worst < 3e-7, "max error {worst}");
-    let mut worst = 0.0f64;
-    for i in -300..=300 {
-        for j in 0..=300 {
-            let (y, x) = (i as f32 * 0.01, j as f32 * 0.004);
-            let exact = if x == 0.0 && y == 0.0 {
-                0.0
-            } else {
-                (y as f64).atan2(x as f64)
-            };
-            worst = worst.max((fast_atan2_right(y, x) as f64 - exact).abs());
-        }
-    }
-    assert!(worst < 3e-7, "atan2: max error {worst}");
+    assert!(worst < 2e-7, "max error {worst}");
 }
 
+/// A slice's share of the bent-normal integral against the definition, by quadrature in
+/// `f64`: per side, `|n_p|·∫₀ʰ ω(θ)·cos(θ − γ_s)·sin θ dθ` with `ω = (sin θ, cos θ)` in the
+/// slice plane's `(d, z)` axes and `h` the horizon angle from the zenith clamped to the
+/// normal's hemisphere; the side `−d` mirrored.
 #[test]
-fn slice_integral_matches_quadrature() {
-    // â(h, γ) = ∫₀ʰ cos(θ − γ) sin θ dθ, including the clamp at γ + π/2.
-    for &g in &[-1.2f32, -0.4, 0.0, 0.3, 1.1] {
-        for &t in &[-1.0e4f32, -5.0, -1.0, -0.7, 0.0, 0.4, 1.0, 2.5, 60.0] {
-            let (a, sh, ch) = side(t, g.cos(), g.sin(), g);
-            let h = (FRAC_PI_2 - t.atan()).min(g + FRAC_PI_2) as f64;
-            let n = 20000;
-            let mut q = 0.0f64;
-            for i in 0..n {
-                let th = (i as f64 + 0.5) / n as f64 * h;
-                q += (th - g as f64).cos() * th.sin() * h / n as f64;
+fn slice_bent_integral_matches_quadrature() {
+    use std::f64::consts::FRAC_PI_2 as HALF_PI;
+    let reference = |minus: f64, plus: f64, n: [f64; 3], d: [f64; 2]| {
+        let nd = n[0] * d[0] + n[1] * d[1];
+        let nz = n[2].max(0.0);
+        let np = (nd * nd + nz * nz).sqrt();
+        let g = nd.atan2(nz);
+        // (∫ sin θ·w, ∫ cos θ·w) with w = cos(θ − γ_s)·sin θ, by the midpoint rule.
+        let side = |t: f64, g: f64| {
+            let h = (HALF_PI - t.atan()).min(g + HALF_PI);
+            let steps = 20_000;
+            let (mut x, mut z) = (0.0, 0.0);
+            for i in 0..steps {
+                let th = (i as f64 + 0.5) / steps as f64 * h;
+                let w = (th - g).cos() * th.sin() * h / steps as f64;
+                (x, z) = (x + th.sin() * w, z + th.cos() * w);
             }
-            assert!((a as f64 - q).abs() < 1e-5, "γ={g} t={t}: {a} vs {q}");
-            assert!((sh as f64 - h.sin()).abs() < 1e-5 && (ch as f64 - h.cos()).abs() < 1e-5);
+            (x, z)
+        };
+        let ((xp, zp), (xm, zm)) = (side(plus, g), side(minus, -g));
+        let x = np * (xp - xm);
+        [x * d[0], x * d[1], np * (zp + zm)]
+    };
+    let slopes = [
+        NO_HORIZON, -40.0, -3.0, -1.0, -0.1, 0.0, 0.2, 1.0, 1.7, 30.0,
+    ];
+    for &(ax, ay, az) in &[
+        (0.0f32, 0.0f32, 1.0f32),
+        (0.3, -0.2, 0.93),
+        (-0.7, 0.1, 0.7),
+        (0.9, 0.4, 0.17),
+        (1.0, 0.0, 0.0),
+        (0.6, 0.0, -0.8),
+    ] {
+        let l = (ax * ax + ay * ay + az * az).sqrt();
+        let n = [ax / l, ay / l, az / l];
+        for k in 0..4 {
+            let phi = k as f32 * std::f32::consts::PI / 4.0 + 0.3;
+            let d = [phi.cos(), phi.sin()];
+            for &minus in &slopes {
+                for &plus in &slopes {
+                    let (_, got) = slice_visibility_bent(minus, plus, n[0], n[1], n[2], d);
+                    let want = reference(
+                        minus as f64,
+                        plus as f64,
+                        n.map(|c| c as f64),
+                        d.map(|c| c as f64),
+                    );
+                    for c in 0..3 {
+                        assert!(
+                            (got[c] as f64 - want[c]).abs() < 1e-5,
+                            "n={n:?} d={d:?} t=({minus}, {plus}): {got:?} vs {want:?}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

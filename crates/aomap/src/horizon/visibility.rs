@@ -1,16 +1,11 @@
 //! The GTAO visibility of one slice of a texel from its two horizon slopes, and the slice's
 //! share of the bent normal (the formulas are in "Visibility of a slice" of the
-//! [`horizon`](super) docs), with the fast arctangents they use.
+//! [`horizon`](super) docs), with the arctangent polynomial the visibility uses.
 
 use std::f32::consts::{FRAC_PI_2, PI};
 
-/// `atan x` for `|x| ≤ 1`: Abramowitz & Stegun 4.4.49, `|error| ≤ 2·10⁻⁸` (plus f32 rounding).
-#[inline(always)]
-pub(crate) fn atan_unit(x: f32) -> f32 {
-    x * atan_poly(x * x)
-}
-
-/// The polynomial `P` of [`atan_unit`], `atan x = x·P(x²)`, at `x2 = x²`.
+/// The polynomial `P` of `atan x = x·P(x²)` for `|x| ≤ 1` (Abramowitz & Stegun 4.4.49,
+/// `|error| ≤ 2·10⁻⁸` plus f32 rounding), at `x2 = x²`.
 ///
 /// Evaluated by Estrin's scheme: the pairs `c₂ₖ + c₂ₖ₊₁·x²` are formed together and joined
 /// with `x⁴` and `x⁸`, so the longest chain is four fused multiply-adds after `x⁸`, not eight
@@ -32,37 +27,9 @@ pub(crate) fn atan_poly(x2: f32) -> f32 {
     (0.0028662257f32 * x8).mul_add(x8, c07)
 }
 
-/// `atan2(y, x)` for `x ≥ 0` (0 when both are 0), with one division:
-/// `atan(min/max)`, reflected about `π/4` when `|y| > x`.
+/// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`.
 #[inline(always)]
-pub(crate) fn fast_atan2_right(y: f32, x: f32) -> f32 {
-    let a = y.abs();
-    let big = a > x;
-    // `min` and `max` rather than a choice by `big` (see `slice_visibility`).
-    let (num, den) = (a.min(x), a.max(x));
-    let r = if den > 0.0 { num / den } else { 0.0 };
-    let p = atan_unit(r);
-    let p = if big { FRAC_PI_2 - p } else { p };
-    p.copysign(y)
-}
-
-/// `q = 1/(1 + t²)` and `atan t` of a horizon slope `t`, with one division for both: for
-/// `|t| > 1`, `r = 1/(|t|·(1 + t²))` gives `q = r·|t|` and the `1/|t| = r·(1 + t²)` of the
-/// arctangent's reflection; else `r = q`.
-#[inline(always)]
-fn slope_terms(t: f32) -> (f32, f32) {
-    let a = t.abs();
-    let big = a > 1.0;
-    let den = 1.0 + t * t;
-    let r = 1.0 / if big { a * den } else { den };
-    let q = if big { r * a } else { r };
-    let p = atan_unit(if big { r * den } else { a });
-    (q, if big { FRAC_PI_2 - p } else { p }.copysign(t))
-}
-
-/// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`, `γ`.
-#[inline(always)]
-pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32, f32) {
+pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32) {
     let nd = nx * d[0] + ny * d[1];
     let nzc = nz.max(0.0);
     let np2 = nd * nd + nzc * nzc;
@@ -71,33 +38,7 @@ pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32,
     let inv = if ok { 1.0 / np } else { 0.0 };
     let cg = if ok { nzc * inv } else { 1.0 };
     let sg = nd * inv;
-    let gamma = if ok { fast_atan2_right(nd, nzc) } else { 0.0 };
-    (np, cg, sg, gamma)
-}
-
-/// One side of a slice: the horizon slope `t`, and `γ_s` with its cosine and sine. Returns
-/// `(â, sin h, cos h)` for the clamped horizon angle `h`.
-#[cfg(test)]
-pub(crate) fn side(t: f32, cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
-    side_with(t, slope_terms(t), cg, sg, g)
-}
-
-/// [`side`] with the slope's `(1/(1 + t²), atan t)` ([`slope_terms`]) given.
-#[inline(always)]
-fn side_with(t: f32, (q, atan_t): (f32, f32), cg: f32, sg: f32, g: f32) -> (f32, f32, f32) {
-    let hmax = g + FRAC_PI_2;
-    let t2 = t * t;
-    let h_free = FRAC_PI_2 - atan_t;
-    let clamped = h_free > hmax;
-    let h = if clamped { hmax } else { h_free };
-    // Zenith angle h: sin h = 1/√(1+t²), cos h = t/√(1+t²).
-    let cos_2h_g = (t2 - 1.0) * q * cg + 2.0 * t * q * sg;
-    let cos_2h_g = if clamped { -cg } else { cos_2h_g };
-    let a = 0.25 * (-cos_2h_g + cg + 2.0 * h * sg);
-    let sh_free = q.sqrt();
-    let sh = if clamped { cg } else { sh_free };
-    let ch = if clamped { -sg } else { t * sh_free };
-    (a, sh, ch)
+    (np, cg, sg)
 }
 
 /// One slice's visibility `|n_p|·(â₊ + â₋)` of a texel with unit normal `(nx, ny, nz)` and
@@ -197,6 +138,11 @@ pub(crate) fn slice_visibility(
 pub(crate) const CLAMP_MIN_NP2: f32 = 1e-12;
 
 /// [`slice_visibility`] and the slice's share of the bent-normal integral (x, y, z).
+///
+/// Each side needs only `sin h` and `cos h` of its horizon angle: `1/√(1 + t²)` and
+/// `t/√(1 + t²)` for the free horizon, `cos γ_s` and `−sin γ_s` where it is clamped to the
+/// tangent plane. Whether it is clamped is decided as [`slice_visibility`] decides it
+/// (`−t·a > b_s`, no arctangent), so the two agree side by side.
 #[inline(always)]
 pub(crate) fn slice_visibility_bent(
     minus: f32,
@@ -215,10 +161,20 @@ pub(crate) fn slice_visibility_bent(
             (c * (1.0 - ch3) + s * sh3) * THIRD,
         )
     };
-    let (np, cg, sg, g) = project(nx, ny, nz, d);
-    let (tp, tm) = (slope_terms(plus), slope_terms(minus));
-    let (_, shp, chp) = side_with(plus, tp, cg, sg, g);
-    let (_, shm, chm) = side_with(minus, tm, cg, -sg, -g);
+    let (np, cg, sg) = project(nx, ny, nz, d);
+    let (a, b) = (nz.max(0.0), nx * d[0] + ny * d[1]);
+    let may_clamp = a * a + b * b >= CLAMP_MIN_NP2;
+    // `(sin h, cos h)` of the side whose slope is `t`, `b_s = ±b`, `sin γ_s = ±sin γ`.
+    let side = |t: f32, b_s: f32, sg_s: f32| {
+        if may_clamp && -t * a > b_s {
+            (cg, -sg_s)
+        } else {
+            let sh = (1.0 / (1.0 + t * t)).sqrt();
+            (sh, t * sh)
+        }
+    };
+    let (shp, chp) = side(plus, b, sg);
+    let (shm, chm) = side(minus, -b, -sg);
     let (xp, zp) = xz(shp, chp, cg, sg);
     let (xm, zm) = xz(shm, chm, cg, -sg);
     let x = np * (xp - xm);
