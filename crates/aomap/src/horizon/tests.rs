@@ -236,6 +236,33 @@ fn the_arctangent_polynomial_is_accurate() {
     assert!(worst < 2e-7, "max error {worst}");
 }
 
+/// The horizon slopes of the slice tests: none to overhead.
+const SLICE_SLOPES: [f32; 12] = [
+    NO_HORIZON, -40.0, -3.0, -1.0, -0.6, -0.1, 0.0, 0.2, 0.9, 1.0, 1.7, 30.0,
+];
+
+/// The unit normals of the slice tests: facing along, across and away from a slice, below the
+/// horizon, and almost perpendicular to the slices along x (`|n_p|` about 10⁻⁷).
+fn slice_normals() -> impl Iterator<Item = [f32; 3]> {
+    [
+        (0.0f32, 0.0f32, 1.0f32),
+        (0.3, -0.2, 0.93),
+        (-0.7, 0.1, 0.7),
+        (0.9, 0.4, 0.17),
+        (1.0, 0.0, 0.0),
+        (0.0, -1.0, 0.0),
+        (0.6, 0.0, -0.8),
+        (0.0, 0.0, -1.0),
+        (1.0e-7, 1.0, 0.0),
+        (1.0e-7, -1.0, 1.0e-7),
+    ]
+    .into_iter()
+    .map(|(x, y, z)| {
+        let l = (x * x + y * y + z * z).sqrt();
+        [x / l, y / l, z / l]
+    })
+}
+
 /// A slice's share of the bent-normal integral against the definition, by quadrature in
 /// `f64`: per side, `|n_p|·∫₀ʰ ω(θ)·cos(θ − γ_s)·sin θ dθ` with `ω = (sin θ, cos θ)` in the
 /// slice plane's `(d, z)` axes and `h` the horizon angle from the zenith clamped to the
@@ -251,7 +278,7 @@ fn slice_bent_integral_matches_quadrature() {
         // (∫ sin θ·w, ∫ cos θ·w) with w = cos(θ − γ_s)·sin θ, by the midpoint rule.
         let side = |t: f64, g: f64| {
             let h = (HALF_PI - t.atan()).min(g + HALF_PI);
-            let steps = 20_000;
+            let steps = 4_000;
             let (mut x, mut z) = (0.0, 0.0);
             for i in 0..steps {
                 let th = (i as f64 + 0.5) / steps as f64 * h;
@@ -264,24 +291,12 @@ fn slice_bent_integral_matches_quadrature() {
         let x = np * (xp - xm);
         [x * d[0], x * d[1], np * (zp + zm)]
     };
-    let slopes = [
-        NO_HORIZON, -40.0, -3.0, -1.0, -0.1, 0.0, 0.2, 1.0, 1.7, 30.0,
-    ];
-    for &(ax, ay, az) in &[
-        (0.0f32, 0.0f32, 1.0f32),
-        (0.3, -0.2, 0.93),
-        (-0.7, 0.1, 0.7),
-        (0.9, 0.4, 0.17),
-        (1.0, 0.0, 0.0),
-        (0.6, 0.0, -0.8),
-    ] {
-        let l = (ax * ax + ay * ay + az * az).sqrt();
-        let n = [ax / l, ay / l, az / l];
+    for n in slice_normals() {
         for k in 0..4 {
             let phi = k as f32 * std::f32::consts::PI / 4.0 + 0.3;
             let d = [phi.cos(), phi.sin()];
-            for &minus in &slopes {
-                for &plus in &slopes {
+            for &minus in &SLICE_SLOPES {
+                for &plus in &SLICE_SLOPES {
                     let (_, got) = slice_visibility_bent(minus, plus, n[0], n[1], n[2], d);
                     let want = reference(
                         minus as f64,
@@ -321,30 +336,13 @@ fn slice_visibility_matches_its_definition() {
         };
         np * (side(plus, g) + side(minus, -g))
     };
-    let slopes = [
-        NO_HORIZON, -40.0, -3.0, -1.0, -0.6, -0.1, 0.0, 0.2, 0.9, 1.0, 1.7, 30.0,
-    ];
     let mut worst = 0.0f64;
-    for &(ax, ay, az) in &[
-        (0.0f32, 0.0f32, 1.0f32),
-        (0.3, -0.2, 0.93),
-        (-0.7, 0.1, 0.7),
-        (0.9, 0.4, 0.17),
-        (1.0, 0.0, 0.0),
-        (0.0, -1.0, 0.0),
-        (0.6, 0.0, -0.8),
-        (0.0, 0.0, -1.0),
-        // Almost perpendicular to the slices along x: |n_p| about 10⁻⁷, never clamped.
-        (1.0e-7, 1.0, 0.0),
-        (1.0e-7, -1.0, 1.0e-7),
-    ] {
-        let l = (ax * ax + ay * ay + az * az).sqrt();
-        let n = [ax / l, ay / l, az / l];
+    for n in slice_normals() {
         for k in 0..8 {
             let phi = k as f32 * std::f32::consts::PI / 8.0;
             let d = [phi.cos(), phi.sin()];
-            for &minus in &slopes {
-                for &plus in &slopes {
+            for &minus in &SLICE_SLOPES {
+                for &plus in &SLICE_SLOPES {
                     let got = slice_visibility(minus, plus, n[0], n[1], n[2], d) as f64;
                     let want = reference(
                         minus as f64,
