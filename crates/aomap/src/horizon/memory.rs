@@ -53,6 +53,8 @@ const LINE: usize = 64;
 pub(crate) struct Plane<T> {
     buf: Vec<T>,
     start: usize,
+    /// Which plane of its call it is (where it starts, [`Plane::zeroed`]).
+    k: usize,
 }
 
 impl<T: Copy + Default + Send + Sync> Plane<T> {
@@ -67,13 +69,18 @@ impl<T: Copy + Default + Send + Sync> Plane<T> {
         let to_line = buf.as_ptr().align_offset(LINE);
         let start = if to_line < line { to_line } else { 0 } + stagger;
         buf.truncate(start + n);
-        Self { buf, start }
+        Self { buf, start, k }
     }
 
-    /// Holds `n` values from now on, where it starts (the buffer grows or is cut; the values
-    /// kept are not cleared, nor meant to be read before they are written).
+    /// Holds `n` values from now on: cut, or grown in its buffer where that has room, else a
+    /// fresh plane with the same place on its lines (a grown vector would move to wherever
+    /// the allocator puts it). Its values are not meant to be read before they are written.
     pub(crate) fn fit(&mut self, n: usize) {
-        self.buf.resize(self.start + n, T::default());
+        if self.start + n <= self.buf.capacity() {
+            self.buf.resize(self.start + n, T::default());
+        } else {
+            *self = Self::zeroed(n, self.k);
+        }
     }
 
     /// The whole buffer, to be written into afresh (the plane's values are not at its start).
@@ -101,7 +108,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn planes_start_on_lines_apart_and_keep_their_values() {
+    fn planes_start_on_lines_apart_and_stay_there() {
         for k in 0..7 {
             let p: Plane<i16> = Plane::zeroed(1000, k);
             assert_eq!(p.len(), 1000);
@@ -112,12 +119,17 @@ mod tests {
         }
         let mut p: Plane<f32> = Plane::zeroed(10, 2);
         p.iter_mut().enumerate().for_each(|(i, v)| *v = i as f32);
-        p.fit(12);
-        assert_eq!(&p[..10], &(0..10).map(|i| i as f32).collect::<Vec<_>>()[..]);
         p.fit(4);
         assert_eq!(&p[..], &[0.0, 1.0, 2.0, 3.0]);
+        // Grown, within its buffer or beyond it: still on a line, still plane 2's place.
+        for n in [10, 5000] {
+            p.fit(n);
+            assert_eq!(p.len(), n);
+            let first_line = p.buf.as_ptr() as usize + p.buf.as_ptr().align_offset(LINE) * 4;
+            assert_eq!(p.as_ptr() as usize, first_line + 2 * STAGGER_BYTES, "{n}");
+        }
         let start = p.start;
-        assert_eq!(p.into_buffer().len(), start + 4);
+        assert_eq!(p.into_buffer().len(), start + 5000);
     }
 
     #[test]
