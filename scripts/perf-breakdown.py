@@ -13,7 +13,9 @@ first category below whose pattern occurs in that chain; samples in the kernel a
 libraries are counted by library. The line-table build is the release build with line
 information added, so the code is the same as the release binary's.
 
-Prints each category's share of the samples and its CPU time.
+Prints each category's share of the samples and its CPU time. With `DETAIL=PATH` (a part of
+a source path, e.g. `DETAIL=simd/runs.rs`), also the CPU time of the samples whose inline chain
+passes through that file, by the line there and the first line outside it that called it.
 """
 import collections
 import os
@@ -95,6 +97,20 @@ def main():
     print(f"{total} samples, {total / RATE:.2f} s of CPU time")
     for category, n in cat.most_common():
         print(f"{100 * n / total:5.1f} %  {n / RATE:6.2f} s  {category}")
+    detail = os.environ.get("DETAIL")
+    if detail:
+        lines = collections.Counter()
+        for address, n in counts.items():
+            # The chain alternates function names and `file:line` locations, innermost first.
+            locs = [l.split("/src/")[-1].split(" ")[0] for l in chains.get(address, [])[1::2]]
+            inside = [i for i, l in enumerate(locs) if detail in l]
+            if inside:
+                last = inside[-1]
+                caller = next((l for l in locs[last + 1:] if "/rustc/" not in l), "?")
+                lines[f"{locs[last]} <- {caller}"] += n
+        print(f"samples through {detail}:")
+        for where, n in lines.most_common(12):
+            print(f"{n / RATE:6.3f} s  {where}")
 
 
 def text_shift(binary):
