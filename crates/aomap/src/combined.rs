@@ -62,7 +62,7 @@
 
 use crate::differential::{mean_differential_ao, DifferentialParams};
 use crate::error::{Error, Result};
-use crate::filter::{blur_normals, high_pass, SmoothedNormals};
+use crate::filter::{blur_normals, gaussian_blur, high_pass, SmoothedNormals};
 use crate::height::{integrate_normals, integrate_normals_high_pass, HeightParams};
 use crate::horizon::{horizon_ao, HorizonParams};
 #[cfg(test)]
@@ -208,9 +208,17 @@ pub fn multiscale_differential<N: NormalRows + ?Sized>(
     mean_differential_ao(normals, &steps)
 }
 
+/// The cavity term `c = blur(h, σ) − h` (σ = [`CAVITY_SIGMA`], addressed with `wrap`):
+/// positive where a texel lies below the mean of the height around it.
 pub fn cavity(height: &ScalarMap, wrap: Wrap) -> Result<ScalarMap> {
-    let mut c = high_pass(height, CAVITY_SIGMA, wrap)?;
-    c.data_mut().iter_mut().for_each(|v| *v = -*v);
+    // The blur's buffer becomes the result, in one parallel pass: `b − h` is exactly the
+    // negated high pass `−(h − b)` (rounding to nearest is symmetric), but for the sign of
+    // a zero.
+    let mut c = gaussian_blur(height, CAVITY_SIGMA, wrap)?;
+    c.data_mut()
+        .par_iter_mut()
+        .zip(height.data().par_iter())
+        .for_each(|(b, &h)| *b -= h);
     Ok(c)
 }
 

@@ -89,6 +89,7 @@ use direction::Direction;
 use driver::{run_direction, ScratchPool, Sink};
 use layout::{from_strips, Strips};
 use memory::Plane;
+use rayon::prelude::*;
 use sweep::LANES;
 
 /// Parameters of [`horizon_ao`].
@@ -149,10 +150,13 @@ pub(crate) fn check_inputs<N: NormalRows + ?Sized>(height: &ScalarMap, normals: 
             reason: "the normal map must have the size of the height field",
         });
     }
+    // In parallel: a serial scan of a 4096² field holds one core for about 10 ms while the
+    // other waits. `find_first` reports the same value as a serial scan would.
     if let Some(&v) = height
         .data()
-        .iter()
-        .find(|v| !v.is_finite() || v.abs() > 1e20)
+        .par_iter()
+        .with_min_len(1 << 16)
+        .find_first(|v| !v.is_finite() || v.abs() > 1e20)
     {
         return Err(Error::InvalidParameter {
             name: "height",
