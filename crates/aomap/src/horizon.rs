@@ -150,13 +150,17 @@ pub(crate) fn check_inputs<N: NormalRows + ?Sized>(height: &ScalarMap, normals: 
             reason: "the normal map must have the size of the height field",
         });
     }
-    // In parallel: a serial scan of a 4096² field holds one core for about 10 ms while the
-    // other waits. `find_first` reports the same value as a serial scan would.
+    // Chunks scanned in parallel (a serial scan of a large field holds one core while the
+    // other waits), each by a plain loop: rayon's `find_first` over the values themselves
+    // consults its shared state at every value, which costs far more than the scan
+    // (docs/BENCHMARKS.md). The first bad value of the first bad chunk is the one a serial
+    // scan reports.
+    let bad = |v: &f32| !v.is_finite() || v.abs() > 1e20;
     if let Some(&v) = height
         .data()
-        .par_iter()
-        .with_min_len(1 << 16)
-        .find_first(|v| !v.is_finite() || v.abs() > 1e20)
+        .par_chunks(1 << 16)
+        .find_first(|c| c.iter().any(bad))
+        .and_then(|c| c.iter().find(|v| bad(v)))
     {
         return Err(Error::InvalidParameter {
             name: "height",

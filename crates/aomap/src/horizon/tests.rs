@@ -471,3 +471,27 @@ fn fused_visibility_matches_the_planes() {
         }
     }
 }
+
+#[test]
+fn the_first_bad_height_in_the_map_is_the_one_reported() {
+    // Three of the check's chunks and a part: bad values in the second and third chunks,
+    // the later one the larger, and a field with only a NaN at its very end.
+    let (w, h) = (600, 400);
+    let normals = NormalMap::flat(w, h).unwrap();
+    let reported = |field: &ScalarMap| match check_inputs(field, &normals) {
+        Err(Error::InvalidParameter { name, value, .. }) => {
+            assert_eq!(name, "height");
+            value
+        }
+        other => panic!("expected an error about the height, got {other:?}"),
+    };
+    let mut field = random_field(w, h, 5, 3.0);
+    assert!(check_inputs(&field, &normals).is_ok());
+    field.data_mut()[100_000] = 3e20;
+    field.data_mut()[150_000] = f32::INFINITY;
+    field.data_mut()[200_000] = f32::NAN;
+    assert_eq!(reported(&field), 3e20f32 as f64);
+    let mut field = random_field(w, h, 6, 3.0);
+    field.data_mut()[w * h - 1] = f32::NAN;
+    assert!(reported(&field).is_nan());
+}
