@@ -569,8 +569,15 @@ fn box_block(s: &mut BlockScratch, len: usize, lanes: usize, radii: &[usize], wr
             &mut s.b[..len * lanes],
             &mut s.sums[..],
         );
+        // Inside the block the position is its own index: only the windows' ends beyond it
+        // need the wrap's (a division for `Repeat`, which would otherwise be paid twice per
+        // position).
         let at = |i: isize| {
-            let p = wrap.index(i, len) * lanes;
+            let p = if (0..len as isize).contains(&i) {
+                i as usize
+            } else {
+                wrap.index(i, len)
+            } * lanes;
             &src[p..p + lanes]
         };
         window_sums(sums, len, lanes, r, wrap, &at);
