@@ -474,8 +474,9 @@ fn fused_visibility_matches_the_planes() {
 
 #[test]
 fn the_first_bad_height_in_the_map_is_the_one_reported() {
-    // Three of the check's chunks and a part: bad values in the second and third chunks,
-    // the later one the larger, and a field with only a NaN at its very end.
+    // Three of the check's chunks of 65 536 values and a part: bad values in the second,
+    // third and fourth chunks (the first of them is the one reported), and a field with
+    // only a NaN, at its very end.
     let (w, h) = (600, 400);
     let normals = NormalMap::flat(w, h).unwrap();
     let reported = |field: &ScalarMap| match check_inputs(field, &normals) {
