@@ -15,7 +15,6 @@ methods interleaved, five runs, medians. Prints one Markdown row per slice count
 are 16 slices; this measures a trade-off, it changes none.
 """
 import glob
-import json
 import os
 import statistics
 import subprocess
