@@ -103,7 +103,7 @@ settings_table! {
         };
         /// Slice directions over a half turn.
         directions: u32 = 16, Meta {
-            help: "Slice directions over a half turn: more is smoother and slower.",
+            help: "Slice directions over a half turn: more is smoother and slower; with few, a tall, narrow detail casts a star of rays.",
             value_name: "N",
             group: Group::Height,
             check: Check::Between(1, 4096),
