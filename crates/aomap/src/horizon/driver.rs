@@ -88,13 +88,10 @@ impl Scratch {
             (len, len, sweep::HULL * len, dir.major * LANES)
         };
         // The lines' samples on cache lines (a sample's 16 values are one line), each side's
-        // apart from the other's (see `Plane::zeroed`).
-        for (k, (v, n)) in [(&mut self.fwd, len), (&mut self.bwd, bwd)]
-            .into_iter()
-            .enumerate()
-        {
+        // apart from the other's: `Plane::fit` keeps each plane's place.
+        for (v, n) in [(&mut self.fwd, len), (&mut self.bwd, bwd)] {
             if v.len() < n {
-                *v = Plane::zeroed(n, k);
+                v.fit(n);
             }
         }
         for (v, n) in [
