@@ -27,10 +27,11 @@ pub(crate) fn atan_poly(x2: f32) -> f32 {
     (0.0028662257f32 * x8).mul_add(x8, c07)
 }
 
-/// The slice quantities of one texel from `n_z = max(n.z, 0)` and `n_d = n·d`: `|n_p|`,
-/// `cos γ`, `sin γ`.
+/// The slice quantities of one texel: `|n_p|`, `cos γ`, `sin γ`.
 #[inline(always)]
-fn project(nzc: f32, nd: f32) -> (f32, f32, f32) {
+pub(crate) fn project(nx: f32, ny: f32, nz: f32, d: [f32; 2]) -> (f32, f32, f32) {
+    let nd = nx * d[0] + ny * d[1];
+    let nzc = nz.max(0.0);
     let np2 = nd * nd + nzc * nzc;
     let ok = np2 > 1e-24;
     let np = np2.sqrt();
@@ -160,8 +161,8 @@ pub(crate) fn slice_visibility_bent(
             (c * (1.0 - ch3) + s * sh3) * THIRD,
         )
     };
+    let (np, cg, sg) = project(nx, ny, nz, d);
     let (a, b) = (nz.max(0.0), nx * d[0] + ny * d[1]);
-    let (np, cg, sg) = project(a, b);
     let may_clamp = a * a + b * b >= CLAMP_MIN_NP2;
     // `(sin h, cos h)` of the side whose slope is `t`, `b_s = ±b`, `sin γ_s = ±sin γ`.
     let side = |t: f32, b_s: f32, sg_s: f32| {
