@@ -26,13 +26,8 @@ if [[ "${1:-}" == height ]]; then
   sub=(height)
   shift
 fi
-root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
-cargo build --release -q -p aomap-eval
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-input=$work/normal.png
-target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null 2>&1
+# shellcheck source=bench-common.sh
+source "$(dirname "$0")/bench-common.sh"
 
 for ((r = 0; r < runs; r++)); do
   for side in old new; do
