@@ -76,11 +76,14 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
     out.par_chunks_mut(w * rows_per_task)
         .enumerate()
         .for_each_init(
-            || Scratch::new(map, &geometry),
-            |scratch, (chunk, out_rows)| {
+            || {
+                let cache = row_cache(map, cached_rows(&geometry));
+                (Scratch::new(map, &geometry), cache)
+            },
+            |(scratch, cache), (chunk, out_rows)| {
                 for (r, out_row) in out_rows.chunks_exact_mut(w).enumerate() {
                     let y = chunk * rows_per_task + r;
-                    compute_row(map, &geometry, scratch, y, out_row);
+                    compute_row(map, &geometry, scratch, cache.as_mut(), y, out_row);
                 }
             },
         );
@@ -92,7 +95,9 @@ pub fn differential_ao<S: NormalRows + ?Sized>(
 /// each set computed exactly as [`differential_ao`] computes it.
 ///
 /// One pass over the rows: each task computes its rows for every set into a row buffer and
-/// adds them up, so the per-set maps never exist.
+/// adds them up, so the per-set maps never exist. A packed source's rows are unpacked once for
+/// all the sets: a worker's one cache holds the rows the largest step reads, which include
+/// those the smaller steps read.
 pub fn mean_differential_ao<S: NormalRows + ?Sized>(
     map: &S,
     params: &[DifferentialParams],
@@ -108,20 +113,21 @@ pub fn mean_differential_ao<S: NormalRows + ?Sized>(
     let inv = 1.0 / params.len().max(1) as f32;
     let mut out = vec![0.0f32; w * h];
     let rows_per_task = (ROWS_TASK_TEXELS / w.max(1)).clamp(4, 64);
+    let capacity = geometries.iter().map(cached_rows).max().unwrap_or(0);
     out.par_chunks_mut(w * rows_per_task)
         .enumerate()
         .for_each_init(
             || {
                 let scratch: Vec<Scratch> =
                     geometries.iter().map(|g| Scratch::new(map, g)).collect();
-                (scratch, vec![0.0f32; w])
+                (scratch, row_cache(map, capacity), vec![0.0f32; w])
             },
-            |(scratch, row), (chunk, out_rows)| {
+            |(scratch, cache, row), (chunk, out_rows)| {
                 for (r, out_row) in out_rows.chunks_exact_mut(w).enumerate() {
                     let y = chunk * rows_per_task + r;
                     out_row.fill(0.0);
                     for (g, s) in geometries.iter().zip(scratch.iter_mut()) {
-                        compute_row(map, g, s, y, row);
+                        compute_row(map, g, s, cache.as_mut(), y, row);
                         for (o, &v) in out_row.iter_mut().zip(row.iter()) {
                             *o += v;
                         }
@@ -153,11 +159,17 @@ fn cached_rows(g: &Geometry) -> usize {
 /// The most rows a packed source's cache holds per step (steps up to 15 texels).
 const MAX_CACHED_ROWS: usize = 33;
 
-/// Per-worker buffers: the padded current row, for packed sources unpacked rows, and for
-/// fractional steps the twelve blended sample components.
+/// A cache of `capacity` rows for a packed source (`None` for planes read in place).
+fn row_cache<S: NormalRows + ?Sized>(map: &S, capacity: usize) -> Option<RowCache> {
+    map.borrowed_row(0)
+        .is_none()
+        .then(|| RowCache::new(map.width(), capacity))
+}
+
+/// Per-worker buffers of one step: the padded current row and, for fractional steps, the
+/// twelve blended sample components.
 struct Scratch {
     padded: PaddedRows,
-    cache: Option<RowCache>,
     blend: Vec<f32>,
 }
 
@@ -166,10 +178,6 @@ impl Scratch {
         let w = map.width();
         Self {
             padded: PaddedRows::new(w, g.pad),
-            cache: map
-                .borrowed_row(0)
-                .is_none()
-                .then(|| RowCache::new(w, cached_rows(g))),
             blend: if g.frac == 0.0 {
                 Vec::new()
             } else {
@@ -271,10 +279,13 @@ impl<'a> Taps<'a> {
     }
 }
 
+/// The differential AO of row `y` with geometry `g`, into `out`; a packed source's rows come
+/// through `cache`.
 fn compute_row<S: NormalRows + ?Sized>(
     map: &S,
     g: &Geometry,
     scratch: &mut Scratch,
+    cache: Option<&mut RowCache>,
     y: usize,
     out: &mut [f32],
 ) {
@@ -294,15 +305,11 @@ fn compute_row<S: NormalRows + ?Sized>(
     } else {
         &needed[..]
     };
-    let Scratch {
-        padded,
-        cache,
-        blend,
-    } = scratch;
-    if let Some(cache) = cache.as_mut() {
-        cache.ensure(map, needed);
-    }
-    let cache = cache.as_ref();
+    let Scratch { padded, blend } = scratch;
+    let cache = cache.map(|c| {
+        c.ensure(map, needed);
+        &*c
+    });
     let row_at = |r: usize| {
         Taps::of(
             map.borrowed_row(r)
@@ -488,5 +495,64 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    /// A packed source counting the rows it unpacks.
+    struct Counting {
+        inner: crate::PackedNormals,
+        rows: std::sync::atomic::AtomicUsize,
+    }
+
+    impl NormalRows for Counting {
+        fn width(&self) -> usize {
+            self.inner.width()
+        }
+        fn height(&self) -> usize {
+            self.inner.height()
+        }
+        fn wrap(&self) -> Wrap {
+            self.inner.wrap()
+        }
+        fn borrowed_row(&self, _: usize) -> Option<[&[f32]; 3]> {
+            None
+        }
+        fn decode_row_into(&self, y: usize, xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) {
+            self.rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            self.inner.decode_row_into(y, xs, ys, zs);
+        }
+    }
+
+    /// The steps 1, 2, 4 of the combined method unpack each row about once between them, not
+    /// once per step: a task of 64 rows unpacks its rows and at most the 4 above and the 4
+    /// below that the largest step reads.
+    #[test]
+    fn several_steps_unpack_each_row_about_once() {
+        let (w, h) = (64, 256);
+        let bytes = (0..w * h * 3).map(|i| (i * 37 % 251) as u8).collect();
+        let inner = crate::PackedNormals::new(
+            w,
+            h,
+            3,
+            crate::PackedData::U8(bytes),
+            crate::Convention::OpenGl,
+        )
+        .unwrap();
+        let src = Counting {
+            inner,
+            rows: Default::default(),
+        };
+        let params: Vec<DifferentialParams> = [1.0, 2.0, 4.0]
+            .map(|step| DifferentialParams {
+                step,
+                strength: 1.0,
+            })
+            .to_vec();
+        mean_differential_ao(&src, &params).unwrap();
+        let tasks = h / 64;
+        let unpacked = src.rows.load(std::sync::atomic::Ordering::Relaxed);
+        assert!(
+            (h..=tasks * (64 + 2 * 4)).contains(&unpacked),
+            "{unpacked} rows unpacked for {h}"
+        );
     }
 }
