@@ -21,7 +21,7 @@ use image::ImageFormat;
 use crate::detect::{detect_reader, format_name, Detected};
 use crate::error::{IoError, IoErrorKind};
 use crate::files::open_input;
-use crate::formats::{dds, exr, jpeg, raster, tga};
+use crate::formats::{dds, exr, jpeg, png, raster, tga};
 use crate::options::ReadOptions;
 use crate::raw::RawImage;
 
@@ -77,7 +77,7 @@ pub fn decode_normal_map(
 ///
 /// Decoders are run under `catch_unwind`: should one panic on malformed data, the caller gets
 /// [`IoErrorKind::Corrupt`] rather than a crashed program.
-fn decode_from<R: BufRead + Seek>(
+fn decode_from<R: BufRead + Seek + Send>(
     mut reader: R,
     opts: &ReadOptions,
 ) -> Result<PackedNormals, IoErrorKind> {
@@ -98,6 +98,7 @@ fn decode_from<R: BufRead + Seek>(
             ImageFormat::Dds => dds::decode(reader, max),
             ImageFormat::Jpeg => jpeg::decode(reader, max),
             ImageFormat::Tga => tga::decode(reader, max),
+            ImageFormat::Png => png::decode(reader, max),
             format => raster::decode(reader, format, max),
         }
     }));

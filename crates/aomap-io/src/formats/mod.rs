@@ -5,6 +5,8 @@
 //! the reading and writing layers above (which know the file) add the path. The formats know
 //! nothing of the layers above; [`tga`] and [`jpeg`] decode through [`raster`].
 //!
+//! * [`png`]: PNG input, the common case inflated and unfiltered on two threads, the rest
+//!   through [`raster`];
 //! * [`raster`]: what the `image` crate reads and writes (PNG, TIFF, BMP, WebP; TGA and JPEG
 //!   decoding), and packing into PNG, TGA and TIFF files;
 //! * [`tga`]: TGA output with packets that stay within rows, and packing that keeps the header;
@@ -20,6 +22,7 @@ use crate::options::Channel;
 pub mod dds;
 pub mod exr;
 pub mod jpeg;
+pub mod png;
 pub mod raster;
 pub mod tga;
 

@@ -11,6 +11,7 @@ mod fuzz_finds;
 mod huge_headers;
 mod odd_inputs;
 mod pack;
+mod png_input;
 mod read_formats;
 mod robustness;
 mod write_formats;
