@@ -5,9 +5,10 @@
 #
 # One synthetic RGB8 PNG normal map of SIZE² (`aomap-eval sample`); each run calls
 # `aomap INPUT -o OUT.png --overwrite -q --json ARGS...` with the old build, then with the new
-# one, and reads `ms.stages.STAGE` (e.g. horizon, integrate, cavity) and the whole report's
-# read + compute + write. Prints, per build, the median and the least of the stage's times,
-# the median of the whole, and the change of the stage's median. Example:
+# one, and reads `ms.stages.STAGE` (e.g. horizon, integrate, cavity; or `read`, `compute`,
+# `write`, the report's three parts) and the whole report's read + compute + write. Prints,
+# per build, the median and the least of the stage's times, the median of the whole, and the
+# change of the stage's median. Example:
 #
 #   scripts/bench-stage.sh old/aomap target/release/aomap 4096 11 horizon --method horizon
 set -euo pipefail
@@ -27,7 +28,8 @@ for ((r = 0; r < runs; r++)); do
 import json, sys
 side, stage = sys.argv[1], sys.argv[2]
 ms = json.load(sys.stdin)["ms"]
-print(side, ms["stages"][stage], ms["read"] + ms["compute"] + ms["write"])
+part = ms[stage] if stage in ("read", "compute", "write") else ms["stages"][stage]
+print(side, part, ms["read"] + ms["compute"] + ms["write"])
 ' "$side" "$stage" >>"$work/times"
   done
 done

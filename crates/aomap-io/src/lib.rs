@@ -36,6 +36,10 @@
 //!   of the surface by the AO methods.
 //! * The header's dimensions are checked against [`ReadOptions::max_pixels`] before the pixel
 //!   buffer is allocated, and decoder allocations are capped in proportion to that budget.
+//! * PNG, the format most normal maps come in, is decoded on two threads when it is the usual
+//!   kind (8- or 16-bit RGB, RGBA or grey + alpha, not interlaced): one inflates the data, the
+//!   other reverses the row filters ([`formats::png`]); other PNGs, and the other formats,
+//!   decode on the calling thread.
 //! * A truncated file is refused with [`IoErrorKind::Corrupt`]. For JPEG, whose decoder fills a cut
 //!   image with grey and succeeds, this means the data must reach the end-of-image marker
 //!   (bytes after it are ignored; a file lacking only that marker is refused too, see the

@@ -5,10 +5,10 @@
 //! row's bytes filtered against the row above (ISO/IEC 15948, §9–10). Inflating the stream and
 //! reversing the filters each take about half of a single-threaded decode. Here they overlap:
 //!
-//! * a helper thread reads the IDAT chunks, checks their CRCs, inflates them (`fdeflate`) into
-//!   a small window and copies each whole row to its place in the image;
-//! * the calling thread reverses each row's filter in place as it arrives, against the row
-//!   above, already reversed.
+//! * the calling thread reads the IDAT chunks, checks their CRCs, inflates them (`fdeflate`)
+//!   into a small window and copies each whole row to its place in the image;
+//! * another of rayon's workers reverses each row's filter in place as it arrives, against the
+//!   row above, already reversed.
 //!
 //! The rows are handed over as disjoint mutable slices of the image through a channel, so the
 //! two threads never share a byte.
@@ -187,7 +187,7 @@ fn corrupt(detail: impl Into<String>) -> IoErrorKind {
 }
 
 /// Decodes the image data of `header`'s image, the reader just past the first IDAT chunk's
-/// header: inflated on a helper thread, the filters reversed on this one.
+/// header: inflated on this thread, the filters reversed on another.
 fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage, IoErrorKind> {
     let too_large = || corrupt("the PNG image is too large to address");
     let row_bytes = header.row_bytes().ok_or_else(too_large)?;
@@ -204,39 +204,21 @@ fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage
     };
     let bpp = header.channels * header.depth;
     let (first, height) = (header.first_idat, header.height);
-    std::thread::scope(|scope| {
-        let (tx, rx) = mpsc::channel();
-        let rows = bytes.chunks_exact_mut(row_bytes);
-        std::thread::Builder::new()
-            .name("png-inflate".to_string())
-            .spawn_scoped(scope, move || {
-                if let Err(e) = inflate_rows(reader, first, row_bytes, rows, &tx) {
-                    // The receiver may have stopped already; then nobody needs the reason.
-                    let _ = tx.send(Err(e));
-                }
-            })
-            .map_err(IoErrorKind::reading)?;
-        let mut above: Option<&mut [u8]> = None;
-        for y in 0..height {
-            let (filter, row) = match rx.recv() {
-                Ok(Ok(row)) => row,
-                Ok(Err(e)) => return Err(e),
-                Err(_) => return Err(corrupt("the PNG image data ends early")),
-            };
-            unfilter(filter, bpp, above.as_deref(), row).map_err(|f| {
-                corrupt(format!(
-                    "row {y} of the PNG has the unknown filter type {f}"
-                ))
-            })?;
-            above = Some(row);
-        }
-        // After the last row the helper reads the rest of the image data and ends, or tells
-        // why the file is broken there.
-        match rx.recv() {
-            Ok(Err(e)) => Err(e),
-            _ => Ok(()),
-        }
-    })?;
+    let (tx, rx) = mpsc::channel();
+    let rows = bytes.chunks_exact_mut(row_bytes);
+    // The inflater runs on this thread; the unfiltering, which only ever waits for rows the
+    // inflater is already producing, on another of rayon's workers when one is free (else
+    // here, after the inflater: the rows queue up, nothing waits for them).
+    let ((), unfiltered) = rayon::join(
+        move || {
+            if let Err(e) = inflate_rows(reader, first, row_bytes, rows, &tx) {
+                // The receiver may have stopped already; then nobody needs the reason.
+                let _ = tx.send(Err(e));
+            }
+        },
+        move || unfilter_rows(&rx, height, bpp),
+    );
+    unfiltered?;
     if let PackedData::U16(v) = &mut data {
         // PNG stores 16-bit samples most significant byte first.
         v.par_chunks_mut(1 << 16)
@@ -248,6 +230,35 @@ fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage
         channels: header.channels,
         data,
     })
+}
+
+/// Reverses the filters of the `height` rows arriving through `rx`, each against the one
+/// before; then waits for the inflater's end, which may still report a broken file.
+fn unfilter_rows(
+    rx: &mpsc::Receiver<Result<FilteredRow<'_>, IoErrorKind>>,
+    height: usize,
+    bpp: usize,
+) -> Result<(), IoErrorKind> {
+    let mut above: Option<&mut [u8]> = None;
+    for y in 0..height {
+        let (filter, row) = match rx.recv() {
+            Ok(Ok(row)) => row,
+            Ok(Err(e)) => return Err(e),
+            Err(_) => return Err(corrupt("the PNG image data ends early")),
+        };
+        unfilter(filter, bpp, above.as_deref(), row).map_err(|f| {
+            corrupt(format!(
+                "row {y} of the PNG has the unknown filter type {f}"
+            ))
+        })?;
+        above = Some(row);
+    }
+    // After the last row the inflater reads the rest of the image data and ends, or tells why
+    // the file is broken there.
+    match rx.recv() {
+        Ok(Err(e)) => Err(e),
+        _ => Ok(()),
+    }
 }
 
 /// The bytes of the image data: the contents of the IDAT chunks in a row, each chunk's CRC
