@@ -23,14 +23,16 @@ source "$(dirname "$0")/bench-common.sh"
 
 for ((r = 0; r < runs; r++)); do
   for side in old new; do
-    "${!side}" "$input" -o "$work/out.png" --overwrite -q --json "$@" |
-      python3 -c '
+    # The report goes to a file and is read after the run: a reader started in a pipe would
+    # compete with the command for the cores it is timing.
+    "${!side}" "$input" -o "$work/out.png" --overwrite -q --json "$@" >"$work/report.json"
+    python3 -c '
 import json, sys
 side, stage = sys.argv[1], sys.argv[2]
 ms = json.load(sys.stdin)["ms"]
 part = ms[stage] if stage in ("read", "compute", "write") else ms["stages"][stage]
 print(side, part, ms["read"] + ms["compute"] + ms["write"])
-' "$side" "$stage" >>"$work/times"
+' "$side" "$stage" <"$work/report.json" >>"$work/times"
   done
 done
 
