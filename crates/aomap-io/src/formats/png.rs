@@ -248,7 +248,8 @@ fn unfilter_rows(
         };
         unfilter(filter, bpp, above.as_deref(), row).map_err(|f| {
             corrupt(format!(
-                "row {y} of the PNG has the unknown filter type {f}"
+                "row {} of {height} of the PNG has the unknown filter type {f}",
+                y + 1
             ))
         })?;
         above = Some(row);

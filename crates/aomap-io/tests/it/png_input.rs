@@ -202,7 +202,7 @@ fn an_unknown_filter_type_is_refused_with_its_row() {
     let err = decode(&from_rows(2, 2, 8, 2, &rows)).unwrap_err();
     assert!(
         err.to_string()
-            .contains("row 1 of the PNG has the unknown filter type 5"),
+            .contains("row 2 of 2 of the PNG has the unknown filter type 5"),
         "{err}"
     );
 }
