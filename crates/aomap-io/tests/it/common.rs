@@ -179,25 +179,28 @@ pub fn crc32(data: &[u8]) -> u32 {
     !c
 }
 
-/// A PNG signature and an IHDR chunk (RGB8) claiming `width × height`, with a correct CRC,
-/// followed by an empty IDAT and IEND: the header of a huge image with no pixel data.
-pub fn png_header_only(width: u32, height: u32) -> Vec<u8> {
-    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+/// A PNG file of the given chunks (type and data) after the signature, each with its length
+/// and CRC.
+pub fn png_file(chunks: &[(&[u8; 4], &[u8])]) -> Vec<u8> {
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    for (kind, data) in chunks {
         out.extend_from_slice(&(data.len() as u32).to_be_bytes());
         let mut body = kind.to_vec();
         body.extend_from_slice(data);
         out.extend_from_slice(&body);
         out.extend_from_slice(&crc32(&body).to_be_bytes());
     }
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    out
+}
+
+/// A PNG signature and an IHDR chunk (RGB8) claiming `width × height`, with a correct CRC,
+/// followed by an empty IDAT and IEND: the header of a huge image with no pixel data.
+pub fn png_header_only(width: u32, height: u32) -> Vec<u8> {
     let mut ihdr = Vec::new();
     ihdr.extend_from_slice(&width.to_be_bytes());
     ihdr.extend_from_slice(&height.to_be_bytes());
     ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
-    chunk(&mut out, b"IHDR", &ihdr);
-    chunk(&mut out, b"IDAT", &[]);
-    chunk(&mut out, b"IEND", &[]);
-    out
+    png_file(&[(b"IHDR", &ihdr), (b"IDAT", &[]), (b"IEND", &[])])
 }
 
 /// A DDS file with a legacy header: `fourcc` (or zero), pixel-format flags, bit count, channel

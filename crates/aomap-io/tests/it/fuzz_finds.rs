@@ -4,24 +4,12 @@
 
 use std::path::Path;
 
-use crate::common::crc32;
+use crate::common::png_file;
 use aomap::ScalarMap;
 use aomap_io::{
     decode_grey_map, decode_mask_bytes, decode_packed_normals, pack_into, BitDepth, Channel,
     IoErrorKind, ReadOptions,
 };
-
-fn png(chunks: &[(&[u8; 4], &[u8])]) -> Vec<u8> {
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
-    for (kind, data) in chunks {
-        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend_from_slice(data);
-        out.extend_from_slice(&body);
-        out.extend_from_slice(&crc32(&body).to_be_bytes());
-    }
-    out
-}
 
 /// A 1 × 1 palette PNG whose palette is `plte` (any length), its one texel index 0.
 fn palette_png(plte: &[u8]) -> Vec<u8> {
@@ -29,7 +17,7 @@ fn palette_png(plte: &[u8]) -> Vec<u8> {
     let ihdr = [0, 0, 0, 1, 0, 0, 0, 1, 8, 3, 0, 0, 0];
     // zlib of one row: filter 0, index 0.
     let idat = [0x78, 0x9c, 0x63, 0x60, 0x00, 0x00, 0x00, 0x02, 0x00, 0x01];
-    png(&[
+    png_file(&[
         (b"IHDR", &ihdr),
         (b"PLTE", plte),
         (b"IDAT", &idat),

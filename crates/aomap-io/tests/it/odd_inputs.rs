@@ -35,28 +35,21 @@ fn zlib_stored(data: &[u8]) -> Vec<u8> {
 /// An 8-bit palette PNG (colour type 3) of `W × H` texels: `palette` RGB entries, `indices`
 /// one byte per texel.
 fn palette_png(palette: &[[u8; 3]], indices: &[u8]) -> Vec<u8> {
-    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
-        out.extend((data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend_from_slice(data);
-        out.extend_from_slice(&body);
-        out.extend(crc32(&body).to_be_bytes());
-    }
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
     let mut ihdr = Vec::new();
     ihdr.extend(W.to_be_bytes());
     ihdr.extend(H.to_be_bytes());
     ihdr.extend([8, 3, 0, 0, 0]);
-    chunk(&mut out, b"IHDR", &ihdr);
-    chunk(&mut out, b"PLTE", &palette.concat());
     let mut rows = Vec::new();
     for row in indices.chunks(W as usize) {
         rows.push(0);
         rows.extend_from_slice(row);
     }
-    chunk(&mut out, b"IDAT", &zlib_stored(&rows));
-    chunk(&mut out, b"IEND", &[]);
-    out
+    png_file(&[
+        (b"IHDR", &ihdr),
+        (b"PLTE", &palette.concat()),
+        (b"IDAT", &zlib_stored(&rows)),
+        (b"IEND", &[]),
+    ])
 }
 
 #[test]

@@ -35,17 +35,10 @@ fn chunks(png: &[u8]) -> Vec<([u8; 4], Vec<u8>)> {
     out
 }
 
-/// A PNG file of the given chunks, each with its CRC.
+/// A PNG file of the given chunks.
 fn assemble(chunks: &[([u8; 4], Vec<u8>)]) -> Vec<u8> {
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
-    for (kind, data) in chunks {
-        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend_from_slice(data);
-        out.extend_from_slice(&body);
-        out.extend_from_slice(&crc32(&body).to_be_bytes());
-    }
-    out
+    let refs: Vec<(&[u8; 4], &[u8])> = chunks.iter().map(|(k, d)| (k, &d[..])).collect();
+    png_file(&refs)
 }
 
 /// The same file with its image data cut into IDAT chunks of `size` bytes.
@@ -240,14 +233,12 @@ fn transparency_and_palettes_decode_as_before() {
     ihdr.extend_from_slice(&2u32.to_be_bytes());
     ihdr.extend_from_slice(&[8, 3, 0, 0, 0]);
     let rows = [0, 0, 1, 0, 2, 0];
-    let indexed = assemble(&[
-        (*b"IHDR", ihdr),
-        (*b"PLTE", vec![200, 10, 10, 10, 200, 10, 10, 10, 200]),
-        (
-            *b"IDAT",
-            miniz_oxide::deflate::compress_to_vec_zlib(&rows, 6),
-        ),
-        (*b"IEND", Vec::new()),
+    let idat = miniz_oxide::deflate::compress_to_vec_zlib(&rows, 6);
+    let indexed = png_file(&[
+        (b"IHDR", &ihdr),
+        (b"PLTE", &[200, 10, 10, 10, 200, 10, 10, 10, 200]),
+        (b"IDAT", &idat),
+        (b"IEND", &[]),
     ]);
     assert_eq!(
         decode(&indexed).unwrap().data(),
