@@ -50,7 +50,8 @@ pub struct RunReport {
     pub height_note: Option<String>,
     /// Texels without data, given `post.fill` instead of an AO ([`compute_covered`]).
     pub no_data: usize,
-    /// Milliseconds spent reading and decoding the input.
+    /// Milliseconds spent reading and decoding the input (and, for the methods that use one,
+    /// the height map, read at the same time).
     pub read_ms: f64,
     /// Milliseconds spent computing (detection, method, post-processing).
     pub compute_ms: f64,
@@ -105,7 +106,19 @@ pub fn process_file_checked(
     check_output_formats(settings, paths)?;
     check_output_files(paths, overwrite)?;
     let t = std::time::Instant::now();
-    let normals = read_input(settings, input, check_content)?;
+    // The height map, when the method uses one, is read beside the normal map: each decoder
+    // keeps a core busy that the other would leave idle. Its outcome is looked at only where
+    // it was before, after the normal map's and the outputs' checks, so the error reported for
+    // a file is the same.
+    let (normals, height_read) = rayon::join(
+        || read_input(settings, input, check_content),
+        || {
+            settings
+                .uses_height()
+                .then(|| crate::height_map::read_for(settings, input))
+        },
+    );
+    let normals = normals?;
     report.read_ms = ms(t);
     report.width = normals.width();
     report.height = normals.height();
@@ -119,8 +132,8 @@ pub fn process_file_checked(
         }
         None => None,
     };
-    let raw_height = if settings.uses_height() {
-        let (raw, note) = crate::height_map::read_for(settings, input)?;
+    let raw_height = if let Some(height_read) = height_read {
+        let (raw, note) = height_read?;
         report.height_note = note;
         match raw {
             // A map `auto` found whose shape cannot match the normal map is passed over

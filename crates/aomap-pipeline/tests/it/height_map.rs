@@ -144,6 +144,27 @@ fn unusable_height_maps_fail_with_one_sentence_and_no_output() {
     assert!(!dir.path().join("rock_ao.png").exists());
 }
 
+/// The height map is read beside the normal map, but a file whose normal map fails reports the
+/// normal map's failure, not the height map's, as when the height map was read after it.
+#[test]
+fn a_broken_normal_map_is_the_error_even_beside_a_broken_height_map() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rock_normal.png"), b"\x89PNG\r\n\x1a\ncut").unwrap();
+    let broken = dir.path().join("broken_height.png");
+    std::fs::write(&broken, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    for source in [
+        HeightSource::File(broken),
+        HeightSource::File(dir.path().join("missing.png")),
+    ] {
+        let (result, _) = run(&horizon(source), dir.path());
+        let e = result.unwrap_err();
+        assert!(
+            e.contains("rock_normal.png") && !e.contains("height") && !e.contains("missing"),
+            "{e}"
+        );
+    }
+}
+
 /// `auto` is the default, so a sibling it finds but cannot use (another shape, an unreadable
 /// file) must not fail the run: the normals are integrated instead, with a warning, and the AO
 /// is the one without a height map.
