@@ -8,13 +8,15 @@
 # `aomap INPUT -o OUT.png --overwrite -q ARGS...` with the old build, then with the new one
 # (`aomap height INPUT ...` when ARGS begins with `height`). Prints, per build, the median and
 # the smallest wall time of the RUNS runs and the largest peak resident set (`/usr/bin/time`),
-# then the change of the median. `EXT=exr` (or tif, tga, dds) writes that format instead of PNG.
+# then the change of the median. `EXT=exr` (or tif, tga, dds) writes that format instead of PNG;
+# `HEIGHT_MAP=1` puts the map's true height beside it as a 16-bit PNG, for `--height auto`.
 # Examples:
 #
 #   scripts/bench-ab.sh old/aomap target/release/aomap 4096 7 --method horizon
 #   scripts/bench-ab.sh old/aomap target/release/aomap 2048 8 --method horizon --directions 8
 #   scripts/bench-ab.sh old/aomap target/release/aomap 4096 8 height
 #   EXT=exr scripts/bench-ab.sh old/aomap target/release/aomap 4096 7 --method differential
+#   HEIGHT_MAP=1 scripts/bench-ab.sh old/aomap target/release/aomap 4096 7 --method combined
 set -euo pipefail
 old=$(realpath "$1")
 new=$(realpath "$2")
