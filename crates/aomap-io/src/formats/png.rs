@@ -7,8 +7,9 @@
 //!
 //! * the calling thread reads the IDAT chunks, checks their CRCs, inflates them (`fdeflate`)
 //!   into a small window and copies each whole row to its place in the image;
-//! * another of rayon's workers reverses each row's filter in place as it arrives, against the
-//!   row above, already reversed.
+//! * another of rayon's workers, when one is free, reverses each row's filter in place as it
+//!   arrives, against the row above, already reversed (and puts 16-bit samples in the
+//!   machine's byte order once the row below has used them).
 //!
 //! The rows are handed over as disjoint mutable slices of the image through a channel, so the
 //! two threads never share a byte.
@@ -31,11 +32,10 @@ use std::sync::mpsc;
 
 use aomap::PackedData;
 use image::ImageFormat;
-use rayon::prelude::*;
 
 use super::raster;
 use crate::error::IoErrorKind;
-use crate::raw::RawImage;
+use crate::raw::{check_pixels, RawImage};
 
 /// The eight bytes every PNG file starts with.
 const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
@@ -57,10 +57,14 @@ pub(crate) fn decode<R: BufRead + Seek + Send>(
     mut reader: R,
     max_pixels: u64,
 ) -> Result<RawImage, IoErrorKind> {
-    raster::check_png(&mut reader, max_pixels)?;
     let start = reader.stream_position().map_err(IoErrorKind::reading)?;
     match Header::read(&mut reader) {
-        Some(header) => decode_rows(reader, &header),
+        Some(header) => {
+            // Checked before the image is allocated; the other PNGs are checked, palette and
+            // all, by `raster::decode` (`raster::check_png`).
+            check_pixels(header.width as u64, header.height as u64, max_pixels)?;
+            decode_rows(reader, &header)
+        }
         None => {
             reader
                 .seek(SeekFrom::Start(start))
@@ -187,7 +191,7 @@ fn corrupt(detail: impl Into<String>) -> IoErrorKind {
 }
 
 /// Decodes the image data of `header`'s image, the reader just past the first IDAT chunk's
-/// header: inflated on this thread, the filters reversed on another.
+/// header: inflated on this thread, the filters reversed on another when one is free.
 fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage, IoErrorKind> {
     let too_large = || corrupt("the PNG image is too large to address");
     let row_bytes = header.row_bytes().ok_or_else(too_large)?;
@@ -216,14 +220,9 @@ fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage
                 let _ = tx.send(Err(e));
             }
         },
-        move || unfilter_rows(&rx, height, bpp),
+        move || unfilter_rows(&rx, height, bpp, header.depth == 2),
     );
     unfiltered?;
-    if let PackedData::U16(v) = &mut data {
-        // PNG stores 16-bit samples most significant byte first.
-        v.par_chunks_mut(1 << 16)
-            .for_each(|c| c.iter_mut().for_each(|s| *s = u16::from_be(*s)));
-    }
     Ok(RawImage {
         width: header.width,
         height: header.height,
@@ -233,12 +232,23 @@ fn decode_rows<R: BufRead + Send>(reader: R, header: &Header) -> Result<RawImage
 }
 
 /// Reverses the filters of the `height` rows arriving through `rx`, each against the one
-/// before; then waits for the inflater's end, which may still report a broken file.
+/// before, and with `wide` (16-bit samples) turns each row's samples, once the row below no
+/// longer needs them as stored, from the file's order (most significant byte first) into the
+/// machine's; then waits for the inflater's end, which may still report a broken file.
 fn unfilter_rows(
     rx: &mpsc::Receiver<Result<FilteredRow<'_>, IoErrorKind>>,
     height: usize,
     bpp: usize,
+    wide: bool,
 ) -> Result<(), IoErrorKind> {
+    let native = |row: &mut [u8]| {
+        if wide {
+            for s in row.chunks_exact_mut(2) {
+                let v = u16::from_be_bytes([s[0], s[1]]);
+                s.copy_from_slice(&v.to_ne_bytes());
+            }
+        }
+    };
     let mut above: Option<&mut [u8]> = None;
     for y in 0..height {
         let (filter, row) = match rx.recv() {
@@ -252,7 +262,12 @@ fn unfilter_rows(
                 y + 1
             ))
         })?;
-        above = Some(row);
+        if let Some(done) = above.replace(row) {
+            native(done);
+        }
+    }
+    if let Some(last) = above {
+        native(last);
     }
     // After the last row the inflater reads the rest of the image data and ends, or tells why
     // the file is broken there.
@@ -333,17 +348,11 @@ impl<R: BufRead> ImageData<R> {
     /// chunk failing its CRC (a damaged byte upsets the inflater before the chunk's end is
     /// reached), or ending early, if it does.
     fn explain(mut self, failure: IoErrorKind) -> IoErrorKind {
+        let mut rest = [0u8; 4096];
         while self.left > 0 {
-            let Ok(avail) = self.r.fill_buf() else {
-                return failure;
-            };
-            if avail.is_empty() {
+            if self.read(&mut rest).is_err() {
                 return failure;
             }
-            let n = avail.len().min(self.left);
-            self.crc.update(&avail[..n]);
-            self.r.consume(n);
-            self.left -= n;
         }
         self.check_crc().err().unwrap_or(failure)
     }
@@ -462,12 +471,10 @@ fn unfilter_as<const BPP: usize>(filter: u8, above: Option<&[u8]>, row: &mut [u8
         (3, Some(b)) => {
             each_pixel::<BPP>(row, Some(b), |a, b, _| ((a as u16 + b as u16) >> 1) as u8)
         }
-        _ => {
-            let b = above.expect("the first row's Paeth is Sub");
-            each_pixel::<BPP>(row, Some(b), |a, b, c| {
-                paeth_predictor(a as i16, b as i16, c as i16) as u8
-            })
-        }
+        (4, Some(b)) => each_pixel::<BPP>(row, Some(b), |a, b, c| {
+            paeth_predictor(a as i16, b as i16, c as i16) as u8
+        }),
+        _ => unreachable!("filter types above 4 are refused before"),
     }
 }
 
