@@ -510,6 +510,9 @@ mod tests {
         inv: &'a [f32],
         first: usize,
         chunk: usize,
+        /// Search with [`simd::search::search_pairs_in_blocks_of_eight`] instead of the
+        /// level's kernel (the level must be AVX2).
+        blocks_of_eight: bool,
     }
 
     impl Kernel for Pairs<'_> {
@@ -526,7 +529,15 @@ mod tests {
             let (mut next, mut due) = (self.first, self.first);
             while due < end {
                 let hi = (next + self.chunk - 1).min(end);
-                search_pairs(v, self.z, self.inv, next, hi, &mut rings);
+                if self.blocks_of_eight {
+                    let (behind, low) = (&mut rings.behind, &mut rings.low);
+                    let done = simd::search::search_pairs_in_blocks_of_eight(
+                        self.z, self.inv, next, hi, behind, low,
+                    );
+                    assert!(done, "AVX2 is supported");
+                } else {
+                    search_pairs(v, self.z, self.inv, next, hi, &mut rings);
+                }
                 next = hi + 1;
                 let ready = if hi == end {
                     end - 1
@@ -601,7 +612,13 @@ mod tests {
                 .collect();
             // Calls of one sample, of a block, of odd lengths and of the driver's length.
             for chunk in [1, 6, 8, 13, 48, RING - window.max(1)] {
-                for level in SimdLevel::ALL {
+                // Every level, and the AVX-512 kernel's blocks on AVX2 (so that they are run
+                // where AVX-512 is not).
+                let runs = SimdLevel::ALL
+                    .into_iter()
+                    .map(|level| (level, false))
+                    .chain([(SimdLevel::Avx2, true)]);
+                for (level, blocks_of_eight) in runs {
                     if !level.is_supported() {
                         continue;
                     }
@@ -610,9 +627,17 @@ mod tests {
                         inv: &inv,
                         first,
                         chunk,
+                        blocks_of_eight,
                     };
                     let (b, a) = Isa::new(level).run(pairs);
-                    let what = format!("{level}, n={n}, window={window}, chunk={chunk}");
+                    let what = format!(
+                        "{level}{}, n={n}, window={window}, chunk={chunk}",
+                        if blocks_of_eight {
+                            " (blocks of eight)"
+                        } else {
+                            ""
+                        }
+                    );
                     assert_eq!(bits(&b), bits(&behind), "{what}: behind");
                     assert_eq!(bits(&a), bits(&ahead), "{what}: ahead");
                 }

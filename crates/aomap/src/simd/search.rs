@@ -59,6 +59,33 @@ pub(crate) fn search_pairs<V: Vector>(
     }
 }
 
+/// [`search_pairs`] with the AVX-512 kernel's blocks of eight samples written in AVX2
+/// instructions (`false`, and nothing done, without AVX2), for the tests: the two kernels are
+/// one macro, so on a CPU without AVX-512 this runs the block arithmetic and the reach of the
+/// partial blocks that the AVX-512 kernel runs, which the AVX2 kernel's blocks of six do not.
+#[cfg(test)]
+pub(crate) fn search_pairs_in_blocks_of_eight(
+    z: &[f32],
+    inv: &[f32],
+    lo: usize,
+    hi: usize,
+    behind: &mut [f32],
+    low: &mut [f32],
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if SimdLevel::Avx2.is_supported() {
+        if lo <= hi {
+            assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv.is_empty());
+            assert!(behind.len() == RING * LANES && low.len() == RING * LANES);
+            // SAFETY: AVX2 is supported (checked above); the sizes were checked.
+            unsafe { avx2_blocks_of_eight::search_pairs(z, inv, lo, hi, behind, low) };
+        }
+        return true;
+    }
+    let _ = (z, inv, lo, hi, behind, low);
+    false
+}
+
 /// One level's kernel module: blocks of `$block` samples, the `LANES` lanes of a sample in the
 /// vectors starting at the offsets `$halves`, with that level's intrinsics. Written once for
 /// both levels so that they stay the same arithmetic.
@@ -212,6 +239,15 @@ pair_kernel! {
     /// heights and maxima, with `z_j`, its running minimum, the broadcast and the slope, the
     /// sixteen registers).
     mod avx2: "avx2", __m256, block 6, halves [0, LANES / 2],
+    _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps, _mm256_add_ps, _mm256_sub_ps,
+    _mm256_mul_ps, _mm256_max_ps, _mm256_min_ps
+}
+
+#[cfg(test)]
+pair_kernel! {
+    /// The AVX-512 kernel's arrangement (blocks of eight samples) in AVX2 instructions, the two
+    /// halves of eight lanes one after the other: see [`search_pairs_in_blocks_of_eight`].
+    mod avx2_blocks_of_eight: "avx2", __m256, block 8, halves [0, LANES / 2],
     _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps, _mm256_add_ps, _mm256_sub_ps,
     _mm256_mul_ps, _mm256_max_ps, _mm256_min_ps
 }
