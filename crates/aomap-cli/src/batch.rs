@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use aomap_pipeline::batch::{plan, run_job, Done, Hints, Job, JobOptions, Product};
 use aomap_pipeline::{Method, OutputKind, OutputPaths, PipelineError, RunReport, Settings};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cli::{BatchArgs, HeightArgs, RunArgs};
@@ -218,9 +218,10 @@ fn run_batch(batch: &BatchArgs, settings: &Settings, mode: Mode) -> ExitCode {
         let bar = ProgressBar::new(tasks.len() as u64);
         bar.set_style(
             ProgressStyle::with_template(
-                "{bar:24.cyan/blue} {pos}/{len} [{elapsed}<{eta}] {wide_msg}",
+                "{bar:24.cyan/blue} {pos}/{len} [{elapsed}{left}] {wide_msg}",
             )
             .expect("valid template")
+            .with_key("left", batch_time_left)
             .progress_chars("=> "),
         );
         bar
@@ -521,6 +522,17 @@ fn stop_on_ctrl_c() -> Arc<AtomicBool> {
 fn silence_panic_messages() {
     if std::env::var_os("RUST_BACKTRACE").is_none() {
         std::panic::set_hook(Box::new(|_| {}));
+    }
+}
+
+/// The batch bar's estimate of the time left, as `<2m 10s`: only once a file is done (before,
+/// there is nothing to estimate from, and indicatif would print `<0s`) and while files are
+/// left. The file being processed shows its own estimate in the message.
+fn batch_time_left(state: &ProgressState, out: &mut dyn std::fmt::Write) {
+    let total = state.len().unwrap_or(0);
+    if state.pos() > 0 && state.pos() < total {
+        let eta = indicatif::HumanDuration(state.eta());
+        let _ = write!(out, "<{eta:#}");
     }
 }
 
