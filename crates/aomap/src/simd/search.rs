@@ -35,27 +35,21 @@ pub(crate) fn search_pairs<V: Vector>(
     behind: &mut [f32],
     low: &mut [f32],
 ) -> bool {
-    if lo > hi {
-        return true;
+    #[cfg(target_arch = "x86_64")]
+    {
+        let kernel = match V::LEVEL {
+            SimdLevel::Avx512 => Kernel::Avx512,
+            SimdLevel::Avx2 => Kernel::Avx2,
+            SimdLevel::Scalar => return false,
+        };
+        // SAFETY: an AVX-512 (AVX2) token exists only where the CPU supports AVX-512F (AVX2).
+        unsafe { run(kernel, z, inv, lo, hi, behind, low) };
+        true
     }
-    assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv.is_empty());
-    assert!(behind.len() == RING * LANES && low.len() == RING * LANES);
-    match V::LEVEL {
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => {
-            // SAFETY: an AVX-512 token exists only where the CPU supports AVX-512F; the sizes
-            // were checked.
-            unsafe { avx512::search_pairs(z, inv, lo, hi, behind, low) };
-            true
-        }
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => {
-            // SAFETY: an AVX2 token exists only where the CPU supports AVX2; the sizes were
-            // checked.
-            unsafe { avx2::search_pairs(z, inv, lo, hi, behind, low) };
-            true
-        }
-        _ => false,
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (z, inv, lo, hi, behind, low);
+        false
     }
 }
 
@@ -74,16 +68,55 @@ pub(crate) fn search_pairs_in_blocks_of_eight(
 ) -> bool {
     #[cfg(target_arch = "x86_64")]
     if SimdLevel::Avx2.is_supported() {
-        if lo <= hi {
-            assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv.is_empty());
-            assert!(behind.len() == RING * LANES && low.len() == RING * LANES);
-            // SAFETY: AVX2 is supported (checked above); the sizes were checked.
-            unsafe { avx2_blocks_of_eight::search_pairs(z, inv, lo, hi, behind, low) };
-        }
+        // SAFETY: the CPU supports AVX2 (checked above).
+        unsafe { run(Kernel::Avx2BlocksOfEight, z, inv, lo, hi, behind, low) };
         return true;
     }
     let _ = (z, inv, lo, hi, behind, low);
     false
+}
+
+/// The search kernels.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+enum Kernel {
+    Avx512,
+    Avx2,
+    #[cfg(test)]
+    Avx2BlocksOfEight,
+}
+
+/// Checks the sizes (see [`search_pairs`]) and runs `kernel`.
+///
+/// # Safety
+/// The CPU supports the instructions of `kernel`.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+unsafe fn run(
+    kernel: Kernel,
+    z: &[f32],
+    inv: &[f32],
+    lo: usize,
+    hi: usize,
+    behind: &mut [f32],
+    low: &mut [f32],
+) {
+    if lo > hi {
+        return;
+    }
+    assert!(lo >= 1 && (hi + 1) * LANES <= z.len() && !inv.is_empty());
+    assert!(behind.len() == RING * LANES && low.len() == RING * LANES);
+    // SAFETY: the caller vouches for the instructions; the sizes were checked.
+    unsafe {
+        match kernel {
+            Kernel::Avx512 => avx512::search_pairs(z, inv, lo, hi, behind, low),
+            Kernel::Avx2 => avx2::search_pairs(z, inv, lo, hi, behind, low),
+            #[cfg(test)]
+            Kernel::Avx2BlocksOfEight => {
+                avx2_blocks_of_eight::search_pairs(z, inv, lo, hi, behind, low)
+            }
+        }
+    }
 }
 
 /// One level's kernel module: blocks of `$block` samples, the `LANES` lanes of a sample in the
