@@ -106,6 +106,9 @@ pub fn process_file_checked(
     check_output_formats(settings, paths)?;
     check_output_files(paths, overwrite)?;
     let t = std::time::Instant::now();
+    // Told to the observer (the progress bar, Python's callback) but not timed as a computing
+    // stage: the report keeps the reading and writing in `ms.read` and `ms.write`.
+    aomap::progress::stage("read");
     // The height map, when the method uses one, is read beside the normal map: each decoder
     // keeps a core busy that the other would leave idle. Its outcome is looked at only where
     // it was before, after the normal map's and the outputs' checks, so the error reported for
@@ -190,6 +193,7 @@ pub fn process_file_checked(
     report.no_data = out.no_data;
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
+    aomap::progress::stage("write");
     let mut pending = Vec::with_capacity(3);
     match &paths.pack_into {
         Some(target) => {
@@ -347,6 +351,7 @@ pub fn process_height_report(
     check_output_format(settings, OutputKind::Height, output)?;
     aomap_io::check_destination(output, overwrite)?;
     let t = std::time::Instant::now();
+    aomap::progress::stage("read");
     let normals = read_input(settings, input, check_content)?;
     report.read_ms = ms(t);
     report.width = normals.width();
@@ -364,6 +369,7 @@ pub fn process_height_report(
     report.wrap = wrap;
     report.compute_ms = ms(t);
     let t = std::time::Instant::now();
+    aomap::progress::stage("write");
     files::write_all_or_none(&[files::PendingFile {
         path: output.to_path_buf(),
         bytes: encode_height(settings, &height, output)?,

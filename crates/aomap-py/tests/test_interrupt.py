@@ -101,6 +101,15 @@ def test_progress_reports_stages_and_fractions():
     assert np.array_equal(ao, aomap.bake(normal_map("waves", 96), method="horizon"))
 
 
+def test_a_file_bake_reports_its_reading_first_and_its_writing_last(tmp_path):
+    png = write_png(tmp_path / "w_normal.png", normal_map("waves", 64))
+    seen = []
+    aomap.bake_file(png, tmp_path / "w_ao.png", method="horizon",
+                    progress=lambda stage, done: seen.append(stage))
+    assert seen[0] == "read" and seen[-1] == "write", seen
+    assert "horizon" in seen, seen
+
+
 def test_an_exception_in_the_callback_stops_the_bake(tmp_path):
     class Stop(Exception):
         pass

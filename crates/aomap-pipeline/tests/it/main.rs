@@ -5,3 +5,4 @@ mod edges;
 mod height_map;
 mod materials;
 mod no_data;
+mod stages;

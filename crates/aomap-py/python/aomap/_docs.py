@@ -19,8 +19,9 @@ _SETTINGS = """settings : Settings, optional
 """
 _PROGRESS = """progress : callable, optional
     Called as ``progress(stage, done)`` while the computation runs (from aomap's threads, with
-    the GIL): ``stage`` names what runs (``"integrate"``, ``"horizon"``, ``"raytrace"``, …) and
-    ``done`` is the fraction of it done, or None where the stage reports none. An exception it
+    the GIL): ``stage`` names what runs (``"read"``, ``"integrate"``, ``"horizon"``,
+    ``"raytrace"``, …, ``"write"``) and ``done`` is the fraction of it done, or None where the
+    stage reports none. An exception it
     raises stops the computation and is raised by the call; so does Ctrl-C
     (``KeyboardInterrupt``), with or without a callback.
 """
