@@ -3,7 +3,7 @@
 use std::io::{BufRead, BufReader, Seek};
 use std::path::Path;
 
-use aomap::{PackedData, ScalarMap};
+use aomap::ScalarMap;
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 
 use crate::detect::{detect_reader, format_name, Detected};
@@ -11,7 +11,7 @@ use crate::error::{IoError, IoErrorKind};
 use crate::files::open_input;
 use crate::formats::raster::{check_png, decode_limits, image_error};
 use crate::options::ReadOptions;
-use crate::raw::{check_pixels, RawImage};
+use crate::raw::check_pixels;
 
 /// Reads the mask image at `path` (PNG, TGA, TIFF, BMP, WebP or JPEG, any bit depth; colour
 /// images by their luminance, alpha ignored) as values in [0, 1]. The header's size is checked
@@ -52,7 +52,7 @@ pub fn decode_grey_map(
         .map_err(|kind| IoError::new(name, kind))
 }
 
-fn decode_height<R: BufRead + Seek + Send>(
+fn decode_height<R: BufRead + Seek>(
     mut reader: R,
     max_pixels: u64,
 ) -> Result<ScalarMap, IoErrorKind> {
@@ -73,7 +73,7 @@ fn decode_height<R: BufRead + Seek + Send>(
     }
 }
 
-fn decode_mask<R: BufRead + Seek + Send>(
+fn decode_mask<R: BufRead + Seek>(
     mut reader: R,
     max_pixels: u64,
 ) -> Result<ScalarMap, IoErrorKind> {
@@ -95,14 +95,6 @@ fn decode_mask<R: BufRead + Seek + Send>(
         Detected::Unknown => return Err(IoErrorKind::NotAnImage),
     };
     if format == ImageFormat::Png {
-        // Grey PNGs (most height maps and masks) decode on two threads; the rest as below.
-        let grey = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            crate::formats::png::decode_grey(&mut reader, max_pixels)
-        }))
-        .map_err(|_| IoErrorKind::Corrupt("the decoder failed on malformed data".to_string()))??;
-        if let Some(raw) = grey {
-            return grey_values(raw);
-        }
         check_png(&mut reader, max_pixels)?;
     }
     let mut image_reader = ImageReader::with_format(reader, format);
@@ -117,29 +109,6 @@ fn decode_mask<R: BufRead + Seek + Send>(
     .map_err(image_error)?;
     let luma = decoded.to_luma32f().into_raw();
     ScalarMap::from_vec(w as usize, h as usize, luma)
-        .map_err(|e| IoErrorKind::Corrupt(e.to_string()))
-}
-
-/// The first channel of a grey or grey-alpha image as values in [0, 1], `v / 255` or
-/// `v / 65535` in `f32`: what the `image` crate's `to_luma32f` makes of the same samples (a test
-/// compares every value), in parallel.
-fn grey_values(raw: RawImage) -> Result<ScalarMap, IoErrorKind> {
-    use rayon::prelude::*;
-    let channels = raw.channels;
-    let values: Vec<f32> = match &raw.data {
-        PackedData::U8(v) => v
-            .par_iter()
-            .step_by(channels)
-            .map(|&s| (s as f32 / u8::MAX as f32).clamp(0.0, 1.0))
-            .collect(),
-        PackedData::U16(v) => v
-            .par_iter()
-            .step_by(channels)
-            .map(|&s| (s as f32 / u16::MAX as f32).clamp(0.0, 1.0))
-            .collect(),
-        PackedData::F32(_) => unreachable!("PNG samples are integers"),
-    };
-    ScalarMap::from_vec(raw.width, raw.height, values)
         .map_err(|e| IoErrorKind::Corrupt(e.to_string()))
 }
 

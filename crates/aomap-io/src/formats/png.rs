@@ -1,6 +1,5 @@
-//! PNG input. The common case, a non-interlaced 8- or 16-bit RGB, RGBA, grey or grey-alpha image
-//! (how normal maps and height maps are saved), is decoded on two threads; everything else goes
-//! to [`raster`].
+//! PNG input. The common case, a non-interlaced 8- or 16-bit RGB, RGBA or grey-alpha image (how
+//! normal maps are saved), is decoded on two threads; everything else goes to [`raster`].
 //!
 //! A PNG's image data is one zlib stream over the rows, each row a filter type byte and the
 //! row's bytes filtered against the row above (ISO/IEC 15948, §9–10). Inflating the stream and
@@ -19,7 +18,7 @@
 //! files decode, or are refused, exactly as before:
 //! * palettes (`PLTE` before the data of an indexed image) and transparency (`tRNS`, which the
 //!   `image` crate expands into an alpha channel);
-//! * interlacing, bit depths below 8;
+//! * interlacing, bit depths below 8, grey without alpha (refused as single-channel there);
 //! * a header chunk with a bad CRC, an unknown critical chunk, or anything else unexpected
 //!   before the image data.
 //!
@@ -64,11 +63,6 @@ pub(crate) fn decode<R: BufRead + Seek + Send>(
             // Checked before the image is allocated; the other PNGs are checked, palette and
             // all, by `raster::decode` (`raster::check_png`).
             check_pixels(header.width as u64, header.height as u64, max_pixels)?;
-            if header.channels == 1 {
-                // A grey image is no normal map: refused before decoding, as `raster::decode`
-                // refuses one.
-                return Err(IoErrorKind::SingleChannel);
-            }
             decode_rows(reader, &header)
         }
         None => {
@@ -80,34 +74,12 @@ pub(crate) fn decode<R: BufRead + Seek + Send>(
     }
 }
 
-/// Decodes a grey or grey-alpha PNG that this module handles (8 or 16 bits, not interlaced: how
-/// height maps and masks are saved) on two threads, as [`decode`] does; `None`, with the reader
-/// back where it was, for any other PNG.
-pub(crate) fn decode_grey<R: BufRead + Seek + Send>(
-    mut reader: R,
-    max_pixels: u64,
-) -> Result<Option<RawImage>, IoErrorKind> {
-    let start = reader.stream_position().map_err(IoErrorKind::reading)?;
-    match Header::read(&mut reader) {
-        Some(header) if header.channels <= 2 => {
-            check_pixels(header.width as u64, header.height as u64, max_pixels)?;
-            decode_rows(reader, &header).map(Some)
-        }
-        _ => {
-            reader
-                .seek(SeekFrom::Start(start))
-                .map_err(IoErrorKind::reading)?;
-            Ok(None)
-        }
-    }
-}
-
 /// What the chunks before the image data say, for an image this module decodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Header {
     width: usize,
     height: usize,
-    /// 1 (grey), 2 (grey-alpha), 3 (RGB) or 4 (RGBA).
+    /// 2 (grey-alpha), 3 (RGB) or 4 (RGBA).
     channels: usize,
     /// Bytes per sample: 1 or 2.
     depth: usize,
@@ -140,7 +112,6 @@ impl Header {
         let (width, height) = (be(0), be(4));
         let [depth, colour, compression, filter, interlace] = [8, 9, 10, 11, 12].map(|i| ihdr[i]);
         let channels = match colour {
-            0 => 1,
             4 => 2,
             2 => 3,
             6 => 4,
@@ -475,13 +446,12 @@ fn unfilter(filter: u8, bpp: usize, above: Option<&[u8]>, row: &mut [u8]) -> Res
         return Err(filter);
     }
     match bpp {
-        1 => unfilter_as::<1>(filter, above, row),
         2 => unfilter_as::<2>(filter, above, row),
         3 => unfilter_as::<3>(filter, above, row),
         4 => unfilter_as::<4>(filter, above, row),
         6 => unfilter_as::<6>(filter, above, row),
         8 => unfilter_as::<8>(filter, above, row),
-        _ => unreachable!("1, 2, 3, 4, 6 or 8 bytes per pixel"),
+        _ => unreachable!("2, 3, 4, 6 or 8 bytes per pixel"),
     }
     Ok(())
 }

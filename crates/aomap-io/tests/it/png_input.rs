@@ -7,10 +7,7 @@ use std::path::Path;
 
 use crate::common::*;
 use aomap::PackedData;
-use aomap_io::{
-    decode_grey_map, decode_packed_normals, read_height_map, read_packed_normals, IoErrorKind,
-    ReadOptions,
-};
+use aomap_io::{decode_packed_normals, read_packed_normals, IoErrorKind, ReadOptions};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::{ExtendedColorType, ImageEncoder};
 
@@ -247,115 +244,4 @@ fn transparency_and_palettes_decode_as_before() {
         decode(&indexed).unwrap().data(),
         &PackedData::U8(vec![200, 10, 10, 10, 200, 10, 10, 10, 200, 200, 10, 10])
     );
-}
-
-/// A height map or mask as this crate reads it, from memory.
-fn grey(png: &[u8]) -> Result<aomap::ScalarMap, aomap_io::IoError> {
-    decode_grey_map(png, Path::new("h.png"), &ReadOptions::default())
-}
-
-/// What the `image` crate reads as the grey values of `png`, the reference for height maps.
-fn reference_grey(png: &[u8]) -> Vec<u32> {
-    let image = image::load_from_memory_with_format(png, image::ImageFormat::Png).unwrap();
-    image
-        .to_luma32f()
-        .into_raw()
-        .iter()
-        .map(|v| v.to_bits())
-        .collect()
-}
-
-fn bits(map: &aomap::ScalarMap) -> Vec<u32> {
-    map.data().iter().map(|v| v.to_bits()).collect()
-}
-
-const GREYS: [ExtendedColorType; 4] = [
-    ExtendedColorType::L8,
-    ExtendedColorType::La8,
-    ExtendedColorType::L16,
-    ExtendedColorType::La16,
-];
-
-/// Grey and grey-alpha height maps, which the two-thread path decodes, read as the `image`
-/// crate reads them (its `to_luma32f`), bit for bit, for every filter; RGB ones (the `image`
-/// crate's path, luminance) still do.
-#[test]
-fn grey_height_maps_read_as_the_image_crate_reads_them() {
-    let mut seed = 100;
-    let colours = GREYS
-        .into_iter()
-        .chain([ExtendedColorType::Rgb8, ExtendedColorType::Rgba16]);
-    for colour in colours {
-        for filter in FILTERS {
-            for (w, h) in [(1, 1), (3, 2), (17, 5), (64, 33)] {
-                seed += 1;
-                let png = encoded(w, h, colour, filter, seed);
-                let got = grey(&png).unwrap();
-                assert_eq!((got.width(), got.height()), (w as usize, h as usize));
-                assert_eq!(
-                    bits(&got),
-                    reference_grey(&png),
-                    "{colour:?}, {filter:?}, {w}x{h}"
-                );
-            }
-        }
-    }
-}
-
-/// Every 8- and 16-bit grey value becomes the value the `image` crate makes of it.
-#[test]
-fn every_grey_value_reads_as_the_image_crate_reads_it() {
-    let all16: Vec<u8> = (0..=u16::MAX).flat_map(|v| v.to_be_bytes()).collect();
-    let all8: Vec<u8> = (0..=u8::MAX).collect();
-    for (data, w, h, colour) in [
-        (all16, 256, 256, ExtendedColorType::L16),
-        (all8, 16, 16, ExtendedColorType::L8),
-    ] {
-        let mut png = Vec::new();
-        PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Sub)
-            .write_image(&data, w, h, colour)
-            .unwrap();
-        let got = grey(&png).unwrap();
-        assert_eq!(bits(&got), reference_grey(&png), "{colour:?}");
-        assert_eq!(got.data()[0], 0.0);
-        assert_eq!(got.data()[(w * h) as usize - 1], 1.0);
-    }
-}
-
-/// A large 16-bit grey height map (more rows than the inflater's window holds) reads from a
-/// file as from memory, as the `image` crate reads it.
-#[test]
-fn a_large_grey_height_map_reads_from_a_file_as_from_memory() {
-    let png = encoded(1500, 300, ExtendedColorType::L16, FilterType::Adaptive, 12);
-    let dir = tempfile::tempdir().unwrap();
-    let path = put(dir.path(), "large_height.png", &png);
-    let from_file = read_height_map(&path, &ReadOptions::default()).unwrap();
-    assert_eq!(bits(&from_file), reference_grey(&png));
-    assert_eq!(from_file, grey(&png).unwrap());
-}
-
-/// A broken grey height map is refused with the reason; a grey image read as a normal map is
-/// refused as single-channel before its data is decoded (so even a broken one is refused so).
-#[test]
-fn broken_grey_maps_are_refused_and_grey_normal_maps_are_single_channel() {
-    let png = encoded(9, 7, ExtendedColorType::L16, FilterType::Paeth, 13);
-    let first_idat = png.windows(4).position(|w| w == b"IDAT").unwrap() + 4;
-    for cut in first_idat..png.len() - 12 {
-        let err = grey(&png[..cut]).unwrap_err();
-        assert!(
-            matches!(err.kind(), IoErrorKind::Corrupt(_)),
-            "cut at {cut}: {err}"
-        );
-        let err = decode(&png[..cut]).unwrap_err();
-        assert!(
-            matches!(err.kind(), IoErrorKind::SingleChannel),
-            "cut at {cut}: {err}"
-        );
-    }
-    let mut damaged = png.clone();
-    damaged[first_idat + 6] ^= 0x10;
-    assert!(grey(&damaged).unwrap_err().to_string().contains("CRC"));
-    // One row of a 2-texel 8-bit grey image with the filter type 7.
-    let err = grey(&from_rows(2, 1, 8, 0, &[7, 1, 2])).unwrap_err();
-    assert!(err.to_string().contains("unknown filter type 7"), "{err}");
 }
