@@ -245,3 +245,72 @@ fn transparency_and_palettes_decode_as_before() {
         &PackedData::U8(vec![200, 10, 10, 10, 200, 10, 10, 10, 200, 200, 10, 10])
     );
 }
+
+/// A grey image read as a normal map is refused as single-channel before its data is decoded,
+/// so even a broken one is refused so.
+#[test]
+fn a_grey_normal_map_is_single_channel_even_when_broken() {
+    let png = encoded(9, 7, ExtendedColorType::L16, FilterType::Paeth, 13);
+    let first_idat = png.windows(4).position(|w| w == b"IDAT").unwrap() + 4;
+    for cut in first_idat..png.len() {
+        let err = decode(&png[..cut]).unwrap_err();
+        assert!(
+            matches!(err.kind(), IoErrorKind::SingleChannel),
+            "cut at {cut}: {err}"
+        );
+    }
+}
+
+/// The same samples and the same refusals whether the unfiltering gets a worker of its own or
+/// runs after the inflater on the same one (a pool of one thread, as when the other workers
+/// are busy with other files), and no wait on either side that never ends.
+#[test]
+fn one_worker_or_several_decode_alike() {
+    let cases: Vec<Vec<u8>> = COLOURS
+        .into_iter()
+        .enumerate()
+        .map(|(k, colour)| encoded(67, 41, colour, FilterType::Adaptive, 40 + k as u64))
+        .collect();
+    let broken = [
+        from_rows(2, 2, 8, 2, &[0, 1, 2, 3, 4, 5, 6, 5, 1, 2, 3, 4, 5, 6]),
+        from_rows(2, 3, 8, 2, &[0u8, 10, 20, 30, 40, 50, 60].repeat(2)),
+        encoded(9, 7, ExtendedColorType::Rgb8, FilterType::Paeth, 3)[..90].to_vec(),
+    ];
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let decoded: Vec<PackedData> = cases
+                .iter()
+                .map(|png| decode(png).unwrap().data().clone())
+                .collect();
+            let refused: Vec<String> = broken
+                .iter()
+                .map(|png| decode(png).unwrap_err().to_string())
+                .collect();
+            (decoded, refused)
+        })
+    };
+    let (one, one_refused) = run(1);
+    for (png, got) in cases.iter().zip(&one) {
+        assert_eq!(got, &reference(png));
+    }
+    for threads in [2, 3] {
+        let (several, refused) = run(threads);
+        assert_eq!(several, one, "{threads} threads");
+        assert_eq!(refused, one_refused, "{threads} threads");
+    }
+    assert!(
+        one_refused[0].contains("unknown filter type 5"),
+        "{}",
+        one_refused[0]
+    );
+    assert!(
+        one_refused[1].contains("ends after 2 of its 3 rows"),
+        "{}",
+        one_refused[1]
+    );
+    assert!(one_refused[2].contains("PNG"), "{}", one_refused[2]);
+}
