@@ -266,9 +266,8 @@ fn integrate<N: NormalRows + ?Sized>(
     let (cap, min_nz) = (params.slope_cap(), params.min_nz);
     let isa = Isa::current();
     let out = match map.wrap() {
-        Wrap::Repeat => solve_periodic(w, h, params.height_scale, blur, |y0, dst| {
-            let mut buf = Vec::new();
-            let rows = rows_of(map, y0, dst.len() / w.max(1), &mut buf);
+        Wrap::Repeat => solve_periodic(w, h, params.height_scale, blur, |y0, dst, buf| {
+            let rows = rows_of(map, y0, dst.len() / w.max(1), buf);
             isa.run(Gradients {
                 rows,
                 min_nz,
@@ -277,9 +276,8 @@ fn integrate<N: NormalRows + ?Sized>(
             });
         }),
         Wrap::Clamp => {
-            let div = neumann_divergence(w, h, |y0, pr, qr| {
-                let mut buf = Vec::new();
-                gradient_rows(isa, map, y0, min_nz, cap, &mut buf, pr, qr)
+            let div = neumann_divergence(w, h, |y0, pr, qr, buf| {
+                gradient_rows(isa, map, y0, min_nz, cap, buf, pr, qr)
             });
             solve_poisson_neumann(w, h, div, params.height_scale)
         }
@@ -343,7 +341,7 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
     }
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
     let out = match wrap {
-        Wrap::Repeat => solve_periodic(w, h, 1.0, None, |y0, dst| {
+        Wrap::Repeat => solve_periodic(w, h, 1.0, None, |y0, dst, _| {
             let band = y0 * w..y0 * w + dst.len();
             let (p, q) = (&p.data()[band.clone()], &q.data()[band]);
             for ((d, &a), &b) in dst.iter_mut().zip(p).zip(q) {
@@ -351,7 +349,7 @@ pub fn integrate_gradients(p: &ScalarMap, q: &ScalarMap, wrap: Wrap) -> Result<S
             }
         }),
         Wrap::Clamp => {
-            let div = neumann_divergence(w, h, |y0, pr, qr| {
+            let div = neumann_divergence(w, h, |y0, pr, qr, _| {
                 let band = y0 * w..y0 * w + pr.len();
                 for (d, &v) in pr.iter_mut().zip(&p.data()[band.clone()]) {
                     *d = finite(v);
@@ -457,7 +455,8 @@ fn zeroed<T: Default + Send>(n: usize) -> Vec<T> {
 }
 
 /// The periodic least-squares height, times `scale`, for gradients delivered band by band as
-/// `p + i·q` by `fill(y0, rows)` (rows `y0 ..`, as many as `rows` holds).
+/// `p + i·q` by `fill(y0, rows, buf)` (rows `y0 ..`, as many as `rows` holds; `buf` is scratch
+/// space the calling worker keeps from band to band).
 ///
 /// Passes: fill and FFT the rows of `a` (`h × w`); then, a few hundred columns at a time, gather
 /// the pairs of columns `kx`, `−kx` into a small buffer, FFT them, apply the filter to column
@@ -472,7 +471,7 @@ fn solve_periodic(
     h: usize,
     scale: f32,
     blur: Option<(&[f32], &[f32])>,
-    fill: impl Fn(usize, &mut [C32]) + Sync,
+    fill: impl Fn(usize, &mut [C32], &mut Vec<f32>) + Sync,
 ) -> Vec<f32> {
     let (fwd_w, _) = plans(w);
     let inv_w = real_inverse_plan(w);
@@ -483,13 +482,19 @@ fn solve_periodic(
         return Vec::new();
     }
     let rpt = rows_per_task(h);
-    a.par_chunks_mut(w * rpt)
-        .enumerate()
-        .for_each(|(t, chunk)| {
-            fill(t * rpt, chunk);
-            let mut scratch = vec![C32::default(); fwd_w.get_inplace_scratch_len()];
-            fwd_w.process_with_scratch(chunk, &mut scratch);
-        });
+    // Each worker's buffers serve all its bands: a band's rows of the input are megabytes
+    // (three planes of 64 rows of 4096 texels are 3 MiB), and a fresh buffer per band was
+    // allocated and zeroed again each time.
+    a.par_chunks_mut(w * rpt).enumerate().for_each_init(
+        || {
+            let scratch = vec![C32::default(); fwd_w.get_inplace_scratch_len()];
+            (Vec::new(), scratch)
+        },
+        |(buf, scratch), (t, chunk)| {
+            fill(t * rpt, chunk, buf);
+            fwd_w.process_with_scratch(chunk, scratch);
+        },
+    );
     // With Z = P + iQ and Z̄m = conj(Z(−k)): P = (Z + Z̄m)/2, Q = (Z − Z̄m)/2i and
     // conj(D)·X = −i·s·X, so Ĥ = −i [(sx − i·sy)·Z + (sx + i·sy)·Z̄m] / (2 (ex + ey)),
     // ex = |Dx|², ey = |Dy|².
@@ -835,12 +840,13 @@ fn neumann_eigen(n: usize) -> Vec<f32> {
 /// `gx(x + ½) − gx(x − ½) = (p(x + 1) − p(x − 1)) / 2`; on the first and last texel only the
 /// inner half-step remains: `+(p(0) + p(1)) / 2` and `−(p(W − 2) + p(W − 1)) / 2`.
 ///
-/// The gradients come band by band from `gradients(y0, p, q)` (rows `y0 ..`, as many as the
-/// slices hold), so they never exist as whole planes.
+/// The gradients come band by band from `gradients(y0, p, q, buf)` (rows `y0 ..`, as many as
+/// the slices hold; `buf` is scratch space the calling worker keeps from band to band), so they
+/// never exist as whole planes.
 fn neumann_divergence(
     w: usize,
     h: usize,
-    gradients: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
+    gradients: impl Fn(usize, &mut [f32], &mut [f32], &mut Vec<f32>) + Sync,
 ) -> Vec<f32> {
     let diff = |prev: Option<f32>, cur: f32, next: Option<f32>| match (prev, next) {
         (Some(a), Some(b)) => 0.5 * (b - a),
@@ -854,8 +860,8 @@ fn neumann_divergence(
     }
     let rpt = rows_per_task(h);
     div.par_chunks_mut(w * rpt).enumerate().for_each_init(
-        || (Vec::new(), Vec::new()),
-        |(pb, qb), (band, out)| {
+        || (Vec::new(), Vec::new(), Vec::new()),
+        |(pb, qb, scratch), (band, out)| {
             // The band's rows and one more on each side (for the vertical difference).
             let y0 = band * rpt;
             let rows = out.len() / w;
@@ -863,7 +869,7 @@ fn neumann_divergence(
             let hi = (y0 + rows + 1).min(h);
             pb.resize((hi - lo) * w, 0.0);
             qb.resize((hi - lo) * w, 0.0);
-            gradients(lo, pb, qb);
+            gradients(lo, pb, qb, scratch);
             let p_row = |y: usize| &pb[(y - lo) * w..(y - lo + 1) * w];
             let q_row = |y: usize| &qb[(y - lo) * w..(y - lo + 1) * w];
             for (r, d) in out.chunks_exact_mut(w).enumerate() {
