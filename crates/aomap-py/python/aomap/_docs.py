@@ -21,9 +21,8 @@ _PROGRESS = """progress : callable, optional
     Called as ``progress(stage, done)`` while the computation runs (from aomap's threads, with
     the GIL): ``stage`` names what runs (``"read"``, ``"integrate"``, ``"horizon"``,
     ``"raytrace"``, …, ``"write"``) and ``done`` is the fraction of it done, or None where the
-    stage reports none. An exception it
-    raises stops the computation and is raised by the call; so does Ctrl-C
-    (``KeyboardInterrupt``), with or without a callback.
+    stage reports none. An exception it raises stops the computation and is raised by the call;
+    so does Ctrl-C (``KeyboardInterrupt``), with or without a callback.
 """
 _NORMALS_AS = """normals : array_like
     The normal map, as for :func:`bake`.
