@@ -13,18 +13,14 @@ set -euo pipefail
 sizes=${1:-512 1024 2048 4096}
 runs=${2:-7}
 shift $(($# < 2 ? $# : 2))
-root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
-cargo build --release -q -p aomap-cli -p aomap-eval
-aomap=${AOMAP:-$root/target/release/aomap}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# shellcheck source=bench-prelude.sh
+source "$(dirname "$0")/bench-prelude.sh"
 
 echo "| size | horizon stage per texel and slice (median) | least | planes |"
 echo "| ---: | ---: | ---: | ---: |"
 for size in $sizes; do
   input=$work/normal_$size.png
-  target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null 2>&1
+  sample "$size" "$input"
   : >"$work/times"
   for ((r = 0; r < runs; r++)); do
     # The report goes to a file and is read after the run (a reader in a pipe would compete

@@ -15,18 +15,14 @@ set -euo pipefail
 sizes=${1:-4096}
 runs=${2:-3}
 methods=${3:-differential horizon combined}
-root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
-cargo build --release -q -p aomap-cli -p aomap-eval
-aomap=${AOMAP:-$root/target/release/aomap}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# shellcheck source=bench-prelude.sh
+source "$(dirname "$0")/bench-prelude.sh"
 
 echo "| size | method | median wall | ÷ differential | peak RSS | bytes per texel |"
 echo "| ---: | --- | ---: | ---: | ---: | ---: |"
 for size in $sizes; do
   input=$work/normal_$size.png
-  target/release/aomap-eval sample --size "$size" --out "$input" >/dev/null 2>&1
+  sample "$size" "$input"
   declare -A walls=() peaks=()
   for ((r = 0; r < runs; r++)); do
     for m in $methods; do
