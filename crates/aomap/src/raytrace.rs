@@ -42,8 +42,9 @@
 use crate::error::{Error, Result};
 use crate::horizon::check_inputs;
 use crate::normal_map::NormalMap;
-use crate::sample::sample_scalar;
+use crate::sample::{blend, Footprint};
 use crate::scalar_map::ScalarMap;
+use crate::simd::{Isa, Kernel, Vector};
 use crate::wrap::Wrap;
 use rayon::prelude::*;
 
@@ -146,9 +147,17 @@ pub fn raytrace_ao(
     } else {
         unlimited_reach(w, h, wrap)
     };
-    let tops = LocalTops::new(height, reach, wrap);
+    let field = Field {
+        height,
+        tops: LocalTops::new(height, reach, wrap),
+        cols: AxisTexels::new(w, reach, wrap),
+        rows: AxisTexels::new(h, reach, wrap),
+        reach,
+        wrap,
+    };
     let cols = (params.rays as f64).sqrt().floor().max(1.0) as u32;
     let rows = params.rays.div_ceil(cols);
+    let isa = Isa::current();
     let mut out = vec![0.0f32; w * h];
     let rows_done = crate::progress::Counter::new(h);
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -156,6 +165,60 @@ pub fn raytrace_ao(
         if rows_done.cancelled() {
             return;
         }
+        isa.run(TraceRow {
+            field: &field,
+            unit: &unit,
+            params,
+            grid: (cols, rows),
+            y,
+            row,
+        });
+        rows_done.add(1);
+    });
+    if rows_done.cancelled() {
+        return Err(Error::Cancelled);
+    }
+    ScalarMap::from_vec(w, h, out)
+}
+
+/// What every ray of a map reads: the height field, its bounds, the texel indices along both
+/// axes, the reach and the wrap mode.
+struct Field<'a> {
+    height: &'a ScalarMap,
+    tops: LocalTops,
+    cols: AxisTexels,
+    rows: AxisTexels,
+    reach: f32,
+    wrap: Wrap,
+}
+
+/// One row of texels, every ray of each, compiled for the level it runs at (the same
+/// arithmetic at every level, so the same result: the level changes only which instructions
+/// round down a coordinate, and `⌊x⌋` is exact).
+struct TraceRow<'a> {
+    field: &'a Field<'a>,
+    unit: &'a NormalMap,
+    params: &'a RaytraceParams,
+    /// The jitter grid, columns × rows.
+    grid: (u32, u32),
+    y: usize,
+    row: &'a mut [f32],
+}
+
+impl Kernel for TraceRow<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<V: Vector>(self, _: V) {
+        let TraceRow {
+            field,
+            unit,
+            params,
+            grid: (cols, rows),
+            y,
+            row,
+        } = self;
+        let (w, height) = (field.height.width(), field.height);
         for (x, o) in row.iter_mut().enumerate() {
             let idx = (y * w + x) as u64;
             let mut rng = SplitMix(params.seed ^ idx.wrapping_mul(0xD6E8_FEB8_6659_FD93));
@@ -164,7 +227,7 @@ pub fn raytrace_ao(
             let (t, b) = basis(n);
             let rot = rng.next_f32() * std::f32::consts::TAU;
             let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
-            let top = tops.at(x, y);
+            let top = field.tops.at(x, y);
             let mut free = 0u32;
             for r in 0..params.rays {
                 let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
@@ -179,18 +242,55 @@ pub fn raytrace_ao(
                     l0 * t[2] + l1 * b[2] + l2 * n[2],
                 ];
                 let step_dir = [wd[0], -wd[1], wd[2]];
-                if !occluded(height, &tops, origin, step_dir, top, reach, wrap) {
+                if !occluded(field, origin, step_dir, top) {
                     free += 1;
                 }
             }
             *o = free as f32 / params.rays as f32;
         }
-        rows_done.add(1);
-    });
-    if rows_done.cancelled() {
-        return Err(Error::Cancelled);
     }
-    ScalarMap::from_vec(w, h, out)
+}
+
+/// The texel index of each whole coordinate a ray from the image can reach along one axis of
+/// `n` texels, through the wrap mode ([`Wrap::index`]), tabled: every step of every ray looks
+/// up four, and `Repeat`'s Euclidean remainder is an integer division. The table spans the
+/// image and `⌈reach⌉ + 4` texels on each side (a ray travels at most `reach` from its
+/// texel, and a bilinear sample reads one texel beyond the one it starts in), at most
+/// `4n + 64`; an index beyond it, which only a reach longer than that meets, is computed.
+struct AxisTexels {
+    /// The coordinate of entry 0.
+    first: isize,
+    table: Vec<u32>,
+    n: usize,
+    wrap: Wrap,
+}
+
+impl AxisTexels {
+    fn new(n: usize, reach: f32, wrap: Wrap) -> Self {
+        // `as` saturates a reach too long for the integer (or infinite) at its largest.
+        let margin = (reach.ceil() as usize)
+            .saturating_add(4)
+            .min(n.saturating_mul(4).saturating_add(64));
+        let first = -(margin as isize);
+        let table = (first..(n + margin) as isize)
+            .map(|i| wrap.index(i, n) as u32)
+            .collect();
+        Self {
+            first,
+            table,
+            n,
+            wrap,
+        }
+    }
+
+    /// [`Wrap::index`] of `i`.
+    #[inline(always)]
+    fn get(&self, i: isize) -> usize {
+        match self.table.get(i.wrapping_sub(self.first) as usize) {
+            Some(&t) => t as usize,
+            None => self.wrap.index(i, self.n),
+        }
+    }
 }
 
 /// Texels a side of a tile of [`LocalTops`].
@@ -318,18 +418,19 @@ impl LocalTops {
 }
 
 /// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
-/// the horizontal distance `reach` (finite). `top` bounds every height the ray can sample
+/// the horizontal distance `field.reach` (finite). `top` bounds every height the ray can sample
 /// (`bounds.at`, for the ray's origin): a rising ray above it escapes. A step above the bound
 /// of its own tile (`bounds.cell`) is not occluded, without a bilinear sample.
-fn occluded(
-    height: &ScalarMap,
-    bounds: &LocalTops,
-    origin: [f32; 3],
-    dir: [f32; 3],
-    top: f32,
-    reach: f32,
-    wrap: Wrap,
-) -> bool {
+#[inline(always)]
+fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
+    let Field {
+        height,
+        tops: bounds,
+        cols,
+        rows,
+        reach,
+        wrap,
+    } = field;
     let horiz = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
     // Length along the ray that covers the horizontal reach, and half a texel of travel.
     let length = reach / horiz;
@@ -346,19 +447,28 @@ fn occluded(
         if dir[2] >= 0.0 && p[2] > top {
             return false;
         }
-        if wrap == Wrap::Clamp && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5) {
+        if *wrap == Wrap::Clamp && (p[0] < -0.5 || p[0] > w - 0.5 || p[1] < -0.5 || p[1] > h - 0.5)
+        {
             return false;
         }
-        // Only the first texel, for the tile's bound; the blend finds its four again. Finding
-        // the whole footprint once for both measured slower: most steps stop at the bound.
-        let (x0, y0) = (
-            wrap.index(p[0].floor() as isize, height.width()),
-            wrap.index(p[1].floor() as isize, height.height()),
-        );
+        // The footprint's first texel gives the tile's bound; the other three are looked up
+        // only for the steps below it, the blend's (most steps stop at the bound).
+        let (fu, fv) = (p[0].floor(), p[1].floor());
+        let (iu, iv) = (fu as isize, fv as isize);
+        let (x0, y0) = (cols.get(iu), rows.get(iv));
         if p[2] > bounds.cell(x0, y0) {
             continue;
         }
-        if p[2] < sample_scalar(height, p[0], p[1], wrap) {
+        // The sample of `sample_scalar(height, p[0], p[1], wrap)`, from the indices found.
+        let f = Footprint {
+            x0,
+            x1: cols.get(iu + 1),
+            y0,
+            y1: rows.get(iv + 1),
+            tx: p[0] - fu,
+            ty: p[1] - fv,
+        };
+        if p[2] < blend(height.data(), height.width(), &f) {
             return true;
         }
     }
@@ -368,6 +478,7 @@ fn occluded(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sample::sample_scalar;
 
     #[test]
     fn basis_is_orthonormal() {
@@ -472,12 +583,19 @@ mod tests {
             .unwrap();
             for wrap in [Wrap::Clamp, Wrap::Repeat] {
                 for reach in [3.0, 9.5, 20.0, unlimited_reach(w, h, wrap)] {
-                    let tops = LocalTops::new(&height, reach, wrap);
+                    let field = Field {
+                        height: &height,
+                        tops: LocalTops::new(&height, reach, wrap),
+                        cols: AxisTexels::new(w, reach, wrap),
+                        rows: AxisTexels::new(h, reach, wrap),
+                        reach,
+                        wrap,
+                    };
                     let global = height.min_max().1;
                     let (mut differ, mut tighter) = (0, 0);
                     for y in (0..h).step_by(3) {
                         for x in (0..w).step_by(2) {
-                            let top = tops.at(x, y);
+                            let top = field.tops.at(x, y);
                             assert!(top <= global, "{wrap} {reach}: {top} above {global}");
                             tighter += usize::from(top < global);
                             let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
@@ -489,7 +607,7 @@ mod tests {
                                     a.sin() * (1.0 - e * e).sqrt(),
                                     e,
                                 ];
-                                let fast = occluded(&height, &tops, origin, dir, top, reach, wrap);
+                                let fast = occluded(&field, origin, dir, top);
                                 differ += usize::from(
                                     fast != occluded_naive(&height, origin, dir, reach, wrap),
                                 );
@@ -502,6 +620,56 @@ mod tests {
                     if reach < 10.0 {
                         assert!(tighter > 0, "{w}x{h} {wrap} reach {reach}");
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn tabled_indices_are_the_wrap_modes() {
+        for wrap in [Wrap::Clamp, Wrap::Repeat] {
+            for n in [1, 5, 64] {
+                for reach in [0.5, 3.2, 40.0, 1.0e30, f32::INFINITY] {
+                    let axis = AxisTexels::new(n, reach, wrap);
+                    // Inside the table, and beyond it on both sides.
+                    for i in -700..700 {
+                        assert_eq!(axis.get(i), wrap.index(i, n), "{wrap} n={n} {reach} i={i}");
+                    }
+                    for i in [isize::MIN, isize::MIN + 1, isize::MAX - 1, isize::MAX] {
+                        assert_eq!(axis.get(i), wrap.index(i, n), "{wrap} n={n} {reach} i={i}");
+                    }
+                    assert!(axis.table.len() <= 9 * n + 128);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_simd_level_traces_the_same_rays() {
+        use crate::simd::{with_level, SimdLevel};
+        let (height, normals) = bumpy(21, 14);
+        for wrap in [Wrap::Clamp, Wrap::Repeat] {
+            for radius in [2.5, 9.0, f32::INFINITY] {
+                let p = RaytraceParams {
+                    rays: 24,
+                    radius,
+                    seed: 11,
+                };
+                let normals = normals.clone().with_wrap(wrap);
+                let run = || {
+                    let ao = raytrace_ao(&height, &normals, &p).unwrap();
+                    ao.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                };
+                let scalar = with_level(SimdLevel::Scalar, run);
+                // Not all unoccluded or all occluded: the rays do meet the field.
+                assert!(scalar.iter().any(|&b| f32::from_bits(b) < 1.0));
+                assert!(scalar.iter().any(|&b| f32::from_bits(b) > 0.0));
+                for level in SimdLevel::ALL {
+                    if !level.is_supported() {
+                        println!("{level}: not supported by this CPU, skipped");
+                        continue;
+                    }
+                    assert!(with_level(level, run) == scalar, "{level} {wrap} {radius}");
                 }
             }
         }

@@ -16,13 +16,13 @@ use crate::wrap::Wrap;
 
 /// The four texels and weights of a bilinear sample along one axis pair.
 #[derive(Debug, Clone, Copy)]
-struct Footprint {
-    x0: usize,
-    x1: usize,
-    y0: usize,
-    y1: usize,
-    tx: f32,
-    ty: f32,
+pub(crate) struct Footprint {
+    pub x0: usize,
+    pub x1: usize,
+    pub y0: usize,
+    pub y1: usize,
+    pub tx: f32,
+    pub ty: f32,
 }
 
 #[inline]
@@ -40,8 +40,10 @@ fn footprint(u: f32, v: f32, width: usize, height: usize, wrap: Wrap) -> Footpri
     }
 }
 
-#[inline]
-fn blend(plane: &[f32], width: usize, f: &Footprint) -> f32 {
+/// The blend of the formula above over the texels of `f` of `plane` (rows of `width`): what
+/// [`sample_scalar`] returns for the footprint it finds.
+#[inline(always)]
+pub(crate) fn blend(plane: &[f32], width: usize, f: &Footprint) -> f32 {
     let a = plane[f.y0 * width + f.x0];
     let b = plane[f.y0 * width + f.x1];
     let c = plane[f.y1 * width + f.x0];
