@@ -437,13 +437,20 @@ fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
     let step = (0.5 / horiz).min(length);
     let steps = (length / step).ceil() as u32;
     let (w, h) = (height.width() as f32, height.height() as f32);
-    for k in 1..=steps {
+    // The point of step `k` (the same arithmetic at every use, so the same point).
+    let point = |k: u32| {
         let s = (k as f32 * step).min(length);
-        let p = [
+        [
             origin[0] + s * dir[0],
             origin[1] + s * dir[1],
             origin[2] + s * dir[2],
-        ];
+        ]
+    };
+    // Steps per texel of travel along each axis (`+∞` along an axis the ray does not move on).
+    let per_texel = [1.0 / (step * dir[0].abs()), 1.0 / (step * dir[1].abs())];
+    let mut k = 1;
+    while k <= steps {
+        let p = point(k);
         if dir[2] >= 0.0 && p[2] > top {
             return false;
         }
@@ -456,7 +463,20 @@ fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
         let (fu, fv) = (p[0].floor(), p[1].floor());
         let (iu, iv) = (fu as isize, fv as isize);
         let (x0, y0) = (cols.get(iu), rows.get(iv));
-        if p[2] > bounds.cell(x0, y0) {
+        let bound = bounds.cell(x0, y0);
+        if p[2] > bound {
+            k = last_step_above(LastStepAbove {
+                k,
+                steps,
+                p,
+                floor: (iu, iv),
+                texel: (x0, y0),
+                size: (height.width(), height.height()),
+                dir,
+                per_texel,
+                bound,
+                point: &point,
+            }) + 1;
             continue;
         }
         // The sample of `sample_scalar(height, p[0], p[1], wrap)`, from the indices found.
@@ -471,8 +491,86 @@ fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
         if p[2] < blend(height.data(), height.width(), &f) {
             return true;
         }
+        k += 1;
     }
     false
+}
+
+/// Where [`occluded`] stands: step `k` of `steps`, at point `p`, is above the bound `bound` of
+/// its tile (its footprint's first texel `texel`, found from the unwrapped `floor`).
+struct LastStepAbove<'a, F: Fn(u32) -> [f32; 3]> {
+    k: u32,
+    steps: u32,
+    p: [f32; 3],
+    floor: (isize, isize),
+    texel: (usize, usize),
+    size: (usize, usize),
+    dir: [f32; 3],
+    per_texel: [f32; 2],
+    bound: f32,
+    point: &'a F,
+}
+
+/// The last step `k' ≥ k` up to which every step's footprint starts in the same tile and is
+/// above its bound, found without visiting the steps between: a ray that passes over a tile
+/// high above it is not sampled there, and the march moves on to the step after `k'`.
+///
+/// Along the ray every coordinate of the points is monotonic in the step (`s = k·step` and
+/// `origin + s·d` are rounded monotonic functions), so if step `k'` starts its footprint in
+/// the tile and is above the bound, so does and is every step between `k` and `k'`. None of
+/// them would have ended the march: none is occluded, a rising ray that would have escaped
+/// above `top` at one of them escapes at the step after `k'` too (higher still), and a
+/// clamped ray that would have left the image leaves it there too (farther out). The march's
+/// answer is therefore unchanged. `k'` is estimated from the distance to the tile's far side
+/// (the steps per texel of travel) and checked at its own point; where the check fails the
+/// estimate moves back a step, twice at most, then `k` is returned (no skip).
+#[inline(always)]
+fn last_step_above<F: Fn(u32) -> [f32; 3]>(a: LastStepAbove<F>) -> u32 {
+    // The unwrapped floor coordinates whose texels lie in the tile, per axis: the tile's texels
+    // from `texel` on towards either side (within the image), shifted to `floor`.
+    let range = |floor: isize, texel: usize, n: usize| {
+        let first = texel - texel % TOP_TILE;
+        let end = (first + TOP_TILE).min(n);
+        (
+            floor - (texel - first) as isize,
+            floor + (end - 1 - texel) as isize,
+        )
+    };
+    let rx = range(a.floor.0, a.texel.0, a.size.0);
+    let ry = range(a.floor.1, a.texel.1, a.size.1);
+    // Steps until the far side along one axis: from the point to the first coordinate beyond
+    // the range (moving up) or to its first (moving down), at `per_texel` steps a texel; no
+    // limit along an axis the ray does not move on.
+    let ahead = |p: f32, d: f32, (lo, hi): (isize, isize), per: f32| -> u32 {
+        if d == 0.0 {
+            return u32::MAX;
+        }
+        let dist = if d > 0.0 {
+            (hi + 1) as f32 - p
+        } else {
+            p - lo as f32
+        };
+        (dist * per) as u32
+    };
+    let skip = ahead(a.p[0], a.dir[0], rx, a.per_texel[0]).min(ahead(
+        a.p[1],
+        a.dir[1],
+        ry,
+        a.per_texel[1],
+    ));
+    let mut last = a.k.saturating_add(skip).min(a.steps);
+    for _ in 0..3 {
+        if last <= a.k {
+            break;
+        }
+        let q = (a.point)(last);
+        let (qu, qv) = (q[0].floor() as isize, q[1].floor() as isize);
+        if (rx.0..=rx.1).contains(&qu) && (ry.0..=ry.1).contains(&qv) {
+            return if q[2] > a.bound { last } else { a.k };
+        }
+        last -= 1;
+    }
+    a.k
 }
 
 #[cfg(test)]
@@ -572,13 +670,24 @@ mod tests {
 
     #[test]
     fn bounds_within_reach_change_no_ray() {
-        // A field with one tall spike far from most texels (the global top), relief elsewhere,
-        // sizes that are and are not whole tiles, and rays in every direction from every texel.
-        for (w, h) in [(80, 64), (67, 45)] {
+        // A field with one tall spike far from most texels (the global top), relief elsewhere
+        // (smooth, or blocks of texels whose heights jump, so that neighbouring tiles have
+        // very different bounds), sizes that are and are not whole tiles, and rays in every
+        // direction from every texel.
+        for (w, h, blocks) in [(80, 64, false), (67, 45, false), (61, 38, true)] {
             let height = ScalarMap::from_fn(w, h, |x, y| {
                 let (xf, yf) = (x as f32, y as f32);
                 let spike = if (x, y) == (w - 3, h - 2) { 40.0 } else { 0.0 };
-                2.0 * (xf * 0.31).sin() * (yf * 0.23).cos() + spike
+                let relief = if blocks {
+                    // Terraces of 5² texels (across the tiles' edges) from 0 to 6 high, and a
+                    // little noise on each texel.
+                    let terrace = ((x / 5) * 7919 + (y / 5) * 104_729) % 13;
+                    let noise = (x * 31 + y * 17) % 7;
+                    terrace as f32 * 0.5 + noise as f32 * 0.02
+                } else {
+                    2.0 * (xf * 0.31).sin() * (yf * 0.23).cos()
+                };
+                relief + spike
             })
             .unwrap();
             for wrap in [Wrap::Clamp, Wrap::Repeat] {
@@ -599,14 +708,20 @@ mod tests {
                             assert!(top <= global, "{wrap} {reach}: {top} above {global}");
                             tighter += usize::from(top < global);
                             let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
-                            for k in 0..24 {
+                            // Rays all around at four elevations, rising and descending, and
+                            // along the axes (no travel on one of them) and next to them.
+                            let around = (0..24).map(|k| {
                                 let a = k as f32 * 0.2618 + 0.1;
                                 let e = [0.05f32, 0.3, 0.7, -0.1][k % 4];
-                                let dir = [
-                                    a.cos() * (1.0 - e * e).sqrt(),
-                                    a.sin() * (1.0 - e * e).sqrt(),
-                                    e,
-                                ];
+                                (a.cos(), a.sin(), e)
+                            });
+                            let axes = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)]
+                                .into_iter()
+                                .chain([(1.0, 1e-7), (-1e-7, 1.0), (0.6, -0.8)])
+                                .flat_map(|(a, b)| [0.2, -0.5, 0.995].map(|e| (a, b, e)));
+                            for (a, b, e) in around.chain(axes) {
+                                let r = (1.0 - e * e).sqrt() / f32::hypot(a, b);
+                                let dir = [a * r, b * r, e];
                                 let fast = occluded(&field, origin, dir, top);
                                 differ += usize::from(
                                     fast != occluded_naive(&height, origin, dir, reach, wrap),
