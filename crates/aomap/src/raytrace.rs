@@ -18,6 +18,18 @@
 //! texel within its reach (the bound of `LocalTops`), since no later step can then be below
 //! the field.
 //!
+//! ## How it is computed
+//! None of the following changes a ray's answer; each only spares work:
+//!
+//! * A step above the highest texel that a bilinear sample starting in its tile of 8² texels
+//!   can read is not sampled, and a ray that passes over a tile that high skips straight to its
+//!   last step over the tile (`last_step_above`: the points of a ray are monotonic along
+//!   each axis, so the steps between are over the tile and above its bound too).
+//! * The texel indices through the wrap mode are tabled per axis (`AxisTexels`) rather than
+//!   computed with a Euclidean remainder at every step.
+//! * Each row is compiled for the CPU's [`crate::simd`] level, so that rounding a coordinate
+//!   down is one instruction instead of a call: the arithmetic is the same, so the result is.
+//!
 //! ## Unlimited radius
 //! `radius = +∞` means no limit, within a bound that keeps every ray finite. The march is the
 //! one of a finite radius (the same steps), with the horizontal reach set to [`unlimited_reach`]:
