@@ -9,7 +9,7 @@
 //!   target), on every CPU.
 //! * [`SimdLevel::Avx2`]: x86-64 with AVX2 and FMA: the AVX2 kernels of the hull sweep, of
 //!   the window search and of the strip layout's runs, the portable code compiled for AVX2 and
-//!   FMA.
+//!   FMA (the differential rows, the blur, the ray tracer's rows, among others).
 //! * [`SimdLevel::Avx512`]: x86-64 with AVX-512 F and VL (and AVX2, FMA): the AVX-512 kernels.
 //!
 //! Every level computes the same results, bit for bit: the kernels perform the same IEEE
