@@ -29,6 +29,11 @@
 //!   computed with a Euclidean remainder at every step.
 //! * Each row is compiled for the CPU's [`crate::simd`] level, so that rounding a coordinate
 //!   down is one instruction instead of a call: the arithmetic is the same, so the result is.
+//! * The rays of a texel are set up in batches of `RAY_BATCH`, one array per quantity (the
+//!   jitter, the direction, the march's length, step and step count), so that the divisions
+//!   and square roots of the setup run eight at a time; then they are marched one by one.
+//!   The random numbers are drawn in the same order, and each value is computed by the same
+//!   operations.
 //!
 //! ## Unlimited radius
 //! `radius = +∞` means no limit, within a bound that keeps every ray finite. The march is the
@@ -240,25 +245,87 @@ impl Kernel for TraceRow<'_> {
             let rot = rng.next_f32() * std::f32::consts::TAU;
             let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
             let top = field.tops.at(x, y);
-            let mut free = 0u32;
-            for r in 0..params.rays {
-                let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
-                let v = ((r / cols) as f32 + rng.next_f32()) / rows as f32;
-                let rad = u.sqrt();
-                let phi = std::f32::consts::TAU * v + rot;
-                let (l0, l1, l2) = (rad * phi.cos(), rad * phi.sin(), (1.0 - u).max(0.0).sqrt());
-                // World direction (OpenGL frame), then image steps: +col = +x, +row = −y.
-                let wd = [
-                    l0 * t[0] + l1 * b[0] + l2 * n[0],
-                    l0 * t[1] + l1 * b[1] + l2 * n[1],
-                    l0 * t[2] + l1 * b[2] + l2 * n[2],
-                ];
-                let step_dir = [wd[0], -wd[1], wd[2]];
-                if !occluded(field, origin, step_dir, top) {
-                    free += 1;
+            let mut free = 0usize;
+            // The rays in batches, each set up in arrays (so that those loops vectorise), then
+            // marched one after the other. `(cu, cv)` is ray `r`'s cell of the jitter grid,
+            // `(r mod cols, r div cols)`.
+            let (mut cu, mut cv) = (0u32, 0u32);
+            let mut r0 = 0u32;
+            while r0 < params.rays {
+                let count = (params.rays - r0).min(RAY_BATCH as u32) as usize;
+                let mut uv = [[0.0f32; 2]; RAY_BATCH];
+                // The stream's numbers in order: the jitter of u, then of v, ray after ray.
+                for c in &mut uv[..count] {
+                    *c = [cu as f32 + rng.next_f32(), cv as f32 + rng.next_f32()];
+                    cu += 1;
+                    if cu == cols {
+                        (cu, cv) = (0, cv + 1);
+                    }
                 }
+                let (mut rad, mut phi, mut lz) =
+                    ([0.0f32; RAY_BATCH], [0.0; RAY_BATCH], [0.0; RAY_BATCH]);
+                for i in 0..count {
+                    let u = uv[i][0] / cols as f32;
+                    let v = uv[i][1] / rows as f32;
+                    rad[i] = u.sqrt();
+                    phi[i] = std::f32::consts::TAU * v + rot;
+                    lz[i] = (1.0 - u).max(0.0).sqrt();
+                }
+                let mut cos_sin = [[0.0f32; 2]; RAY_BATCH];
+                for (cs, &p) in cos_sin[..count].iter_mut().zip(&phi) {
+                    *cs = [p.cos(), p.sin()];
+                }
+                let mut marches = [Ray::default(); RAY_BATCH];
+                for i in 0..count {
+                    let (l0, l1, l2) = (rad[i] * cos_sin[i][0], rad[i] * cos_sin[i][1], lz[i]);
+                    // World direction (OpenGL frame), then image steps: +col = +x, +row = −y.
+                    let wd = [
+                        l0 * t[0] + l1 * b[0] + l2 * n[0],
+                        l0 * t[1] + l1 * b[1] + l2 * n[1],
+                        l0 * t[2] + l1 * b[2] + l2 * n[2],
+                    ];
+                    marches[i] = Ray::new([wd[0], -wd[1], wd[2]], field.reach);
+                }
+                free += marches[..count]
+                    .iter()
+                    .filter(|ray| !march(field, origin, ray, top))
+                    .count();
+                r0 += count as u32;
             }
             *o = free as f32 / params.rays as f32;
+        }
+    }
+}
+
+/// Rays of a texel set up at once (see [`TraceRow`]).
+const RAY_BATCH: usize = 64;
+
+/// What [`march`] needs of one ray, computed for all the rays of a texel before any is
+/// marched (so that those loops vectorise): its direction (per unit length), the length along
+/// it that covers the horizontal reach, its step (half a texel of horizontal travel, at most
+/// that length), the number of steps, and the steps per texel of travel along each axis (`+∞`
+/// along an axis the ray does not move on).
+#[derive(Debug, Clone, Copy, Default)]
+struct Ray {
+    dir: [f32; 3],
+    length: f32,
+    step: f32,
+    steps: u32,
+    per_texel: [f32; 2],
+}
+
+impl Ray {
+    #[inline(always)]
+    fn new(dir: [f32; 3], reach: f32) -> Self {
+        let horiz = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
+        let length = reach / horiz;
+        let step = (0.5 / horiz).min(length);
+        Self {
+            dir,
+            length,
+            step,
+            steps: (length / step).ceil() as u32,
+            per_texel: [1.0 / (step * dir[0].abs()), 1.0 / (step * dir[1].abs())],
         }
     }
 }
@@ -314,7 +381,7 @@ const TOP_TILE: usize = 8;
 /// rounding of the bilinear blend and capped at the field's highest texel. A ray travels at
 /// most `reach` horizontally and a bilinear sample reads the texels one step around it, so no
 /// sample a ray from the tile takes exceeds the bound, and a rising ray above it can never be occluded:
-/// [`occluded`] stops there with the answer it would reach by marching on. The bound is the
+/// [`march`] stops there with the answer it would reach by marching on. The bound is the
 /// whole field's highest texel for a reach as wide as the image. It changes no result, only
 /// how soon the rays that escape stop (each tile's maximum, then the maximum over the tiles in
 /// reach).
@@ -323,7 +390,7 @@ struct LocalTops {
     tops: Vec<f32>,
     /// Per tile, the largest texel a bilinear sample whose footprint starts in it reads (the
     /// tile and the next column and row), with the same margin: a step above it cannot be
-    /// occluded, and [`occluded`] does not sample the field there.
+    /// occluded, and [`march`] does not sample the field there.
     cells: Vec<f32>,
 }
 
@@ -429,25 +496,34 @@ impl LocalTops {
     }
 }
 
-/// Marches one ray from `origin` (column, row, height) along `dir` (per unit length), up to
-/// the horizontal distance `field.reach` (finite). `top` bounds every height the ray can sample
-/// (`bounds.at`, for the ray's origin): a rising ray above it escapes. A step above the bound
-/// of its own tile (`bounds.cell`) is not occluded, without a bilinear sample.
-#[inline(always)]
+/// [`march`] along `dir` (per unit length), set up here: the tests' entry point.
+#[cfg(test)]
 fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
+    march(field, origin, &Ray::new(dir, field.reach), top)
+}
+
+/// Marches one ray from `origin` (column, row, height) along `ray.dir`, up to the horizontal
+/// distance `field.reach` (finite), and tells whether it is occluded. `top` bounds every height
+/// the ray can sample (`bounds.at`, for the ray's origin): a rising ray above it escapes. A
+/// step above the bound of its own tile (`bounds.cell`) is not occluded, without a bilinear
+/// sample.
+#[inline(always)]
+fn march(field: &Field, origin: [f32; 3], ray: &Ray, top: f32) -> bool {
     let Field {
         height,
         tops: bounds,
         cols,
         rows,
-        reach,
         wrap,
+        ..
     } = field;
-    let horiz = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
-    // Length along the ray that covers the horizontal reach, and half a texel of travel.
-    let length = reach / horiz;
-    let step = (0.5 / horiz).min(length);
-    let steps = (length / step).ceil() as u32;
+    let Ray {
+        dir,
+        length,
+        step,
+        steps,
+        per_texel,
+    } = *ray;
     let (w, h) = (height.width() as f32, height.height() as f32);
     // The point of step `k` (the same arithmetic at every use, so the same point).
     let point = |k: u32| {
@@ -458,8 +534,6 @@ fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
             origin[2] + s * dir[2],
         ]
     };
-    // Steps per texel of travel along each axis (`+∞` along an axis the ray does not move on).
-    let per_texel = [1.0 / (step * dir[0].abs()), 1.0 / (step * dir[1].abs())];
     let mut k = 1;
     while k <= steps {
         let p = point(k);
@@ -508,7 +582,7 @@ fn occluded(field: &Field, origin: [f32; 3], dir: [f32; 3], top: f32) -> bool {
     false
 }
 
-/// Where [`occluded`] stands: step `k` of `steps`, at point `p`, is above the bound `bound` of
+/// Where [`march`] stands: step `k` of `steps`, at point `p`, is above the bound `bound` of
 /// its tile (its footprint's first texel `texel`, found from the unwrapped `floor`).
 struct LastStepAbove<'a, F: Fn(u32) -> [f32; 3]> {
     k: u32,
@@ -747,6 +821,77 @@ mod tests {
                     if reach < 10.0 {
                         assert!(tighter > 0, "{w}x{h} {wrap} reach {reach}");
                     }
+                }
+            }
+        }
+    }
+
+    /// The tracer as its definition reads, one ray after the other, each set up and marched
+    /// on its own with [`occluded_naive`] (no bounds, no skip, no tables, no batches).
+    fn raytrace_naive(height: &ScalarMap, normals: &NormalMap, p: &RaytraceParams) -> Vec<u32> {
+        let (w, h) = (height.width(), height.height());
+        let unit = normals.normalized();
+        let wrap = normals.wrap();
+        let reach = if p.radius.is_finite() {
+            p.radius
+        } else {
+            unlimited_reach(w, h, wrap)
+        };
+        let cols = (p.rays as f64).sqrt().floor().max(1.0) as u32;
+        let rows = p.rays.div_ceil(cols);
+        let mut out = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let idx = (y * w + x) as u64;
+                let mut rng = SplitMix(p.seed ^ idx.wrapping_mul(0xD6E8_FEB8_6659_FD93));
+                rng.next_u64();
+                let n = unit.get(x, y);
+                let (t, b) = basis(n);
+                let rot = rng.next_f32() * std::f32::consts::TAU;
+                let origin = [x as f32, y as f32, height.get(x, y) + 1e-3];
+                let mut free = 0u32;
+                for r in 0..p.rays {
+                    let u = ((r % cols) as f32 + rng.next_f32()) / cols as f32;
+                    let v = ((r / cols) as f32 + rng.next_f32()) / rows as f32;
+                    let rad = u.sqrt();
+                    let phi = std::f32::consts::TAU * v + rot;
+                    let (l0, l1, l2) =
+                        (rad * phi.cos(), rad * phi.sin(), (1.0 - u).max(0.0).sqrt());
+                    let wd: [f32; 3] = std::array::from_fn(|i| l0 * t[i] + l1 * b[i] + l2 * n[i]);
+                    let dir = [wd[0], -wd[1], wd[2]];
+                    free += u32::from(!occluded_naive(height, origin, dir, reach, wrap));
+                }
+                out.push((free as f32 / p.rays as f32).to_bits());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_tracer_is_its_definition_bit_for_bit() {
+        // Ray counts below, at and across the batches, and grids of one column or several.
+        let (height, normals) = bumpy(19, 12);
+        for wrap in [Wrap::Clamp, Wrap::Repeat] {
+            let normals = normals.clone().with_wrap(wrap);
+            for radius in [4.5, f32::INFINITY] {
+                for rays in [
+                    1,
+                    3,
+                    RAY_BATCH as u32,
+                    RAY_BATCH as u32 + 6,
+                    2 * RAY_BATCH as u32 + 11,
+                ] {
+                    let p = RaytraceParams {
+                        rays,
+                        radius,
+                        seed: 5,
+                    };
+                    let fast = raytrace_ao(&height, &normals, &p).unwrap();
+                    let fast: Vec<u32> = fast.data().iter().map(|v| v.to_bits()).collect();
+                    assert!(
+                        fast == raytrace_naive(&height, &normals, &p),
+                        "{wrap} {radius} {rays}"
+                    );
                 }
             }
         }
